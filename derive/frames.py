@@ -1,0 +1,103 @@
+"""Frames and attitude parametrisations: skew matrix, DCM (2), quaternions.
+
+Conventions: n = ENU (east, magnetic north, up); b = sensor axes.
+C = C_{n->b} maps n-vectors to body axes (v_b = C v_n); its columns are east,
+north and up written in body axes. Quaternions are scalar first [w x y z] and
+rotate body vectors into ENU (v_n = R(q) v_b, as BROAD's reference), so
+R(q) = C^T.
+"""
+import casadi as ca
+
+from .numerics import safe_sqrt, sin_over_x
+
+
+def skew(v):
+    """[v x]: skew(v) @ u == cross(v, u)."""
+    return ca.vertcat(
+        ca.horzcat(0, -v[2], v[1]),
+        ca.horzcat(v[2], 0, -v[0]),
+        ca.horzcat(-v[1], v[0], 0),
+    )
+
+
+def dcm_from_euler(heading, pitch, roll):
+    """(2) C_{n->b} from heading A (clockwise from north), pitch theta, roll gamma."""
+    sA, cA = ca.sin(heading), ca.cos(heading)
+    st, ct = ca.sin(pitch), ca.cos(pitch)
+    sg, cg = ca.sin(roll), ca.cos(roll)
+    return ca.vertcat(
+        ca.horzcat(cA * cg + sA * st * sg, -sA * cg + cA * st * sg, -ct * sg),
+        ca.horzcat(sA * ct, cA * ct, st),
+        ca.horzcat(cA * sg - sA * st * cg, -sA * sg - cA * st * cg, ct * cg),
+    )
+
+
+def euler_from_dcm(C):
+    """(2) inverted: [heading, pitch, roll] in rad; heading in (-pi, pi]."""
+    heading = ca.atan2(C[1, 0], C[1, 1])
+    pitch = ca.atan2(C[1, 2], safe_sqrt(C[1, 0] ** 2 + C[1, 1] ** 2))
+    roll = ca.atan2(-C[0, 2], C[2, 2])
+    return ca.vertcat(heading, pitch, roll)
+
+
+def rotation_from_quaternion(q):
+    """R(q), body -> ENU, for a unit quaternion [w x y z]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return ca.vertcat(
+        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+
+
+def dcm_from_quaternion(q):
+    """C_{n->b} = R(q)^T."""
+    return rotation_from_quaternion(q).T
+
+
+def quaternion_from_dcm(C):
+    """Unit quaternion of R = C^T (Shepperd's method: the best-conditioned of four
+    branches, chosen by the largest of trace and diagonal; sign fixed to w >= 0)."""
+    R = C.T
+    trace = R[0, 0] + R[1, 1] + R[2, 2]
+    candidates = [
+        (trace, ca.vertcat(1 + trace, R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])),
+        (R[0, 0], ca.vertcat(R[2, 1] - R[1, 2], 1 + 2 * R[0, 0] - trace, R[0, 1] + R[1, 0], R[0, 2] + R[2, 0])),
+        (R[1, 1], ca.vertcat(R[0, 2] - R[2, 0], R[0, 1] + R[1, 0], 1 + 2 * R[1, 1] - trace, R[1, 2] + R[2, 1])),
+        (R[2, 2], ca.vertcat(R[1, 0] - R[0, 1], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1], 1 + 2 * R[2, 2] - trace)),
+    ]
+    # Each candidate u satisfies u = 2 s q with s = the largest |q_i|; pick the one
+    # with the largest pivot (its own diagonal entry of u).
+    q = candidates[3][1]
+    best = R[2, 2]
+    for i in (2, 1, 0):
+        pivot, u = candidates[i]
+        take = pivot >= best
+        q = ca.if_else(take, u, q)
+        best = ca.fmax(pivot, best)
+    q = q / safe_sqrt(ca.dot(q, q))
+    return ca.if_else(q[0] < 0, -q, q)
+
+
+def quaternion_product(p, q):
+    """Hamilton product p (x) q, scalar first."""
+    pw, pv = p[0], p[1:4]
+    qw, qv = q[0], q[1:4]
+    return ca.vertcat(pw * qw - ca.dot(pv, qv), pw * qv + qw * pv + ca.cross(pv, qv))
+
+
+def quaternion_from_rotation_vector(phi):
+    """Exp: unit quaternion of the rotation by |phi| about phi; exact, finite at 0."""
+    half_angle_sq = ca.dot(phi, phi) / 4
+    half_angle = safe_sqrt(half_angle_sq)
+    return ca.vertcat(ca.cos(half_angle), sin_over_x(half_angle, half_angle_sq) / 2 * phi)
+
+
+def up_in_body(q):
+    """Column 3 of C: the ENU up axis in body axes, for a quaternion."""
+    return dcm_from_quaternion(q)[:, 2]
+
+
+def north_in_body(q):
+    """Column 2 of C: magnetic north in body axes, for a quaternion."""
+    return dcm_from_quaternion(q)[:, 1]

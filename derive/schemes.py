@@ -1,0 +1,132 @@
+"""The three correction schemes, for the DCM and for the quaternion.
+
+- `unseparated`: the paper's baseline, (14) then (15).
+- `columns` (method 1, DCM only): column 3 from the accelerometer stage,
+  column 2 from the magnetometer stage.
+- `orthogonal` (method 2): the magnetometer stage uses the horizontal field
+  against the reference [0 H 0], which projects on eta only.
+
+Every DCM scheme ends with a re-orthonormalisation that keeps column 3, so
+the magnetometer cannot reach the tilt through it.
+"""
+import casadi as ca
+
+from .correction import accel_stage, corrected, correction_signal, mag_stage, two_stage_correction
+from .frames import dcm_from_quaternion, quaternion_from_rotation_vector, quaternion_product
+from .numerics import divide_or_zero, normalized_or
+from .position_sensors import horizontal_field, up_column_from_accel
+
+DCM_SCHEMES = ("unseparated", "columns", "orthogonal")
+QUATERNION_SCHEMES = ("unseparated", "orthogonal")
+
+
+def orthonormalized_keeping_up(C, fallback):
+    """Gram-Schmidt from column 3: normalise c3, remove it from c2, normalise c2,
+    c1 = c2 x c3. `fallback` (orthonormal) supplies a column that degenerates."""
+    c3 = normalized_or(C[:, 2], fallback[:, 2])
+    c2_perp = C[:, 1] - ca.dot(C[:, 1], c3) * c3
+    c2 = normalized_or(c2_perp, normalized_or(ca.cross(c3, fallback[:, 0]), fallback[:, 1]))
+    return ca.horzcat(ca.cross(c2, c3), c2, c3)
+
+
+def dcm_corrected_unseparated(C_hat, acc, mag, K_a, K_m, g, H, Z):
+    """(14), (15): column 3 corrected by both sensors."""
+    return orthonormalized_keeping_up(two_stage_correction(C_hat, acc, mag, K_a, K_m, g, H, Z), C_hat)
+
+
+def dcm_corrected_columns(C_hat, acc, mag, K_a, K_m, g, H, Z):
+    """Method 1: column 3 of the accelerometer stage (14), column 2 of the
+    magnetometer stage (15) applied after it."""
+    C_a = accel_stage(C_hat, acc, K_a, g)
+    C_m = mag_stage(C_a, mag, K_m, H, Z)
+    return orthonormalized_keeping_up(ca.horzcat(C_hat[:, 0], C_m[:, 1], C_a[:, 2]), C_hat)
+
+
+def dcm_corrected_orthogonal(C_hat, acc, mag, K_a, K_m, g, H, Z):
+    """Method 2: after (14), column 2 against m_perp / H, reference [0 H 0] (17)."""
+    C_a = accel_stage(C_hat, acc, K_a, g)
+    up = normalized_or(C_a[:, 2], C_hat[:, 2])
+    north_ps = divide_or_zero(horizontal_field(mag, up), H)
+    c2 = corrected(C_a[:, 1], K_m, correction_signal(C_a[:, 1], north_ps))
+    return orthonormalized_keeping_up(ca.horzcat(C_a[:, 0], c2, C_a[:, 2]), C_hat)
+
+
+def dcm_corrected_6d(C_hat, acc, K_a, g):
+    """(14) alone, re-orthonormalised: the same for every scheme without magnetometer."""
+    return orthonormalized_keeping_up(accel_stage(C_hat, acc, K_a, g), C_hat)
+
+
+DCM_CORRECTIONS = {
+    "unseparated": dcm_corrected_unseparated,
+    "columns": dcm_corrected_columns,
+    "orthogonal": dcm_corrected_orthogonal,
+}
+
+
+# Quaternion schemes. A correction is a small rotation delta in body axes,
+# q <- q (x) Exp(delta), which moves the body-axes columns by c x delta.
+# The rotation-vector signals below are the quaternion counterparts of (12)
+# and (13): for K = k I and small errors they move c3 (and c2) exactly as the
+# DCM stages do, less the radial part that re-orthonormalisation removes.
+
+
+def normalized_quaternion(q):
+    """q / |q|; a zero q (impossible for valid input) maps to identity."""
+    return normalized_or(q, ca.DM([1, 0, 0, 0]))
+
+
+def quaternion_accel_rotation(q_hat, acc, K_a, g):
+    """(12) as a rotation: K_a (a/g x c3), turning c3 toward a/g."""
+    up = dcm_from_quaternion(q_hat)[:, 2]
+    return K_a @ ca.cross(up_column_from_accel(acc, g), up)
+
+
+def quaternion_mag_rotation_unseparated(q_hat, mag, K_m, H, Z):
+    """(13) as a rotation: K_m (m x m_hat) / (H^2 + Z^2), m_hat = H c2 + Z c3 the
+    predicted field; its axis has horizontal parts, so it tilts the estimate."""
+    C = dcm_from_quaternion(q_hat)
+    predicted_field = H * C[:, 1] + Z * C[:, 2]
+    return K_m @ divide_or_zero(ca.cross(mag, predicted_field), H * H + Z * Z)
+
+
+def quaternion_mag_rotation_orthogonal(q_hat, mag, K_m, H):
+    """Method 2 as a rotation: (m_perp / H x c2), an axis along c3 (both factors are
+    horizontal); K_m's result is projected back on c3 so any gain matrix keeps it a
+    pure heading rotation."""
+    C = dcm_from_quaternion(q_hat)
+    up = C[:, 2]
+    signal = ca.cross(divide_or_zero(horizontal_field(mag, up), H), C[:, 1])
+    return up * ca.dot(up, K_m @ signal)
+
+
+def rotated(q, delta):
+    """q (x) Exp(delta)."""
+    return quaternion_product(q, quaternion_from_rotation_vector(delta))
+
+
+def quaternion_accel_stage(q_hat, acc, K_a, g):
+    """(14) for the quaternion."""
+    return rotated(q_hat, quaternion_accel_rotation(q_hat, acc, K_a, g))
+
+
+def quaternion_corrected_unseparated(q_hat, acc, mag, K_a, K_m, g, H, Z):
+    """(14) then (15) for the quaternion: the full field corrects tilt too."""
+    q_a = quaternion_accel_stage(q_hat, acc, K_a, g)
+    return normalized_quaternion(rotated(q_a, quaternion_mag_rotation_unseparated(q_a, mag, K_m, H, Z)))
+
+
+def quaternion_corrected_orthogonal(q_hat, acc, mag, K_a, K_m, g, H, Z):
+    """Method 2 for the quaternion: the magnetometer turns about up only."""
+    q_a = quaternion_accel_stage(q_hat, acc, K_a, g)
+    return normalized_quaternion(rotated(q_a, quaternion_mag_rotation_orthogonal(q_a, mag, K_m, H)))
+
+
+def quaternion_corrected_6d(q_hat, acc, K_a, g):
+    """(14) alone, for the quaternion."""
+    return normalized_quaternion(quaternion_accel_stage(q_hat, acc, K_a, g))
+
+
+QUATERNION_CORRECTIONS = {
+    "unseparated": quaternion_corrected_unseparated,
+    "orthogonal": quaternion_corrected_orthogonal,
+}

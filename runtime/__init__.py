@@ -1,0 +1,1 @@
+"""The runtime estimator over the generated kernels (never imports derive/ or CasADi)."""
