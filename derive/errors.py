@@ -9,7 +9,7 @@ column 3 by the second stage.
 import casadi as ca
 
 from .correction import two_stage_correction
-from .frames import dcm_from_quaternion
+from .frames import dcm_from_quaternion, skew
 
 
 def sensor_error_matrices(acc_error, mag_error, g, H, Z):
@@ -29,6 +29,21 @@ def two_stage_error_jacobians_closed_form(K_a, K_m, g, H, Z):
     dc2/da = -(Z/H) K_m K_a / g, dc3/da = (I - K_m) K_a / g, dc2/dm = K_m / H, dc3/dm = K_m / Z."""
     I = ca.SX.eye(3)
     return (-(Z / H) * (K_m @ K_a) / g, ((I - K_m) @ K_a) / g, K_m / H, K_m / Z)
+
+
+def dcm_up_per_mag_closed_form(C, K_m, Z):
+    """(17) after re-orthonormalisation, unseparated DCM at a consistent point:
+    d c3 / d m = (I - c3 c3^T) K_m / Z (normalising c3 removes its radial part)."""
+    up = C[:, 2]
+    return (ca.SX.eye(3) - up @ up.T) @ K_m / Z
+
+
+def quaternion_up_per_mag_closed_form(q, K_m, H, Z):
+    """The quaternion counterpart at a consistent point: the rotation K_m (m x m_hat)/(H^2+Z^2)
+    moves up by c3 x delta, so d up / d m = -[c3 x] K_m [m_hat x] / (H^2 + Z^2), m_hat = H c2 + Z c3."""
+    C = dcm_from_quaternion(q)
+    predicted_field = H * C[:, 1] + Z * C[:, 2]
+    return -skew(C[:, 2]) @ K_m @ skew(predicted_field) / (H * H + Z * Z)
 
 
 def two_stage_error_jacobians(C_hat, acc, mag, K_a, K_m, g, H, Z):

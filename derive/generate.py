@@ -72,6 +72,11 @@ def stale_files(relative_paths, fresh, checked_in):
     return diffs
 
 
+def add_arguments(parser):
+    parser.add_argument("--check", action="store_true", help="fail with a diff if generated/ is stale")
+    parser.add_argument("--stats", action="store_true", help="print instruction and flop counts per kernel")
+
+
 def main(args):
     start = time.perf_counter()
     files = generated_files()

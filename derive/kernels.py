@@ -31,7 +31,9 @@ def _kernel(name, input_names, output_names, build):
     outputs = build(**symbols)
     if not isinstance(outputs, (tuple, list)):
         outputs = [outputs]
-    return ca.Function(PREFIX + name, [symbols[n] for n in input_names], list(outputs), input_names, output_names)
+    # Dense outputs: every entry is written, structural zeros included.
+    outputs = [ca.densify(o) for o in outputs]
+    return ca.Function(PREFIX + name, [symbols[n] for n in input_names], outputs, input_names, output_names)
 
 
 def _euler_to_dcm(euler):
@@ -79,6 +81,9 @@ def correction_kernels():
         _kernel("two_stage_error_jacobians_closed_form", ["K_a", "K_m", "g", "H", "Z"],
                 ["c2_per_acc", "c3_per_acc", "c2_per_mag", "c3_per_mag"],
                 errors.two_stage_error_jacobians_closed_form),
+        _kernel("dcm_up_per_mag_closed_form", ["C", "K_m", "Z"], ["up_per_mag"], errors.dcm_up_per_mag_closed_form),
+        _kernel("quaternion_up_per_mag_closed_form", ["q", "K_m", "H", "Z"], ["up_per_mag"],
+                errors.quaternion_up_per_mag_closed_form),
     ]
 
 

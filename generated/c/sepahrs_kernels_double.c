@@ -56,7 +56,9 @@ extern "C" {
 #define casadi_f26 CASADI_PREFIX(f26)
 #define casadi_f27 CASADI_PREFIX(f27)
 #define casadi_f28 CASADI_PREFIX(f28)
+#define casadi_f29 CASADI_PREFIX(f29)
 #define casadi_f3 CASADI_PREFIX(f3)
+#define casadi_f30 CASADI_PREFIX(f30)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -70,7 +72,6 @@ extern "C" {
 #define casadi_s3 CASADI_PREFIX(s3)
 #define casadi_s4 CASADI_PREFIX(s4)
 #define casadi_s5 CASADI_PREFIX(s5)
-#define casadi_s6 CASADI_PREFIX(s6)
 #define casadi_sq CASADI_PREFIX(sq)
 
 /* Symbol visibility in DLLs */
@@ -114,7 +115,6 @@ static const casadi_int casadi_s2[3] = {4, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {2, 1, 1};
 static const casadi_int casadi_s5[3] = {1, 3, 1};
-static const casadi_int casadi_s6[6] = {3, 3, 0, 0, 0, 0};
 
 /* sepahrs_dcm_from_euler:(euler[3])->(C[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
@@ -3234,8 +3234,393 @@ CASADI_SYMBOL_EXPORT int sepahrs_two_stage_error_jacobians_closed_form_work_byte
   return 0;
 }
 
-/* sepahrs_update_dcm_unseparated:(C[3x3],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(C_next[3x3]) */
+/* sepahrs_dcm_up_per_mag_closed_form:(C[3x3],K_m[3x3],Z)->(up_per_mag[3x3]) */
 static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15;
+  a00=1.;
+  a01=arg[0]? arg[0][6] : 0;
+  a02=casadi_sq(a01);
+  a02=(a00-a02);
+  a03=arg[1]? arg[1][0] : 0;
+  a04=(a02*a03);
+  a05=arg[0]? arg[0][7] : 0;
+  a06=(a01*a05);
+  a07=arg[1]? arg[1][1] : 0;
+  a08=(a06*a07);
+  a04=(a04-a08);
+  a08=arg[0]? arg[0][8] : 0;
+  a09=(a01*a08);
+  a10=arg[1]? arg[1][2] : 0;
+  a11=(a09*a10);
+  a04=(a04-a11);
+  a11=arg[2]? arg[2][0] : 0;
+  a04=(a04/a11);
+  if (res[0]!=0) res[0][0]=a04;
+  a04=casadi_sq(a05);
+  a04=(a00-a04);
+  a12=(a04*a07);
+  a13=(a05*a01);
+  a14=(a13*a03);
+  a12=(a12-a14);
+  a14=(a05*a08);
+  a15=(a14*a10);
+  a12=(a12-a15);
+  a12=(a12/a11);
+  if (res[0]!=0) res[0][1]=a12;
+  a12=casadi_sq(a08);
+  a00=(a00-a12);
+  a10=(a00*a10);
+  a01=(a08*a01);
+  a03=(a01*a03);
+  a08=(a08*a05);
+  a07=(a08*a07);
+  a03=(a03+a07);
+  a10=(a10-a03);
+  a10=(a10/a11);
+  if (res[0]!=0) res[0][2]=a10;
+  a10=arg[1]? arg[1][3] : 0;
+  a03=(a02*a10);
+  a07=arg[1]? arg[1][4] : 0;
+  a05=(a06*a07);
+  a03=(a03-a05);
+  a05=arg[1]? arg[1][5] : 0;
+  a12=(a09*a05);
+  a03=(a03-a12);
+  a03=(a03/a11);
+  if (res[0]!=0) res[0][3]=a03;
+  a03=(a04*a07);
+  a12=(a13*a10);
+  a03=(a03-a12);
+  a12=(a14*a05);
+  a03=(a03-a12);
+  a03=(a03/a11);
+  if (res[0]!=0) res[0][4]=a03;
+  a05=(a00*a05);
+  a10=(a01*a10);
+  a07=(a08*a07);
+  a10=(a10+a07);
+  a05=(a05-a10);
+  a05=(a05/a11);
+  if (res[0]!=0) res[0][5]=a05;
+  a05=arg[1]? arg[1][6] : 0;
+  a02=(a02*a05);
+  a10=arg[1]? arg[1][7] : 0;
+  a06=(a06*a10);
+  a02=(a02-a06);
+  a06=arg[1]? arg[1][8] : 0;
+  a09=(a09*a06);
+  a02=(a02-a09);
+  a02=(a02/a11);
+  if (res[0]!=0) res[0][6]=a02;
+  a04=(a04*a10);
+  a13=(a13*a05);
+  a04=(a04-a13);
+  a14=(a14*a06);
+  a04=(a04-a14);
+  a04=(a04/a11);
+  if (res[0]!=0) res[0][7]=a04;
+  a00=(a00*a06);
+  a01=(a01*a05);
+  a08=(a08*a10);
+  a01=(a01+a08);
+  a00=(a00-a01);
+  a00=(a00/a11);
+  if (res[0]!=0) res[0][8]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_dcm_up_per_mag_closed_form(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f15(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_dcm_up_per_mag_closed_form_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_dcm_up_per_mag_closed_form_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_dcm_up_per_mag_closed_form_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_dcm_up_per_mag_closed_form_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_dcm_up_per_mag_closed_form_n_in(void) { return 3;}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_dcm_up_per_mag_closed_form_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real sepahrs_dcm_up_per_mag_closed_form_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_dcm_up_per_mag_closed_form_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "C";
+    case 1: return "K_m";
+    case 2: return "Z";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_dcm_up_per_mag_closed_form_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "up_per_mag";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_dcm_up_per_mag_closed_form_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    case 1: return casadi_s1;
+    case 2: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_dcm_up_per_mag_closed_form_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_dcm_up_per_mag_closed_form_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_dcm_up_per_mag_closed_form_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 3*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* sepahrs_quaternion_up_per_mag_closed_form:(q[4],K_m[3x3],H,Z)->(up_per_mag[3x3]) */
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
+  a00=1.;
+  a01=arg[0]? arg[0][1] : 0;
+  a02=casadi_sq(a01);
+  a03=arg[0]? arg[0][2] : 0;
+  a04=casadi_sq(a03);
+  a02=(a02+a04);
+  a02=(2.*a02);
+  a02=(a00-a02);
+  a04=arg[1]? arg[1][4] : 0;
+  a05=(a02*a04);
+  a06=arg[0]? arg[0][3] : 0;
+  a07=(a03*a06);
+  a08=arg[0]? arg[0][0] : 0;
+  a09=(a08*a01);
+  a07=(a07+a09);
+  a07=(2.*a07);
+  a09=arg[1]? arg[1][5] : 0;
+  a10=(a07*a09);
+  a05=(a05-a10);
+  a10=arg[2]? arg[2][0] : 0;
+  a11=(a03*a06);
+  a12=(a08*a01);
+  a11=(a11-a12);
+  a11=(2.*a11);
+  a11=(a10*a11);
+  a12=arg[3]? arg[3][0] : 0;
+  a13=(a12*a02);
+  a11=(a11+a13);
+  a13=(a05*a11);
+  a14=arg[1]? arg[1][7] : 0;
+  a15=(a02*a14);
+  a16=arg[1]? arg[1][8] : 0;
+  a17=(a07*a16);
+  a15=(a15-a17);
+  a17=casadi_sq(a01);
+  a18=casadi_sq(a06);
+  a17=(a17+a18);
+  a17=(2.*a17);
+  a00=(a00-a17);
+  a00=(a10*a00);
+  a17=(a12*a07);
+  a00=(a00+a17);
+  a17=(a15*a00);
+  a13=(a13-a17);
+  a17=casadi_sq(a10);
+  a18=casadi_sq(a12);
+  a17=(a17+a18);
+  a13=(a13/a17);
+  if (res[0]!=0) res[0][0]=a13;
+  a13=(a01*a06);
+  a18=(a08*a03);
+  a13=(a13-a18);
+  a13=(2.*a13);
+  a09=(a13*a09);
+  a18=arg[1]? arg[1][3] : 0;
+  a19=(a02*a18);
+  a09=(a09-a19);
+  a19=(a09*a11);
+  a16=(a13*a16);
+  a20=arg[1]? arg[1][6] : 0;
+  a21=(a02*a20);
+  a16=(a16-a21);
+  a21=(a16*a00);
+  a19=(a19-a21);
+  a19=(a19/a17);
+  if (res[0]!=0) res[0][1]=a19;
+  a18=(a07*a18);
+  a04=(a13*a04);
+  a18=(a18-a04);
+  a04=(a18*a11);
+  a20=(a07*a20);
+  a14=(a13*a14);
+  a20=(a20-a14);
+  a14=(a20*a00);
+  a04=(a04-a14);
+  a04=(a04/a17);
+  if (res[0]!=0) res[0][2]=a04;
+  a01=(a01*a03);
+  a08=(a08*a06);
+  a01=(a01+a08);
+  a01=(2.*a01);
+  a10=(a10*a01);
+  a12=(a12*a13);
+  a10=(a10+a12);
+  a15=(a15*a10);
+  a12=arg[1]? arg[1][1] : 0;
+  a01=(a02*a12);
+  a08=arg[1]? arg[1][2] : 0;
+  a06=(a07*a08);
+  a01=(a01-a06);
+  a06=(a01*a11);
+  a15=(a15-a06);
+  a15=(a15/a17);
+  if (res[0]!=0) res[0][3]=a15;
+  a16=(a16*a10);
+  a08=(a13*a08);
+  a15=arg[1]? arg[1][0] : 0;
+  a02=(a02*a15);
+  a08=(a08-a02);
+  a02=(a08*a11);
+  a16=(a16-a02);
+  a16=(a16/a17);
+  if (res[0]!=0) res[0][4]=a16;
+  a20=(a20*a10);
+  a07=(a07*a15);
+  a13=(a13*a12);
+  a07=(a07-a13);
+  a11=(a07*a11);
+  a20=(a20-a11);
+  a20=(a20/a17);
+  if (res[0]!=0) res[0][5]=a20;
+  a01=(a01*a00);
+  a05=(a05*a10);
+  a01=(a01-a05);
+  a01=(a01/a17);
+  if (res[0]!=0) res[0][6]=a01;
+  a08=(a08*a00);
+  a09=(a09*a10);
+  a08=(a08-a09);
+  a08=(a08/a17);
+  if (res[0]!=0) res[0][7]=a08;
+  a07=(a07*a00);
+  a18=(a18*a10);
+  a07=(a07-a18);
+  a07=(a07/a17);
+  if (res[0]!=0) res[0][8]=a07;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_quaternion_up_per_mag_closed_form(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f16(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_quaternion_up_per_mag_closed_form_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_quaternion_up_per_mag_closed_form_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_quaternion_up_per_mag_closed_form_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_quaternion_up_per_mag_closed_form_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_quaternion_up_per_mag_closed_form_n_in(void) { return 4;}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_quaternion_up_per_mag_closed_form_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real sepahrs_quaternion_up_per_mag_closed_form_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_quaternion_up_per_mag_closed_form_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "q";
+    case 1: return "K_m";
+    case 2: return "H";
+    case 3: return "Z";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_quaternion_up_per_mag_closed_form_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "up_per_mag";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_quaternion_up_per_mag_closed_form_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s2;
+    case 1: return casadi_s1;
+    case 2: return casadi_s3;
+    case 3: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_quaternion_up_per_mag_closed_form_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s1;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_quaternion_up_per_mag_closed_form_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_quaternion_up_per_mag_closed_form_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 4*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* sepahrs_update_dcm_unseparated:(C[3x3],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(C_next[3x3]) */
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -3636,7 +4021,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_unseparated_checkout(void) {
@@ -3726,7 +4111,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_unseparated_work_bytes(casadi_int *s
 }
 
 /* sepahrs_update_dcm_columns:(C[3x3],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(C_next[3x3]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4088,7 +4473,7 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_columns_checkout(void) {
@@ -4178,7 +4563,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_columns_work_bytes(casadi_int *sz_ar
 }
 
 /* sepahrs_update_dcm_orthogonal:(C[3x3],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(C_next[3x3]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -4568,7 +4953,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_orthogonal_checkout(void) {
@@ -4658,7 +5043,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_orthogonal_work_bytes(casadi_int *sz
 }
 
 /* sepahrs_update_quaternion_unseparated:(q[4],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(q_next[4]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5035,7 +5420,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_unseparated_checkout(void) {
@@ -5125,7 +5510,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_unseparated_work_bytes(casadi
 }
 
 /* sepahrs_update_quaternion_orthogonal:(q[4],gyr[3],acc[3],mag[3],dt,K_a[3x3],K_m[3x3],g,H,Z)->(q_next[4]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5502,7 +5887,7 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_orthogonal_checkout(void) {
@@ -5592,7 +5977,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_orthogonal_work_bytes(casadi_
 }
 
 /* sepahrs_update_dcm_6d:(C[3x3],gyr[3],acc[3],dt,K_a[3x3],g)->(C_next[3x3]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -5901,7 +6286,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_6d(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_6d_checkout(void) {
@@ -5983,7 +6368,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_dcm_6d_work_bytes(casadi_int *sz_arg, ca
 }
 
 /* sepahrs_update_quaternion_6d:(q[4],gyr[3],acc[3],dt,K_a[3x3],g)->(q_next[4]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -6206,7 +6591,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_6d(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_6d_checkout(void) {
@@ -6288,7 +6673,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_update_quaternion_6d_work_bytes(casadi_int *sz_
 }
 
 /* sepahrs_predict_dcm:(C[3x3],gyr[3],dt)->(C_next[3x3]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
@@ -6544,7 +6929,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_predict_dcm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_predict_dcm_checkout(void) {
@@ -6620,7 +7005,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_predict_dcm_work_bytes(casadi_int *sz_arg, casa
 }
 
 /* sepahrs_predict_quaternion:(q[4],gyr[3],dt)->(q_next[4]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15;
@@ -6732,7 +7117,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_predict_quaternion(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f25(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_predict_quaternion_checkout(void) {
@@ -6808,7 +7193,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_predict_quaternion_work_bytes(casadi_int *sz_ar
 }
 
 /* sepahrs_sensitivity_dcm_unseparated:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8337,7 +8722,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f24(arg, res, iw, w, mem);
+  return casadi_f26(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated_checkout(void) {
@@ -8428,8 +8813,8 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated_work_bytes(casadi_i
   return 0;
 }
 
-/* sepahrs_sensitivity_dcm_columns:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3,0nz],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* sepahrs_sensitivity_dcm_columns:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8591,6 +8976,16 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a25=(a25+a31);
   a25=(a11?a25:0);
   if (res[0]!=0) res[0][8]=a25;
+  a25=0.;
+  if (res[1]!=0) res[1][0]=a25;
+  if (res[1]!=0) res[1][1]=a25;
+  if (res[1]!=0) res[1][2]=a25;
+  if (res[1]!=0) res[1][3]=a25;
+  if (res[1]!=0) res[1][4]=a25;
+  if (res[1]!=0) res[1][5]=a25;
+  if (res[1]!=0) res[1][6]=a25;
+  if (res[1]!=0) res[1][7]=a25;
+  if (res[1]!=0) res[1][8]=a25;
   a25=arg[0]? arg[0][3] : 0;
   a31=arg[4]? arg[4][0] : 0;
   a24=arg[6]? arg[6][0] : 0;
@@ -9396,7 +9791,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f25(arg, res, iw, w, mem);
+  return casadi_f27(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns_checkout(void) {
@@ -9464,7 +9859,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sensitivity_dcm_columns_sparsity_
 CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sensitivity_dcm_columns_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s1;
-    case 1: return casadi_s6;
+    case 1: return casadi_s1;
     case 2: return casadi_s5;
     case 3: return casadi_s5;
     default: return 0;
@@ -9487,8 +9882,8 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns_work_bytes(casadi_int *
   return 0;
 }
 
-/* sepahrs_sensitivity_dcm_orthogonal:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3,0nz],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* sepahrs_sensitivity_dcm_orthogonal:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -9651,6 +10046,16 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
   a25=(a25+a31);
   a25=(a11?a25:0);
   if (res[0]!=0) res[0][8]=a25;
+  a25=0.;
+  if (res[1]!=0) res[1][0]=a25;
+  if (res[1]!=0) res[1][1]=a25;
+  if (res[1]!=0) res[1][2]=a25;
+  if (res[1]!=0) res[1][3]=a25;
+  if (res[1]!=0) res[1][4]=a25;
+  if (res[1]!=0) res[1][5]=a25;
+  if (res[1]!=0) res[1][6]=a25;
+  if (res[1]!=0) res[1][7]=a25;
+  if (res[1]!=0) res[1][8]=a25;
   a25=arg[0]? arg[0][3] : 0;
   a31=arg[4]? arg[4][0] : 0;
   a24=arg[6]? arg[6][0] : 0;
@@ -10662,7 +11067,7 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f26(arg, res, iw, w, mem);
+  return casadi_f28(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal_checkout(void) {
@@ -10730,7 +11135,7 @@ CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sensitivity_dcm_orthogonal_sparsi
 CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sensitivity_dcm_orthogonal_sparsity_out(casadi_int i) {
   switch (i) {
     case 0: return casadi_s1;
-    case 1: return casadi_s6;
+    case 1: return casadi_s1;
     case 2: return casadi_s5;
     case 3: return casadi_s5;
     default: return 0;
@@ -10754,7 +11159,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal_work_bytes(casadi_in
 }
 
 /* sepahrs_sensitivity_quaternion_unseparated:(q_hat[4],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -14053,7 +14458,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated_checkout(void) {
@@ -14145,7 +14550,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated_work_bytes(c
 }
 
 /* sepahrs_sensitivity_quaternion_orthogonal:(q_hat[4],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -17667,7 +18072,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f28(arg, res, iw, w, mem);
+  return casadi_f30(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_orthogonal_checkout(void) {

@@ -292,6 +292,42 @@ int sepahrs_two_stage_error_jacobians_closed_form_work_bytes(casadi_int *sz_arg,
 #define sepahrs_two_stage_error_jacobians_closed_form_SZ_RES 4
 #define sepahrs_two_stage_error_jacobians_closed_form_SZ_IW 0
 #define sepahrs_two_stage_error_jacobians_closed_form_SZ_W 0
+int sepahrs_dcm_up_per_mag_closed_form(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_dcm_up_per_mag_closed_form_checkout(void);
+void sepahrs_dcm_up_per_mag_closed_form_release(int mem);
+void sepahrs_dcm_up_per_mag_closed_form_incref(void);
+void sepahrs_dcm_up_per_mag_closed_form_decref(void);
+casadi_int sepahrs_dcm_up_per_mag_closed_form_n_in(void);
+casadi_int sepahrs_dcm_up_per_mag_closed_form_n_out(void);
+casadi_real sepahrs_dcm_up_per_mag_closed_form_default_in(casadi_int i);
+const char* sepahrs_dcm_up_per_mag_closed_form_name_in(casadi_int i);
+const char* sepahrs_dcm_up_per_mag_closed_form_name_out(casadi_int i);
+const casadi_int* sepahrs_dcm_up_per_mag_closed_form_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_dcm_up_per_mag_closed_form_sparsity_out(casadi_int i);
+int sepahrs_dcm_up_per_mag_closed_form_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_dcm_up_per_mag_closed_form_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_dcm_up_per_mag_closed_form_SZ_ARG 3
+#define sepahrs_dcm_up_per_mag_closed_form_SZ_RES 1
+#define sepahrs_dcm_up_per_mag_closed_form_SZ_IW 0
+#define sepahrs_dcm_up_per_mag_closed_form_SZ_W 0
+int sepahrs_quaternion_up_per_mag_closed_form(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_quaternion_up_per_mag_closed_form_checkout(void);
+void sepahrs_quaternion_up_per_mag_closed_form_release(int mem);
+void sepahrs_quaternion_up_per_mag_closed_form_incref(void);
+void sepahrs_quaternion_up_per_mag_closed_form_decref(void);
+casadi_int sepahrs_quaternion_up_per_mag_closed_form_n_in(void);
+casadi_int sepahrs_quaternion_up_per_mag_closed_form_n_out(void);
+casadi_real sepahrs_quaternion_up_per_mag_closed_form_default_in(casadi_int i);
+const char* sepahrs_quaternion_up_per_mag_closed_form_name_in(casadi_int i);
+const char* sepahrs_quaternion_up_per_mag_closed_form_name_out(casadi_int i);
+const casadi_int* sepahrs_quaternion_up_per_mag_closed_form_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_quaternion_up_per_mag_closed_form_sparsity_out(casadi_int i);
+int sepahrs_quaternion_up_per_mag_closed_form_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_quaternion_up_per_mag_closed_form_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_quaternion_up_per_mag_closed_form_SZ_ARG 4
+#define sepahrs_quaternion_up_per_mag_closed_form_SZ_RES 1
+#define sepahrs_quaternion_up_per_mag_closed_form_SZ_IW 0
+#define sepahrs_quaternion_up_per_mag_closed_form_SZ_W 0
 int sepahrs_update_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int sepahrs_update_dcm_unseparated_checkout(void);
 void sepahrs_update_dcm_unseparated_release(int mem);
