@@ -6,7 +6,7 @@ nothing divides by a norm that can vanish.
 """
 import casadi as ca
 
-from .numerics import TINY_SQUARED_NORM, divide_or_zero, safe_sqrt
+from .numerics import TINY_SQUARED_NORM, reciprocal_or_zero, safe_sqrt
 
 
 def _cos_sin_of_direction(x, y):
@@ -20,9 +20,9 @@ def _cos_sin_of_direction(x, y):
 def first_rotation(r):
     """(5) C_1: turns r onto zeta_1, so C_1 r = [0 0 |r|]."""
     ca_, sa = _cos_sin_of_direction(r[0], r[1])
-    norm = safe_sqrt(ca.dot(r, r))
-    cb = divide_or_zero(r[2], norm)
-    sb = divide_or_zero(safe_sqrt(r[0] ** 2 + r[1] ** 2), norm)
+    inverse_norm = reciprocal_or_zero(safe_sqrt(ca.dot(r, r)))
+    cb = r[2] * inverse_norm
+    sb = safe_sqrt(r[0] ** 2 + r[1] ** 2) * inverse_norm
     return ca.vertcat(
         ca.horzcat(ca_ * cb, sa * cb, -sb),
         ca.horzcat(-sa, ca_, 0),

@@ -25,6 +25,16 @@ _KERNEL_BODY = re.compile(r"(static int casadi_f\d+\(const casadi_real\*\* arg, 
 _RELEASE_BODY = re.compile(r"(_release\(int mem\) \{\n)")
 
 
+_OPTIONAL_INPUT = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_OPTIONAL_OUTPUT = re.compile(r"if \(res\[(\d+)\]!=0\) ")
+
+
+def _with_required_arguments(code):
+    """Drop CasADi's per-element NULL checks of arg[i] and res[j] (a third of the
+    instructions of a small kernel): every argument pointer must be valid."""
+    return _OPTIONAL_OUTPUT.sub("", _OPTIONAL_INPUT.sub(r"arg[\1][\2]", code))
+
+
 def _without_unused_parameters(code):
     """Mark CasADi's unused work and memory arguments, for -Wextra -Werror."""
     code = _KERNEL_BODY.sub(r"\1  (void)iw; (void)w; (void)mem;\n", code)
@@ -56,10 +66,11 @@ def generate_c(functions, basename, precision):
             texts = {name: open(name).read() for name in (basename + ".c", basename + ".h")}
         finally:
             os.chdir(cwd)
-    head = banner("/*", " */", f"C99 kernels, {precision} precision")
+    head = banner("/*", " */", f"C99 kernels, {precision} precision. Every arg[i] and res[j] must point to "
+                  "valid storage (no NULL: CasADi's optional arguments are removed for speed)")
     out = {}
     for name, text in texts.items():
-        text = _without_unused_parameters(text)
+        text = _with_required_arguments(_without_unused_parameters(text))
         if precision == "float":
             text = _single_precision(text)
         out[name] = head + text

@@ -8,7 +8,7 @@ R(q) = C^T.
 """
 import casadi as ca
 
-from .numerics import safe_sqrt, sin_over_x
+from .numerics import half_angle_terms, safe_sqrt
 
 
 def skew(v):
@@ -88,9 +88,8 @@ def quaternion_product(p, q):
 
 def quaternion_from_rotation_vector(phi):
     """Exp: unit quaternion of the rotation by |phi| about phi; exact, finite at 0."""
-    half_angle_sq = ca.dot(phi, phi) / 4
-    half_angle = safe_sqrt(half_angle_sq)
-    return ca.vertcat(ca.cos(half_angle), sin_over_x(half_angle, half_angle_sq) / 2 * phi)
+    cos_half, sin_half, inverse_angle = half_angle_terms(phi)
+    return ca.vertcat(cos_half, sin_half * inverse_angle * phi)
 
 
 def up_in_body(q):

@@ -31,8 +31,8 @@ def _kernel(name, input_names, output_names, build):
     outputs = build(**symbols)
     if not isinstance(outputs, (tuple, list)):
         outputs = [outputs]
-    # Dense outputs: every entry is written, structural zeros included.
-    outputs = [ca.densify(o) for o in outputs]
+    # Dense outputs (every entry written, structural zeros included), common subexpressions shared.
+    outputs = ca.cse([ca.densify(o) for o in outputs])
     return ca.Function(PREFIX + name, [symbols[n] for n in input_names], outputs, input_names, output_names)
 
 

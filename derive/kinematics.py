@@ -2,7 +2,7 @@
 import casadi as ca
 
 from .frames import quaternion_from_rotation_vector, quaternion_product, skew
-from .numerics import one_minus_cos_over_x2, safe_sqrt, sin_over_x
+from .numerics import half_angle_terms
 
 
 def body_rate_matrix(gyr):
@@ -21,12 +21,15 @@ def dcm_step_first_order(C, gyr, dt):
 
 
 def rotation_step(gyr, dt):
-    """exp(Omega_b dt) by Rodrigues' formula, exact, finite at omega = 0."""
+    """exp(Omega_b dt) by Rodrigues' formula, exact, finite at omega = 0:
+    I + (sin t / t) K + ((1 - cos t) / t^2) K^2 with K = -[phi x], t = |phi|,
+    from the half angle: sin t / t = 2 s c / t, (1 - cos t) / t^2 = 2 (s / t)^2."""
     phi = gyr * dt
-    angle_sq = ca.dot(phi, phi)
-    angle = safe_sqrt(angle_sq)
+    cos_half, sin_half, inverse_angle = half_angle_terms(phi)
     K = -skew(phi)
-    return ca.SX.eye(3) + sin_over_x(angle, angle_sq) * K + one_minus_cos_over_x2(angle, angle_sq) * (K @ K)
+    sin_over_angle = 2 * sin_half * cos_half * inverse_angle
+    one_minus_cos_over_angle_sq = 2 * (sin_half * inverse_angle) ** 2
+    return ca.SX.eye(3) + sin_over_angle * K + one_minus_cos_over_angle_sq * (K @ K)
 
 
 def dcm_step_exact(C, gyr, dt):

@@ -2,14 +2,19 @@
 
 SX `if_else` evaluates both branches, so every branch must stay finite for every
 input: no division by a norm that can be zero, no square root of a negative
-round-off. The thresholds are far below anything a valid input produces.
+round-off. Where a guard only has to keep a zero finite, it is branch-free
+(a tiny term in a denominator that changes no valid result); a real choice
+between two values uses `if_else`. The thresholds are far below anything a
+valid input produces and are representable in single precision.
 """
 import casadi as ca
 
-# Below this squared norm a vector counts as zero (float32 keeps 1e-30 normal).
+# Below this squared norm a vector counts as zero.
 TINY_SQUARED_NORM = 1e-24
-# Below this squared angle the Taylor series of sin(x)/x is exact to round-off.
-SMALL_ANGLE_SQUARED = 1e-6
+# Added to a squared quantity under a division: 1e-12 of the smallest usable one.
+TINY_SQUARE = 1e-36
+# Added to an angle under a division: changes no angle above 1e-15 rad.
+TINY_ANGLE = 1e-30
 
 
 def safe_sqrt(x):
@@ -17,29 +22,21 @@ def safe_sqrt(x):
     return ca.sqrt(ca.fmax(x, 0))
 
 
-def sin_over_x(x, x_squared):
-    """sin(x)/x, finite and accurate at x = 0 (x_squared = x*x passed in)."""
-    small = x_squared < SMALL_ANGLE_SQUARED
-    x_safe = ca.if_else(small, 1, x)
-    return ca.if_else(small, 1 - x_squared / 6 + x_squared**2 / 120, ca.sin(x_safe) / x_safe)
+def reciprocal_or_zero(d):
+    """1 / d, or 0 where d = 0 (a reference component that vanishes); branch-free."""
+    return d / (d * d + TINY_SQUARE)
 
 
-def one_minus_cos_over_x2(x, x_squared):
-    """(1 - cos x)/x^2, finite and accurate at x = 0."""
-    small = x_squared < SMALL_ANGLE_SQUARED
-    x_safe = ca.if_else(small, 1, x)
-    half_sin = ca.sin(x_safe / 2)
-    return ca.if_else(small, 0.5 - x_squared / 24 + x_squared**2 / 720, 2 * half_sin * half_sin / (x_safe * x_safe))
+def half_angle_terms(phi):
+    """(cos(t/2), sin(t/2), 1/t) of the rotation vector phi, t = |phi|.
+
+    1/t is finite at t = 0 and is only ever multiplied by something that
+    vanishes with t, so the exact step needs no small-angle branch."""
+    angle = safe_sqrt(ca.dot(phi, phi))
+    return ca.cos(angle / 2), ca.sin(angle / 2), 1 / (angle + TINY_ANGLE)
 
 
 def normalized_or(v, fallback):
     """v / |v|, or `fallback` (assumed unit) where |v| is zero."""
     n2 = ca.dot(v, v)
-    usable = n2 > TINY_SQUARED_NORM
-    return ca.if_else(usable, v / ca.sqrt(ca.if_else(usable, n2, 1)), fallback)
-
-
-def divide_or_zero(x, d):
-    """x / d, or 0 where d is zero (a reference component that vanishes)."""
-    usable = d * d > TINY_SQUARED_NORM
-    return ca.if_else(usable, x / ca.if_else(usable, d, 1), 0 * x)
+    return ca.if_else(n2 > TINY_SQUARED_NORM, v * (1 / ca.sqrt(n2 + TINY_SQUARE)), fallback)

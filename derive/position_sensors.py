@@ -7,12 +7,12 @@ vertical-up component, Z < 0 in the northern hemisphere).
 import casadi as ca
 
 from .canonical import canonical_transform
-from .numerics import divide_or_zero, normalized_or, safe_sqrt
+from .numerics import normalized_or, reciprocal_or_zero, safe_sqrt
 
 
 def third_column_from_first_vector(r_b, r):
     """(8) d_i3 = r_i / r."""
-    return r_b / r
+    return r_b * (1 / r)
 
 
 def second_column_from_second_vector(p_b, d3, p_eta0, p_zeta0):
@@ -42,12 +42,12 @@ def up_column_from_accel(acc, g):
 
 def up_column_from_mag(mag, north_column, H, Z):
     """(13): column 3 as the magnetometer sees it, m / Z - (H / Z) c2."""
-    return divide_or_zero(mag - H * north_column, Z)
+    return (mag - H * north_column) * reciprocal_or_zero(Z)
 
 
 def north_column_from_mag(mag, up_column, H, Z):
     """(9), (13): column 2 as the magnetometer sees it, m / H - (Z / H) c3."""
-    return divide_or_zero(mag - Z * up_column, H)
+    return (mag - Z * up_column) * reciprocal_or_zero(H)
 
 
 def horizontal_field(mag, up):

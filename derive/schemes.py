@@ -13,7 +13,7 @@ import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage, two_stage_correction
 from .frames import dcm_from_quaternion, quaternion_from_rotation_vector, quaternion_product
-from .numerics import divide_or_zero, normalized_or
+from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
 DCM_SCHEMES = ("unseparated", "columns", "orthogonal")
@@ -22,10 +22,11 @@ QUATERNION_SCHEMES = ("unseparated", "orthogonal")
 
 def orthonormalized_keeping_up(C, fallback):
     """Gram-Schmidt from column 3: normalise c3, remove it from c2, normalise c2,
-    c1 = c2 x c3. `fallback` (orthonormal) supplies a column that degenerates."""
+    c1 = c2 x c3. A column that degenerates to zero is taken from `fallback`
+    (the predicted DCM); the runtime rejects the inputs that could cause it."""
     c3 = normalized_or(C[:, 2], fallback[:, 2])
     c2_perp = C[:, 1] - ca.dot(C[:, 1], c3) * c3
-    c2 = normalized_or(c2_perp, normalized_or(ca.cross(c3, fallback[:, 0]), fallback[:, 1]))
+    c2 = normalized_or(c2_perp, fallback[:, 1])
     return ca.horzcat(ca.cross(c2, c3), c2, c3)
 
 
@@ -46,7 +47,7 @@ def dcm_corrected_orthogonal(C_hat, acc, mag, K_a, K_m, g, H, Z):
     """Method 2: after (14), column 2 against m_perp / H, reference [0 H 0] (17)."""
     C_a = accel_stage(C_hat, acc, K_a, g)
     up = normalized_or(C_a[:, 2], C_hat[:, 2])
-    north_ps = divide_or_zero(horizontal_field(mag, up), H)
+    north_ps = horizontal_field(mag, up) * reciprocal_or_zero(H)
     c2 = corrected(C_a[:, 1], K_m, correction_signal(C_a[:, 1], north_ps))
     return orthonormalized_keeping_up(ca.horzcat(C_a[:, 0], c2, C_a[:, 2]), C_hat)
 
@@ -86,7 +87,7 @@ def quaternion_mag_rotation_unseparated(q_hat, mag, K_m, H, Z):
     predicted field; its axis has horizontal parts, so it tilts the estimate."""
     C = dcm_from_quaternion(q_hat)
     predicted_field = H * C[:, 1] + Z * C[:, 2]
-    return K_m @ divide_or_zero(ca.cross(mag, predicted_field), H * H + Z * Z)
+    return K_m @ (ca.cross(mag, predicted_field) * reciprocal_or_zero(H * H + Z * Z))
 
 
 def quaternion_mag_rotation_orthogonal(q_hat, mag, K_m, H):
@@ -95,7 +96,7 @@ def quaternion_mag_rotation_orthogonal(q_hat, mag, K_m, H):
     pure heading rotation."""
     C = dcm_from_quaternion(q_hat)
     up = C[:, 2]
-    signal = ca.cross(divide_or_zero(horizontal_field(mag, up), H), C[:, 1])
+    signal = ca.cross(horizontal_field(mag, up) * reciprocal_or_zero(H), C[:, 1])
     return up * ca.dot(up, K_m @ signal)
 
 
