@@ -6,7 +6,7 @@ does (C[:, j] is contiguous).
 """
 import casadi as ca
 
-from . import canonical, errors, frames, kinematics, position_sensors, schemes
+from . import canonical, errors, extended, frames, kinematics, position_sensors, schemes
 
 PREFIX = "sepahrs_"
 
@@ -17,6 +17,9 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
+    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1), "coefficients": (5, 1),
+    "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
+    "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
 }
 
 UPDATE_INPUTS = ["gyr", "acc", "mag", "dt", "K_a", "K_m", "g", "H", "Z"]
@@ -28,7 +31,7 @@ SENSITIVITY_OUTPUTS = ["up_per_acc", "up_per_mag", "heading_per_acc", "heading_p
 def _kernel(name, input_names, output_names, build):
     """A named Function: `build(**symbols)` returns the outputs in order."""
     symbols = {n: ca.SX.sym(n, *SHAPES[n]) for n in input_names}
-    outputs = build(**symbols)
+    outputs = build(*(symbols[n] for n in input_names))
     if not isinstance(outputs, (tuple, list)):
         outputs = [outputs]
     # Dense outputs (every entry written, structural zeros included), common subexpressions shared.
@@ -117,6 +120,21 @@ def update_kernels():
     ]
 
 
+def filter_kernels():
+    """The full estimator per sample (beyond the paper): bias, rest, gating, field monitor."""
+    inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "K_a", "K_m", "g", "tuning"]
+    outputs = ["bias_next", "monitor_next", "flags"]
+    helpers = [
+        _kernel("butterworth_coefficients", ["tau", "dt"], ["coefficients"], extended.butterworth_coefficients),
+        _kernel("accel_filter_initial_state", ["acc", "coefficients"], ["acc_filter"],
+                extended.accel_filter_initial_state),
+    ]
+    forms = [("dcm", "C", s) for s in schemes.DCM_SCHEMES] + [("quaternion", "q", s) for s in schemes.QUATERNION_SCHEMES]
+    return helpers + [_kernel(f"filter_{form}_{scheme}", [attitude] + inputs, [attitude + "_next"] + outputs,
+                              lambda *args, form=form, scheme=scheme: extended.filter_step(form, scheme, *args))
+                      for form, attitude, scheme in forms]
+
+
 def sensitivity_kernels():
     """(17) as numbers: Jacobians of one correction step of each scheme."""
     dcm = [_kernel(f"sensitivity_dcm_{s}", ["C_hat"] + CORRECTION_INPUTS, SENSITIVITY_OUTPUTS,
@@ -133,4 +151,4 @@ def sensitivity_kernels():
 def all_kernels():
     """Everything `sepahrs generate` emits, in a stable order."""
     return (frame_kernels() + kinematics_kernels() + position_sensor_kernels() + correction_kernels()
-            + update_kernels() + sensitivity_kernels())
+            + update_kernels() + filter_kernels() + sensitivity_kernels())

@@ -13,13 +13,12 @@ import casadi as ca
 TINY_SQUARED_NORM = 1e-24
 # Added to a squared quantity under a division: 1e-12 of the smallest usable one.
 TINY_SQUARE = 1e-36
-# Added to an angle under a division: changes no angle above 1e-15 rad.
-TINY_ANGLE = 1e-30
 
 
 def safe_sqrt(x):
-    """sqrt(max(x, 0)): exact for x >= 0, finite for round-off below zero."""
-    return ca.sqrt(ca.fmax(x, 0))
+    """sqrt(|x|) of a quantity that is >= 0 but for round-off: exact for x >= 0,
+    finite (and as small as the round-off) below zero; no library call."""
+    return ca.sqrt(ca.fabs(x))
 
 
 def reciprocal_or_zero(d):
@@ -30,10 +29,11 @@ def reciprocal_or_zero(d):
 def half_angle_terms(phi):
     """(cos(t/2), sin(t/2), 1/t) of the rotation vector phi, t = |phi|.
 
-    1/t is finite at t = 0 and is only ever multiplied by something that
-    vanishes with t, so the exact step needs no small-angle branch."""
-    angle = safe_sqrt(ca.dot(phi, phi))
-    return ca.cos(angle / 2), ca.sin(angle / 2), 1 / (angle + TINY_ANGLE)
+    t is taken as sqrt(|phi|^2 + TINY_SQUARE), which changes no angle above
+    1e-15 rad, keeps 1/t finite at phi = 0 (it only multiplies terms that vanish
+    with phi) and keeps the derivative finite there: no small-angle branch."""
+    angle = ca.sqrt(ca.dot(phi, phi) + TINY_SQUARE)
+    return ca.cos(angle / 2), ca.sin(angle / 2), 1 / angle
 
 
 def normalized_or(v, fallback):

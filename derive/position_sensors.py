@@ -64,8 +64,8 @@ def north_column_from_horizontal_field(mag, up, fallback):
 def field_reference_from_sample(acc, mag):
     """[H, Z]: the Earth field's horizontal and up components seen in one sample."""
     up = normalized_or(acc, ca.DM([0, 0, 1]))
-    Z = ca.dot(mag, up)
-    return ca.vertcat(safe_sqrt(ca.dot(mag, mag) - Z * Z), Z)
+    horizontal = horizontal_field(mag, up)
+    return ca.vertcat(safe_sqrt(ca.dot(horizontal, horizontal)), ca.dot(mag, up))
 
 
 def dcm_from_accel_mag(acc, mag):

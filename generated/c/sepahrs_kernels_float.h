@@ -490,6 +490,132 @@ int sepahrs_predict_quaternion_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define sepahrs_predict_quaternion_SZ_RES 1
 #define sepahrs_predict_quaternion_SZ_IW 0
 #define sepahrs_predict_quaternion_SZ_W 0
+int sepahrs_butterworth_coefficients(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_butterworth_coefficients_checkout(void);
+void sepahrs_butterworth_coefficients_release(int mem);
+void sepahrs_butterworth_coefficients_incref(void);
+void sepahrs_butterworth_coefficients_decref(void);
+casadi_int sepahrs_butterworth_coefficients_n_in(void);
+casadi_int sepahrs_butterworth_coefficients_n_out(void);
+casadi_real sepahrs_butterworth_coefficients_default_in(casadi_int i);
+const char* sepahrs_butterworth_coefficients_name_in(casadi_int i);
+const char* sepahrs_butterworth_coefficients_name_out(casadi_int i);
+const casadi_int* sepahrs_butterworth_coefficients_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_butterworth_coefficients_sparsity_out(casadi_int i);
+int sepahrs_butterworth_coefficients_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_butterworth_coefficients_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_butterworth_coefficients_SZ_ARG 2
+#define sepahrs_butterworth_coefficients_SZ_RES 1
+#define sepahrs_butterworth_coefficients_SZ_IW 0
+#define sepahrs_butterworth_coefficients_SZ_W 0
+int sepahrs_accel_filter_initial_state(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_accel_filter_initial_state_checkout(void);
+void sepahrs_accel_filter_initial_state_release(int mem);
+void sepahrs_accel_filter_initial_state_incref(void);
+void sepahrs_accel_filter_initial_state_decref(void);
+casadi_int sepahrs_accel_filter_initial_state_n_in(void);
+casadi_int sepahrs_accel_filter_initial_state_n_out(void);
+casadi_real sepahrs_accel_filter_initial_state_default_in(casadi_int i);
+const char* sepahrs_accel_filter_initial_state_name_in(casadi_int i);
+const char* sepahrs_accel_filter_initial_state_name_out(casadi_int i);
+const casadi_int* sepahrs_accel_filter_initial_state_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_accel_filter_initial_state_sparsity_out(casadi_int i);
+int sepahrs_accel_filter_initial_state_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_accel_filter_initial_state_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_accel_filter_initial_state_SZ_ARG 2
+#define sepahrs_accel_filter_initial_state_SZ_RES 1
+#define sepahrs_accel_filter_initial_state_SZ_IW 0
+#define sepahrs_accel_filter_initial_state_SZ_W 0
+int sepahrs_filter_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_dcm_unseparated_checkout(void);
+void sepahrs_filter_dcm_unseparated_release(int mem);
+void sepahrs_filter_dcm_unseparated_incref(void);
+void sepahrs_filter_dcm_unseparated_decref(void);
+casadi_int sepahrs_filter_dcm_unseparated_n_in(void);
+casadi_int sepahrs_filter_dcm_unseparated_n_out(void);
+casadi_real sepahrs_filter_dcm_unseparated_default_in(casadi_int i);
+const char* sepahrs_filter_dcm_unseparated_name_in(casadi_int i);
+const char* sepahrs_filter_dcm_unseparated_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_out(casadi_int i);
+int sepahrs_filter_dcm_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_dcm_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_dcm_unseparated_SZ_ARG 12
+#define sepahrs_filter_dcm_unseparated_SZ_RES 4
+#define sepahrs_filter_dcm_unseparated_SZ_IW 0
+#define sepahrs_filter_dcm_unseparated_SZ_W 0
+int sepahrs_filter_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_dcm_columns_checkout(void);
+void sepahrs_filter_dcm_columns_release(int mem);
+void sepahrs_filter_dcm_columns_incref(void);
+void sepahrs_filter_dcm_columns_decref(void);
+casadi_int sepahrs_filter_dcm_columns_n_in(void);
+casadi_int sepahrs_filter_dcm_columns_n_out(void);
+casadi_real sepahrs_filter_dcm_columns_default_in(casadi_int i);
+const char* sepahrs_filter_dcm_columns_name_in(casadi_int i);
+const char* sepahrs_filter_dcm_columns_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_columns_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_columns_sparsity_out(casadi_int i);
+int sepahrs_filter_dcm_columns_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_dcm_columns_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_dcm_columns_SZ_ARG 12
+#define sepahrs_filter_dcm_columns_SZ_RES 4
+#define sepahrs_filter_dcm_columns_SZ_IW 0
+#define sepahrs_filter_dcm_columns_SZ_W 0
+int sepahrs_filter_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_dcm_orthogonal_checkout(void);
+void sepahrs_filter_dcm_orthogonal_release(int mem);
+void sepahrs_filter_dcm_orthogonal_incref(void);
+void sepahrs_filter_dcm_orthogonal_decref(void);
+casadi_int sepahrs_filter_dcm_orthogonal_n_in(void);
+casadi_int sepahrs_filter_dcm_orthogonal_n_out(void);
+casadi_real sepahrs_filter_dcm_orthogonal_default_in(casadi_int i);
+const char* sepahrs_filter_dcm_orthogonal_name_in(casadi_int i);
+const char* sepahrs_filter_dcm_orthogonal_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_out(casadi_int i);
+int sepahrs_filter_dcm_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_dcm_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_dcm_orthogonal_SZ_ARG 12
+#define sepahrs_filter_dcm_orthogonal_SZ_RES 4
+#define sepahrs_filter_dcm_orthogonal_SZ_IW 0
+#define sepahrs_filter_dcm_orthogonal_SZ_W 0
+int sepahrs_filter_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_quaternion_unseparated_checkout(void);
+void sepahrs_filter_quaternion_unseparated_release(int mem);
+void sepahrs_filter_quaternion_unseparated_incref(void);
+void sepahrs_filter_quaternion_unseparated_decref(void);
+casadi_int sepahrs_filter_quaternion_unseparated_n_in(void);
+casadi_int sepahrs_filter_quaternion_unseparated_n_out(void);
+casadi_real sepahrs_filter_quaternion_unseparated_default_in(casadi_int i);
+const char* sepahrs_filter_quaternion_unseparated_name_in(casadi_int i);
+const char* sepahrs_filter_quaternion_unseparated_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_out(casadi_int i);
+int sepahrs_filter_quaternion_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_quaternion_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_quaternion_unseparated_SZ_ARG 12
+#define sepahrs_filter_quaternion_unseparated_SZ_RES 4
+#define sepahrs_filter_quaternion_unseparated_SZ_IW 0
+#define sepahrs_filter_quaternion_unseparated_SZ_W 0
+int sepahrs_filter_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_quaternion_orthogonal_checkout(void);
+void sepahrs_filter_quaternion_orthogonal_release(int mem);
+void sepahrs_filter_quaternion_orthogonal_incref(void);
+void sepahrs_filter_quaternion_orthogonal_decref(void);
+casadi_int sepahrs_filter_quaternion_orthogonal_n_in(void);
+casadi_int sepahrs_filter_quaternion_orthogonal_n_out(void);
+casadi_real sepahrs_filter_quaternion_orthogonal_default_in(casadi_int i);
+const char* sepahrs_filter_quaternion_orthogonal_name_in(casadi_int i);
+const char* sepahrs_filter_quaternion_orthogonal_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_out(casadi_int i);
+int sepahrs_filter_quaternion_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_quaternion_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_quaternion_orthogonal_SZ_ARG 12
+#define sepahrs_filter_quaternion_orthogonal_SZ_RES 4
+#define sepahrs_filter_quaternion_orthogonal_SZ_IW 0
+#define sepahrs_filter_quaternion_orthogonal_SZ_W 0
 int sepahrs_sensitivity_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int sepahrs_sensitivity_dcm_unseparated_checkout(void);
 void sepahrs_sensitivity_dcm_unseparated_release(int mem);

@@ -1,0 +1,345 @@
+"""Shared fixtures: the three implementations of every kernel, valid random inputs,
+and independent reference maths (SciPy rotations, NumPy) to check them against.
+
+Implementations:
+- `casadi_kernels`: the CasADi model Functions (`sepahrs.derive.kernels.all_kernels()`);
+- `py_kernels`: the generated NumPy module;
+- `c_libs`: the generated C, compiled once per session into a temporary folder.
+"""
+import zlib
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import kernel_loader
+
+PREFIX = "sepahrs_"
+
+
+# ---------------------------------------------------------------- reference maths
+
+def skew(v):
+    """[v x] as a NumPy array."""
+    x, y, z = np.asarray(v, dtype=float).ravel()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def dcm_of_quaternion(q):
+    """C = R(q)^T with R from SciPy (q = [w x y z], body -> ENU)."""
+    w, x, y, z = np.asarray(q, dtype=float).ravel()
+    return Rotation.from_quat([x, y, z, w]).as_matrix().T
+
+
+def quaternion_of_dcm(C):
+    """[w x y z] of R = C^T from SciPy, sign fixed to w >= 0."""
+    x, y, z, w = Rotation.from_matrix(np.asarray(C).T).as_quat()
+    q = np.array([w, x, y, z])
+    return -q if w < 0 else q
+
+
+def rotation_angle(C_a, C_b):
+    """Angle (rad) of the rotation taking C_b to C_a."""
+    return Rotation.from_matrix(np.asarray(C_a) @ np.asarray(C_b).T).magnitude()
+
+
+def relative_error(actual, expected):
+    """max |a - b| / max(1, max |b|): the agreement measure used throughout."""
+    a, b = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
+    return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+
+
+def assert_close(actual, expected, rel, what):
+    """|a - b| <= rel * max(1, |b|) (max norms), with a message naming `what`."""
+    a, b = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
+    assert a.shape == b.shape, f"{what}: shape {a.shape} != {b.shape}"
+    assert np.all(np.isfinite(a)), f"{what}: non-finite values {a}"
+    err = relative_error(a, b)
+    assert err <= rel, f"{what}: relative error {err:.3e} > {rel:.1e}\nactual=\n{a}\nexpected=\n{b}"
+    return err
+
+
+def orthonormality_error(C):
+    """max |C^T C - I| and |det C - 1|."""
+    C = np.asarray(C, dtype=float)
+    return max(float(np.max(np.abs(C.T @ C - np.eye(3)))), abs(float(np.linalg.det(C)) - 1.0))
+
+
+# ---------------------------------------------------------------- random valid inputs
+
+class Trial:
+    """One consistent set of random kernel inputs, drawn by input name on first use.
+
+    A hidden true attitude C_true and field (g, H, Z) tie the sensor inputs together:
+    acc = g c3 + noise, mag = C_true [0 H Z] + noise, r_b = C_true r_n, ... so every
+    kernel sees the kind of input it is built for."""
+
+    def __init__(self, gen):
+        self.gen = gen
+        rng = gen.rng
+        self.C_true = gen.dcm()
+        self.g = rng.uniform(9.7, 9.9)
+        self.H = rng.uniform(0.15, 0.6)
+        self.Z = rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 0.8)
+        self.values = {}
+
+    def __getitem__(self, name):
+        if name not in self.values:
+            self.values[name] = self._draw(name)
+        return self.values[name]
+
+    def _draw(self, name):
+        gen, rng, C = self.gen, self.gen.rng, self.C_true
+        if name in ("C", "C_hat"):
+            return gen.perturbed(C, 0.3)
+        if name in ("q", "q_hat"):
+            q = quaternion_of_dcm(gen.perturbed(C, 0.3))
+            return q * rng.choice([-1.0, 1.0])  # both signs are valid unit quaternions
+        draws = {
+            "gyr": lambda: rng.normal(0.0, 1.0, 3),
+            "acc": lambda: self.g * C[:, 2] + rng.normal(0.0, 0.3, 3),
+            "mag": lambda: C @ np.array([0.0, self.H, self.Z]) + rng.normal(0.0, 0.03, 3),
+            "dt": lambda: rng.uniform(0.002, 0.05),
+            "K_a": gen.gain,
+            "K_m": gen.gain,
+            "g": lambda: self.g,
+            "H": lambda: self.H,
+            "Z": lambda: self.Z,
+            "euler": gen.euler,
+            "r": gen.vector,
+            "r_n": gen.vector,
+            "p": lambda: gen.vector_not_collinear(self["r"]),
+            "p_n": lambda: gen.vector_not_collinear(self["r_n"]),
+            "r_b": lambda: C @ self["r_n"] + rng.normal(0.0, 0.01, 3),
+            "p_b": lambda: C @ self["p_n"] + rng.normal(0.0, 0.01, 3),
+            "acc_error": lambda: rng.normal(0.0, 0.5, 3),
+            "mag_error": lambda: rng.normal(0.0, 0.05, 3),
+            "bias": lambda: rng.normal(0.0, 0.01, 3),
+            "tau": lambda: rng.uniform(0.5, 5.0),
+            "coefficients": self._butterworth,
+            "acc_filter": lambda: self._filter_state(self["acc"]),
+            "valid": lambda: rng.integers(0, 2, 2).astype(float),
+            "monitor": self._monitor,
+            "tuning": self._tuning,
+        }
+        if name not in draws:
+            raise KeyError(f"no random generator for kernel input {name!r}: add one to tests/conftest.py Trial")
+        return draws[name]()
+
+
+    def _butterworth(self):
+        """[b0, b1, b2, a1, a2] of a 2nd-order Butterworth low-pass (SciPy), cutoff sqrt(2)/(2 pi tau)."""
+        from scipy.signal import butter
+
+        fc = np.sqrt(2) / (2 * np.pi * self["tau"])
+        b, a = butter(2, fc, fs=1.0 / self["dt"])
+        return np.array([b[0], b[1], b[2], a[1], a[2]])
+
+    def _filter_state(self, acc):
+        """Direct-form-II-transposed state [z1; z2] of that filter near rest on acc."""
+        b0, b1, b2, a1, a2 = self["coefficients"]
+        z1, z2 = (b1 - a1 + b2 - a2) * acc, (b2 - a2) * acc
+        return np.concatenate([z1, z2]) + self.gen.rng.normal(0.0, 0.05, 6)
+
+    def _monitor(self):
+        """The filter's monitor state, part by part (layout from derive/extended.py)."""
+        from sepahrs.derive.extended import MONITOR_LAYOUT
+
+        rng, field = self.gen.rng, np.array([self.H, self.Z])
+        parts = {
+            "acc_filter": lambda: self["acc_filter"],
+            "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
+            "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
+            "rest_time": lambda: rng.uniform(0.0, 3.0, 1),
+            "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
+            "field_candidate": lambda: field * rng.uniform(0.5, 1.5, 2),
+            "candidate_time": lambda: rng.uniform(0.0, 5.0, 1),
+            "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1),
+        }
+        return self._by_layout(MONITOR_LAYOUT, parts, "monitor")
+
+    def _tuning(self):
+        """The filter's tuning vector, entry by entry in its documented units."""
+        from sepahrs.derive.extended import TUNING_LAYOUT
+
+        ranges = {
+            "k_rest": (0.01, 0.2), "rest_gyr_th": (0.05, 0.5), "rest_acc_th": (0.1, 1.0),
+            "rest_min_time": (0.5, 2.0), "k_rest_bias": (0.01, 0.1), "k_bias": (0.001, 0.01),
+            "bias_clip": (0.05, 0.2), "acc_rejection": (0.05, 0.3), "k_field_reference": (0.001, 0.05),
+            "mag_norm_th": (0.05, 0.3), "mag_sin_dip_th": (0.05, 0.3), "new_field_time": (1.0, 5.0),
+            "max_rejection_time": (1.0, 10.0), "long_rejection_weight": (0.0, 0.5),
+        }
+        parts = {name: (lambda lo_hi=lo_hi: self.gen.rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
+        parts["acc_filter"] = lambda: self["coefficients"]
+        return self._by_layout(TUNING_LAYOUT, parts, "tuning")
+
+    @staticmethod
+    def _by_layout(layout, parts, what):
+        missing = [name for name, _ in layout if name not in parts]
+        if missing:
+            raise KeyError(f"no random generator for {what} entries {missing}: add them to tests/conftest.py Trial")
+        values = [np.asarray(parts[name](), dtype=float).ravel() for name, _ in layout]
+        for (name, size), v in zip(layout, values):
+            assert v.size == size, f"{what}.{name}: layout says {size} values, generator gives {v.size}"
+        return np.concatenate(values)
+
+
+class RandomInputs:
+    """Valid random inputs: orthonormal C, unit q, nonzero vectors, dt > 0, H > 0, Z != 0, g > 0."""
+
+    # |C[1,2]| = |sin(pitch)| is kept below this, away from the Euler singularity.
+    MAX_SIN_PITCH = 0.98
+
+    def __init__(self, rng):
+        self.rng = rng
+
+    def dcm(self):
+        """A random rotation matrix (pitch away from +-90 deg)."""
+        while True:
+            C = Rotation.random(random_state=self.rng).as_matrix()
+            if abs(C[1, 2]) < self.MAX_SIN_PITCH:
+                return C
+
+    def perturbed(self, C, max_angle):
+        """C turned by a random rotation of up to max_angle rad (pitch kept away from +-90 deg)."""
+        while True:
+            axis = self.unit()
+            C_new = Rotation.from_rotvec(axis * self.rng.uniform(0, max_angle)).as_matrix() @ C
+            if abs(C_new[1, 2]) < self.MAX_SIN_PITCH:
+                return C_new
+
+    def quaternion(self):
+        """A random unit quaternion [w x y z] (either sign of w)."""
+        q = self.rng.normal(size=4)
+        return q / np.linalg.norm(q)
+
+    def unit(self):
+        v = self.rng.normal(size=3)
+        return v / np.linalg.norm(v)
+
+    def vector(self):
+        """A nonzero vector of norm 0.5..20."""
+        return self.unit() * self.rng.uniform(0.5, 20.0)
+
+    def vector_not_collinear(self, r, min_angle=np.radians(20)):
+        """A vector at least min_angle away from the line of r."""
+        while True:
+            p = self.vector()
+            cos = abs(p @ r) / (np.linalg.norm(p) * np.linalg.norm(r))
+            if cos < np.cos(min_angle):
+                return p
+
+    def gain(self, k=None):
+        """A full (non-diagonal) gain matrix k (I + 0.3 N(0,1)), k in 0.02..0.3 unless given."""
+        k = self.rng.uniform(0.02, 0.3) if k is None else k
+        return k * (np.eye(3) + 0.3 * self.rng.normal(size=(3, 3)))
+
+    def euler(self):
+        """[heading, pitch, roll] in the domain where euler_from_dcm inverts (2)."""
+        return np.array([self.rng.uniform(-np.pi, np.pi), self.rng.uniform(-1.4, 1.4),
+                         self.rng.uniform(-np.pi, np.pi)])
+
+    def trial(self):
+        return Trial(self)
+
+    def inputs(self, names):
+        """One consistent random input list for a kernel with these input names."""
+        trial = self.trial()
+        return [trial[n] for n in names]
+
+
+# ---------------------------------------------------------------- implementations
+
+class Backend:
+    """One implementation of the kernels; backend["update_dcm_orthogonal"](...) behaves like
+    the generated Python kernel (one output -> array, several -> tuple)."""
+
+    def __init__(self, label, lookup):
+        self.label = label
+        self._lookup = lookup
+
+    def __getitem__(self, short_name):
+        return self._lookup(PREFIX + short_name)
+
+    def __repr__(self):
+        return f"Backend({self.label})"
+
+
+def _casadi_callable(f):
+    def run(*inputs):
+        outs = [np.array(o, dtype=float) for o in f.call([np.asarray(x, dtype=float) for x in inputs])]
+        return outs[0] if len(outs) == 1 else tuple(outs)
+    return run
+
+
+@pytest.fixture(scope="session")
+def casadi_kernels():
+    from sepahrs.derive.kernels import all_kernels
+
+    return {f.name(): f for f in all_kernels()}
+
+
+@pytest.fixture(scope="session")
+def py_kernels():
+    from sepahrs.generated.python import sepahrs_kernels
+
+    return sepahrs_kernels
+
+
+@pytest.fixture(scope="session")
+def compiler():
+    path = kernel_loader.find_compiler()
+    if path is None:
+        pytest.skip("no C compiler found ($CC, cc, gcc, clang): the generated C cannot be compiled here")
+    return path
+
+
+@pytest.fixture(scope="session")
+def c_builds(compiler, tmp_path_factory):
+    """{precision: kernel_loader.Build}: the generated C compiled once per session."""
+    return kernel_loader.compile_libraries(compiler, tmp_path_factory.mktemp("sepahrs_c"))
+
+
+@pytest.fixture(scope="session")
+def c_libs(c_builds):
+    """{precision: KernelLibrary} of the generated C (-O2 -fPIC, shared)."""
+    return {p: kernel_loader.KernelLibrary(b.library, p) for p, b in c_builds.items()}
+
+
+def _backend(label, request):
+    if label == "casadi":
+        kernels = request.getfixturevalue("casadi_kernels")
+        return Backend(label, lambda name: _casadi_callable(kernels[name]))
+    if label == "python":
+        module = request.getfixturevalue("py_kernels")
+        return Backend(label, lambda name: getattr(module, name))
+    lib = request.getfixturevalue("c_libs")["double"]
+    return Backend(label, lib.kernel)
+
+
+@pytest.fixture(params=["python", "c_double"])
+def generated(request):
+    """Each generated implementation (NumPy, C double) in turn."""
+    return _backend(request.param, request)
+
+
+@pytest.fixture(params=["casadi", "python", "c_double"])
+def implementation(request):
+    """The CasADi model and each generated implementation in turn."""
+    return _backend(request.param, request)
+
+
+@pytest.fixture
+def c_double(c_libs):
+    return Backend("c_double", c_libs["double"].kernel)
+
+
+@pytest.fixture
+def rng(request):
+    """A generator seeded from the test's id: reproducible, different per test."""
+    return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+
+
+@pytest.fixture
+def gen(rng):
+    return RandomInputs(rng)
