@@ -6,3 +6,7 @@ Layers (data flows one way): `sepahrs.derive` (CasADi models) ->
 hosts the command line; it is the one place that sees all three.
 """
 __version__ = "0.1.0"
+
+from .runtime import Estimator, Result, Status
+
+__all__ = ["Estimator", "Result", "Status", "__version__"]

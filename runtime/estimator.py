@@ -1,0 +1,192 @@
+"""The attitude estimator: per-sample `update` and batch `run`, over the C runtime or the NumPy kernels.
+
+    est = Estimator(scheme="orthogonal", attitude="dcm", backend="c")
+    status = est.update(gyr, acc, mag, dt=0.01)       # one sample
+    res = est.run(gyr, acc, mag, dt=0.01)             # N x 3 arrays; or timestamps=t
+    res.quaternion, res.dcm, res.euler, res.status
+
+Frames: n = ENU (east, magnetic north, up), b = sensor axes; quaternions [w x y z]
+rotate body -> ENU (as BROAD); dcm = C_{n->b} = R(q)^T; euler = (2) [heading, pitch,
+roll] in rad. Units: gyroscope rad/s, accelerometer m/s^2, magnetometer any unit
+(field in the same unit), dt s. The handling of bad input is that of the C runtime,
+documented in runtime/c/sepahrs.h; both backends implement it identically.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import Params, checked_params
+from .status import REJECTIONS, Status, rejection_reasons
+
+__all__ = ["Estimator", "Result", "Status"]
+
+REJECTED = Status(sum(REJECTIONS))
+
+
+def _backend_class(name):
+    if name == "c":
+        from .c_backend import CBackend
+        return CBackend
+    if name == "python":
+        from .python_backend import PythonBackend
+        return PythonBackend
+    raise ValueError(f"backend must be 'c' or 'python', not {name!r}")
+
+
+def dcms_from_quaternions(q):
+    """C = R(q)^T for each row [w x y z] (frames.dcm_from_quaternion, vectorised)."""
+    w, x, y, z = np.asarray(q, dtype=float).T
+    R = np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+    return np.swapaxes(R, -1, -2)
+
+
+def eulers_from_dcms(C):
+    """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised)."""
+    heading = np.arctan2(C[:, 1, 0], C[:, 1, 1])
+    pitch = np.arctan2(C[:, 1, 2], np.sqrt(C[:, 1, 0] ** 2 + C[:, 1, 1] ** 2))
+    roll = np.arctan2(-C[:, 0, 2], C[:, 2, 2])
+    return np.stack([heading, pitch, roll], axis=-1)
+
+
+@dataclass(frozen=True)
+class Result:
+    """The attitude after each sample of a run, and each sample's status flags."""
+    quaternion: np.ndarray   # (N, 4) [w x y z], body -> ENU
+    dcm: np.ndarray          # (N, 3, 3) C_{n->b}
+    euler: np.ndarray        # (N, 3) [heading, pitch, roll], rad
+    status: np.ndarray       # (N,) int, Status flags
+
+    @classmethod
+    def from_quaternions(cls, quaternion, status):
+        dcm = dcms_from_quaternions(quaternion)
+        return cls(quaternion=quaternion, dcm=dcm, euler=eulers_from_dcms(dcm), status=status)
+
+
+def _rows(values, name, n=None):
+    """values as a float64 C-contiguous (N, 3) array."""
+    array = np.ascontiguousarray(values, dtype=np.float64)
+    if array.ndim != 2 or array.shape[1] != 3 or (n is not None and len(array) != n):
+        expected = "(N, 3)" if n is None else f"({n}, 3)"
+        raise ValueError(f"{name} must have shape {expected}, got {array.shape}")
+    return array
+
+
+def _vector(values, name):
+    """values as a list of 3 floats."""
+    array = np.asarray(values, dtype=float)
+    if array.shape != (3,):
+        raise ValueError(f"{name} must have 3 components, got shape {array.shape}")
+    return array.tolist()
+
+
+class Estimator:
+    """Attitude from gyroscope, accelerometer and optionally magnetometer samples.
+
+    scheme          "orthogonal" (default), "columns" (DCM only) or "unseparated" (the paper's baseline)
+    attitude        "dcm" (default) or "quaternion": the form the state is integrated in
+    tau_acc         s, accelerometer time constant (default 3.0): K_a = (1 - exp(-dt / tau_acc)) I
+    tau_mag         s, magnetometer time constant (default 9.0): K_m = (1 - exp(-dt / tau_mag)) I
+    gain_acc, gain_mag  raw 3x3 gains K_a, K_m instead of the time constants (both or neither; default None)
+    field           (H, Z), the Earth field's horizontal and up components in mag units; default None:
+                    estimated from the sample that aligns the heading
+    g               m/s^2, gravity (default 9.81)
+    acc_rejection   max | |a| / g - 1 | of an accepted accelerometer (default 0.5; inf: off)
+    mag_min_horizontal  min sine of the angle between magnetometer and accelerometer (default 0.1, 5.7 deg)
+    gyr_saturation  rad/s, gyroscope components beyond are clipped and flagged (default 34.9; inf: off)
+    dt_max          s, samples with a larger dt are rejected (default 1.0; inf: off)
+    backend         "c" (default, the compiled C runtime in double precision) or "python" (NumPy kernels)
+    strict          False (default): bad samples are flagged in the status; True: a sample with
+                    SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
+                    reason, and the estimator is left as before the call
+    """
+
+    def __init__(self, scheme=Params.scheme, attitude=Params.attitude, tau_acc=Params.tau_acc,
+                 tau_mag=Params.tau_mag, gain_acc=None, gain_mag=None, field=None, g=Params.g,
+                 acc_rejection=Params.acc_rejection, mag_min_horizontal=Params.mag_min_horizontal,
+                 gyr_saturation=Params.gyr_saturation, dt_max=Params.dt_max, backend="c", strict=False):
+        self.params = checked_params(scheme, attitude, tau_acc, tau_mag, gain_acc, gain_mag, field, g,
+                                     acc_rejection, mag_min_horizontal, gyr_saturation, dt_max)
+        self.backend = backend
+        self.strict = strict
+        self.samples = 0             # samples processed so far: the index strict mode reports
+        self._state = _backend_class(backend)(self.params)
+        self._last_timestamp = None  # s, of the previous run(timestamps=...), for its first dt
+
+    def update(self, gyr, acc, mag=None, dt=None):
+        """One sample: gyr (3,) rad/s, acc (3,) m/s^2, mag (3,) or None, dt s. Returns the int Status flags."""
+        if dt is None:
+            raise ValueError("dt [s] is required")
+        args = (_vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag"), float(dt))
+        snapshot = self._state.snapshot() if self.strict else None
+        status = self._state.update(*args)
+        self._checked(np.array([status]), snapshot)
+        self._last_timestamp = None
+        return status
+
+    def run(self, gyr, acc, mag=None, dt=None, timestamps=None):
+        """N samples from the current state: gyr, acc (N, 3); mag (N, 3) with NaN rows for missing samples,
+        or None; dt s (scalar or (N,)) or timestamps s (N,), exactly one of them. With timestamps the
+        first sample's dt is taken from the previous run(timestamps=...), else equal to the second's.
+        Returns a Result; backend "c" runs the whole batch in C (sepahrs_update_batch)."""
+        gyr = _rows(gyr, "gyr")
+        acc = _rows(acc, "acc", len(gyr))
+        mag = None if mag is None else _rows(mag, "mag", len(gyr))
+        dt = self._intervals(len(gyr), dt, timestamps)
+        snapshot = self._state.snapshot() if self.strict else None
+        quaternion, status = self._state.run(gyr, acc, mag, dt)
+        self._checked(status, snapshot)
+        self._last_timestamp = None if timestamps is None else float(np.asarray(timestamps)[-1])
+        return Result.from_quaternions(quaternion, status)
+
+    def _intervals(self, n, dt, timestamps):
+        """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""
+        if (dt is None) == (timestamps is None):
+            raise ValueError("give exactly one of dt and timestamps")
+        if dt is not None:
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,)))
+        t = np.asarray(timestamps, dtype=np.float64)
+        if t.shape != (n,):
+            raise ValueError(f"timestamps must have shape ({n},), got {t.shape}")
+        if self._last_timestamp is None and n < 2:
+            raise ValueError("the first run with timestamps needs at least 2 samples")
+        previous = self._last_timestamp if self._last_timestamp is not None else 2 * t[0] - t[1]
+        return np.diff(t, prepend=previous)
+
+    def _checked(self, status, snapshot):
+        """Counts the samples; in strict mode raises on the first rejected one after restoring `snapshot`."""
+        rejected = np.flatnonzero(status & int(REJECTED))
+        if self.strict and rejected.size:
+            self._state.restore(snapshot)
+            first = int(rejected[0])
+            raise ValueError(f"sample {self.samples + first}: {rejection_reasons(int(status[first]))} "
+                             f"(status {Status(int(status[first]))!r})")
+        self.samples += len(status)
+
+    @property
+    def quaternion(self):
+        """(4,) [w x y z], body -> ENU."""
+        return self._state.quaternion()
+
+    @property
+    def dcm(self):
+        """(3, 3) C_{n->b}."""
+        return self._state.dcm()
+
+    @property
+    def euler(self):
+        """(3,) [heading, pitch, roll], rad."""
+        return self._state.euler()
+
+    @property
+    def initialised(self):
+        """True once the attitude is aligned (an accepted accelerometer sample was seen)."""
+        return self._state.initialised
+
+    @property
+    def field(self):
+        """(H, Z) in use, mag units; None until estimated."""
+        return self._state.field
