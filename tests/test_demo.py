@@ -1,0 +1,89 @@
+"""`sepahrs demo` end to end: the magnet leaves the separated schemes' tilt untouched and spoils `unseparated`."""
+import contextlib
+import io
+
+import numpy as np
+import pytest
+
+from sepahrs import cli
+from sepahrs.runtime.csv_io import read_sensor_csv
+from sepahrs.runtime.demo import RUNS, demo_settings, largest_tilt_change, run_errors
+from sepahrs.runtime.metrics import rmse
+from sepahrs.runtime.simulate import simulate, without_disturbance
+
+DURATION = 20.0  # s; the magnet passes during 6.7-11.7 s
+SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal")
+UNSEPARATED = ("dcm/unseparated", "quaternion/unseparated")
+
+
+def sepahrs(*argv):
+    """Exit code of the command line `sepahrs argv...`."""
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([str(a) for a in argv])
+    return exit_info.value.code
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    """(printed table as {scheme: [9 numbers]}, output folder) of one demo run."""
+    out, printed = tmp_path_factory.mktemp("demo"), io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        assert sepahrs("demo", "--out", out, "--duration", DURATION, "--seed", 3) == 0
+    rows = [line.split() for line in printed.getvalue().splitlines() if line.startswith(("dcm/", "quaternion/"))]
+    return {row[0]: [float(x) for x in row[1:]] for row in rows}, out
+
+
+def test_table_has_a_row_per_run_with_rmse_with_and_without_magnet_and_tilt_change(demo):
+    table, _ = demo
+    assert list(table) == [f"{attitude}/{scheme}" for attitude, scheme in RUNS]
+    assert all(len(row) == 9 and np.all(np.isfinite(row)) for row in table.values())
+
+
+@pytest.mark.parametrize("name", SEPARATED)
+def test_separated_tilt_is_identical_with_and_without_the_magnet(demo, name):
+    row = demo[0][name]
+    tilt_with, tilt_without, tilt_change = row[0:2], row[4:6], row[8]
+    assert tilt_with == tilt_without
+    assert tilt_change <= 1e-9
+    assert row[2] > 2.0 * row[6]  # yet the magnet did disturb the heading
+
+
+@pytest.mark.parametrize("name", UNSEPARATED)
+def test_unseparated_tilt_is_spoiled_by_the_magnet(demo, name):
+    row = demo[0][name]
+    assert row[0] > 2.0 * row[4]  # tilt RMSE in the disturbance: with vs without the magnet
+    assert row[8] > 1.0           # degrees of tilt change
+
+
+def test_demo_writes_the_plot_and_the_recording(demo):
+    _, out = demo
+    assert (out / "demo.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    samples = read_sensor_csv(out / "recording.csv")
+    recording = simulate(demo_settings(DURATION, seed=3))
+    assert np.array_equal(samples.mag, recording.mag) and np.array_equal(samples.gyr, recording.gyr)
+
+
+@pytest.mark.parametrize("backend", ["c", "python"])
+def test_separated_up_vector_agrees_sample_by_sample(backend):
+    settings = demo_settings(DURATION, seed=5)
+    recordings = simulate(settings), simulate(without_disturbance(settings))
+    for attitude, scheme in RUNS:
+        errors = dict(zip(("with", "without"), (run_errors(r, attitude, scheme, backend) for r in recordings)))
+        tilt_rmse = [rmse(errors[case]["tilt"]) for case in ("with", "without")]
+        if scheme == "unseparated":
+            assert largest_tilt_change(errors) > 1.0, (attitude, scheme)
+            assert tilt_rmse[0] > 2.0 * tilt_rmse[1], (attitude, scheme)
+        else:
+            assert largest_tilt_change(errors) <= 1e-9, (attitude, scheme)
+            assert tilt_rmse[0] == pytest.approx(tilt_rmse[1], rel=0, abs=1e-9), (attitude, scheme)
+
+
+def test_no_plot_writes_no_png(tmp_path, capsys):
+    assert sepahrs("demo", "--out", tmp_path, "--duration", 5, "--no-plot") == 0
+    assert not (tmp_path / "demo.png").exists() and (tmp_path / "recording.csv").exists()
+    assert "dcm/orthogonal" in capsys.readouterr().out
+
+
+def test_non_positive_duration_is_refused(tmp_path, capsys):
+    assert sepahrs("demo", "--out", tmp_path, "--duration", 0) == 2
+    assert "--duration" in capsys.readouterr().err
