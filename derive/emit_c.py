@@ -46,6 +46,23 @@ def _single_precision(code):
     return _FLOAT_LITERAL.sub(r"\1f", _MATH_CALL.sub(r"\1f(", code))
 
 
+def _with_include_guard(header, basename):
+    guard = basename.upper() + "_H"
+    return f"#ifndef {guard}\n#define {guard}\n{header}#endif /* {guard} */\n"
+
+
+def precision_selector(basename):
+    """The header a program includes: float kernels with -DSEPAHRS_FLOAT, else double."""
+    return banner("/*", " */", "the kernel header for the chosen precision") + (
+        f"#ifndef {basename.upper()}_H\n#define {basename.upper()}_H\n"
+        "#ifdef SEPAHRS_FLOAT\n"
+        f'#include "{basename}_float.h"\n'
+        "#else\n"
+        f'#include "{basename}_double.h"\n'
+        "#endif\n"
+        f"#endif /* {basename.upper()}_H */\n")
+
+
 def generate_c(functions, basename, precision):
     """{filename: text} of `basename.c` and `basename.h` for the given precision."""
     options = {
@@ -71,6 +88,8 @@ def generate_c(functions, basename, precision):
     out = {}
     for name, text in texts.items():
         text = _with_required_arguments(_without_unused_parameters(text))
+        if name.endswith(".h"):
+            text = _with_include_guard(text, basename)
         if precision == "float":
             text = _single_precision(text)
         out[name] = head + text

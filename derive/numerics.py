@@ -37,6 +37,7 @@ def half_angle_terms(phi):
 
 
 def normalized_or(v, fallback):
-    """v / |v|, or `fallback` (assumed unit) where |v| is zero."""
+    """v / |v|, or `fallback` (assumed unit) where |v| is zero; a NaN stays NaN, so
+    the runtime sees a blown-up result instead of a silent fallback."""
     n2 = ca.dot(v, v)
-    return ca.if_else(n2 > TINY_SQUARED_NORM, v * (1 / ca.sqrt(n2 + TINY_SQUARE)), fallback)
+    return ca.if_else(n2 <= TINY_SQUARED_NORM, fallback, v * (1 / ca.sqrt(n2 + TINY_SQUARE)))

@@ -67,8 +67,11 @@ DCM_CORRECTIONS = {
 # Quaternion schemes. A correction is a small rotation delta in body axes,
 # q <- q (x) Exp(delta), which moves the body-axes columns by c x delta.
 # The rotation-vector signals below are the quaternion counterparts of (12)
-# and (13): for K = k I and small errors they move c3 (and c2) exactly as the
-# DCM stages do, less the radial part that re-orthonormalisation removes.
+# and (13). For K = k I and small errors the accelerometer signal and the
+# orthogonal one move c3 and c2 as the DCM stages do (less the radial part that
+# re-orthonormalisation removes). The unseparated one is the classic full-vector
+# correction (as in Mahony's filter): its heading part is only H^2 / (H^2 + Z^2)
+# of the error (about 0.16 at BROAD's dip), so it turns heading that much slower.
 
 
 def normalized_quaternion(q):
