@@ -51,6 +51,15 @@ def _with_include_guard(header, basename):
     return f"#ifndef {guard}\n#define {guard}\n{header}#endif /* {guard} */\n"
 
 
+def layout_macros(layouts):
+    """#defines of each vector layout: SEPAHRS_<VECTOR>_SIZE and SEPAHRS_<VECTOR>_<PART> offsets."""
+    lines = ["/* Vector layouts of the filter kernels (offsets into each vector). */"]
+    for vector, rows in layouts.items():
+        lines.append(f"#define SEPAHRS_{vector.upper()}_SIZE {sum(size for _, _, size in rows)}")
+        lines += [f"#define SEPAHRS_{vector.upper()}_{part.upper()} {offset}" for part, offset, _ in rows]
+    return "\n".join(lines) + "\n"
+
+
 def precision_selector(basename):
     """The header a program includes: float kernels with -DSEPAHRS_FLOAT, else double."""
     return banner("/*", " */", "the kernel header for the chosen precision") + (
@@ -63,7 +72,7 @@ def precision_selector(basename):
         f"#endif /* {basename.upper()}_H */\n")
 
 
-def generate_c(functions, basename, precision):
+def generate_c(functions, layouts, basename, precision):
     """{filename: text} of `basename.c` and `basename.h` for the given precision."""
     options = {
         "with_header": True,
@@ -89,7 +98,7 @@ def generate_c(functions, basename, precision):
     for name, text in texts.items():
         text = _with_required_arguments(_without_unused_parameters(text))
         if name.endswith(".h"):
-            text = _with_include_guard(text, basename)
+            text = _with_include_guard(text + layout_macros(layouts), basename)
         if precision == "float":
             text = _single_precision(text)
         out[name] = head + text

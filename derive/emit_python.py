@@ -96,9 +96,16 @@ def python_function(f):
     return "\n".join(lines) + "\n"
 
 
-def generate_python(functions):
-    """The text of one module holding every Function."""
+def layout_constants(layouts):
+    """LAYOUTS = {vector: {part: (offset, size)}}, as the C header's SEPAHRS_<VECTOR>_<PART>."""
+    entries = ",\n".join(f"    {vector!r}: {{{', '.join(f'{p!r}: ({o}, {n})' for p, o, n in rows)}}}"
+                          for vector, rows in layouts.items())
+    return f"# Vector layouts of the filter kernels: {{vector: {{part: (offset, size)}}}}.\nLAYOUTS = {{\n{entries},\n}}\n"
+
+
+def generate_python(functions, layouts):
+    """The text of one module holding every Function and the vector layouts."""
     head = banner("#", "", "NumPy kernels, the same names and argument order as the C")
     names = ", ".join(repr(f.name()) for f in functions)
     body = "\n\n".join(python_function(f) for f in functions)
-    return f"{head}{_PRELUDE}\n__all__ = [{names}]\n\n\n{body}"
+    return f"{head}{_PRELUDE}\n__all__ = [{names}]\n\n{layout_constants(layouts)}\n\n{body}"

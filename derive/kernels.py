@@ -148,6 +148,19 @@ def sensitivity_kernels():
     return dcm + quaternion
 
 
+def layouts():
+    """{name: [(part, offset, size)]}: the vector layouts the filter kernels use,
+    emitted as constants into the generated C header and Python module."""
+    def offsets(layout):
+        rows, start = [], 0
+        for part, size in layout:
+            rows.append((part, start, size))
+            start += size
+        return rows
+    return {"monitor": offsets(extended.MONITOR_LAYOUT), "tuning": offsets(extended.TUNING_LAYOUT),
+            "flags": offsets((name, 1) for name in extended.FLAG_NAMES)}
+
+
 def all_kernels():
     """Everything `sepahrs generate` emits, in a stable order."""
     return (frame_kernels() + kinematics_kernels() + position_sensor_kernels() + correction_kernels()

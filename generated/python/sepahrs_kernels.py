@@ -32,6 +32,13 @@ def _dense(values, shape):
 
 __all__ = ['sepahrs_dcm_from_euler', 'sepahrs_euler_from_dcm', 'sepahrs_dcm_from_quaternion', 'sepahrs_quaternion_from_dcm', 'sepahrs_dcm_step_first_order', 'sepahrs_dcm_step_exact', 'sepahrs_quaternion_step_exact', 'sepahrs_canonical_transform', 'sepahrs_dcm_from_vector_pair', 'sepahrs_dcm_from_accel_mag', 'sepahrs_accel_stage', 'sepahrs_mag_stage', 'sepahrs_corrected_dcm_error_first_order', 'sepahrs_two_stage_error_jacobians', 'sepahrs_two_stage_error_jacobians_closed_form', 'sepahrs_dcm_up_per_mag_closed_form', 'sepahrs_quaternion_up_per_mag_closed_form', 'sepahrs_update_dcm_unseparated', 'sepahrs_update_dcm_columns', 'sepahrs_update_dcm_orthogonal', 'sepahrs_update_quaternion_unseparated', 'sepahrs_update_quaternion_orthogonal', 'sepahrs_update_dcm_6d', 'sepahrs_update_quaternion_6d', 'sepahrs_predict_dcm', 'sepahrs_predict_quaternion', 'sepahrs_butterworth_coefficients', 'sepahrs_accel_filter_initial_state', 'sepahrs_filter_dcm_unseparated', 'sepahrs_filter_dcm_columns', 'sepahrs_filter_dcm_orthogonal', 'sepahrs_filter_quaternion_unseparated', 'sepahrs_filter_quaternion_orthogonal', 'sepahrs_sensitivity_dcm_unseparated', 'sepahrs_sensitivity_dcm_columns', 'sepahrs_sensitivity_dcm_orthogonal', 'sepahrs_sensitivity_quaternion_unseparated', 'sepahrs_sensitivity_quaternion_orthogonal']
 
+# Vector layouts of the filter kernels: {vector: {part: (offset, size)}}.
+LAYOUTS = {
+    'monitor': {'acc_filter': (0, 6), 'gyr_lp': (6, 3), 'acc_lp': (9, 3), 'rest_time': (12, 1), 'field_reference': (13, 2), 'field_candidate': (15, 2), 'candidate_time': (17, 1), 'disturbed_time': (18, 1)},
+    'tuning': {'acc_filter': (0, 5), 'k_rest': (5, 1), 'rest_gyr_th': (6, 1), 'rest_acc_th': (7, 1), 'rest_min_time': (8, 1), 'k_rest_bias': (9, 1), 'k_bias': (10, 1), 'bias_clip': (11, 1), 'acc_rejection': (12, 1), 'k_field_reference': (13, 1), 'mag_norm_th': (14, 1), 'mag_sin_dip_th': (15, 1), 'new_field_time': (16, 1), 'max_rejection_time': (17, 1), 'long_rejection_weight': (18, 1)},
+    'flags': {'at_rest': (0, 1), 'acc_weight': (1, 1), 'mag_weight': (2, 1), 'disturbed': (3, 1)},
+}
+
 
 def sepahrs_dcm_from_euler(euler):
     """(euler[3x1]) -> (C[3x3])"""
