@@ -12,7 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .params import ATTITUDES, SCHEMES
+from sepahrs.generated.python.sepahrs_kernels import LAYOUTS
+
+from .params import ATTITUDES, NAMES, SCHEMES
 
 LIBRARY_NAME = "_sepahrs_c"
 real = ctypes.c_double
@@ -20,23 +22,37 @@ real_pointer = ctypes.POINTER(real)
 status_type = ctypes.c_uint32
 
 
+MONITOR_SIZE = sum(size for _, size in LAYOUTS["monitor"].values())
+TUNING_SIZE = sum(size for _, size in LAYOUTS["tuning"].values())
+FIELD_REFERENCE = LAYOUTS["monitor"]["field_reference"][0]
+
+
 class CParams(ctypes.Structure):
     """sepahrs_params."""
     _fields_ = [
         ("scheme", ctypes.c_int), ("attitude", ctypes.c_int),
-        ("tau_acc", real), ("tau_mag", real),
-        ("use_raw_gains", ctypes.c_int), ("gain_acc", real * 9), ("gain_mag", real * 9),
+        ("tau_acc", real), ("tau_acc_stage", real), ("acc_rejection", real), ("acc_max", real),
+        ("tau_mag", real), ("use_raw_gains", ctypes.c_int), ("gain_acc", real * 9), ("gain_mag", real * 9),
+        ("tau_bias", real), ("bias_clip", real),
+        ("tau_rest", real), ("rest_gyr_th", real), ("rest_acc_th", real), ("rest_min_time", real),
+        ("tau_rest_bias", real),
+        ("mag_rejection", ctypes.c_int), ("mag_norm_th", real), ("mag_dip_th", real), ("tau_field_reference", real),
+        ("new_field_time", real), ("max_rejection_time", real), ("long_rejection_weight", real),
         ("estimate_field", ctypes.c_int), ("field_horizontal", real), ("field_up", real),
-        ("gravity", real), ("acc_rejection", real), ("mag_min_horizontal", real),
-        ("gyr_saturation", real), ("dt_max", real),
+        ("gravity", real), ("mag_min_horizontal", real), ("gyr_saturation", real), ("dt_max", real),
     ]
+
+
+# Params numbers copied to sepahrs_params under the same name (the others are converted in c_params).
+CONVERTED = ("scheme", "attitude", "gain_acc", "gain_mag")
+SAME_NAMES = tuple(name for name, _ in CParams._fields_ if name in NAMES and name not in CONVERTED)
 
 
 class CState(ctypes.Structure):
     """sepahrs_state."""
     _fields_ = [
-        ("params", CParams), ("attitude", real * 9), ("field_horizontal", real), ("field_up", real),
-        ("gain_acc", real * 9), ("gain_mag", real * 9), ("gain_dt", real),
+        ("params", CParams), ("attitude", real * 9), ("bias", real * 3), ("monitor", real * MONITOR_SIZE),
+        ("tuning", real * TUNING_SIZE), ("gain_acc", real * 9), ("gain_mag", real * 9), ("tuning_dt", real),
         ("configured", ctypes.c_int), ("initialised", ctypes.c_int), ("heading_aligned", ctypes.c_int),
     ]
 
@@ -66,6 +82,7 @@ def library():
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
         "sepahrs_get_euler": (None, [state, real_pointer]),
+        "sepahrs_get_bias": (None, [state, real_pointer]),
     }
     for name, (restype, argtypes) in signatures.items():
         function = getattr(lib, name)
@@ -79,7 +96,8 @@ def c_params(params):
     library().sepahrs_default_params(ctypes.byref(c))
     c.scheme = SCHEMES.index(params.scheme) if params.scheme in SCHEMES else -1
     c.attitude = ATTITUDES.index(params.attitude) if params.attitude in ATTITUDES else -1
-    c.tau_acc, c.tau_mag = params.tau_acc, params.tau_mag
+    for name in SAME_NAMES:
+        setattr(c, name, getattr(params, name))
     c.use_raw_gains = params.use_raw_gains
     if params.use_raw_gains:
         c.gain_acc[:] = params.gain_acc
@@ -87,8 +105,7 @@ def c_params(params):
     c.estimate_field = params.field is None
     if params.field is not None:
         c.field_horizontal, c.field_up = params.field
-    c.gravity, c.acc_rejection, c.mag_min_horizontal = params.g, params.acc_rejection, params.mag_min_horizontal
-    c.gyr_saturation, c.dt_max = params.gyr_saturation, params.dt_max
+    c.gravity = params.g
     return c
 
 
@@ -150,15 +167,21 @@ class CBackend:
     def euler(self):
         return self._got(library().sepahrs_get_euler, 3)
 
+    def estimated_bias(self):
+        return self._got(library().sepahrs_get_bias, 3)
+
+    def monitor_vector(self):
+        return np.array(self.state.monitor[:])
+
     @property
     def initialised(self):
         return bool(self.state.initialised)
 
     @property
     def field(self):
-        """(H, Z) in use, or None until estimated."""
+        """(H, Z), the field monitor's reference, or None until known."""
         known = self.state.heading_aligned or not self.state.params.estimate_field
-        return (self.state.field_horizontal, self.state.field_up) if known else None
+        return tuple(self.state.monitor[FIELD_REFERENCE:FIELD_REFERENCE + 2]) if known else None
 
     def snapshot(self):
         return bytes(self.state)

@@ -80,7 +80,7 @@ def add_arguments(parser):
     parser.add_argument("--attitude", choices=ATTITUDES, default=Params.attitude,
                         help=f"attitude form integrated by the estimator (default {Params.attitude})")
     parser.add_argument("--tau-acc", type=float, default=Params.tau_acc, metavar="X",
-                        help=f"accelerometer correction time constant, s (default {Params.tau_acc:g})")
+                        help=f"accelerometer low-pass time constant, s (default {Params.tau_acc:g}; 0: none)")
     parser.add_argument("--tau-mag", type=float, default=Params.tau_mag, metavar="Y",
                         help=f"magnetometer correction time constant, s (default {Params.tau_mag:g})")
 

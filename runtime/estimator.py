@@ -3,7 +3,7 @@
     est = Estimator(scheme="orthogonal", attitude="dcm", backend="c")
     status = est.update(gyr, acc, mag, dt=0.01)       # one sample
     res = est.run(gyr, acc, mag, dt=0.01)             # N x 3 arrays; or timestamps=t
-    res.quaternion, res.dcm, res.euler, res.status
+    res.quaternion, res.dcm, res.euler, res.status   # per sample; est.bias: the gyro bias estimate
 
 Frames: n = ENU (east, magnetic north, up), b = sensor axes; quaternions [w x y z]
 rotate body -> ENU (as BROAD); dcm = C_{n->b} = R(q)^T; euler = (2) [heading, pitch,
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import Params, checked_params
+from .params import checked_params
 from .status import REJECTIONS, Status, rejection_reasons
 
 __all__ = ["Estimator", "Result", "Status"]
@@ -86,30 +86,69 @@ def _vector(values, name):
 class Estimator:
     """Attitude from gyroscope, accelerometer and optionally magnetometer samples.
 
+    The filter (runtime/c/sepahrs.h has the full description): rest detection and gyro bias
+    estimation, prediction with gyr - bias, the accelerometer low-passed in the gyro-propagated
+    frame then the paper's accelerometer stage (14), and the scheme's magnetometer stage behind
+    a field monitor that rejects magnetic disturbances. A time constant tau [s] gives the
+    per-sample factor 1 - exp(-dt / tau). Paper mode (the paper's plain filter): tau_acc=0,
+    tau_acc_stage=3, tau_bias=inf, rest_min_time=inf, mag_rejection=False, tau_field_reference=inf.
+
     scheme          "orthogonal" (default), "columns" (DCM only) or "unseparated" (the paper's baseline)
     attitude        "dcm" (default) or "quaternion": the form the state is integrated in
-    tau_acc         s, accelerometer time constant (default 3.0): K_a = (1 - exp(-dt / tau_acc)) I
-    tau_mag         s, magnetometer time constant (default 9.0): K_m = (1 - exp(-dt / tau_mag)) I
-    gain_acc, gain_mag  raw 3x3 gains K_a, K_m instead of the time constants (both or neither; default None)
+    accelerometer:
+    tau_acc         s, time constant of the 2nd-order Butterworth low-pass of the accelerometer, run in the
+                    gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or a cutoff at
+                    or above the Nyquist frequency) disables it; finite
+    tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-dt / tau_acc_stage)) I (default 0.01; inf: no
+                    correction); with tau_acc=0 use ~3
+    acc_rejection   | |a| / g - 1 | beyond which the accelerometer stage is skipped (default inf: off). Off
+                    because with the low-pass, gating removes samples selectively, so linear acceleration no
+                    longer averages out and the tilt is biased (BROAD trials 15 and 30: inclination ~0.5 and
+                    1.2 deg without, 13 and 12 deg with gating)
+    acc_max         m/s^2, an accelerometer with a component beyond +-acc_max is invalid (default 160, 16 g and a
+                    little; inf: off), so that a garbage reading cannot swamp the low-pass for minutes
+    magnetometer:
+    tau_mag         s, K_m = (1 - exp(-dt / tau_mag)) I (default 20.0; inf: no correction)
+    gain_acc, gain_mag  raw 3x3 gains K_a, K_m instead of tau_acc_stage, tau_mag (both or neither; default None)
+    gyroscope bias:
+    tau_bias        s, bias integral in motion, k_bias = dt / (tau_acc_stage tau_bias) rad/s per rad of
+                    accelerometer error (default 300; inf: no bias estimation in motion)
+    bias_clip       rad/s, largest |bias component| (default radians(2); 0: no bias estimation)
+    rest detection:
+    tau_rest        s, low-pass of the rest detector's gyroscope and accelerometer (default 0.5)
+    rest_gyr_th     rad/s, largest deviation of the rate from its low-pass at rest (default radians(2))
+    rest_acc_th     m/s^2, largest deviation of acc from its low-pass at rest (default 0.5)
+    rest_min_time   s, stillness needed before the bias follows the rate (default 1.5; inf: no rest detection)
+    tau_rest_bias   s, at rest the bias is low-passed toward the low-passed rate (default 10)
+    magnetic disturbance rejection:
+    mag_rejection   True (default): the field monitor rejects disturbances; False: off (as infinite thresholds)
+    mag_norm_th     relative deviation of |[H, Z]| from the reference's that is a disturbance (default 0.1; inf: off)
+    mag_dip_th      rad, deviation of the dip angle that is a disturbance (default radians(10); >= pi/2: off)
+    tau_field_reference  s, low-pass of the field reference toward undisturbed fields (default 10; inf: the
+                    reference stays the initial field)
+    new_field_time  s, a disturbed field consistent with itself this long becomes the reference (default 20;
+                    inf: never)
+    max_rejection_time  s, longest full stop of the heading correction while disturbed (default 60; inf: no limit)
+    long_rejection_weight  factor on K_m while disturbed beyond max_rejection_time, [0, 1] (default 0.5)
+    field, gravity, input checks:
     field           (H, Z), the Earth field's horizontal and up components in mag units; default None:
-                    estimated from the sample that aligns the heading
+                    estimated from the sample that aligns the heading; the field monitor's initial reference
     g               m/s^2, gravity (default 9.81)
-    acc_rejection   max | |a| / g - 1 | of an accepted accelerometer (default 0.5; inf: off)
-    mag_min_horizontal  min sine of the angle between magnetometer and accelerometer (default 0.1, 5.7 deg)
+    mag_min_horizontal  min sine of the angle between magnetometer and up vector (default 0.1, 5.7 deg): a
+                    magnetometer closer to the up vector is rejected (no heading information)
     gyr_saturation  rad/s, gyroscope components beyond are clipped and flagged (default 34.9; inf: off)
     dt_max          s, samples with a larger dt are rejected (default 1.0; inf: off)
+
     backend         "c" (default, the compiled C runtime in double precision) or "python" (NumPy kernels)
     strict          False (default): bad samples are flagged in the status; True: a sample with
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
                     reason, and the estimator is left as before the call
+
+    An unknown parameter name raises TypeError, a value out of its range ValueError.
     """
 
-    def __init__(self, scheme=Params.scheme, attitude=Params.attitude, tau_acc=Params.tau_acc,
-                 tau_mag=Params.tau_mag, gain_acc=None, gain_mag=None, field=None, g=Params.g,
-                 acc_rejection=Params.acc_rejection, mag_min_horizontal=Params.mag_min_horizontal,
-                 gyr_saturation=Params.gyr_saturation, dt_max=Params.dt_max, backend="c", strict=False):
-        self.params = checked_params(scheme, attitude, tau_acc, tau_mag, gain_acc, gain_mag, field, g,
-                                     acc_rejection, mag_min_horizontal, gyr_saturation, dt_max)
+    def __init__(self, backend="c", strict=False, **params):
+        self.params = checked_params(**params)
         self.backend = backend
         self.strict = strict
         self.samples = 0             # samples processed so far: the index strict mode reports
@@ -187,6 +226,17 @@ class Estimator:
         return self._state.initialised
 
     @property
+    def bias(self):
+        """(3,) rad/s, the estimated gyroscope bias."""
+        return self._state.estimated_bias()
+
+    @property
+    def monitor(self):
+        """The filter's memory vector, layout sepahrs_kernels.LAYOUTS["monitor"] (low-pass, rest detector,
+        field reference and candidate [H, Z] in mag units, timers in s)."""
+        return self._state.monitor_vector()
+
+    @property
     def field(self):
-        """(H, Z) in use, mag units; None until estimated."""
+        """(H, Z), the field monitor's reference in mag units (learned online); None until known."""
         return self._state.field

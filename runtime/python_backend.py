@@ -3,7 +3,7 @@
 Every function mirrors the C function of the same name (for a C function that fills an
 array: the name of what it returns) with the same arithmetic in the same order, so both
 backends take the same decisions (bit-identical for the input checks) and agree on the
-attitude to rounding. See sepahrs.h for the rules.
+state to rounding. See sepahrs.h for the rules.
 """
 import math
 
@@ -11,39 +11,44 @@ import numpy as np
 
 from sepahrs.generated.python import sepahrs_kernels as K
 
-from .params import SCHEMES
 from .status import Status
 
 # Below this squared norm a vector counts as zero (the kernels' TINY_SQUARED_NORM).
 TINY_SQUARED_NORM = 1e-24
 # Accepted deviation of a kernel result's squared norm from ATTITUDE_SQUARED_NORM.
 ATTITUDE_NORM_TOLERANCE = 0.25
-MAG_UNUSABLE = Status.MAG_MISSING | Status.MAG_REJECTED
+# Largest |c2 . c3| of a DCM result (rounding gives ~1e-16 in double).
+ORTHOGONALITY_TOLERANCE = 1e-12
+# A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt).
+NYQUIST_TAU_PER_DT = 0.45015815807855303  # sqrt(2) / pi
+# The Status flags as plain ints (IntFlag arithmetic is slow in the per-sample loop).
+OK, ACC_REJECTED, MAG_REJECTED, MAG_MISSING, GYR_SATURATED, SAMPLE_REJECTED, NOT_INITIALISED, MAG_DISTURBED, AT_REST = (
+    int(Status[name]) for name in ("OK", "ACC_REJECTED", "MAG_REJECTED", "MAG_MISSING", "GYR_SATURATED",
+                                   "SAMPLE_REJECTED", "NOT_INITIALISED", "MAG_DISTURBED", "AT_REST"))
+MAG_UNUSABLE = MAG_MISSING | MAG_REJECTED
 
-# The inputs of the update kernels in their argument order; each kernel takes a subset, in this order.
-IN_ATTITUDE, IN_GYR, IN_ACC, IN_MAG, IN_DT, IN_GAIN_ACC, IN_GAIN_MAG, IN_GRAVITY, IN_H, IN_Z = range(10)
-PREDICT_INPUTS = (IN_ATTITUDE, IN_GYR, IN_DT)
-UPDATE_6D_INPUTS = (IN_ATTITUDE, IN_GYR, IN_ACC, IN_DT, IN_GAIN_ACC, IN_GRAVITY)
-UPDATE_9D_INPUTS = tuple(range(10))
+MONITOR, TUNING, FLAGS = K.LAYOUTS["monitor"], K.LAYOUTS["tuning"], K.LAYOUTS["flags"]
+MONITOR_SIZE = sum(size for _, size in MONITOR.values())
+TUNING_SIZE = sum(size for _, size in TUNING.values())
 
-# The per-sample steps: prediction, 6D update, then the 9D update of each scheme in SCHEMES order.
-STEP_PREDICT, STEP_6D, STEP_9D = 0, 1, 2
-STEP_INPUTS = (PREDICT_INPUTS, UPDATE_6D_INPUTS) + (UPDATE_9D_INPUTS,) * len(SCHEMES)
-STEP_KERNELS = {
-    "dcm": (K.sepahrs_predict_dcm, K.sepahrs_update_dcm_6d, K.sepahrs_update_dcm_unseparated,
-            K.sepahrs_update_dcm_columns, K.sepahrs_update_dcm_orthogonal),
-    "quaternion": (K.sepahrs_predict_quaternion, K.sepahrs_update_quaternion_6d,
-                   K.sepahrs_update_quaternion_unseparated, None, K.sepahrs_update_quaternion_orthogonal),
+# [attitude form][scheme]; None: the scheme does not exist for the form.
+FILTER_KERNELS = {
+    "dcm": {"unseparated": K.sepahrs_filter_dcm_unseparated, "columns": K.sepahrs_filter_dcm_columns,
+            "orthogonal": K.sepahrs_filter_dcm_orthogonal},
+    "quaternion": {"unseparated": K.sepahrs_filter_quaternion_unseparated, "columns": None,
+                   "orthogonal": K.sepahrs_filter_quaternion_orthogonal},
 }
 # [from]: the kernel converting an attitude of that form into the other form.
 CONVERSIONS = {"dcm": K.sepahrs_quaternion_from_dcm, "quaternion": K.sepahrs_dcm_from_quaternion}
 # Stored entries of each form, and their squared norm (3 for an orthonormal DCM, 1 for a unit quaternion).
 ATTITUDE_SIZE = {"dcm": 9, "quaternion": 4}
 ATTITUDE_SQUARED_NORM = {"dcm": 3.0, "quaternion": 1.0}
+# Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs).
+ZERO_VECTOR = [0.0, 0.0, 0.0]
 
 
 def is_finite_vector(v):
-    return all(math.isfinite(x) for x in v)
+    return all(map(math.isfinite, v))
 
 
 def dot(a, b):
@@ -71,8 +76,10 @@ def evaluated(kernel, *args):
 
 
 def is_valid_attitude(x, form):
-    """Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail."""
-    return abs(dot(x, x) - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE
+    """Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail; and for the DCM
+    columns 2 and 3 orthogonal (column 1 is their cross product)."""
+    return (abs(dot(x, x) - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE
+            and (form != "dcm" or abs(dot(x[3:6], x[6:9])) <= ORTHOGONALITY_TOLERANCE))
 
 
 def converted(x, from_form, to_form):
@@ -84,6 +91,64 @@ def identity(form):
     return [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] if form == "dcm" else [1.0, 0.0, 0.0, 0.0]
 
 
+def put(vector, layout, part, values):
+    """vector[part of layout] = values."""
+    offset, size = layout[part]
+    vector[offset:offset + size] = values
+
+
+def part(vector, layout, name):
+    offset, size = layout[name]
+    return vector[offset:offset + size]
+
+
+def gain_for(dt, tau):
+    return 1.0 - math.exp(-dt / tau)
+
+
+def scaled_identity(k):
+    return [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, k]
+
+
+def accel_filter_coefficients(tau, dt):
+    """[b0 b1 b2 a1 a2] of the accelerometer low-pass: the generated Butterworth, or the identity
+    filter [1 0 0 0 0] when tau_acc = 0 or its cutoff is at or above the Nyquist frequency."""
+    if not tau > NYQUIST_TAU_PER_DT * dt:
+        return [1.0, 0.0, 0.0, 0.0, 0.0]
+    return flat(K.sepahrs_butterworth_coefficients(tau, dt))
+
+
+def dip_sine(threshold):
+    """The sine of the dip threshold; inf (no dip check) from pi/2 on, where the sine would decrease."""
+    return math.sin(threshold) if threshold < math.pi / 2 else math.inf
+
+
+def tuning_for(p, dt):
+    """The kernel's tuning vector for dt (the C refresh_tuning)."""
+    off = math.inf
+    values = {
+        "acc_filter": accel_filter_coefficients(p.tau_acc, dt),
+        "k_rest": [gain_for(dt, p.tau_rest)],
+        "rest_gyr_th": [p.rest_gyr_th],
+        "rest_acc_th": [p.rest_acc_th],
+        "rest_min_time": [p.rest_min_time],
+        "k_rest_bias": [gain_for(dt, p.tau_rest_bias)],
+        "k_bias": [dt / (p.tau_acc_stage * p.tau_bias)],
+        "bias_clip": [p.bias_clip],
+        "acc_rejection": [p.acc_rejection],
+        "k_field_reference": [gain_for(dt, p.tau_field_reference)],
+        "mag_norm_th": [p.mag_norm_th if p.mag_rejection else off],
+        "mag_sin_dip_th": [dip_sine(p.mag_dip_th) if p.mag_rejection else off],
+        "new_field_time": [p.new_field_time],
+        "max_rejection_time": [p.max_rejection_time],
+        "long_rejection_weight": [p.long_rejection_weight],
+    }
+    tuning = [0.0] * TUNING_SIZE
+    for name, value in values.items():
+        put(tuning, TUNING, name, value)
+    return tuning
+
+
 def is_timing_valid(dt, dt_max):
     return dt > 0 and dt <= dt_max and math.isfinite(dt)
 
@@ -91,33 +156,29 @@ def is_timing_valid(dt, dt_max):
 def clipped_rate(gyr, limit):
     """(gyr clipped to +-limit, GYR_SATURATED if a component was beyond)."""
     rate = [limit if w > limit else (-limit if w < -limit else w) for w in gyr]
-    return rate, (Status.GYR_SATURATED if rate != list(gyr) else Status.OK)
+    return rate, (GYR_SATURATED if rate != list(gyr) else OK)
+
+
+def is_bounded_vector(v, bound):
+    """Every |v_i| <= bound (NaN fails)."""
+    return all(abs(x) <= bound for x in v)
 
 
 def acc_assessment(p, acc):
-    """Finite, neither zero nor overflowing |a|^2, and |a| within acc_rejection of g (relative)."""
-    if not is_finite_vector(acc):
-        return Status.ACC_REJECTED
+    """Components within +-acc_max (NaN fails), and |a|^2 neither zero nor overflowing (the kernel gates |a|
+    against g)."""
+    if not is_bounded_vector(acc, p.acc_max):
+        return ACC_REJECTED
     squared_norm = dot(acc, acc)
-    if (not squared_norm > TINY_SQUARED_NORM or not math.isfinite(squared_norm)
-            or not abs(math.sqrt(squared_norm) / p.g - 1.0) <= p.acc_rejection):
-        return Status.ACC_REJECTED
-    return Status.OK
+    return OK if squared_norm > TINY_SQUARED_NORM and math.isfinite(squared_norm) else ACC_REJECTED
 
 
-def is_mag_informative(p, acc, mag):
-    """The sine of the angle between mag and acc above mag_min_horizontal: |a x m|^2 > s^2 |a|^2 |m|^2."""
-    normal = cross(acc, mag)
-    return dot(normal, normal) > p.mag_min_horizontal * p.mag_min_horizontal * dot(acc, acc) * dot(mag, mag)
-
-
-def sensor_assessment(p, acc, mag):
-    acc_status = acc_assessment(p, acc)
-    if mag is None or not is_finite_vector(mag):
-        return acc_status | Status.MAG_MISSING
-    if acc_status == Status.OK and not is_mag_informative(p, acc, mag):
-        return Status.MAG_REJECTED
-    return acc_status
+def is_mag_informative(p, up, mag):
+    """|m|^2 above zero (TINY_SQUARED_NORM), and the sine of the angle between mag and up above
+    mag_min_horizontal: |u x m|^2 > s^2 |u|^2 |m|^2."""
+    normal, squared_norm = cross(up, mag), dot(mag, mag)
+    return (squared_norm > TINY_SQUARED_NORM
+            and dot(normal, normal) > p.mag_min_horizontal * p.mag_min_horizontal * dot(up, up) * squared_norm)
 
 
 def perpendicular_axis(acc):
@@ -131,20 +192,19 @@ def perpendicular_axis(acc):
     return axis
 
 
-def gain_for(dt, tau):
-    return 1.0 - math.exp(-dt / tau)
+def aligned_dcm(up, across):
+    """(8)-(9): (DCM, field [H, Z]) from a vector along up and one with a horizontal part, or None."""
+    result = evaluated(K.sepahrs_dcm_from_accel_mag, up, across)
+    if result is None or not is_finite_vector(flat(result[1])):
+        return None
+    return flat(result[0]), flat(result[1])
 
 
-def scaled_identity(k):
-    return [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, k]
-
-
-def chosen_step(scheme, status):
-    if status & Status.ACC_REJECTED:
-        return STEP_PREDICT
-    if status & MAG_UNUSABLE:
-        return STEP_6D
-    return STEP_9D + SCHEMES.index(scheme)
+def kernel_status(flags):
+    """The status flags of the kernel's flags vector."""
+    return ((ACC_REJECTED if part(flags, FLAGS, "acc_weight")[0] == 0 else OK)
+            | (MAG_DISTURBED if part(flags, FLAGS, "disturbed")[0] != 0 else OK)
+            | (AT_REST if part(flags, FLAGS, "at_rest")[0] != 0 else OK))
 
 
 class PythonBackend:
@@ -153,78 +213,140 @@ class PythonBackend:
     def __init__(self, params):
         self.params = params
         self.attitude = identity(params.attitude)
-        self.field_horizontal, self.field_up = params.field if params.field is not None else (0.0, 0.0)
+        self.bias = [0.0, 0.0, 0.0]
+        self.monitor = [0.0] * MONITOR_SIZE
+        self.tuning = [0.0] * TUNING_SIZE
         self.gain_acc = list(params.gain_acc) if params.use_raw_gains else [0.0] * 9
         self.gain_mag = list(params.gain_mag) if params.use_raw_gains else [0.0] * 9
-        self.gain_dt = 0.0
+        self.tuning_dt = 0.0
         self.initialised = False
         self.heading_aligned = False
+        if params.field is not None:
+            self.set_field_reference(list(params.field))
+
+    def set_field_reference(self, field):
+        """The field monitor restarted on the reference [H, Z]: reference = candidate = field, timers 0."""
+        put(self.monitor, MONITOR, "field_reference", field)
+        put(self.monitor, MONITOR, "field_candidate", field)
+        put(self.monitor, MONITOR, "candidate_time", [0.0])
+        put(self.monitor, MONITOR, "disturbed_time", [0.0])
+
+    def refresh_tuning(self, dt):
+        """The kernel's tuning vector and the gains for dt, recomputed only when dt changes."""
+        if dt == self.tuning_dt:
+            return
+        self.tuning = tuning_for(self.params, dt)
+        if not self.params.use_raw_gains:
+            self.gain_acc = scaled_identity(gain_for(dt, self.params.tau_acc_stage))
+            self.gain_mag = scaled_identity(gain_for(dt, self.params.tau_mag))
+        self.tuning_dt = dt
 
     def initialisation_flag(self):
-        return Status.OK if self.initialised else Status.NOT_INITIALISED
+        return OK if self.initialised else NOT_INITIALISED
+
+    def estimated_up(self):
+        """The estimated up vector, column 3 of the DCM."""
+        return converted(self.attitude, self.params.attitude, "dcm")[6:9]
+
+    def mag_assessment(self, acc_status, acc, mag):
+        """Missing, or checked against the up vector: the estimated one, or before the alignment the
+        accelerometer (if accepted; otherwise the magnetometer is unused)."""
+        if mag is None or not is_finite_vector(mag):
+            return MAG_MISSING
+        up = self.estimated_up() if self.initialised else (None if acc_status else acc)
+        return MAG_REJECTED if up is not None and not is_mag_informative(self.params, up, mag) else OK
+
+    def set_attitude(self, dcm):
+        """The attitude set from a DCM in the state's form, if valid."""
+        attitude = evaluated(converted, dcm, "dcm", self.params.attitude)
+        if attitude is None or not is_valid_attitude(attitude, self.params.attitude):
+            return SAMPLE_REJECTED
+        self.attitude = attitude
+        return OK
+
+    def set_heading_aligned(self, field):
+        """After an alignment with mag: the heading is known, and the field monitor starts on its
+        reference (the sample's field if estimated, else the given one)."""
+        self.set_field_reference(field if self.params.field is None else list(self.params.field))
+        self.heading_aligned = True
+
+    def start_filter(self, rate, acc, dt):
+        """The filter at rest on the first sample: low-pass output = acc, rest detector on (rate, acc);
+        the bias is 0 from __init__."""
+        self.refresh_tuning(dt)
+        put(self.monitor, MONITOR, "acc_filter",
+            flat(K.sepahrs_accel_filter_initial_state(acc, part(self.tuning, TUNING, "acc_filter"))))
+        put(self.monitor, MONITOR, "gyr_lp", rate)
+        put(self.monitor, MONITOR, "acc_lp", acc)
+        put(self.monitor, MONITOR, "rest_time", [0.0])
+
+    def started(self, rate, acc, mag, dt):
+        """The first alignment by (8)-(9) from acc and mag (None: arbitrary heading), and the filter started."""
+        alignment = aligned_dcm(acc, mag if mag is not None else perpendicular_axis(acc))
+        if alignment is None or self.set_attitude(alignment[0]) != OK:
+            return SAMPLE_REJECTED
+        self.start_filter(rate, acc, dt)
+        if mag is not None:
+            self.set_heading_aligned(alignment[1])
+        self.initialised = True
+        return OK
+
+    def heading_aligned_about_up(self, mag):
+        """The heading by (8)-(9) about the estimated up, whose column is kept bit for bit (the tilt is kept); the
+        magnetometer is checked again against this up (the sample's step has moved it): MAG_REJECTED leaves
+        the heading pending."""
+        up = self.estimated_up()
+        if not is_mag_informative(self.params, up, mag):
+            return MAG_REJECTED
+        alignment = aligned_dcm(up, mag)
+        if alignment is None:
+            return SAMPLE_REJECTED
+        dcm, field = alignment
+        if self.set_attitude(dcm[0:6] + up) != OK:
+            return SAMPLE_REJECTED
+        self.set_heading_aligned(field)
+        return OK
 
     def is_heading_pending(self, status):
         """Initialised without a heading so far, and the magnetometer is accepted now."""
-        return self.initialised and not self.heading_aligned and not status & (Status.ACC_REJECTED | MAG_UNUSABLE)
+        return self.initialised and not self.heading_aligned and not status & MAG_UNUSABLE
 
-    def aligned(self, up, mag):
-        """(8)-(9): the attitude from a vector along up (the accelerometer, or the estimated up) and mag
-        (None: arbitrary heading), and the field reference if estimated."""
-        result = evaluated(K.sepahrs_dcm_from_accel_mag, up, mag if mag is not None else perpendicular_axis(up))
-        if result is None or not is_finite_vector(flat(result[1])):
-            return Status.SAMPLE_REJECTED
-        field = flat(result[1])
-        attitude = evaluated(converted, flat(result[0]), "dcm", self.params.attitude)
-        if attitude is None or not is_valid_attitude(attitude, self.params.attitude):
-            return Status.SAMPLE_REJECTED
-        self.attitude = attitude
-        if mag is not None and self.params.field is None:
-            self.field_horizontal, self.field_up = field
-        self.initialised = True
-        self.heading_aligned = mag is not None
-        return Status.OK
-
-    def heading_aligned_about_up(self, mag):
-        """The heading by (8)-(9) about the estimated up: the tilt is kept."""
-        return self.aligned(self.dcm()[:, 2].tolist(), mag)
-
-    def refresh_gains(self, dt):
-        """K = k I, k = 1 - exp(-dt / tau), recomputed only when dt changes."""
-        if self.params.use_raw_gains or dt == self.gain_dt:
-            return
-        self.gain_acc = scaled_identity(gain_for(dt, self.params.tau_acc))
-        self.gain_mag = scaled_identity(gain_for(dt, self.params.tau_mag))
-        self.gain_dt = dt
-
-    def stepped(self, step, rate, acc, mag, dt):
-        """One kernel step; the state keeps its attitude if the result is not a valid attitude."""
-        self.refresh_gains(dt)
-        inputs = (self.attitude, rate, acc, mag, dt, self.gain_acc, self.gain_mag, self.params.g,
-                  self.field_horizontal, self.field_up)
-        kernel = STEP_KERNELS[self.params.attitude][step]
-        result = evaluated(kernel, *(inputs[i] for i in STEP_INPUTS[step]))
-        following = None if result is None else flat(result)
-        if following is None or not is_valid_attitude(following, self.params.attitude):
-            return Status.SAMPLE_REJECTED
-        self.attitude = following
-        return Status.OK
+    def filtered(self, rate, acc, mag, dt):
+        """One filter kernel step with acc and mag (None: invalid, passed as zeros); the state is kept
+        if the result is not a valid state."""
+        form = self.params.attitude
+        self.refresh_tuning(dt)
+        valid = [float(acc is not None), float(mag is not None)]
+        result = evaluated(FILTER_KERNELS[form][self.params.scheme], self.attitude, self.bias, self.monitor, rate,
+                           acc if acc is not None else ZERO_VECTOR, mag if mag is not None else ZERO_VECTOR, valid,
+                           dt, self.gain_acc, self.gain_mag, self.params.g, self.tuning)
+        if result is None:
+            return SAMPLE_REJECTED
+        attitude, bias, monitor, flags = (flat(r) for r in result)
+        if not (is_valid_attitude(attitude, form) and is_finite_vector(bias) and is_finite_vector(monitor)):
+            return SAMPLE_REJECTED
+        self.attitude, self.bias, self.monitor = attitude, bias, monitor
+        return kernel_status(flags)
 
     def update(self, gyr, acc, mag, dt):
         """One sample (lists of 3 floats, mag None if missing, dt float s) -> int status."""
         if not is_timing_valid(dt, self.params.dt_max) or not is_finite_vector(gyr):
-            return int(Status.SAMPLE_REJECTED | self.initialisation_flag())
+            return SAMPLE_REJECTED | self.initialisation_flag()
         rate, status = clipped_rate(gyr, self.params.gyr_saturation)
-        status |= sensor_assessment(self.params, acc, mag)
+        status |= acc_assessment(self.params, acc)
+        status |= self.mag_assessment(status & ACC_REJECTED, acc, mag)
+        acc_used = None if status & ACC_REJECTED else acc
+        mag_used = None if status & MAG_UNUSABLE else mag
         if not self.initialised:
-            if not status & Status.ACC_REJECTED:
-                status |= self.aligned(acc, None if status & MAG_UNUSABLE else mag)
+            if acc_used is not None:
+                status |= self.started(rate, acc, mag_used, dt)
         elif self.is_heading_pending(status):
-            status |= self.stepped(STEP_6D, rate, acc, mag, dt)
-            if not status & Status.SAMPLE_REJECTED:
+            status |= self.filtered(rate, acc_used, None, dt)
+            if not status & SAMPLE_REJECTED:
                 status |= self.heading_aligned_about_up(mag)
         else:
-            status |= self.stepped(chosen_step(self.params.scheme, status), rate, acc, mag, dt)
-        return int(status | self.initialisation_flag())
+            status |= self.filtered(rate, acc_used, mag_used, dt)
+        return status | self.initialisation_flag()
 
     def run(self, gyr, acc, mag, dt):
         """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), status (N,))."""
@@ -247,14 +369,20 @@ class PythonBackend:
     def euler(self):
         return np.asarray(flat(K.sepahrs_euler_from_dcm(self.dcm())))
 
+    def estimated_bias(self):
+        return np.array(self.bias)
+
+    def monitor_vector(self):
+        return np.array(self.monitor)
+
     @property
     def field(self):
-        """(H, Z) in use, or None until estimated."""
+        """(H, Z), the field monitor's reference, or None until known."""
         known = self.heading_aligned or self.params.field is not None
-        return (self.field_horizontal, self.field_up) if known else None
+        return tuple(part(self.monitor, MONITOR, "field_reference")) if known else None
 
     def snapshot(self):
-        return dict(vars(self))
+        return {name: list(value) if isinstance(value, list) else value for name, value in vars(self).items()}
 
     def restore(self, snapshot):
         vars(self).update(snapshot)

@@ -11,6 +11,12 @@ Truth model
   the noise-free gyro to an exact integrator reproduces the truth to rounding.
 - Translation: the linear acceleration a_n(t) is a sum of sinusoids as well; the
   position is its closed-form double integral, an oscillation about the origin.
+- Still intervals (optional): during each (t_start, t_end) the sensor is held still. The
+  rate and the position are multiplied by an envelope e(t) that is 0 inside the interval
+  and rises to 1 over `still_ramp` seconds on either side (quintic smoothstep, so the
+  acceleration stays continuous); the linear acceleration is the exact second derivative
+  of the enveloped position, e p'' + 2 e' p' + e'' p. Without still intervals e = 1 and
+  the recording is exactly the one without the option.
 - Sensors (paper's "position sensors" plus gyros):
     gyr_k = ω_k + b_k + w_g,            b_k = b_0 + random walk
     acc_k = C_k (a_n + [0, 0, g]) + w_a  (specific force; at rest g·C[:, 2])
@@ -68,6 +74,9 @@ class SimulationSettings:
     field_h: float = 18.964               # µT, horizontal Earth field H (Kyiv, as in the paper)
     field_z: float = -46.962              # µT, vertical (up) Earth field Z (negative: pointing down)
     magnets: tuple = ()                   # MagnetPass episodes of magnetic disturbance
+    still: tuple = ()                     # (t_start, t_end) s intervals in which the sensor is held still: rate
+                                          # and linear acceleration exactly 0 (sorted, at least 2 still_ramp apart)
+    still_ramp: float = 1.0               # s, the motion fades out before and back in after each still interval
     disturbance_threshold: float = 0.01   # a sample is `disturbed` when |B_dist| > this fraction of |B_earth|
     # gyroscope
     gyr_noise_density: float = 1.5e-4     # rad/s/√Hz, white noise (≈ 0.009 °/s/√Hz)
@@ -91,6 +100,7 @@ class Recording:
     quaternion_true: np.ndarray  # (N, 4) true attitude, body -> ENU, [w x y z]
     dcm_true: np.ndarray         # (N, 3, 3) true C_{n->b}
     disturbed: np.ndarray        # (N,) bool, magnet field above the settings' disturbance_threshold
+    still: np.ndarray            # (N,) bool, inside a still interval (rate and linear acceleration exactly 0)
     rate: float                  # Hz
     gyr_bias: np.ndarray         # (N, 3) rad/s, true gyroscope bias
     position: np.ndarray         # (N, 3) m, true sensor position in n
@@ -109,6 +119,11 @@ class RandomSinusoids:
         """(N, 3) samples of v at the times t."""
         return self.amplitude * np.sin(self._angles(t)).sum(axis=-1)
 
+    def integral(self, t):
+        """(N, 3) samples of the zero-mean antiderivative of v."""
+        omega = 2.0 * np.pi * self.frequency
+        return -self.amplitude * (np.cos(self._angles(t)) / omega).sum(axis=-1)
+
     def double_integral(self, t):
         """(N, 3) samples of the zero-mean second antiderivative of v (no drift terms)."""
         omega = 2.0 * np.pi * self.frequency
@@ -123,6 +138,26 @@ def random_sinusoids(rng, rms, band, count):
     frequency = rng.uniform(band[0], band[1], size=(3, count))
     phase = rng.uniform(0.0, 2.0 * np.pi, size=(3, count))
     return RandomSinusoids(rms * np.sqrt(2.0 / (3 * count)), frequency, phase)  # each sinusoid has mean square A²/2
+
+
+def smoothstep(x):
+    """(s, s', s'') of the quintic smoothstep s(x) = 10 x^3 - 15 x^4 + 6 x^5, x clipped to [0, 1]."""
+    x = np.clip(x, 0.0, 1.0)
+    return x ** 3 * (10.0 - 15.0 * x + 6.0 * x ** 2), 30.0 * x ** 2 * (1.0 - x) ** 2, 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+
+
+def still_envelope(settings, t):
+    """(e, e', e'') at times t: 0 inside the still intervals, 1 from still_ramp away (the ramps do not overlap,
+    so the product of the intervals' envelopes has the sums of their derivatives)."""
+    t = np.asarray(t, dtype=float)
+    e, de, dde = np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+    ramp = settings.still_ramp
+    for t_start, t_end in settings.still:
+        distance = np.maximum(np.maximum(t_start - t, t - t_end), 0.0)  # s, outside the interval
+        direction = np.sign(t - t_end) * (t > t_end) + np.sign(t - t_start) * (t < t_start)
+        s, ds, dds = smoothstep(distance / ramp)
+        e, de, dde = e * s, de + direction * ds / ramp, dde + dds / ramp ** 2
+    return e, de, dde
 
 
 def random_streams(seed):
@@ -228,6 +263,12 @@ def checked(settings):
                  "translation_band must be 0 < low <= high Hz"),
                 (np.linalg.norm(settings.initial_quaternion) > 0, "initial_quaternion must not be zero")]
     problems += [(m.t_end > m.t_start, f"magnet {i}: t_end must be > t_start") for i, m in enumerate(settings.magnets)]
+    problems += [(settings.still_ramp > 0, "still_ramp must be > 0 s")]
+    problems += [(t_end > t_start, f"still interval {i}: t_end must be > t_start")
+                 for i, (t_start, t_end) in enumerate(settings.still)]
+    problems += [(after[0] - before[1] >= 2 * settings.still_ramp,
+                  f"still intervals {i} and {i + 1}: must be sorted and at least 2 still_ramp apart")
+                 for i, (before, after) in enumerate(zip(settings.still, settings.still[1:]))]
     for ok, message in problems:
         if not ok:
             raise ValueError(f"SimulationSettings: {message}")
@@ -244,23 +285,27 @@ def simulate(settings=SimulationSettings()):
                                 settings.sinusoids_per_axis)
     translation = random_sinusoids(rng["translation"], settings.translation_rms, settings.translation_band,
                                    settings.sinusoids_per_axis)
-    body_rates = rotation.value(t - 0.5 * dt)  # the rate held over (t_{k-1}, t_k]
-    quaternions = integrated_quaternions(settings.initial_quaternion, body_rates, dt)
+    body_rates = rotation.value(t - 0.5 * dt) * still_envelope(settings, t - 0.5 * dt)[0][:, None]  # held over
+    quaternions = integrated_quaternions(settings.initial_quaternion, body_rates, dt)     # (t_{k-1}, t_k]
     dcm = dcm_from_quaternions(quaternions)
-    position = translation.double_integral(t)
+    e, de, dde = (v[:, None] for v in still_envelope(settings, t))
+    position = e * translation.double_integral(t)
+    linear_acceleration = e * translation.value(t) + 2.0 * de * translation.integral(t) \
+        + dde * translation.double_integral(t)
     disturbance = disturbance_field(settings.magnets, t, position)
     earth = earth_field(settings)
     biases = gyroscope_biases(settings, rng["gyr_bias_walk"], count)
     return Recording(
         t=t,
         gyr=body_rates + biases + white_noise(rng["gyr_noise"], settings.gyr_noise_density, settings.rate, count),
-        acc=in_body(dcm, translation.value(t) + [0.0, 0.0, settings.g])
+        acc=in_body(dcm, linear_acceleration + [0.0, 0.0, settings.g])
         + white_noise(rng["acc_noise"], settings.acc_noise_density, settings.rate, count),
         mag=magnetometer(settings, dcm, earth + disturbance,
                          white_noise(rng["mag_noise"], settings.mag_noise_density, settings.rate, count)),
         quaternion_true=quaternions,
         dcm_true=dcm,
         disturbed=np.linalg.norm(disturbance, axis=1) > settings.disturbance_threshold * np.linalg.norm(earth),
+        still=e[:, 0] == 0.0,
         rate=settings.rate,
         gyr_bias=biases,
         position=position,

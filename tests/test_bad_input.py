@@ -1,5 +1,6 @@
 """Bad input gets the defined result of runtime/c/sepahrs.h, identically in both backends:
-the right status flags, the right kernel (or none), and never a NaN or non-orthonormal state."""
+the right status flags, the right kernel inputs (zeros and valid = 0 for an invalid vector),
+and never a NaN or non-orthonormal state."""
 import ctypes
 import math
 
@@ -9,6 +10,7 @@ import pytest
 from sepahrs.generated.python import sepahrs_kernels as K
 from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.params import Params
+from sepahrs.runtime.python_backend import tuning_for
 
 BACKENDS = ["c", "python"]
 ATTITUDES = ["dcm", "quaternion"]
@@ -20,6 +22,9 @@ GYR = [0.05, -0.02, 0.1]
 C0 = np.asarray(K.sepahrs_dcm_from_euler([0.3, 0.2, -0.1]))
 ACC0, MAG0 = G * C0[:, 2], C0 @ [0.0, H, Z]
 NAN, INF = math.nan, math.inf
+ZERO = [0.0, 0.0, 0.0]
+PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=INF, rest_min_time=INF, mag_rejection=False,
+                  tau_field_reference=INF)
 
 
 def aligned_estimator(backend, attitude="dcm", scheme="orthogonal", **kw):
@@ -33,28 +38,33 @@ def gain(tau):
     return (1 - math.exp(-DT / tau)) * np.eye(3)
 
 
-def after_kernel(est, attitude, name, *inputs):
-    """The quaternion after kernel `name` (with {form} for the attitude form) from est's attitude."""
-    x = est.dcm if attitude == "dcm" else est.quaternion
-    out = getattr(K, name.format(form=attitude))(x, *inputs)
-    return np.ravel(K.sepahrs_quaternion_from_dcm(out) if attitude == "dcm" else out)
+def quaternion_of(form, x):
+    return np.ravel(K.sepahrs_quaternion_from_dcm(x) if form == "dcm" else x)
 
 
-def predicted(est, attitude, gyr=GYR):
-    return after_kernel(est, attitude, "sepahrs_predict_{form}", gyr, DT)
+def state_of(est):
+    """(quaternion, bias, monitor) of an estimator."""
+    return est.quaternion, est.bias, est.monitor
 
 
-def updated_6d(est, attitude, acc, gyr=GYR):
-    return after_kernel(est, attitude, "sepahrs_update_{form}_6d", gyr, acc, DT, gain(3.0), G)
+def filter_step(est, gyr, acc, mag, valid):
+    """(quaternion, bias, monitor) after the filter kernel from est's state with these kernel inputs."""
+    p = est.params
+    x = est.dcm if p.attitude == "dcm" else est.quaternion
+    kernel = getattr(K, f"sepahrs_filter_{p.attitude}_{p.scheme}")
+    out = kernel(x, est.bias, est.monitor, gyr, acc, mag, valid, DT, gain(p.tau_acc_stage), gain(p.tau_mag), G,
+                 tuning_for(p, DT))
+    return quaternion_of(p.attitude, out[0]), np.ravel(out[1]), np.ravel(out[2])
 
 
-def updated_9d(est, attitude, acc, mag, gyr=GYR, scheme="orthogonal"):
-    return after_kernel(est, attitude, "sepahrs_update_{form}_" + scheme, gyr, acc, mag, DT, gain(3.0), gain(9.0),
-                        G, H, Z)
+def assert_state(est, expected):
+    for got, wanted, name in zip(state_of(est), expected, ("quaternion", "bias", "monitor")):
+        assert np.max(np.abs(got - wanted)) <= 1e-12, name
 
 
-def assert_quaternion(est, expected):
-    assert np.max(np.abs(est.quaternion - expected)) <= 1e-12
+def assert_unchanged(est, before):
+    for got, wanted in zip(state_of(est), before):
+        np.testing.assert_array_equal(got, wanted)
 
 
 def direction_at(angle, axis, reference):
@@ -71,18 +81,18 @@ def direction_at(angle, axis, reference):
 @pytest.mark.parametrize("gyr", [[NAN, 0, 0], [0, INF, 0], [0, 0, -INF]], ids=str)
 def test_non_finite_gyroscope_rejects_the_sample(backend, gyr):
     est = aligned_estimator(backend)
-    before = est.quaternion
+    before = state_of(est)
     assert est.update(gyr, ACC0, MAG0, dt=DT) == Status.SAMPLE_REJECTED
-    np.testing.assert_array_equal(est.quaternion, before)
+    assert_unchanged(est, before)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("dt", [0.0, -0.01, NAN, INF, 1.0 + 1e-9], ids=str)
 def test_bad_dt_rejects_the_sample(backend, dt):
     est = aligned_estimator(backend)
-    before = est.quaternion
+    before = state_of(est)
     assert est.update(GYR, ACC0, MAG0, dt=dt) == Status.SAMPLE_REJECTED
-    np.testing.assert_array_equal(est.quaternion, before)
+    assert_unchanged(est, before)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -95,60 +105,83 @@ def test_dt_max_itself_is_accepted(backend):
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_saturated_gyroscope_is_clipped(backend, attitude, sign):
-    est = aligned_estimator(backend, attitude)
-    expected = updated_9d(est, attitude, ACC0, MAG0, gyr=[sign * 34.9, 0.1, -0.2])
+    est = aligned_estimator(backend, attitude, mag_rejection=False)  # a 20 deg step: the field looks disturbed
+    expected = filter_step(est, [sign * 34.9, 0.1, -0.2], ACC0, MAG0, [1, 1])
     assert est.update([sign * 50.0, 0.1, -0.2], ACC0, MAG0, dt=DT) == Status.GYR_SATURATED
-    assert_quaternion(est, expected)
+    assert_state(est, expected)
 
 
-# ---------------------------------------------------------------- accelerometer: prediction only
+# ---------------------------------------------------------------- accelerometer: no accelerometer stage
 
-BAD_ACC = {
-    "nan": [NAN, 0.0, G], "inf": [0.0, INF, 0.0], "zero": [0.0, 0.0, 0.0], "tiny": [1e-13, 0.0, 0.0],
-    "2g": 2.0 * ACC0, "0.4g": 0.4 * ACC0, "overflow": 1e160 * ACC0,
-}
+INVALID_ACC = {"nan": [NAN, 0.0, G], "inf": [0.0, INF, 0.0], "zero": [0.0, 0.0, 0.0], "tiny": [1e-13, 0.0, 0.0],
+               "overflow": 1e160 * ACC0}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
-@pytest.mark.parametrize("case", BAD_ACC)
-def test_bad_accelerometer_leaves_only_the_prediction(backend, attitude, case):
+@pytest.mark.parametrize("case", INVALID_ACC)
+def test_invalid_accelerometer_is_passed_as_zeros_and_the_magnetometer_still_corrects(backend, attitude, case):
     est = aligned_estimator(backend, attitude)
-    expected = predicted(est, attitude)
-    assert est.update(GYR, BAD_ACC[case], MAG0, dt=DT) == Status.ACC_REJECTED
-    assert_quaternion(est, expected)
+    expected = filter_step(est, GYR, ZERO, MAG0, [0, 1])
+    assert est.update(GYR, INVALID_ACC[case], MAG0, dt=DT) == Status.ACC_REJECTED
+    assert_state(est, expected)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_overflowing_accelerometer_is_rejected_even_without_norm_check(backend):
-    est = aligned_estimator(backend, acc_rejection=INF)
-    assert est.update(GYR, 1e160 * ACC0, MAG0, dt=DT) == Status.ACC_REJECTED
-    assert est.update(GYR, 3.0 * ACC0, MAG0, dt=DT) == Status.OK
+def test_accelerometer_beyond_acc_max_is_invalid(backend):
+    est = aligned_estimator(backend)
+    assert est.update(GYR, [0.0, -160.5, 9.0], MAG0, dt=DT) == Status.ACC_REJECTED
+    assert est.update(GYR, [0.0, 159.5, 9.0], MAG0, dt=DT) == Status.OK
+    unbounded = aligned_estimator(backend, acc_max=INF)
+    assert unbounded.update(GYR, 1e150 * ACC0, MAG0, dt=DT) == Status.OK
+    assert unbounded.update(GYR, 1e160 * ACC0, MAG0, dt=DT) == Status.ACC_REJECTED  # |a|^2 overflows
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("scale", [0.4, 2.0, 3.0])
+def test_accelerometer_far_from_g_is_used_by_default(backend, scale):
+    est = aligned_estimator(backend)
+    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
+    assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
+    assert_state(est, expected)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("attitude", ATTITUDES)
+@pytest.mark.parametrize("scale", [0.4, 2.0])
+def test_gated_accelerometer_skips_the_stage_but_feeds_the_low_pass(backend, attitude, scale):
+    est = aligned_estimator(backend, attitude, acc_rejection=0.5)
+    before = est.monitor
+    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
+    assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.ACC_REJECTED
+    assert_state(est, expected)
+    held = filter_step(aligned_estimator(backend, attitude, acc_rejection=0.5), GYR, ZERO, MAG0, [0, 1])
+    assert np.max(np.abs(est.monitor - before)) > 1e-3 and np.max(np.abs(est.monitor - held[2])) > 1e-3
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scale", [0.55, 1.45])
 def test_accelerometer_within_the_rejection_band_is_used(backend, scale):
-    est = aligned_estimator(backend)
-    expected = updated_9d(est, "dcm", scale * ACC0, MAG0)
+    est = aligned_estimator(backend, acc_rejection=0.5)
+    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
     assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
-    assert_quaternion(est, expected)
+    assert_state(est, expected)
 
 
-# ---------------------------------------------------------------- magnetometer: the 6D update
+# ---------------------------------------------------------------- magnetometer: no magnetometer stage
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("mag", [None, [NAN, 0.0, 0.0], [0.0, INF, 0.0], [-INF, NAN, 1.0]], ids=str)
-def test_missing_magnetometer_gives_the_6d_update(backend, attitude, mag):
+def test_missing_magnetometer_is_passed_as_zeros(backend, attitude, mag):
     est = aligned_estimator(backend, attitude)
-    expected = updated_6d(est, attitude, ACC0)
+    expected = filter_step(est, GYR, ACC0, ZERO, [1, 0])
     assert est.update(GYR, ACC0, mag, dt=DT) == Status.MAG_MISSING
-    assert_quaternion(est, expected)
+    assert_state(est, expected)
 
 
 UNINFORMATIVE_MAG = {
-    "zero": np.zeros(3), "along up": 3.0 * ACC0, "along down": -ACC0,
+    "zero": np.zeros(3), "tiny": [1e-13, 0.0, 0.0], "along up": 3.0 * ACC0, "along down": -ACC0,
     "5 deg from up": 50.0 * direction_at(math.radians(5.0), [1.0, 0.0, 0.0], ACC0),
     "overflow": 1e200 * MAG0,
 }
@@ -159,18 +192,27 @@ UNINFORMATIVE_MAG = {
 @pytest.mark.parametrize("case", UNINFORMATIVE_MAG)
 def test_magnetometer_without_heading_information_is_rejected(backend, attitude, case):
     est = aligned_estimator(backend, attitude)
-    expected = updated_6d(est, attitude, ACC0)
+    expected = filter_step(est, GYR, ACC0, ZERO, [1, 0])
     assert est.update(GYR, ACC0, UNINFORMATIVE_MAG[case], dt=DT) == Status.MAG_REJECTED
-    assert_quaternion(est, expected)
+    assert_state(est, expected)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_magnetometer_is_checked_against_the_estimated_up(backend):
+    """Once initialised the up vector is the estimate's, so it is checked without an accelerometer too."""
+    est = aligned_estimator(backend, mag_rejection=False)
+    assert est.update(GYR, [NAN, 0.0, 0.0], 3.0 * ACC0, dt=DT) == Status.ACC_REJECTED | Status.MAG_REJECTED
+    tilted = 50.0 * direction_at(math.radians(7.0), [1.0, 0.0, 0.0], est.dcm[:, 2])  # sin 7 deg = 0.12 > 0.1
+    assert est.update(GYR, [NAN, 0.0, 0.0], tilted, dt=DT) == Status.ACC_REJECTED
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_magnetometer_beyond_the_minimum_angle_is_used(backend):
-    est = aligned_estimator(backend)
+    est = aligned_estimator(backend, mag_rejection=False)
     mag = 50.0 * direction_at(math.radians(7.0), [1.0, 0.0, 0.0], ACC0)  # sin 7 deg = 0.12 > 0.1
-    expected = updated_9d(est, "dcm", ACC0, mag)
+    expected = filter_step(est, GYR, ACC0, mag, [1, 1])
     assert est.update(GYR, ACC0, mag, dt=DT) == Status.OK
-    assert_quaternion(est, expected)
+    assert_state(est, expected)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -183,17 +225,41 @@ def test_nan_rows_mark_missing_magnetometer_samples(backend):
     assert np.all(res.status & ~Status.MAG_MISSING == 0)
 
 
-# ---------------------------------------------------------------- a kernel result that is not an attitude
+# ---------------------------------------------------------------- a kernel result that is not a valid state
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scheme", ["unseparated", "columns", "orthogonal"])
 def test_overflowing_kernel_result_keeps_the_state(backend, scheme):
-    """m / H overflows the squared norms inside the kernel: the DCM collapses, the sample is rejected."""
-    est = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z))
-    before = est.quaternion
+    """m / H overflows the squared norms inside the kernel: the DCM collapses, the sample is rejected.
+    (With the field monitor on, this field is a disturbance and never reaches the stage.)"""
+    est = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z), mag_rejection=False, tau_field_reference=INF)
+    before = state_of(est)
     assert est.update(GYR, ACC0, 1e150 * MAG0, dt=DT) == Status.SAMPLE_REJECTED
-    np.testing.assert_array_equal(est.quaternion, before)
+    assert_unchanged(est, before)
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING  # and goes on
+    monitored = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z))
+    assert monitored.update(GYR, ACC0, 1e150 * MAG0, dt=DT) == Status.MAG_DISTURBED
+
+
+# ---------------------------------------------------------------- paper mode: the paper's equations
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
+def test_paper_mode_is_the_papers_filter(backend, scheme, attitude):
+    """With tau_acc = 0 and the extensions off, each path is the generated kernel of the paper's equations."""
+    cases = [  # (acc, mag, kernel, its inputs after (attitude, gyr))
+        (ACC0 + 0.3, MAG0 + 2.0, f"sepahrs_update_{attitude}_{scheme}",
+         (ACC0 + 0.3, MAG0 + 2.0, DT, gain(3.0), gain(20.0), G, H, Z)),
+        (ACC0 + 0.3, None, f"sepahrs_update_{attitude}_6d", (ACC0 + 0.3, DT, gain(3.0), G)),
+        ([NAN, 0.0, 0.0], None, f"sepahrs_predict_{attitude}", (DT,)),
+    ]
+    for acc, mag, name, inputs in cases:
+        est = aligned_estimator(backend, attitude, scheme, **PAPER_MODE)
+        x = est.dcm if attitude == "dcm" else est.quaternion
+        expected = quaternion_of(attitude, getattr(K, name)(x, GYR, *inputs))
+        est.update(GYR, acc, mag, dt=DT)
+        assert np.max(np.abs(est.quaternion - expected)) <= 1e-12, name
+        np.testing.assert_array_equal(est.bias, ZERO)
 
 
 # ---------------------------------------------------------------- initialisation
@@ -208,6 +274,7 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     assert not est.initialised and est.field is None
     np.testing.assert_array_equal(est.quaternion, [1.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(est.dcm, np.eye(3))
+    np.testing.assert_array_equal(est.monitor, np.zeros_like(est.monitor))
     assert est.update(GYR, ACC0, MAG0, dt=DT) == Status.OK
     assert est.initialised and np.max(np.abs(est.dcm - C0)) <= 1e-12
 
@@ -219,9 +286,28 @@ def test_alignment_without_magnetometer_then_with(backend, attitude):
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING
     assert est.initialised and est.field is None
     assert np.max(np.abs(est.dcm[:, 2] - C0[:, 2])) <= 1e-12  # the tilt, with an arbitrary heading
-    assert est.update([0.0, 0.0, 0.0], ACC0, MAG0, dt=DT) == Status.OK  # 6D update, then the heading
+    q_filtered = filter_step(est, [0.0, 0.0, 0.0], ACC0, ZERO, [1, 0])[0]
+    assert est.update([0.0, 0.0, 0.0], ACC0, MAG0, dt=DT) == Status.OK  # filtered without mag, then the heading
     assert np.max(np.abs(est.dcm - C0)) <= 1e-12
+    up_filtered = np.asarray(K.sepahrs_dcm_from_quaternion(q_filtered))[:, 2]
+    assert np.max(np.abs(est.dcm[:, 2] - up_filtered)) <= 1e-15  # the heading alignment kept the tilt
     assert est.field == pytest.approx((H, Z), abs=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("attitude", ATTITUDES)
+def test_late_heading_alignment_checks_the_magnetometer_against_the_up_after_the_step(backend, attitude):
+    """The step (K_a = 1: tau_acc_stage = 1e-6 s, no low-pass) turns up by 45 deg onto the magnetometer: the
+    sample passes the check before the step, and the heading alignment after it is refused."""
+    est = Estimator(attitude=attitude, backend=backend, tau_acc=0.0, tau_acc_stage=1e-6)
+    assert est.update([0.0, 0.0, 0.0], [0.0, 0.0, G], None, dt=DT) == Status.MAG_MISSING
+    tilted, mag = [6.9367, 0.0, 6.9367], [36.355, 1.0, 35.355]
+    assert est.update([0.0, 0.0, 0.0], tilted, mag, dt=DT) == Status.MAG_REJECTED
+    assert est.field is None
+    assert est.dcm[2, 2] < math.cos(math.radians(30.0))  # the step turned up toward the accelerometer
+    assert np.max(np.abs(est.dcm.T @ est.dcm - np.eye(3))) <= 1e-12
+    assert est.update([0.0, 0.0, 0.0], tilted, MAG0, dt=DT) == Status.OK  # an informative one aligns it
+    assert est.field is not None
 
 
 # ---------------------------------------------------------------- strict mode
@@ -233,17 +319,17 @@ def test_strict_run_raises_with_index_and_reason_and_keeps_the_state(backend):
     gyr, acc, mag = np.zeros((n, 3)), np.tile(ACC0, (n, 1)), np.tile(MAG0, (n, 1))
     mag[2] = NAN  # missing: not a rejection
     est.run(gyr, acc, mag, dt=DT)
-    before = est.quaternion
+    before = state_of(est)
     acc[4] = 0.0
     with pytest.raises(ValueError, match=r"sample 14: accelerometer rejected"):
         est.run(gyr, acc, mag, dt=DT)
-    np.testing.assert_array_equal(est.quaternion, before)
+    assert_unchanged(est, before)
     assert est.samples == 10
     with pytest.raises(ValueError, match=r"sample 10: sample rejected"):
         est.update([NAN, 0, 0], ACC0, MAG0, dt=DT)
     with pytest.raises(ValueError, match=r"sample 10: magnetometer rejected"):
         est.update(GYR, ACC0, ACC0, dt=DT)
-    np.testing.assert_array_equal(est.quaternion, before)
+    assert_unchanged(est, before)
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING
     assert est.samples == 11
 
@@ -282,19 +368,22 @@ def test_garbage_never_spoils_the_state_and_both_backends_agree(scheme, attitude
     gyr, acc, mag, dt = garbage_recording(4000, seed=3)
     results = {}
     for backend in BACKENDS:
-        est = Estimator(scheme=scheme, attitude=attitude, backend=backend)
+        est = Estimator(scheme=scheme, attitude=attitude, backend=backend, acc_rejection=0.5)
         parts = []
         for s in np.array_split(np.arange(4000), 40):
             parts.append(est.run(gyr[s], acc[s], mag[s], dt=dt[s]))
             C = est.dcm
             assert np.max(np.abs(C.T @ C - np.eye(3))) <= 1e-12
-        results[backend] = (np.concatenate([p.quaternion for p in parts]), np.concatenate([p.status for p in parts]))
-    (q_c, s_c), (q_py, s_py) = results["c"], results["python"]
+            assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(est.monitor))
+        results[backend] = (np.concatenate([p.quaternion for p in parts]), np.concatenate([p.status for p in parts]),
+                            est.bias, est.monitor)
+    (q_c, s_c, bias_c, monitor_c), (q_py, s_py, bias_py, monitor_py) = results["c"], results["python"]
     np.testing.assert_array_equal(s_c, s_py)
     assert np.max(np.abs(q_c - q_py)) <= 1e-12
+    assert np.max(np.abs(bias_c - bias_py)) <= 1e-12 and np.max(np.abs(monitor_c - monitor_py)) <= 1e-9
     assert np.all(np.isfinite(q_c)) and np.all(np.abs(np.linalg.norm(q_c, axis=1) - 1) <= 1e-12)
     for flag in (Status.ACC_REJECTED, Status.MAG_REJECTED, Status.MAG_MISSING, Status.GYR_SATURATED,
-                 Status.SAMPLE_REJECTED, Status.OK):
+                 Status.SAMPLE_REJECTED, Status.MAG_DISTURBED, Status.OK):
         assert np.any((s_c & flag) if flag else (s_c == 0)), flag
 
 
@@ -307,6 +396,7 @@ def test_garbage_keeps_the_dcm_orthonormal_sample_by_sample(backend, scheme):
         est.update(gyr[k], acc[k], mag[k], dt=dt[k])
         C = est.dcm
         assert np.max(np.abs(C.T @ C - np.eye(3))) <= 1e-12, k
+        assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(est.monitor)), k
 
 
 # ---------------------------------------------------------------- C: a state whose init failed stays inert

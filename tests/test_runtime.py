@@ -1,9 +1,13 @@
-"""The runtime estimator: C and Python backends agree, the attitude stays valid, alignment by (8)-(9)
-is exact, the separated schemes keep the tilt out of the magnetometer's reach, and the C code builds."""
+"""The runtime estimator: C and Python backends agree, the state stays valid, alignment by (8)-(9)
+is exact, the separated schemes keep the tilt out of the magnetometer's reach over whole recordings,
+the tuning follows the documented formulas, and the C code builds."""
+import ctypes
 import functools
 import math
+import re
 import shutil
 import subprocess
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -12,64 +16,55 @@ import pytest
 
 from sepahrs.generated.python import sepahrs_kernels as K
 from sepahrs.runtime import Estimator, Status, c_backend
+from sepahrs.runtime.broad import load_trial
 from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
-from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params
+from sepahrs.runtime.metrics import error_angles
+from sepahrs.runtime.params import ATTITUDES, NAMES, SCHEMES, Params
+from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME_C = ROOT / "runtime" / "c"
 GENERATED_C = ROOT / "generated" / "c"
+BROAD_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
 COMBINATIONS = [("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
                 ("unseparated", "quaternion"), ("orthogonal", "quaternion")]
 SEPARATED = [("columns", "dcm"), ("orthogonal", "dcm"), ("orthogonal", "quaternion")]
 BACKENDS = ["c", "python"]
 G, H, Z = 9.81, 19.0, -47.0
+DT = 0.01
+BIAS = tuple(np.radians([0.5, -0.3, 0.4]))  # rad/s
+# The paper's plain filter (sepahrs.h): no low-pass, bias, rest detection or disturbance rejection.
+PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=math.inf, rest_min_time=math.inf, mag_rejection=False,
+                  tau_field_reference=math.inf)
+# The separated 9D and 6D runs of the quaternion form differ by rounding only (the up of a quaternion is not
+# kept bit for bit by a rotation about it); the bias loop integrates those 1e-16 steps to ~2e-12 on a real trial.
+QUATERNION_SEPARATION = 1e-11
 
 
-# ---------------------------------------------------------------- a synthetic recording with known truth
+# ---------------------------------------------------------------- simulated recordings (runtime/simulate.py)
 
-def skew(v):
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
-def rotation_step(phi):
-    """exp(-[phi x]) by Rodrigues: the exact DCM step (3) for a rate held over the interval."""
-    angle = np.linalg.norm(phi)
-    S = -skew(phi)
-    if angle < 1e-8:
-        return np.eye(3) + S + 0.5 * S @ S
-    return np.eye(3) + math.sin(angle) / angle * S + (1 - math.cos(angle)) / angle**2 * (S @ S)
-
-
-def dcm_from_euler(heading, pitch, roll):
-    return np.asarray(K.sepahrs_dcm_from_euler([heading, pitch, roll]))
+def settings(duration, seed=0, **overrides):
+    """Motion with a gyro bias, a still interval every 350 s and a magnet passing every 400 s."""
+    still = tuple((t, t + 30.0) for t in np.arange(50.0, duration - 30.0, 350.0))
+    magnets = tuple(MagnetPass(t_start=t, t_end=t + 15.0) for t in np.arange(20.0, duration - 15.0, 400.0))
+    return replace(SimulationSettings(duration=duration, seed=seed, gyr_bias=BIAS, still=still, magnets=magnets),
+                   **overrides)
 
 
 @functools.lru_cache(maxsize=None)
-def recording(n, disturbed=False, seed=0):
-    """n samples at ~100 Hz (jittered dt) of a smooth random rotation, integrated exactly.
-
-    acc = g c3 + noise, doubled for 20 samples every 2000 samples (rejected: |a| = 2 g);
-    mag = C ([0 H Z] + d) + noise with every 97th row missing (NaN); d = a 30 uT disturbance
-    between 20 s and 40 s if `disturbed`."""
-    rng = np.random.default_rng(seed)
-    dt = 0.01 * (1 + 0.1 * rng.uniform(-1, 1, n))
-    t = np.cumsum(dt)
-    frequency, phase = rng.uniform(0.05, 0.5, (3, 4)), rng.uniform(0, 2 * np.pi, (3, 4))
-    rate = 0.3 * np.sin(2 * np.pi * frequency * t[:, None, None] + phase).sum(axis=-1)
-    dcm = np.empty((n, 3, 3))
-    dcm[0] = dcm_from_euler(0.4, 0.2, -0.3)
-    for k in range(1, n):
-        dcm[k] = rotation_step(rate[k] * dt[k]) @ dcm[k - 1]
-    acc = G * dcm[:, :, 2] + rng.normal(0, 0.02, (n, 3))
-    for start in range(1000, n, 2000):
-        acc[start:start + 20] *= 2.0
-    field_n = np.tile([0.0, H, Z], (n, 1))
-    if disturbed:
-        field_n[(t > 20) & (t < 40)] += [30.0, 15.0, 24.0]
-    mag = np.einsum("nij,nj->ni", dcm, field_n) + rng.normal(0, 0.3, (n, 3))
+def recording(duration, seed=0):
+    """A simulated recording with sensor faults: every 97th magnetometer row missing (NaN), the
+    accelerometer doubled for 20 samples every 2000 (|a| = 2 g) and NaN every 5000th sample;
+    dt = 0.01 s, but 1.5 times that over samples 3000-3100 (the tuning is recomputed)."""
+    sim = simulate(settings(duration, seed))
+    acc, mag = sim.acc.copy(), sim.mag.copy()
     mag[::97] = np.nan
-    gyr = rate + rng.normal(0, 0.002, (n, 3))
-    return SimpleNamespace(t=t, dt=dt, gyr=gyr, acc=acc, mag=mag, dcm=dcm)
+    for start in range(1000, len(acc), 2000):
+        acc[start:start + 20] *= 2.0
+    acc[2500::5000] = np.nan
+    dt = np.full(len(acc), DT)
+    dt[3000:3100] = 1.5 * DT
+    return SimpleNamespace(gyr=sim.gyr, acc=acc, mag=mag, dt=dt, sim=sim)
 
 
 def rotation_angles(dcm_a, dcm_b):
@@ -87,44 +82,59 @@ def run(backend, scheme, attitude, data, mag=True, **kw):
     return est.run(data.gyr, data.acc, data.mag if mag else None, dt=data.dt)
 
 
+def dcm_from_euler(heading, pitch, roll):
+    return np.asarray(K.sepahrs_dcm_from_euler([heading, pitch, roll]))
+
+
 # ---------------------------------------------------------------- backends agree
 
 @pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
 def test_backends_agree_over_1e5_samples(scheme, attitude):
-    data = recording(100_000, disturbed=True)
-    c, py = run("c", scheme, attitude, data), run("python", scheme, attitude, data)
+    data = recording(1000.0)
+    kw = dict(acc_rejection=0.5)  # the bursts are gated by the kernel
+    c, py = run("c", scheme, attitude, data, **kw), run("python", scheme, attitude, data, **kw)
+    assert len(c.status) > 100_000
     np.testing.assert_array_equal(c.status, py.status)
     assert np.max(np.abs(c.quaternion - py.quaternion)) <= 1e-12
-    # every path was taken: 9D, 6D (missing mag), prediction (acc bursts)
+    # every path was taken
+    for flag in (Status.MAG_MISSING, Status.ACC_REJECTED, Status.MAG_DISTURBED, Status.AT_REST):
+        assert np.any(c.status & flag), flag
     assert np.any(c.status == Status.OK)
-    assert np.any(c.status & Status.MAG_MISSING) and np.any(c.status & Status.ACC_REJECTED)
+    assert np.any(np.isnan(data.acc).any(axis=1) & (c.status & Status.ACC_REJECTED != 0))  # invalid, and
+    assert np.any(~np.isnan(data.acc).any(axis=1) & (c.status & Status.ACC_REJECTED != 0))  # gated
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_update_per_sample_equals_run(backend):
-    data = recording(3000)
+    data = recording(30.0)
     est = Estimator(backend=backend)
     statuses = [est.update(data.gyr[k], data.acc[k], data.mag[k], dt=data.dt[k]) for k in range(3000)]
-    res = Estimator(backend=backend).run(data.gyr, data.acc, data.mag, dt=data.dt)
+    other = Estimator(backend=backend)
+    res = other.run(data.gyr[:3000], data.acc[:3000], data.mag[:3000], dt=data.dt[:3000])
     np.testing.assert_array_equal(statuses, res.status)
     np.testing.assert_array_equal(est.quaternion, res.quaternion[-1])
+    np.testing.assert_array_equal(est.bias, other.bias)
+    np.testing.assert_array_equal(est.monitor, other.monitor)
 
 
 @pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
 def test_estimate_tracks_the_truth(scheme, attitude):
-    data = recording(6000)
-    res = run("c", scheme, attitude, data)
-    errors = np.degrees(rotation_angles(res.dcm, data.dcm))
-    assert errors[1] < 3.0  # sample 0 lacks mag (tilt only); sample 1 aligns by (8)-(9)
-    assert np.max(errors[500:]) < 2.0
+    """After a still phase (the bias is learned there) through motion and a magnet's pass. In motion only the
+    horizontal bias is observable (by the accelerometer): a vertical bias b leaves a heading lag b tau_mag."""
+    still, magnet = (1.0, 31.0), MagnetPass(t_start=50.0, t_end=65.0)
+    sim = simulate(replace(settings(90.0, seed=1), still=(still,), magnets=(magnet,)))
+    res = Estimator(scheme=scheme, attitude=attitude).run(sim.gyr, sim.acc, sim.mag, dt=DT)
+    errors = np.degrees(rotation_angles(res.dcm, sim.dcm_true))
+    assert errors[0] < 3.0  # aligned by (8)-(9) from the first sample
+    assert np.max(errors[sim.t > still[1]]) < 5.0
 
 
-# ---------------------------------------------------------------- the attitude stays valid
+# ---------------------------------------------------------------- the state stays valid
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_dcm_stays_orthonormal(backend, scheme):
-    data = recording(10_000, disturbed=True)
+    data = recording(100.0)
     est = Estimator(scheme=scheme, attitude="dcm", backend=backend)
     for chunk in np.array_split(np.arange(10_000), 50):
         est.run(data.gyr[chunk], data.acc[chunk], data.mag[chunk], dt=data.dt[chunk])
@@ -135,7 +145,7 @@ def test_dcm_stays_orthonormal(backend, scheme):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scheme", ["unseparated", "orthogonal"])
 def test_quaternion_stays_unit(backend, scheme):
-    res = run(backend, scheme, "quaternion", recording(10_000, disturbed=True))
+    res = run(backend, scheme, "quaternion", recording(100.0))
     assert np.max(np.abs(np.linalg.norm(res.quaternion, axis=1) - 1)) <= 1e-12
 
 
@@ -143,52 +153,174 @@ def test_quaternion_stays_unit(backend, scheme):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
-def test_alignment_reproduces_the_true_attitude(backend, attitude):
+def test_alignment_reproduces_the_true_attitude_and_starts_the_filter(backend, attitude):
     rng = np.random.default_rng(1)
+    monitor = K.LAYOUTS["monitor"]
     for _ in range(20):
         C = dcm_from_euler(rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 1.4), rng.uniform(-np.pi, np.pi))
+        gyr, acc = rng.normal(0, 1, 3), G * C[:, 2]
         est = Estimator(attitude=attitude, backend=backend)
-        status = est.update(rng.normal(0, 1, 3), G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
+        status = est.update(gyr, acc, C @ [0.0, H, Z], dt=0.01)
         assert status == Status.OK
         assert np.max(np.abs(est.dcm - C)) <= 1e-12
         assert est.field == pytest.approx((H, Z), abs=1e-12)
+        np.testing.assert_array_equal(est.bias, [0.0, 0.0, 0.0])
+        m = {name: est.monitor[offset:offset + size] for name, (offset, size) in monitor.items()}
+        coefficients = np.ravel(K.sepahrs_butterworth_coefficients(3.0, 0.01))
+        np.testing.assert_allclose(m["acc_filter"], np.ravel(K.sepahrs_accel_filter_initial_state(acc, coefficients)),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(m["gyr_lp"], gyr)
+        np.testing.assert_array_equal(m["acc_lp"], acc)
+        assert np.all(m["field_candidate"] == m["field_reference"])
+        assert m["rest_time"] == m["candidate_time"] == m["disturbed_time"] == 0.0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_given_field_is_kept(backend):
+def test_given_field_is_the_initial_reference(backend):
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(field=(20.0, -40.0), backend=backend)
+    assert est.field == (20.0, -40.0)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
     assert est.field == (20.0, -40.0)
     assert np.max(np.abs(est.dcm - C)) <= 1e-12  # the alignment uses the sample's own field
 
 
-# ---------------------------------------------------------------- separation: tilt independent of the magnetometer
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_field_reference_is_learned_unless_fixed(backend):
+    """A constant field 20 % stronger than the given reference is a disturbance (beyond mag_norm_th = 10 %)
+    until it is adopted as the reference after new_field_time = 20 s; with no rejection and
+    tau_field_reference = inf the reference stays the given one."""
+    C = dcm_from_euler(0.3, 0.2, 0.1)
+    acc, mag = G * C[:, 2], C @ [0.0, 1.2 * H, 1.2 * Z]
+    n = 2500  # 25 s > new_field_time = 20 s
+    gyr, accs, mags = np.zeros((n, 3)), np.tile(acc, (n, 1)), np.tile(mag, (n, 1))
+    adopting = Estimator(field=(H, Z), backend=backend)
+    res = adopting.run(gyr, accs, mags, dt=DT)
+    assert np.all(res.status[1:2000] & Status.MAG_DISTURBED) and not np.any(res.status[2100:] & Status.MAG_DISTURBED)
+    assert adopting.field == pytest.approx((1.2 * H, 1.2 * Z), rel=1e-6)
+    fixed = Estimator(field=(H, Z), backend=backend, mag_rejection=False, tau_field_reference=math.inf)
+    assert not np.any(fixed.run(gyr, accs, mags, dt=DT).status & Status.MAG_DISTURBED)
+    assert fixed.field == (H, Z)
+
+
+# ---------------------------------------------------------------- separation over whole recordings
+
+def up_and_bias_per_sample(est, gyr, acc, mag, dt):
+    """(N, 3) up vectors (column 3 of the state's DCM, exact for the DCM form) and (N, 3) biases."""
+    n = len(gyr)
+    ups, biases = np.empty((n, 3)), np.empty((n, 3))
+    for k in range(n):
+        est.update(gyr[k], acc[k], None if mag is None else mag[k], dt=float(np.broadcast_to(dt, n)[k]))
+        ups[k], biases[k] = est.dcm[:, 2], est.bias
+    return ups, biases
+
+
+def assert_separated(attitude, with_mag, without_mag):
+    (up_9d, bias_9d), (up_6d, bias_6d) = with_mag, without_mag
+    if attitude == "dcm":
+        np.testing.assert_array_equal(up_9d, up_6d)
+        np.testing.assert_array_equal(bias_9d, bias_6d)
+    else:
+        assert np.max(np.abs(up_9d - up_6d)) <= QUATERNION_SEPARATION
+        assert np.max(np.abs(bias_9d - bias_6d)) <= 1e-13
+
+
+@functools.lru_cache(maxsize=None)
+def strongly_disturbed():
+    """60 s with a magnet passing 5 cm from the sensor during 10-40 s (up to ~20 times the Earth field)."""
+    strong = MagnetPass(t_start=10.0, t_end=40.0, start=(0.05, -0.5, 0.0), end=(0.05, 0.5, 0.0))
+    return simulate(replace(settings(60.0, seed=2), magnets=(strong,)))
+
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scheme,attitude", SEPARATED)
-def test_separated_9d_tilt_equals_6d_tilt(backend, scheme, attitude):
-    data = recording(6000, disturbed=True)
-    with_mag, without_mag = run(backend, scheme, attitude, data), run(backend, scheme, attitude, data, mag=False)
-    assert np.all(without_mag.status & Status.MAG_MISSING)
-    assert np.max(np.abs(with_mag.dcm[:, :, 2] - without_mag.dcm[:, :, 2])) <= 1e-12
+def test_separated_9d_tilt_equals_6d_tilt_on_a_simulated_strong_disturbance(backend, scheme, attitude):
+    sim = strongly_disturbed()
+    assert np.max(np.linalg.norm(sim.mag_disturbance, axis=1)) > 20 * np.hypot(H, Z)
+    mag = sim.mag.copy()
+    mag[:150] = np.nan  # the heading is aligned late, about the estimated up
+    with_mag, without_mag = (up_and_bias_per_sample(Estimator(scheme=scheme, attitude=attitude, backend=backend),
+                                                    sim.gyr, sim.acc, m, DT) for m in (mag, None))
+    assert_separated(attitude, with_mag, without_mag)
+
+
+@pytest.mark.skipif(not BROAD_TRIAL.is_file(),
+                    reason=f"BROAD trial not found at {BROAD_TRIAL.resolve()} (needs ../shared/data/broad beside the repo)")
+@pytest.mark.parametrize("scheme,attitude", SEPARATED)
+def test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet(scheme, attitude):
+    trial = load_trial(BROAD_TRIAL)
+    with_mag, without_mag = (up_and_bias_per_sample(Estimator(scheme=scheme, attitude=attitude), trial.gyr,
+                                                    trial.acc, m, trial.dt) for m in (trial.mag, None))
+    assert_separated(attitude, with_mag, without_mag)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
-    data = recording(6000, disturbed=True)
-    with_mag, without_mag = run(backend, "unseparated", attitude, data), run(backend, "unseparated", attitude, data,
-                                                                             mag=False)
+    """Without disturbance rejection the unseparated scheme lets the magnet tilt the estimate."""
+    sim = strongly_disturbed()
+    with_mag, without_mag = (Estimator(scheme="unseparated", attitude=attitude, backend=backend, mag_rejection=False)
+                             .run(sim.gyr, sim.acc, m, dt=DT) for m in (sim.mag, None))
     assert np.max(np.abs(with_mag.dcm[:, :, 2] - without_mag.dcm[:, :, 2])) > 1e-2
 
 
-# ---------------------------------------------------------------- gains
+# ---------------------------------------------------------------- tuning and gains, per dt
+
+def expected_tuning(dt):
+    """The default tuning vector by the formulas documented in sepahrs.h, by name."""
+    return {
+        "acc_filter": np.ravel(K.sepahrs_butterworth_coefficients(3.0, dt)),
+        "k_rest": 1 - math.exp(-dt / 0.5), "rest_gyr_th": math.radians(2), "rest_acc_th": 0.5,
+        "rest_min_time": 1.5, "k_rest_bias": 1 - math.exp(-dt / 10.0), "k_bias": dt / (0.01 * 300.0),
+        "bias_clip": math.radians(2), "acc_rejection": math.inf, "k_field_reference": 1 - math.exp(-dt / 10.0),
+        "mag_norm_th": 0.1, "mag_sin_dip_th": math.sin(math.radians(10)), "new_field_time": 20.0,
+        "max_rejection_time": 60.0, "long_rejection_weight": 0.5,
+    }
+
+
+def tuning_of(est):
+    """(tuning by name, K_a, K_m) of an estimator's state."""
+    state = est._state
+    if est.backend == "c":
+        tuning, K_a, K_m = (np.array(v[:]) for v in (state.state.tuning, state.state.gain_acc, state.state.gain_mag))
+    else:
+        tuning, K_a, K_m = (np.array(v) for v in (state.tuning, state.gain_acc, state.gain_mag))
+    return {name: tuning[offset:offset + size] for name, (offset, size) in K.LAYOUTS["tuning"].items()}, K_a, K_m
+
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_gain_is_recomputed_when_dt_changes(backend):
-    """One 6D step from C = I with gyr = 0: c3 <- normalised((1 - k) c3 + k a / g), k = 1 - exp(-dt / tau) (14)."""
-    est = Estimator(tau_acc=2.0, backend=backend)
+def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
+    C = dcm_from_euler(0.3, 0.2, 0.1)
+    est = Estimator(backend=backend)
+    for dt in (0.01, 0.004, 0.01):
+        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
+        tuning, K_a, K_m = tuning_of(est)
+        for name, value in expected_tuning(dt).items():
+            np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
+        np.testing.assert_allclose(K_a, (1 - math.exp(-dt / 0.01)) * np.eye(3).ravel(), rtol=1e-15, atol=0)
+        np.testing.assert_allclose(K_m, (1 - math.exp(-dt / 20.0)) * np.eye(3).ravel(), rtol=1e-15, atol=0)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("params,entry,value", [
+    (dict(tau_acc=0.0), "acc_filter", [1, 0, 0, 0, 0]),
+    (dict(tau_acc=0.004), "acc_filter", [1, 0, 0, 0, 0]),  # cutoff above the Nyquist frequency
+    (dict(mag_rejection=False), "mag_norm_th", [math.inf]), (dict(mag_rejection=False), "mag_sin_dip_th", [math.inf]),
+    (dict(mag_dip_th=math.pi / 2), "mag_sin_dip_th", [math.inf]), (dict(tau_bias=math.inf), "k_bias", [0.0]),
+    (dict(tau_field_reference=math.inf), "k_field_reference", [0.0]),
+], ids=str)
+def test_disabling_values_reach_the_kernel(backend, params, entry, value):
+    C = dcm_from_euler(0.3, 0.2, 0.1)
+    est = Estimator(backend=backend, **params)
+    est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
+    np.testing.assert_array_equal(tuning_of(est)[0][entry], value)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_paper_mode_gain_is_recomputed_when_dt_changes(backend):
+    """Paper mode, one 6D step from C = I with gyr = 0: c3 <- normalised((1 - k) c3 + k a / g),
+    k = 1 - exp(-dt / tau_acc_stage) (14)."""
+    est = Estimator(backend=backend, **dict(PAPER_MODE, tau_acc_stage=2.0))
     est.update([0, 0, 0], [0, 0, G], None, dt=0.01)
     c3 = np.array([0.0, 0.0, 1.0])
     for dt, tilt in [(0.01, 0.3), (0.05, -0.2), (0.05, 0.4)]:
@@ -203,13 +335,12 @@ def test_gain_is_recomputed_when_dt_changes(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_raw_gains_equal_time_constants(backend, attitude):
-    data = recording(2000)
-    dt = 0.01
-    k_acc, k_mag = 1 - math.exp(-dt / 3.0), 1 - math.exp(-dt / 9.0)
-    est_tau = Estimator(attitude=attitude, tau_acc=3.0, tau_mag=9.0, backend=backend)
+    data = recording(20.0)
+    k_acc, k_mag = 1 - math.exp(-DT / 0.01), 1 - math.exp(-DT / 20.0)
+    est_tau = Estimator(attitude=attitude, backend=backend)
     est_raw = Estimator(attitude=attitude, gain_acc=k_acc * np.eye(3), gain_mag=k_mag * np.eye(3), backend=backend)
-    tau = est_tau.run(data.gyr, data.acc, data.mag, dt=dt)
-    raw = est_raw.run(data.gyr, data.acc, data.mag, dt=dt)
+    tau = est_tau.run(data.gyr, data.acc, data.mag, dt=DT)
+    raw = est_raw.run(data.gyr, data.acc, data.mag, dt=DT)
     np.testing.assert_array_equal(tau.quaternion, raw.quaternion)
 
 
@@ -217,24 +348,26 @@ def test_raw_gains_equal_time_constants(backend, attitude):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_timestamps_and_chunked_runs_equal_one_run(backend):
-    data = recording(2000)
-    whole = Estimator(backend=backend).run(data.gyr, data.acc, data.mag, timestamps=data.t)
-    dt = np.diff(data.t, prepend=2 * data.t[0] - data.t[1])
+    data = recording(20.0)
+    t = np.cumsum(data.dt)
+    whole = Estimator(backend=backend).run(data.gyr, data.acc, data.mag, timestamps=t)
+    dt = np.diff(t, prepend=2 * t[0] - t[1])
     np.testing.assert_array_equal(whole.quaternion,
                                   Estimator(backend=backend).run(data.gyr, data.acc, data.mag, dt=dt).quaternion)
     est = Estimator(backend=backend)
-    parts = [est.run(data.gyr[s], data.acc[s], data.mag[s], timestamps=data.t[s])
-             for s in (slice(0, 700), slice(700, 701), slice(701, 2000))]
+    parts = [est.run(data.gyr[s], data.acc[s], data.mag[s], timestamps=t[s])
+             for s in (slice(0, 700), slice(700, 701), slice(701, None))]
     np.testing.assert_array_equal(whole.quaternion, np.concatenate([p.quaternion for p in parts]))
-    assert est.samples == 2000
+    np.testing.assert_array_equal(whole.status, np.concatenate([p.status for p in parts]))
+    assert est.samples == len(t)
 
 
 def test_run_needs_exactly_one_of_dt_and_timestamps():
-    data = recording(2000)
+    data = recording(20.0)
     with pytest.raises(ValueError, match="exactly one"):
         Estimator().run(data.gyr, data.acc)
     with pytest.raises(ValueError, match="exactly one"):
-        Estimator().run(data.gyr, data.acc, dt=0.01, timestamps=data.t)
+        Estimator().run(data.gyr, data.acc, dt=0.01, timestamps=np.cumsum(data.dt))
     with pytest.raises(ValueError, match="shape"):
         Estimator().run(data.gyr, data.acc[:10], dt=0.01)
 
@@ -254,13 +387,15 @@ def test_result_conversions_match_the_kernels():
 
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_getters_agree_between_backends(attitude):
-    data = recording(2000)
+    data = recording(30.0)
     ests = [Estimator(attitude=attitude, backend=b) for b in BACKENDS]
     for est in ests:
         est.run(data.gyr, data.acc, data.mag, dt=data.dt)
     c, py = ests
-    for name in ("quaternion", "dcm", "euler"):
+    assert np.max(np.abs(c.bias)) > 1e-4  # rad/s: the bias was estimated
+    for name in ("quaternion", "dcm", "euler", "bias", "monitor"):
         assert np.max(np.abs(getattr(c, name) - getattr(py, name))) <= 1e-12, name
+    assert c.field == pytest.approx(py.field, abs=1e-12)
     res = c.run(data.gyr[:1], data.acc[:1], data.mag[:1], dt=0.01)
     assert np.max(np.abs(res.euler[0] - c.euler)) <= 1e-12
     assert np.max(np.abs(res.dcm[0] - c.dcm)) <= 1e-12
@@ -268,31 +403,46 @@ def test_getters_agree_between_backends(attitude):
 
 # ---------------------------------------------------------------- parameters: Python and C agree
 
-def test_python_defaults_are_the_c_defaults():
+def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
     c, p = c_backend.default_c_params(), Params()
     assert (SCHEMES[c.scheme], ATTITUDES[c.attitude]) == (p.scheme, p.attitude)
-    assert (c.use_raw_gains, c.estimate_field) == (0, 1)
-    for python_name, c_name in [("tau_acc", "tau_acc"), ("tau_mag", "tau_mag"), ("g", "gravity"),
-                                ("acc_rejection", "acc_rejection"), ("mag_min_horizontal", "mag_min_horizontal"),
-                                ("gyr_saturation", "gyr_saturation"), ("dt_max", "dt_max")]:
-        assert getattr(p, python_name) == getattr(c, c_name), python_name
+    assert (c.use_raw_gains, c.estimate_field, c.gravity) == (0, 1, p.g)
+    for name in c_backend.SAME_NAMES:
+        assert getattr(p, name) == getattr(c, name), name
+    assert set(c_backend.SAME_NAMES) == set(NAMES) - {"scheme", "attitude", "gain_acc", "gain_mag", "field", "g"}
+    assert (p.tau_acc, p.tau_acc_stage, p.tau_mag, p.tau_bias, p.bias_clip) == (3.0, 0.01, 20.0, 300.0, math.radians(2))
+    assert (p.tau_rest, p.rest_gyr_th, p.rest_acc_th, p.rest_min_time, p.tau_rest_bias) == (
+        0.5, math.radians(2), 0.5, 1.5, 10.0)
+    assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th) == (
+        math.inf, 160.0, True, 0.1, math.radians(10))
+    assert (p.tau_field_reference, p.new_field_time, p.max_rejection_time, p.long_rejection_weight) == (
+        10.0, 20.0, 60.0, 0.5)
 
 
 IDENTITY_GAIN = tuple(np.eye(3).ravel() * 0.01)
 INVALID_PARAMS = [
     dict(scheme="columns", attitude="quaternion"), dict(scheme="kalman"), dict(attitude="euler"),
-    dict(tau_acc=0.0), dict(tau_mag=-1.0), dict(tau_acc=math.nan),
+    dict(tau_acc=-1.0), dict(tau_acc=math.inf), dict(tau_acc=math.nan), dict(tau_acc_stage=0.0),
+    dict(tau_mag=-1.0), dict(tau_acc_stage=math.nan),
     dict(gain_acc=IDENTITY_GAIN, gain_mag=(math.nan,) * 9), dict(gain_acc=(math.inf,) * 9, gain_mag=IDENTITY_GAIN),
+    dict(tau_bias=0.0), dict(bias_clip=-1e-3), dict(bias_clip=math.nan), dict(tau_rest=0.0), dict(rest_gyr_th=-1.0),
+    dict(rest_acc_th=math.nan), dict(rest_min_time=0.0), dict(tau_rest_bias=-1.0),
+    dict(mag_norm_th=0.0), dict(mag_dip_th=0.0), dict(tau_field_reference=0.0), dict(new_field_time=0.0),
+    dict(max_rejection_time=-1.0), dict(long_rejection_weight=1.5), dict(long_rejection_weight=math.nan),
     dict(field=(0.0, -40.0)), dict(field=(-20.0, -40.0)), dict(field=(math.nan, -40.0)), dict(field=(20.0, math.inf)),
     dict(g=0.0), dict(g=math.inf), dict(g=math.nan),
-    dict(acc_rejection=0.0), dict(acc_rejection=math.nan),
+    dict(acc_rejection=0.0), dict(acc_rejection=math.nan), dict(acc_max=0.0), dict(acc_max=math.nan),
     dict(mag_min_horizontal=1.0), dict(mag_min_horizontal=-0.1), dict(mag_min_horizontal=math.nan),
     dict(gyr_saturation=0.0), dict(gyr_saturation=math.nan), dict(dt_max=-1.0), dict(dt_max=math.nan),
 ]
 VALID_EDGE_PARAMS = [
-    dict(tau_acc=math.inf, tau_mag=math.inf), dict(acc_rejection=math.inf), dict(gyr_saturation=math.inf),
-    dict(dt_max=math.inf), dict(mag_min_horizontal=0.0), dict(field=(20.0, 0.0)),
+    dict(tau_acc_stage=math.inf, tau_mag=math.inf), dict(acc_rejection=math.inf), dict(gyr_saturation=math.inf),
+    dict(acc_max=math.inf),
+    dict(dt_max=math.inf), dict(mag_min_horizontal=0.0), dict(field=(20.0, 0.0)), dict(tau_acc=0.0),
     dict(gain_acc=IDENTITY_GAIN, gain_mag=(0.0,) * 9), dict(scheme="columns", attitude="dcm"),
+    dict(tau_bias=math.inf, bias_clip=0.0, rest_min_time=math.inf, rest_gyr_th=0.0, rest_acc_th=0.0),
+    dict(mag_norm_th=math.inf, mag_dip_th=math.inf, tau_field_reference=math.inf, new_field_time=math.inf),
+    dict(max_rejection_time=0.0, long_rejection_weight=0.0), dict(max_rejection_time=math.inf), PAPER_MODE,
 ]
 
 
@@ -321,6 +471,11 @@ def test_one_raw_gain_alone_is_refused():
         Estimator(gain_acc=np.eye(3))
 
 
+def test_an_unknown_parameter_is_a_type_error_naming_it():
+    with pytest.raises(TypeError, match="tau_accel"):
+        Estimator(tau_accel=3.0)
+
+
 # ---------------------------------------------------------------- the C library builds, in both precisions
 
 def make(precision, build):
@@ -329,20 +484,37 @@ def make(precision, build):
                           check=True, capture_output=True, text=True)
 
 
-def example_quaternions(executable):
-    """The estimate and truth lines the example prints, as arrays."""
-    lines = subprocess.run([str(executable)], check=True, capture_output=True, text=True).stdout.splitlines()
-    values = {line.split("[")[0].strip(): np.array(line.split("[")[1].rstrip("]").split(), dtype=float)
-              for line in lines if "[" in line}
-    return values["estimate"], values["truth"]
+def example_output(executable):
+    """(estimate, truth, bias, sizes {struct: bytes}) as the example prints them."""
+    out = subprocess.run([str(executable)], check=True, capture_output=True, text=True).stdout
+    values = {line.split("[")[0].strip(): np.array(line.split("[")[1].split("]")[0].split(), dtype=float)
+              for line in out.splitlines() if "[" in line}
+    sizes = {name: int(size) for name, size in re.findall(r"sizeof\((\w+)\) = (\d+) bytes", out)}
+    return values["estimate"], values["truth"], values["bias"], sizes
+
+
+def documented_sizes(precision):
+    """{struct: bytes} as runtime/c/sepahrs.h documents them for the precision."""
+    text = re.sub(r"\s*\*\s*", " ", (RUNTIME_C / "sepahrs.h").read_text())
+    found = re.findall(r"sizeof\((\w+)\) = (\d+) bytes in double, (\d+) in float", text)
+    return {name: int(double if precision == "double" else single) for name, double, single in found}
+
+
+# The float example's error is the Butterworth low-pass's rounding in single precision (poles near 1).
+EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 3e-4}
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_make_builds_warning_free_and_the_example_tracks_the_truth(precision, tmp_path):
+def test_make_builds_warning_free_the_example_tracks_the_truth_and_prints_the_documented_sizes(precision, tmp_path):
     result = make(precision, tmp_path)
     assert "warning:" not in result.stdout + result.stderr
-    estimate, truth = example_quaternions(tmp_path / "example")
-    assert np.max(np.abs(estimate - truth)) <= 2e-6
+    estimate, truth, bias, sizes = example_output(tmp_path / "example")
+    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
+    assert np.max(np.abs(bias)) <= 1e-5  # rad/s; the simulated gyroscope has none
+    assert sizes == documented_sizes(precision)
+    if precision == "double":  # the ctypes mirror of the structs is right
+        assert sizes == {"sepahrs_params": ctypes.sizeof(c_backend.CParams),
+                         "sepahrs_state": ctypes.sizeof(c_backend.CState)}
 
 
 @pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
@@ -352,8 +524,8 @@ def test_cmake_builds_warning_free(precision, tmp_path):
                    check=True, capture_output=True, text=True)
     result = subprocess.run(["cmake", "--build", str(tmp_path)], check=True, capture_output=True, text=True)
     assert "warning:" not in result.stdout + result.stderr
-    estimate, truth = example_quaternions(tmp_path / "example")
-    assert np.max(np.abs(estimate - truth)) <= 2e-6
+    estimate, truth, _, _ = example_output(tmp_path / "example")
+    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
 
 
 @pytest.fixture(scope="module")

@@ -1,16 +1,12 @@
 /*
  * sepahrs example: a sensor turning at a constant rate, simulated with the
- * generated kernels, estimated with the runtime; prints estimate and truth.
+ * generated kernels, estimated with the runtime; prints estimate, truth, the
+ * estimated gyroscope bias and the sizes of the runtime's structs.
  */
 #include <stdio.h>
 #include <string.h>
 
-#include "sepahrs.h"
-#ifdef SEPAHRS_FLOAT
-#include "sepahrs_kernels_float.h"
-#else
-#include "sepahrs_kernels_double.h"
-#endif
+#include "sepahrs.h" /* includes the generated sepahrs_kernels.h */
 
 #define SAMPLES 500
 #define DT ((sepahrs_real)0.01)           /* s, 100 Hz */
@@ -38,7 +34,7 @@ int main(void)
     const sepahrs_real start_euler[3] = {(sepahrs_real)0.5, (sepahrs_real)0.1, (sepahrs_real)-0.2}; /* rad */
     const sepahrs_real gyr[3] = {(sepahrs_real)0.3, (sepahrs_real)-0.2, (sepahrs_real)0.6};        /* rad/s */
     const sepahrs_real dt = DT;
-    sepahrs_real truth[9], next[9], acc[3], mag[3], q[4], q_true[4];
+    sepahrs_real truth[9], next[9], acc[3], mag[3], q[4], q_true[4], bias[3];
     const sepahrs_real *args[3];
     sepahrs_real *res[1];
     sepahrs_params params;
@@ -71,6 +67,11 @@ int main(void)
     sepahrs_get_quaternion(&state, q);
     print_quaternion("estimate", q);
     print_quaternion("truth   ", q_true);
+    sepahrs_get_bias(&state, bias);
+    printf("bias [% .3e % .3e % .3e] rad/s\n", (double)bias[0], (double)bias[1], (double)bias[2]);
+    printf("sizeof(sepahrs_params) = %u bytes, sizeof(sepahrs_state) = %u bytes (%s)\n",
+           (unsigned)sizeof(sepahrs_params), (unsigned)sizeof(sepahrs_state),
+           sizeof(sepahrs_real) == sizeof(float) ? "float" : "double");
     printf("status flags over the run: %u\n", (unsigned)any);
     return any == SEPAHRS_OK ? 0 : 1;
 }

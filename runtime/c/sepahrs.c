@@ -9,13 +9,13 @@
 #include <string.h>
 
 #ifdef SEPAHRS_FLOAT
-#include "sepahrs_kernels_float.h"
 #define REAL_EXP expf
+#define REAL_SIN sinf
 #define REAL_SQRT sqrtf
 #define REAL_FABS fabsf
 #else
-#include "sepahrs_kernels_double.h"
 #define REAL_EXP exp
+#define REAL_SIN sin
 #define REAL_SQRT sqrt
 #define REAL_FABS fabs
 #endif
@@ -27,31 +27,31 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 #define TINY_SQUARED_NORM ((sepahrs_real)1e-24)
 /* Accepted deviation of a kernel result's squared norm from ATTITUDE_SQUARED_NORM. */
 #define ATTITUDE_NORM_TOLERANCE ((sepahrs_real)0.25)
+/* Largest |c2 . c3| of a DCM result (rounding gives ~1e-16 in double, ~1e-7 in float). */
+#ifdef SEPAHRS_FLOAT
+#define ORTHOGONALITY_TOLERANCE ((sepahrs_real)1e-5)
+#else
+#define ORTHOGONALITY_TOLERANCE ((sepahrs_real)1e-12)
+#endif
+/* A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt). */
+#define NYQUIST_TAU_PER_DT ((sepahrs_real)0.45015815807855303) /* sqrt(2) / pi */
+#define HALF_PI ((sepahrs_real)1.5707963267948966)
+#define DEG ((sepahrs_real)0.017453292519943295) /* rad per degree */
+#define BUTTERWORTH_SIZE 5
 
 #define SCHEME_COUNT 3
 #define ATTITUDE_COUNT 2
 #define MAG_UNUSABLE (SEPAHRS_MAG_MISSING | SEPAHRS_MAG_REJECTED)
 
-/* The inputs of the update kernels in their argument order; each kernel takes a subset, in this order. */
-enum { IN_ATTITUDE, IN_GYR, IN_ACC, IN_MAG, IN_DT, IN_GAIN_ACC, IN_GAIN_MAG, IN_GRAVITY, IN_H, IN_Z, IN_COUNT };
-#define INPUT(i) (1u << (i))
-#define PREDICT_INPUTS (INPUT(IN_ATTITUDE) | INPUT(IN_GYR) | INPUT(IN_DT))
-#define UPDATE_6D_INPUTS (PREDICT_INPUTS | INPUT(IN_ACC) | INPUT(IN_GAIN_ACC) | INPUT(IN_GRAVITY))
-#define UPDATE_9D_INPUTS ((1u << IN_COUNT) - 1u)
+/* The inputs and outputs of the filter kernels, in their argument order. */
+enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_GAIN_ACC, IN_GAIN_MAG,
+       IN_GRAVITY, IN_TUNING, IN_COUNT };
+enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 
-/* The per-sample steps: prediction, 6D update, then the 9D update of each scheme in sepahrs_scheme order. */
-enum { STEP_PREDICT, STEP_6D, STEP_9D, STEP_COUNT = STEP_9D + SCHEME_COUNT };
-
-static const unsigned STEP_INPUTS[STEP_COUNT] = {
-    PREDICT_INPUTS, UPDATE_6D_INPUTS, UPDATE_9D_INPUTS, UPDATE_9D_INPUTS, UPDATE_9D_INPUTS
-};
-
-/* [attitude form][step]; NULL: the scheme does not exist for the form. */
-static const kernel_function STEP_KERNELS[ATTITUDE_COUNT][STEP_COUNT] = {
-    {sepahrs_predict_dcm, sepahrs_update_dcm_6d,
-     sepahrs_update_dcm_unseparated, sepahrs_update_dcm_columns, sepahrs_update_dcm_orthogonal},
-    {sepahrs_predict_quaternion, sepahrs_update_quaternion_6d,
-     sepahrs_update_quaternion_unseparated, NULL, sepahrs_update_quaternion_orthogonal},
+/* [attitude form][scheme]; NULL: the scheme does not exist for the form. */
+static const kernel_function FILTER_KERNELS[ATTITUDE_COUNT][SCHEME_COUNT] = {
+    {sepahrs_filter_dcm_unseparated, sepahrs_filter_dcm_columns, sepahrs_filter_dcm_orthogonal},
+    {sepahrs_filter_quaternion_unseparated, NULL, sepahrs_filter_quaternion_orthogonal},
 };
 
 /* [from]: the kernel converting an attitude of that form into the other form. */
@@ -60,6 +60,9 @@ static const kernel_function CONVERSIONS[ATTITUDE_COUNT] = {sepahrs_quaternion_f
 /* Stored entries of each attitude form, and their squared norm (3 for an orthonormal DCM, 1 for a unit quaternion). */
 static const size_t ATTITUDE_SIZE[ATTITUDE_COUNT] = {9, 4};
 static const sepahrs_real ATTITUDE_SQUARED_NORM[ATTITUDE_COUNT] = {3, 1};
+
+/* Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs). */
+static const sepahrs_real ZERO_VECTOR[3] = {0, 0, 0};
 
 static int is_finite_vector(const sepahrs_real *v, size_t n)
 {
@@ -107,16 +110,24 @@ static int is_positive(sepahrs_real x)
     return x > 0;
 }
 
+/* Non-negative, +inf included, NaN excluded. */
+static int is_non_negative(sepahrs_real x)
+{
+    return x >= 0;
+}
+
 static int evaluated(kernel_function kernel, const sepahrs_real **args, sepahrs_real **res)
 {
     return kernel(args, res, NULL, NULL, 0) == 0;
 }
 
-/* Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail. */
+/* Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail; and for the DCM
+ * columns 2 and 3 orthogonal (column 1 is their cross product). */
 static int is_valid_attitude(const sepahrs_real *x, sepahrs_attitude form)
 {
     sepahrs_real squared_norm = dot(x, x, ATTITUDE_SIZE[form]);
-    return REAL_FABS(squared_norm - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE;
+    return REAL_FABS(squared_norm - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE
+           && (form != SEPAHRS_ATTITUDE_DCM || REAL_FABS(dot(x + 3, x + 6, 3)) <= ORTHOGONALITY_TOLERANCE);
 }
 
 /* The attitude x of form `from` written in form `to`. */
@@ -133,16 +144,31 @@ static void converted(const sepahrs_real *x, sepahrs_attitude from, sepahrs_atti
     (void)evaluated(CONVERSIONS[from], args, res);
 }
 
+static int are_gains_valid(const sepahrs_params *p)
+{
+    return is_positive(p->tau_acc_stage) && is_positive(p->tau_mag)
+           && (!p->use_raw_gains || (is_bounded_vector(p->gain_acc, 9, 1) && is_bounded_vector(p->gain_mag, 9, 1)));
+}
+
+static int are_filter_params_valid(const sepahrs_params *p)
+{
+    return isfinite(p->tau_acc) && p->tau_acc >= 0 && is_positive(p->acc_rejection) && is_positive(p->acc_max)
+           && is_positive(p->tau_bias) && is_non_negative(p->bias_clip)
+           && is_positive(p->tau_rest) && is_non_negative(p->rest_gyr_th) && is_non_negative(p->rest_acc_th)
+           && is_positive(p->rest_min_time) && is_positive(p->tau_rest_bias)
+           && is_positive(p->mag_norm_th) && is_positive(p->mag_dip_th) && is_positive(p->tau_field_reference)
+           && is_positive(p->new_field_time) && is_non_negative(p->max_rejection_time)
+           && p->long_rejection_weight >= 0 && p->long_rejection_weight <= 1;
+}
+
 static int are_params_valid(const sepahrs_params *p)
 {
     int scheme_exists = (unsigned)p->scheme < SCHEME_COUNT && (unsigned)p->attitude < ATTITUDE_COUNT
-                        && STEP_KERNELS[p->attitude][STEP_9D + p->scheme] != NULL;
-    int gains_valid = p->use_raw_gains ? is_bounded_vector(p->gain_acc, 9, 1) && is_bounded_vector(p->gain_mag, 9, 1)
-                                       : is_positive(p->tau_acc) && is_positive(p->tau_mag);
+                        && FILTER_KERNELS[p->attitude][p->scheme] != NULL;
     int field_valid = p->estimate_field
                       || (isfinite(p->field_horizontal) && p->field_horizontal > 0 && isfinite(p->field_up));
-    return scheme_exists && gains_valid && field_valid && isfinite(p->gravity) && p->gravity > 0
-           && is_positive(p->acc_rejection) && p->mag_min_horizontal >= 0 && p->mag_min_horizontal < 1
+    return scheme_exists && are_gains_valid(p) && are_filter_params_valid(p) && field_valid
+           && isfinite(p->gravity) && p->gravity > 0 && p->mag_min_horizontal >= 0 && p->mag_min_horizontal < 1
            && is_positive(p->gyr_saturation) && is_positive(p->dt_max);
 }
 
@@ -152,10 +178,26 @@ void sepahrs_default_params(sepahrs_params *params)
     params->scheme = SEPAHRS_SCHEME_ORTHOGONAL;
     params->attitude = SEPAHRS_ATTITUDE_DCM;
     params->tau_acc = (sepahrs_real)3.0;
-    params->tau_mag = (sepahrs_real)9.0;
+    params->tau_acc_stage = (sepahrs_real)0.01;
+    params->acc_rejection = (sepahrs_real)INFINITY;
+    params->acc_max = (sepahrs_real)160.0;
+    params->tau_mag = (sepahrs_real)20.0;
+    params->tau_bias = (sepahrs_real)300.0;
+    params->bias_clip = 2 * DEG;
+    params->tau_rest = (sepahrs_real)0.5;
+    params->rest_gyr_th = 2 * DEG;
+    params->rest_acc_th = (sepahrs_real)0.5;
+    params->rest_min_time = (sepahrs_real)1.5;
+    params->tau_rest_bias = (sepahrs_real)10.0;
+    params->mag_rejection = 1;
+    params->mag_norm_th = (sepahrs_real)0.1;
+    params->mag_dip_th = 10 * DEG;
+    params->tau_field_reference = (sepahrs_real)10.0;
+    params->new_field_time = (sepahrs_real)20.0;
+    params->max_rejection_time = (sepahrs_real)60.0;
+    params->long_rejection_weight = (sepahrs_real)0.5;
     params->estimate_field = 1;
     params->gravity = (sepahrs_real)9.81;
-    params->acc_rejection = (sepahrs_real)0.5;
     params->mag_min_horizontal = (sepahrs_real)0.1;
     params->gyr_saturation = (sepahrs_real)34.9;
     params->dt_max = (sepahrs_real)1.0;
@@ -172,6 +214,15 @@ static void set_identity(sepahrs_state *state)
     }
 }
 
+/* The field monitor restarted on the reference [H, Z]: reference = candidate = field, timers 0. */
+static void set_field_reference(sepahrs_state *state, const sepahrs_real field[2])
+{
+    memcpy(state->monitor + SEPAHRS_MONITOR_FIELD_REFERENCE, field, 2 * sizeof *field);
+    memcpy(state->monitor + SEPAHRS_MONITOR_FIELD_CANDIDATE, field, 2 * sizeof *field);
+    state->monitor[SEPAHRS_MONITOR_CANDIDATE_TIME] = 0;
+    state->monitor[SEPAHRS_MONITOR_DISTURBED_TIME] = 0;
+}
+
 sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
 {
     int valid = are_params_valid(params);
@@ -184,8 +235,8 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
         return SEPAHRS_ERROR_PARAMS;
     }
     if (!params->estimate_field) {
-        state->field_horizontal = params->field_horizontal;
-        state->field_up = params->field_up;
+        const sepahrs_real field[2] = {params->field_horizontal, params->field_up};
+        set_field_reference(state, field);
     }
     if (params->use_raw_gains) {
         memcpy(state->gain_acc, params->gain_acc, sizeof state->gain_acc);
@@ -193,6 +244,73 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
     }
     state->configured = 1;
     return SEPAHRS_OK;
+}
+
+static sepahrs_real gain_for(sepahrs_real dt, sepahrs_real tau)
+{
+    return 1 - REAL_EXP(-dt / tau);
+}
+
+static void set_scaled_identity(sepahrs_real K[9], sepahrs_real k)
+{
+    memset(K, 0, 9 * sizeof *K);
+    K[0] = k;
+    K[4] = k;
+    K[8] = k;
+}
+
+/* [b0 b1 b2 a1 a2] of the accelerometer low-pass: the generated Butterworth, or the identity
+ * filter [1 0 0 0 0] when tau_acc = 0 or its cutoff is at or above the Nyquist frequency. */
+static void set_accel_filter_coefficients(sepahrs_real tau, sepahrs_real dt, sepahrs_real coefficients[5])
+{
+    const sepahrs_real *args[2];
+    sepahrs_real *res[1];
+    if (!(tau > NYQUIST_TAU_PER_DT * dt)) {
+        memset(coefficients, 0, BUTTERWORTH_SIZE * sizeof *coefficients);
+        coefficients[0] = 1;
+        return;
+    }
+    args[0] = &tau;
+    args[1] = &dt;
+    res[0] = coefficients;
+    (void)evaluated(sepahrs_butterworth_coefficients, args, res);
+}
+
+/* The sine of the dip threshold; INFINITY (no dip check) from pi/2 on, where the sine would decrease. */
+static sepahrs_real dip_sine(sepahrs_real threshold)
+{
+    return threshold < HALF_PI ? REAL_SIN(threshold) : (sepahrs_real)INFINITY;
+}
+
+/* The kernel's tuning vector and the gains for dt, recomputed only when dt changes. */
+static void refresh_tuning(sepahrs_state *state, sepahrs_real dt)
+{
+    const sepahrs_params *p = &state->params;
+    sepahrs_real *t = state->tuning;
+    sepahrs_real off = (sepahrs_real)INFINITY;
+    if (dt == state->tuning_dt) {
+        return;
+    }
+    set_accel_filter_coefficients(p->tau_acc, dt, t + SEPAHRS_TUNING_ACC_FILTER);
+    t[SEPAHRS_TUNING_K_REST] = gain_for(dt, p->tau_rest);
+    t[SEPAHRS_TUNING_REST_GYR_TH] = p->rest_gyr_th;
+    t[SEPAHRS_TUNING_REST_ACC_TH] = p->rest_acc_th;
+    t[SEPAHRS_TUNING_REST_MIN_TIME] = p->rest_min_time;
+    t[SEPAHRS_TUNING_K_REST_BIAS] = gain_for(dt, p->tau_rest_bias);
+    t[SEPAHRS_TUNING_K_BIAS] = dt / (p->tau_acc_stage * p->tau_bias);
+    t[SEPAHRS_TUNING_BIAS_CLIP] = p->bias_clip;
+    t[SEPAHRS_TUNING_ACC_REJECTION] = p->acc_rejection;
+    t[SEPAHRS_TUNING_K_FIELD_REFERENCE] = gain_for(dt, p->tau_field_reference);
+    t[SEPAHRS_TUNING_MAG_NORM_TH] = p->mag_rejection ? p->mag_norm_th : off;
+    t[SEPAHRS_TUNING_MAG_SIN_DIP_TH] = p->mag_rejection ? dip_sine(p->mag_dip_th) : off;
+    t[SEPAHRS_TUNING_NEW_FIELD_TIME] = p->new_field_time;
+    t[SEPAHRS_TUNING_MAX_REJECTION_TIME] = p->max_rejection_time;
+    t[SEPAHRS_TUNING_LONG_REJECTION_WEIGHT] = p->long_rejection_weight;
+    if (!p->use_raw_gains) {
+        set_scaled_identity(state->gain_acc, gain_for(dt, p->tau_acc_stage));
+        set_scaled_identity(state->gain_mag, gain_for(dt, p->tau_mag));
+    }
+    state->tuning_dt = dt;
 }
 
 static sepahrs_status initialisation_flag(const sepahrs_state *state)
@@ -219,47 +337,49 @@ static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit
     return status;
 }
 
-/* Finite, neither zero nor overflowing |a|^2, and |a| within acc_rejection of g (relative). */
+/* Components within +-acc_max (NaN fails), and |a|^2 neither zero nor overflowing (the kernel gates |a|
+ * against g). */
 static sepahrs_status acc_assessment(const sepahrs_params *p, const sepahrs_real acc[3])
 {
     sepahrs_real squared_norm;
-    if (!is_finite_vector(acc, 3)) {
+    if (!is_bounded_vector(acc, 3, p->acc_max)) {
         return SEPAHRS_ACC_REJECTED;
     }
     squared_norm = dot(acc, acc, 3);
-    if (!(squared_norm > TINY_SQUARED_NORM) || !isfinite(squared_norm)
-        || !(REAL_FABS(REAL_SQRT(squared_norm) / p->gravity - 1) <= p->acc_rejection)) {
-        return SEPAHRS_ACC_REJECTED;
-    }
-    return SEPAHRS_OK;
+    return squared_norm > TINY_SQUARED_NORM && isfinite(squared_norm) ? SEPAHRS_OK : SEPAHRS_ACC_REJECTED;
 }
 
-/* The sine of the angle between mag and acc above mag_min_horizontal: |a x m|^2 > s^2 |a|^2 |m|^2. */
-static int is_mag_informative(const sepahrs_params *p, const sepahrs_real acc[3], const sepahrs_real mag[3])
+/* |m|^2 above zero (TINY_SQUARED_NORM), and the sine of the angle between mag and up above mag_min_horizontal:
+ * |u x m|^2 > s^2 |u|^2 |m|^2. */
+static int is_mag_informative(const sepahrs_params *p, const sepahrs_real up[3], const sepahrs_real mag[3])
 {
-    sepahrs_real normal[3];
-    cross(acc, mag, normal);
-    return dot(normal, normal, 3)
-           > p->mag_min_horizontal * p->mag_min_horizontal * dot(acc, acc, 3) * dot(mag, mag, 3);
+    sepahrs_real normal[3], squared_norm = dot(mag, mag, 3);
+    cross(up, mag, normal);
+    return squared_norm > TINY_SQUARED_NORM
+           && dot(normal, normal, 3) > p->mag_min_horizontal * p->mag_min_horizontal * dot(up, up, 3) * squared_norm;
 }
 
-static sepahrs_status sensor_assessment(const sepahrs_params *p, const sepahrs_real acc[3], const sepahrs_real *mag)
+/* The estimated up vector, column 3 of the DCM. */
+static const sepahrs_real *estimated_up(const sepahrs_state *state, sepahrs_real up[3])
 {
-    sepahrs_status acc_status = acc_assessment(p, acc);
+    sepahrs_real dcm[9];
+    sepahrs_get_dcm(state, dcm);
+    memcpy(up, dcm + 6, 3 * sizeof *up);
+    return up;
+}
+
+/* Missing, or checked against the up vector: the estimated one, or before the alignment the
+ * accelerometer (if accepted; otherwise the magnetometer is unused). */
+static sepahrs_status mag_assessment(const sepahrs_state *state, sepahrs_status acc_status, const sepahrs_real acc[3],
+                                     const sepahrs_real *mag)
+{
+    sepahrs_real buffer[3];
+    const sepahrs_real *up;
     if (mag == NULL || !is_finite_vector(mag, 3)) {
-        return acc_status | SEPAHRS_MAG_MISSING;
+        return SEPAHRS_MAG_MISSING;
     }
-    if (acc_status == SEPAHRS_OK && !is_mag_informative(p, acc, mag)) {
-        return SEPAHRS_MAG_REJECTED;
-    }
-    return acc_status;
-}
-
-/* Initialised without a heading so far, and the magnetometer is accepted now. */
-static int is_heading_pending(const sepahrs_state *state, sepahrs_status status)
-{
-    return state->initialised && !state->heading_aligned
-           && !(status & (SEPAHRS_ACC_REJECTED | MAG_UNUSABLE));
+    up = state->initialised ? estimated_up(state, buffer) : (acc_status ? NULL : acc);
+    return up != NULL && !is_mag_informative(&state->params, up, mag) ? SEPAHRS_MAG_REJECTED : SEPAHRS_OK;
 }
 
 /* The body axis most perpendicular to acc (the first of equals): a stand-in for north. */
@@ -276,104 +396,143 @@ static const sepahrs_real *perpendicular_axis(const sepahrs_real acc[3], sepahrs
     return axis;
 }
 
-/* (8)-(9): the attitude from a vector along up (the accelerometer, or the estimated up) and mag
- * (NULL: arbitrary heading), and the field reference if estimated. */
-static sepahrs_status aligned(sepahrs_state *state, const sepahrs_real up[3], const sepahrs_real *mag)
+/* (8)-(9): the DCM from a vector along up and one with a horizontal part, and the field [H, Z] it measures. */
+static int aligned_dcm(const sepahrs_real up[3], const sepahrs_real across[3], sepahrs_real dcm[9],
+                       sepahrs_real field[2])
 {
-    sepahrs_attitude form = state->params.attitude;
-    sepahrs_real axis[3], dcm[9], field[2], attitude[9];
     const sepahrs_real *args[2];
     sepahrs_real *res[2];
     args[0] = up;
-    args[1] = mag != NULL ? mag : perpendicular_axis(up, axis);
+    args[1] = across;
     res[0] = dcm;
     res[1] = field;
-    if (!evaluated(sepahrs_dcm_from_accel_mag, args, res) || !is_finite_vector(field, 2)) {
-        return SEPAHRS_SAMPLE_REJECTED;
-    }
+    return evaluated(sepahrs_dcm_from_accel_mag, args, res) && is_finite_vector(field, 2);
+}
+
+/* The attitude set from a DCM in the state's form, if valid. */
+static sepahrs_status set_attitude(sepahrs_state *state, const sepahrs_real dcm[9])
+{
+    sepahrs_attitude form = state->params.attitude;
+    sepahrs_real attitude[9];
     converted(dcm, SEPAHRS_ATTITUDE_DCM, form, attitude);
     if (!is_valid_attitude(attitude, form)) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
     memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
-    if (mag != NULL && state->params.estimate_field) {
-        state->field_horizontal = field[0];
-        state->field_up = field[1];
-    }
-    state->initialised = 1;
-    state->heading_aligned = mag != NULL;
     return SEPAHRS_OK;
 }
 
-/* The heading by (8)-(9) about the estimated up: the tilt is kept. */
-static sepahrs_status heading_aligned_about_up(sepahrs_state *state, const sepahrs_real mag[3])
+/* After an alignment with mag: the heading is known, and the field monitor starts on its
+ * reference (the sample's field if estimated, else the given one). */
+static void set_heading_aligned(sepahrs_state *state, const sepahrs_real field[2])
 {
-    sepahrs_real dcm[9];
-    sepahrs_get_dcm(state, dcm);
-    return aligned(state, dcm + 6, mag);
+    const sepahrs_real given[2] = {state->params.field_horizontal, state->params.field_up};
+    set_field_reference(state, state->params.estimate_field ? field : given);
+    state->heading_aligned = 1;
 }
 
-static sepahrs_real gain_for(sepahrs_real dt, sepahrs_real tau)
+/* The filter at rest on the first sample: low-pass output = acc, rest detector on (rate, acc); the bias is 0
+ * from sepahrs_init. */
+static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3], sepahrs_real dt)
 {
-    return 1 - REAL_EXP(-dt / tau);
+    const sepahrs_real *args[2];
+    sepahrs_real *res[1];
+    refresh_tuning(state, dt);
+    args[0] = acc;
+    args[1] = state->tuning + SEPAHRS_TUNING_ACC_FILTER;
+    res[0] = state->monitor + SEPAHRS_MONITOR_ACC_FILTER;
+    (void)evaluated(sepahrs_accel_filter_initial_state, args, res);
+    memcpy(state->monitor + SEPAHRS_MONITOR_GYR_LP, rate, 3 * sizeof *rate);
+    memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LP, acc, 3 * sizeof *acc);
+    state->monitor[SEPAHRS_MONITOR_REST_TIME] = 0;
 }
 
-static void set_scaled_identity(sepahrs_real K[9], sepahrs_real k)
-{
-    memset(K, 0, 9 * sizeof *K);
-    K[0] = k;
-    K[4] = k;
-    K[8] = k;
-}
-
-/* K = k I, k = 1 - exp(-dt / tau), recomputed only when dt changes. */
-static void refresh_gains(sepahrs_state *state, sepahrs_real dt)
-{
-    if (state->params.use_raw_gains || dt == state->gain_dt) {
-        return;
-    }
-    set_scaled_identity(state->gain_acc, gain_for(dt, state->params.tau_acc));
-    set_scaled_identity(state->gain_mag, gain_for(dt, state->params.tau_mag));
-    state->gain_dt = dt;
-}
-
-static int chosen_step(sepahrs_scheme scheme, sepahrs_status status)
-{
-    if (status & SEPAHRS_ACC_REJECTED) {
-        return STEP_PREDICT;
-    }
-    if (status & MAG_UNUSABLE) {
-        return STEP_6D;
-    }
-    return STEP_9D + (int)scheme;
-}
-
-/* One kernel step; the state keeps its attitude if the result is not a valid attitude. */
-static sepahrs_status stepped(sepahrs_state *state, int step, const sepahrs_real rate[3], const sepahrs_real acc[3],
+/* The first alignment by (8)-(9) from acc and mag (NULL: arbitrary heading), and the filter started. */
+static sepahrs_status started(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3],
                               const sepahrs_real *mag, sepahrs_real dt)
 {
-    sepahrs_attitude form = state->params.attitude;
-    const sepahrs_real *inputs[IN_COUNT] = {
-        [IN_ATTITUDE] = state->attitude, [IN_GYR] = rate, [IN_ACC] = acc, [IN_MAG] = mag, [IN_DT] = &dt,
-        [IN_GAIN_ACC] = state->gain_acc, [IN_GAIN_MAG] = state->gain_mag, [IN_GRAVITY] = &state->params.gravity,
-        [IN_H] = &state->field_horizontal, [IN_Z] = &state->field_up,
-    };
-    const sepahrs_real *args[IN_COUNT];
-    sepahrs_real next[9];
-    sepahrs_real *res[1];
-    size_t i, n = 0;
-    refresh_gains(state, dt);
-    for (i = 0; i < IN_COUNT; ++i) {
-        if (STEP_INPUTS[step] & INPUT(i)) {
-            args[n++] = inputs[i];
-        }
-    }
-    res[0] = next;
-    if (!evaluated(STEP_KERNELS[form][step], args, res) || !is_valid_attitude(next, form)) {
+    sepahrs_real axis[3], dcm[9], field[2];
+    if (!aligned_dcm(acc, mag != NULL ? mag : perpendicular_axis(acc, axis), dcm, field)
+        || set_attitude(state, dcm) != SEPAHRS_OK) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
-    memcpy(state->attitude, next, ATTITUDE_SIZE[form] * sizeof *next);
+    start_filter(state, rate, acc, dt);
+    if (mag != NULL) {
+        set_heading_aligned(state, field);
+    }
+    state->initialised = 1;
     return SEPAHRS_OK;
+}
+
+/* The heading by (8)-(9) about the estimated up, whose column is kept bit for bit (the tilt is kept); the
+ * magnetometer is checked again against this up (the sample's step has moved it): MAG_REJECTED leaves the
+ * heading pending. */
+static sepahrs_status heading_aligned_about_up(sepahrs_state *state, const sepahrs_real mag[3])
+{
+    sepahrs_real up[3], dcm[9], field[2];
+    if (!is_mag_informative(&state->params, estimated_up(state, up), mag)) {
+        return SEPAHRS_MAG_REJECTED;
+    }
+    if (!aligned_dcm(up, mag, dcm, field)) {
+        return SEPAHRS_SAMPLE_REJECTED;
+    }
+    memcpy(dcm + 6, up, sizeof up);
+    if (set_attitude(state, dcm) != SEPAHRS_OK) {
+        return SEPAHRS_SAMPLE_REJECTED;
+    }
+    set_heading_aligned(state, field);
+    return SEPAHRS_OK;
+}
+
+/* Initialised without a heading so far, and the magnetometer is accepted now. */
+static int is_heading_pending(const sepahrs_state *state, sepahrs_status status)
+{
+    return state->initialised && !state->heading_aligned && !(status & MAG_UNUSABLE);
+}
+
+/* The status flags of the kernel's flags vector. */
+static sepahrs_status kernel_status(const sepahrs_real flags[SEPAHRS_FLAGS_SIZE])
+{
+    return (flags[SEPAHRS_FLAGS_ACC_WEIGHT] == 0 ? SEPAHRS_ACC_REJECTED : SEPAHRS_OK)
+           | (flags[SEPAHRS_FLAGS_DISTURBED] != 0 ? SEPAHRS_MAG_DISTURBED : SEPAHRS_OK)
+           | (flags[SEPAHRS_FLAGS_AT_REST] != 0 ? SEPAHRS_AT_REST : SEPAHRS_OK);
+}
+
+/* One filter kernel step with acc and mag (NULL: invalid, passed as zeros); the state is kept
+ * if the result is not a valid state. */
+static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
+                               const sepahrs_real *mag, sepahrs_real dt)
+{
+    sepahrs_attitude form = state->params.attitude;
+    const sepahrs_real valid[2] = {acc != NULL, mag != NULL};
+    const sepahrs_real *args[IN_COUNT];
+    sepahrs_real attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
+    sepahrs_real *res[OUT_COUNT];
+    refresh_tuning(state, dt);
+    args[IN_ATTITUDE] = state->attitude;
+    args[IN_BIAS] = state->bias;
+    args[IN_MONITOR] = state->monitor;
+    args[IN_GYR] = rate;
+    args[IN_ACC] = acc != NULL ? acc : ZERO_VECTOR;
+    args[IN_MAG] = mag != NULL ? mag : ZERO_VECTOR;
+    args[IN_VALID] = valid;
+    args[IN_DT] = &dt;
+    args[IN_GAIN_ACC] = state->gain_acc;
+    args[IN_GAIN_MAG] = state->gain_mag;
+    args[IN_GRAVITY] = &state->params.gravity;
+    args[IN_TUNING] = state->tuning;
+    res[OUT_ATTITUDE] = attitude;
+    res[OUT_BIAS] = bias;
+    res[OUT_MONITOR] = monitor;
+    res[OUT_FLAGS] = flags;
+    if (!evaluated(FILTER_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
+        || !is_finite_vector(bias, 3) || !is_finite_vector(monitor, SEPAHRS_MONITOR_SIZE)) {
+        return SEPAHRS_SAMPLE_REJECTED;
+    }
+    memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
+    memcpy(state->bias, bias, sizeof bias);
+    memcpy(state->monitor, monitor, sizeof monitor);
+    return kernel_status(flags);
 }
 
 sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], const sepahrs_real acc[3],
@@ -381,24 +540,28 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
 {
     sepahrs_real rate[3];
     sepahrs_status status;
+    const sepahrs_real *acc_used, *mag_used;
     if (!state->configured) {
         return SEPAHRS_ERROR_PARAMS;
     }
     if (!is_timing_valid(dt, state->params.dt_max) || !is_finite_vector(gyr, 3)) {
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
-    status = clipped_rate(gyr, state->params.gyr_saturation, rate) | sensor_assessment(&state->params, acc, mag);
+    status = clipped_rate(gyr, state->params.gyr_saturation, rate) | acc_assessment(&state->params, acc);
+    status |= mag_assessment(state, status & SEPAHRS_ACC_REJECTED, acc, mag);
+    acc_used = (status & SEPAHRS_ACC_REJECTED) ? NULL : acc;
+    mag_used = (status & MAG_UNUSABLE) ? NULL : mag;
     if (!state->initialised) {
-        if (!(status & SEPAHRS_ACC_REJECTED)) {
-            status |= aligned(state, acc, (status & MAG_UNUSABLE) ? NULL : mag);
+        if (acc_used != NULL) {
+            status |= started(state, rate, acc, mag_used, dt);
         }
     } else if (is_heading_pending(state, status)) {
-        status |= stepped(state, STEP_6D, rate, acc, mag, dt);
+        status |= filtered(state, rate, acc_used, NULL, dt);
         if (!(status & SEPAHRS_SAMPLE_REJECTED)) {
             status |= heading_aligned_about_up(state, mag);
         }
     } else {
-        status |= stepped(state, chosen_step(state->params.scheme, status), rate, acc, mag, dt);
+        status |= filtered(state, rate, acc_used, mag_used, dt);
     }
     return status | initialisation_flag(state);
 }
@@ -442,4 +605,9 @@ void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3])
     args[0] = dcm;
     res[0] = euler;
     (void)evaluated(sepahrs_euler_from_dcm, args, res);
+}
+
+void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3])
+{
+    memcpy(bias, state->bias, sizeof state->bias);
 }

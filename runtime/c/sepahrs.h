@@ -6,7 +6,9 @@
  * <stdint.h> and <string.h>.
  *
  * Build: compile sepahrs.c with generated/c/sepahrs_kernels_double.c, or with
- * -DSEPAHRS_FLOAT and generated/c/sepahrs_kernels_float.c for single precision.
+ * -DSEPAHRS_FLOAT and generated/c/sepahrs_kernels_float.c for single precision;
+ * generated/c must be on the include path (this header includes sepahrs_kernels.h
+ * for the sizes of the filter's vectors).
  *
  * Conventions (as in the paper and the generated kernels):
  *   n = ENU (east, magnetic north, up), b = sensor axes.
@@ -19,50 +21,93 @@
  *   Units: gyroscope rad/s, accelerometer m/s^2 (reads +g along up at rest),
  *   magnetometer any unit (the field reference H, Z in the same unit), dt s.
  *
- * Per sample, sepahrs_update picks one generated kernel:
- *   accelerometer and magnetometer accepted -> sepahrs_update_<form>_<scheme> (9D)
- *   magnetometer missing or rejected        -> sepahrs_update_<form>_6d
- *   accelerometer rejected                  -> sepahrs_predict_<form> (gyroscope only)
+ * Per sample, sepahrs_update calls one generated kernel,
+ * sepahrs_filter_<attitude>_<scheme>, beyond the paper (derive/extended.py):
+ *   - rest detection: the gyroscope and accelerometer stay within rest_gyr_th and
+ *     rest_acc_th of their low-passed values (time constant tau_rest) for
+ *     rest_min_time;
+ *   - gyroscope bias: at rest the bias follows the low-passed rate (tau_rest_bias);
+ *     in motion it integrates the accelerometer's rotation error (tau_bias); it
+ *     is clipped to bias_clip and subtracted before the prediction;
+ *   - prediction: the exact step (Rodrigues / quaternion exponential) with gyr - bias;
+ *   - accelerometer: a 2nd-order Butterworth low-pass (tau_acc) run in the
+ *     gyro-propagated frame, so linear acceleration averages out, then the
+ *     paper's accelerometer stage (14) with K_a (tau_acc_stage), skipped when
+ *     | |a| / g - 1 | > acc_rejection;
+ *   - magnetometer: a field monitor compares the field [H, Z] seen in the
+ *     accelerometer-corrected frame with the reference it learns online
+ *     (tau_field_reference); a departure by mag_norm_th (relative norm) or
+ *     mag_dip_th (dip angle) is a disturbance: the heading correction stops for
+ *     up to max_rejection_time, then runs at long_rejection_weight; a disturbed
+ *     field that stays consistent for new_field_time becomes the reference;
+ *     then the scheme's magnetometer stage with K_m (tau_mag) and the reference.
+ * Separation holds over whole recordings: nothing the magnetometer sees reaches
+ * the bias, the rest detector or the accelerometer stage, so with the COLUMNS
+ * and ORTHOGONAL schemes the tilt of a 9D run equals the 6D run's (bit for bit
+ * for the DCM). The paper's plain filter ("paper mode"): tau_acc = 0,
+ * tau_acc_stage = 3, tau_bias = INFINITY, rest_min_time = INFINITY,
+ * mag_rejection = 0, tau_field_reference = INFINITY (the generated
+ * sepahrs_update_* kernels compute the same, to rounding).
  *
  * Bad input (the Python runtime behaves identically):
  *   - gyroscope with a NaN or inf component, dt <= 0, dt not finite or
  *     dt > dt_max: SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  *   - |gyroscope component| > gyr_saturation: SEPAHRS_GYR_SATURATED, the
- *     component is clipped to +-gyr_saturation and integrated.
- *   - accelerometer with a NaN or inf component, |a|^2 <= 1e-24 (zero) or
- *     overflowing, or | |a| / g - 1 | > acc_rejection: SEPAHRS_ACC_REJECTED,
- *     gyroscope-only prediction (the magnetometer is not used either).
+ *     component is clipped to +-gyr_saturation, then used.
+ *   - accelerometer with a NaN or inf component, a component beyond +-acc_max,
+ *     |a|^2 <= 1e-24 (zero) or overflowing: SEPAHRS_ACC_REJECTED; the kernel gets zeros with acc_valid = 0:
+ *     no accelerometer stage, the low-pass, the rest detector and the bias
+ *     hold; the magnetometer still corrects the heading. The kernel's gate
+ *     (| |a| / g - 1 | > acc_rejection: acc_weight = 0) also sets
+ *     SEPAHRS_ACC_REJECTED (the low-pass then still takes the sample).
  *   - magnetometer NULL or with a NaN or inf component (a NaN row marks a
- *     missing sample in a batch): SEPAHRS_MAG_MISSING, 6D update.
- *   - magnetometer zero, nearly parallel to the accelerometer (the sine of
- *     the angle between them <= mag_min_horizontal: no heading information),
- *     or so large that |a|^2 |m|^2 overflows: SEPAHRS_MAG_REJECTED, 6D update. Assessed only when the accelerometer is
- *     accepted (the magnetometer is unused otherwise).
- *   - a kernel result that is not a valid attitude (NaN, inf, or a column or
- *     quaternion collapsed by overflow; its squared norm must be 3 for the DCM
- *     and 1 for the quaternion, to +-0.25): SEPAHRS_SAMPLE_REJECTED, the
- *     state is unchanged.
+ *     missing sample in a batch): SEPAHRS_MAG_MISSING; the kernel gets zeros
+ *     with mag_valid = 0: no magnetometer stage, the field monitor holds.
+ *   - magnetometer zero (|m|^2 <= 1e-24), nearly parallel to the up vector (the
+ *     sine of the angle between them <= mag_min_horizontal: no heading
+ *     information; the up vector is the estimated one before the sample's step
+ *     once initialised, the accelerometer at the aligning sample, and again the
+ *     estimated one after the step for a late heading alignment), or so large
+ *     that |u|^2 |m|^2 overflows: SEPAHRS_MAG_REJECTED, handled as a missing one. This pre-check sees one
+ *     sample; disturbances of the field (a magnet, iron) are the field
+ *     monitor's: SEPAHRS_MAG_DISTURBED.
+ *   - a kernel result that is not a valid state (NaN or inf anywhere, or a
+ *     column or quaternion collapsed by overflow: its squared norm must be 3
+ *     for the DCM and 1 for the quaternion, to +-0.25; or DCM columns 2 and 3
+ *     not orthogonal, |c2 . c3| > 1e-12 (float: 1e-5), where extreme inputs defeat
+ *     the kernel's Gram-Schmidt): SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  * So the state never becomes NaN, and the DCM stays orthonormal (each kernel
- * ends with Gram-Schmidt keeping column 3, the quaternion ones with a normalisation).
+ * ends with Gram-Schmidt keeping column 3 and c1 = c2 x c3, the quaternion ones
+ * with a normalisation).
  *
  * Initialisation: the first accepted sample with an accepted accelerometer
- * aligns the attitude without integrating its gyroscope reading:
+ * aligns the attitude without integrating its gyroscope reading, and starts
+ * the filter: bias 0; low-pass at rest on the sample (output = acc); rest
+ * detector's low-passed rate = the sample's rate, low-passed acc = acc, rest
+ * time 0; the field monitor's reference and candidate = [H, Z], timers 0.
  *   - with an accepted magnetometer, by (8)-(9) (sepahrs_dcm_from_accel_mag),
- *     which also gives the field reference [H, Z] when it is estimated;
+ *     which also gives [H, Z] when the field is estimated (else the given one);
  *   - without, the tilt from the accelerometer and an arbitrary heading (the
  *     body axis most perpendicular to the accelerometer is taken as north).
- *     The first later sample with an accepted magnetometer is then a 6D update
- *     followed by a heading alignment by (8)-(9) about the estimated up (the
- *     tilt is kept, so a 9D run's tilt still equals the 6D run's under separation),
- *     which also gives the field reference when it is estimated.
+ *     The first later sample with an accepted magnetometer (checked before and
+ *     after the step) is then filtered without it and followed by a heading
+ *     alignment by (8)-(9) about the estimated up (column 3 kept bit for bit, so a 9D run's tilt still equals
+ *     the 6D run's under separation), which sets the field monitor's reference.
  * Until the first alignment every status carries SEPAHRS_NOT_INITIALISED and
  * the attitude is the identity.
+ *
+ * Sizes (x86-64, gcc; runtime/c/example.c prints them, tests/test_runtime.py checks them):
+ *   sizeof(sepahrs_params) = 368 bytes in double, 188 in float;
+ *   sizeof(sepahrs_state) = 936 bytes in double, 476 in float (the parameters, attitude, bias,
+ *   monitor, tuning, gains, cached dt and three int flags).
  */
 #ifndef SEPAHRS_H
 #define SEPAHRS_H
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "sepahrs_kernels.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -79,13 +124,15 @@ typedef double sepahrs_real;
 typedef uint32_t sepahrs_status;
 enum {
     SEPAHRS_OK = 0,                 /* the sample was used in full */
-    SEPAHRS_ACC_REJECTED = 1,       /* accelerometer not used: gyroscope-only prediction */
-    SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or parallel to the accelerometer: 6D update */
-    SEPAHRS_MAG_MISSING = 4,        /* magnetometer NULL or not finite: 6D update */
+    SEPAHRS_ACC_REJECTED = 1,       /* accelerometer invalid, or gated by acc_rejection: no accelerometer stage */
+    SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or parallel to the up vector: no magnetometer stage */
+    SEPAHRS_MAG_MISSING = 4,        /* magnetometer NULL or not finite: no magnetometer stage */
     SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation */
     SEPAHRS_SAMPLE_REJECTED = 16,   /* gyroscope or dt invalid, or kernel result invalid: state unchanged */
     SEPAHRS_NOT_INITIALISED = 32,   /* no attitude yet (no accepted accelerometer so far) */
-    SEPAHRS_ERROR_PARAMS = 64       /* sepahrs_init: invalid parameters; returned by every later update */
+    SEPAHRS_ERROR_PARAMS = 64,      /* sepahrs_init: invalid parameters; returned by every later update */
+    SEPAHRS_MAG_DISTURBED = 128,    /* the field monitor sees a disturbance: heading correction stopped or weighted */
+    SEPAHRS_AT_REST = 256           /* the rest detector sees the sensor still: the bias follows the rate */
 };
 
 /* Correction scheme of the 9D update. */
@@ -101,22 +148,72 @@ typedef enum {
     SEPAHRS_ATTITUDE_QUATERNION = 1
 } sepahrs_attitude;
 
-/* Parameters; sepahrs_default_params sets the defaults given here. */
+/* Parameters; sepahrs_default_params sets the defaults given here (the defaults of the
+ * filter come from a sweep on BROAD). A time constant tau gives the per-sample factor
+ * k = 1 - exp(-dt / tau) unless said otherwise; INFINITY is allowed where stated. */
 typedef struct {
     sepahrs_scheme scheme;          /* default SEPAHRS_SCHEME_ORTHOGONAL */
     sepahrs_attitude attitude;      /* default SEPAHRS_ATTITUDE_DCM; COLUMNS needs the DCM */
-    sepahrs_real tau_acc;           /* s, accelerometer time constant, > 0 (INFINITY: no correction); default 3.0 */
-    sepahrs_real tau_mag;           /* s, magnetometer time constant, > 0 (INFINITY: no correction); default 9.0 */
-    int use_raw_gains;              /* 0: gains k I with k = 1 - exp(-dt / tau) (default); 1: gain_acc, gain_mag */
+    /* accelerometer */
+    sepahrs_real tau_acc;           /* s, time constant of the accelerometer's 2nd-order Butterworth low-pass
+                                       (cutoff sqrt(2) / (2 pi tau_acc) Hz), finite, >= 0; 0 (or a cutoff at
+                                       or above the Nyquist frequency 1 / (2 dt)) disables it; default 3.0 */
+    sepahrs_real tau_acc_stage;     /* s, the accelerometer stage: K_a = (1 - exp(-dt / tau_acc_stage)) I,
+                                       > 0 (INFINITY: no correction); default 0.01 (the low-pass sets the
+                                       bandwidth; with tau_acc = 0 use ~3) */
+    sepahrs_real acc_rejection;     /* | |a| / g - 1 | beyond which the accelerometer stage is skipped, > 0;
+                                       default INFINITY (off): with the low-pass, gating removes samples
+                                       selectively so linear acceleration no longer averages out and the tilt
+                                       is biased (BROAD trials 15 and 30: inclination ~0.5 / 1.2 deg without,
+                                       13 / 12 deg with gating) */
+    sepahrs_real acc_max;           /* m/s^2, largest |accelerometer component| of a valid sample, > 0 (INFINITY:
+                                       off); default 160 (16 g and a little): beyond, the sample is invalid,
+                                       so that a garbage reading cannot swamp the low-pass for minutes */
+    /* magnetometer */
+    sepahrs_real tau_mag;           /* s, K_m = (1 - exp(-dt / tau_mag)) I, > 0 (INFINITY: no correction);
+                                       default 20.0 */
+    int use_raw_gains;              /* 0: K_a, K_m from tau_acc_stage, tau_mag (default); 1: gain_acc, gain_mag */
     sepahrs_real gain_acc[9];       /* K_a, 3x3 column-major, entries in [-1, 1], used if use_raw_gains; default 0 */
     sepahrs_real gain_mag[9];       /* K_m, 3x3 column-major, entries in [-1, 1], used if use_raw_gains; default 0 */
-    int estimate_field;             /* 1: H, Z from the aligning sample (default); 0: field_horizontal, field_up */
+    /* gyroscope bias */
+    sepahrs_real tau_bias;          /* s, bias integral in motion: k_bias = dt / (tau_acc_stage tau_bias) rad/s per
+                                       rad of accelerometer error (tau_acc_stage also with raw gains), > 0
+                                       (INFINITY: no bias estimation in motion); default 300 */
+    sepahrs_real bias_clip;         /* rad/s, largest |bias component| estimated, >= 0 (0: no bias estimation);
+                                       default 0.0349 (2 deg/s) */
+    /* rest detection */
+    sepahrs_real tau_rest;          /* s, low-pass of the rest detector's gyroscope and accelerometer, > 0;
+                                       default 0.5 */
+    sepahrs_real rest_gyr_th;       /* rad/s, largest deviation of the rate from its low-pass at rest, >= 0;
+                                       default 0.0349 (2 deg/s) */
+    sepahrs_real rest_acc_th;       /* m/s^2, largest deviation of acc from its low-pass at rest, >= 0; default 0.5 */
+    sepahrs_real rest_min_time;     /* s, stillness needed before the bias follows the rate, > 0
+                                       (INFINITY: no rest detection); default 1.5 */
+    sepahrs_real tau_rest_bias;     /* s, at rest the bias is low-passed toward the low-passed rate, > 0;
+                                       default 10 */
+    /* magnetic disturbance rejection */
+    int mag_rejection;              /* 1: the field monitor rejects disturbances (default); 0: off (as thresholds
+                                       INFINITY: the reference is still learned, see tau_field_reference) */
+    sepahrs_real mag_norm_th;       /* relative deviation of |[H, Z]| from the reference's that is a disturbance,
+                                       > 0 (INFINITY: off); default 0.1 */
+    sepahrs_real mag_dip_th;        /* rad, deviation of the dip angle that is a disturbance, > 0 (pi/2 or more,
+                                       INFINITY included: off; the kernel gets its sine); default 0.1745 (10 deg) */
+    sepahrs_real tau_field_reference; /* s, low-pass of the field reference toward undisturbed fields (and of a
+                                       candidate new field), > 0 (INFINITY: the reference stays the initial,
+                                       estimated or given, field); default 10 */
+    sepahrs_real new_field_time;    /* s, a disturbed field consistent with itself this long becomes the reference,
+                                       > 0 (INFINITY: never); default 20 */
+    sepahrs_real max_rejection_time;/* s, longest full stop of the heading correction while disturbed, >= 0
+                                       (INFINITY: until the field is undisturbed or adopted); default 60 */
+    sepahrs_real long_rejection_weight; /* factor on K_m while disturbed beyond max_rejection_time, [0, 1];
+                                       default 0.5 */
+    /* field, gravity, input checks */
+    int estimate_field;             /* 1: H, Z from the sample aligning the heading (default); 0: field_horizontal,
+                                       field_up; either way the initial reference of the field monitor */
     sepahrs_real field_horizontal;  /* H, mag units, > 0, used if !estimate_field; default 0 */
     sepahrs_real field_up;          /* Z, mag units (< 0 in the north), used if !estimate_field; default 0 */
     sepahrs_real gravity;           /* g, m/s^2, > 0; default 9.81 */
-    sepahrs_real acc_rejection;     /* max | |a| / g - 1 | of an accepted accelerometer, > 0 (INFINITY: off);
-                                       default 0.5 */
-    sepahrs_real mag_min_horizontal;/* min sine of the angle between magnetometer and accelerometer, [0, 1);
+    sepahrs_real mag_min_horizontal;/* min sine of the angle between magnetometer and up vector, [0, 1);
                                        default 0.1 (5.7 deg) */
     sepahrs_real gyr_saturation;    /* rad/s, > 0 (INFINITY: off); default 34.9, just below 2000 deg/s, so that
                                        a 2000 deg/s gyroscope's pinned readings are flagged */
@@ -127,11 +224,13 @@ typedef struct {
 typedef struct {
     sepahrs_params params;          /* copy of the validated parameters */
     sepahrs_real attitude[9];       /* DCM (column-major), or quaternion [w x y z] in attitude[0..3] */
-    sepahrs_real field_horizontal;  /* H in use, mag units (0 until estimated) */
-    sepahrs_real field_up;          /* Z in use, mag units (0 until estimated) */
+    sepahrs_real bias[3];           /* rad/s, estimated gyroscope bias */
+    sepahrs_real monitor[SEPAHRS_MONITOR_SIZE]; /* the filter's memory, layout SEPAHRS_MONITOR_* (low-pass,
+                                       rest detector, field reference [H, Z] in mag units, candidate, timers) */
+    sepahrs_real tuning[SEPAHRS_TUNING_SIZE];   /* the kernel's tuning for tuning_dt, layout SEPAHRS_TUNING_* */
     sepahrs_real gain_acc[9];       /* K_a in use, column-major */
     sepahrs_real gain_mag[9];       /* K_m in use, column-major */
-    sepahrs_real gain_dt;           /* s, dt the gains were computed for (0: not yet) */
+    sepahrs_real tuning_dt;         /* s, dt that tuning and the gains were computed for (0: not yet) */
     int configured;                 /* 1 after a successful sepahrs_init */
     int initialised;                /* 1 once the tilt is aligned */
     int heading_aligned;            /* 1 once aligned by (8)-(9) with a magnetometer */
@@ -166,6 +265,9 @@ void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9]);
 
 /* The attitude as Euler angles (2) [heading, pitch, roll], rad. */
 void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3]);
+
+/* The estimated gyroscope bias, rad/s (subtracted from the gyroscope before the prediction). */
+void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3]);
 
 #ifdef __cplusplus
 }

@@ -11,12 +11,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sepahrs.h"
-#ifdef SEPAHRS_FLOAT
-#include "sepahrs_kernels_float.h"
-#else
-#include "sepahrs_kernels_double.h"
-#endif
+#include "sepahrs.h" /* includes the generated sepahrs_kernels.h */
 
 static double normality_error(const sepahrs_state *state)
 {

@@ -1,0 +1,198 @@
+"""Speed of the sepahrs runtime beside VQF: time per sample and instructions per update.
+
+    python bench/speed.py [--trial FILE.mat] [--repeat 5] [--no-callgrind]
+
+Prints a markdown table, one row per sepahrs scheme/form and one for VQF:
+- ns/sample of the C batch loop (CBackend.run: one sepahrs_update_batch call through ctypes
+  over the whole recording, double precision, built by pip with -O2), best of --repeat runs;
+  VQF's `vqf.VQF(dt).updateBatch(gyr, acc, mag)` in the same process on the same data;
+- us/sample of the Python backend's per-sample `Estimator.update` (2000 samples);
+- instructions per update from `valgrind --tool=callgrind` (when valgrind is installed): the
+  drivers bench/speed_driver.c (sepahrs, double, gcc -O2, linked with runtime/c/sepahrs.c and
+  the generated kernels) and bench/vqf_driver.cpp (VQF's C++ from the installed `vqf`
+  package's sources) run N and 2N updates on the synthetic samples of bench/speed_samples.h;
+  the difference of the two counts over N cancels start-up. Columns: the full sepahrs_update
+  with a constant dt, with a dt that changes every sample (the tuning is recomputed), and the
+  filter kernel alone.
+Data for the timings: a BROAD trial (default 32_disturbed_attached_magnet_1cm in
+../shared/data/broad beside the repo), else a simulated 10 min recording (runtime/simulate.py).
+Reference (measured by the project earlier, x86-64): VQF C++ update ~2,800 instructions,
+x-io Fusion ~360; the filter_dcm_orthogonal kernel alone ~1,230 (gcc -O2).
+"""
+import argparse
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "bench"
+DEFAULT_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
+RUNS = (("dcm", "unseparated"), ("dcm", "columns"), ("dcm", "orthogonal"),
+        ("quaternion", "unseparated"), ("quaternion", "orthogonal"))
+SCHEMES = ("unseparated", "columns", "orthogonal")
+ATTITUDES = ("dcm", "quaternion")
+COUNTED_UPDATES = 20_000  # N of the callgrind runs (N and 2N)
+PYTHON_SAMPLES = 2000
+
+
+def recording(trial):
+    """(gyr, acc, mag, dt, description) of the BROAD trial if present, else of a simulated recording."""
+    if trial.is_file():
+        from sepahrs.runtime.broad import load_trial
+        t = load_trial(trial)
+        return t.gyr, t.acc, t.mag, t.dt, f"BROAD {t.name} ({len(t.gyr)} samples at {t.rate:.1f} Hz)"
+    from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+    r = simulate(SimulationSettings(duration=600.0, magnets=(MagnetPass(),)))
+    return r.gyr, r.acc, r.mag, 1.0 / r.rate, f"simulated ({len(r.gyr)} samples at {r.rate:g} Hz; {trial} not found)"
+
+
+def best_time(function, repeat):
+    """Seconds of the fastest of `repeat` calls."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def sepahrs_batch_ns(attitude, scheme, data, repeat):
+    """ns/sample of the C batch loop (sepahrs_update_batch) on the whole recording."""
+    from sepahrs.runtime.c_backend import CBackend
+    from sepahrs.runtime.params import checked_params
+    gyr, acc, mag, dt = data
+    dts = np.full(len(gyr), dt)
+    params = checked_params(scheme=scheme, attitude=attitude)
+    seconds = best_time(lambda: CBackend(params).run(gyr, acc, mag, dts), repeat)
+    return 1e9 * seconds / len(gyr)
+
+
+def vqf_batch_ns(data, repeat):
+    from vqf import VQF
+    gyr, acc, mag, dt = data
+    return 1e9 * best_time(lambda: VQF(dt).updateBatch(gyr, acc, mag), repeat) / len(gyr)
+
+
+def python_update_us(attitude, scheme, data):
+    """us/sample of Estimator(backend="python").update, one sample per call."""
+    from sepahrs.runtime import Estimator
+    gyr, acc, mag, dt = (x[:PYTHON_SAMPLES] if isinstance(x, np.ndarray) else x for x in data)
+    est = Estimator(scheme=scheme, attitude=attitude, backend="python")
+    start = time.perf_counter()
+    for k in range(len(gyr)):
+        est.update(gyr[k], acc[k], mag[k], dt=dt)
+    return 1e6 * (time.perf_counter() - start) / len(gyr)
+
+
+def compiled(build, name, command):
+    """The executable `name` built in `build` by `command` (a list ending with its sources), or None."""
+    executable = build / name
+    result = subprocess.run(command + ["-o", str(executable)], capture_output=True, text=True)
+    if result.returncode != 0:
+        print(f"speed: building {name} failed:\n{result.stderr}", file=sys.stderr)
+        return None
+    return executable
+
+
+def sepahrs_driver(build):
+    generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
+    return compiled(build, "speed_driver", [
+        "cc", "-O2", "-std=c99", f"-I{runtime}", f"-I{generated}", f"-I{BENCH}", str(BENCH / "speed_driver.c"),
+        str(runtime / "sepahrs.c"), str(generated / "sepahrs_kernels_double.c"), "-lm"])
+
+
+def vqf_driver(build):
+    """VQF's C++ from the installed vqf package's sources, or None (with a note) if unavailable."""
+    try:
+        import vqf
+    except ImportError:
+        print("speed: vqf is not installed: no VQF C++ count", file=sys.stderr)
+        return None
+    sources = Path(vqf.__file__).parent / "cpp"
+    compiler = shutil.which("c++") or shutil.which("g++")
+    if not (sources / "vqf.cpp").is_file() or compiler is None:
+        print(f"speed: no VQF C++ sources in {sources} or no C++ compiler: no VQF C++ count", file=sys.stderr)
+        return None
+    return compiled(build, "vqf_driver", [compiler, "-O2", f"-I{sources}", f"-I{BENCH}", str(BENCH / "vqf_driver.cpp"),
+                                          str(sources / "vqf.cpp")])
+
+
+def instructions(command, n):
+    """Instructions executed by `command + [n]` under callgrind."""
+    with tempfile.NamedTemporaryFile(suffix=".callgrind") as out:
+        subprocess.run(["valgrind", "--tool=callgrind", f"--callgrind-out-file={out.name}"] + command[:1] + [str(n)]
+                       + command[1:], check=True, capture_output=True, text=True)
+        for line in Path(out.name).read_text().splitlines():
+            if line.startswith(("summary:", "totals:")):
+                return int(line.split()[1])
+    raise RuntimeError(f"no instruction total in the callgrind output of {command}")
+
+
+def per_update(command):
+    """Instructions per update: (count(2N) - count(N)) / N."""
+    return (instructions(command, 2 * COUNTED_UPDATES) - instructions(command, COUNTED_UPDATES)) / COUNTED_UPDATES
+
+
+def counts(build):
+    """{(attitude, scheme) or "vqf": {mode: instructions per update}}, or {} without valgrind."""
+    if shutil.which("valgrind") is None:
+        print("speed: valgrind not found: no instruction counts", file=sys.stderr)
+        return {}
+    result = {}
+    driver = sepahrs_driver(build)
+    if driver is not None:
+        for attitude, scheme in RUNS:
+            args = [str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))]
+            result[(attitude, scheme)] = {mode: per_update([str(driver)] + args + [mode])
+                                          for mode in ("update", "jitter", "kernel")}
+    vqf = vqf_driver(build)
+    if vqf is not None:
+        result["vqf"] = {"update": per_update([str(vqf)])}
+    return result
+
+
+def cell(value, fmt):
+    return "n/a" if value is None else format(value, fmt)
+
+
+def table(timings, python_us, vqf_ns, counted):
+    lines = ["| estimator | C batch ns/sample | Python update us/sample | instructions/update (constant dt) "
+             "| instructions/update (dt changing) | kernel alone |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for run in RUNS:
+        c = counted.get(run, {})
+        lines.append(f"| sepahrs {run[0]}/{run[1]} | {timings[run]:.0f} | {python_us[run]:.0f} "
+                     f"| {cell(c.get('update'), ',.0f')} | {cell(c.get('jitter'), ',.0f')} "
+                     f"| {cell(c.get('kernel'), ',.0f')} |")
+    lines.append(f"| VQF 2.1 (full, C++) | {vqf_ns:.0f} (updateBatch) | - "
+                 f"| {cell(counted.get('vqf', {}).get('update'), ',.0f')} | - | - |")
+    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - |")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL, help="BROAD .mat file timed on")
+    parser.add_argument("--repeat", type=int, default=5, help="timed runs per estimator; the best is kept")
+    parser.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
+    args = parser.parse_args(argv)
+    gyr, acc, mag, dt, description = recording(args.trial)
+    data = (gyr, acc, mag, dt)
+    timings = {run: sepahrs_batch_ns(*run, data, args.repeat) for run in RUNS}
+    vqf_ns = vqf_batch_ns(data, args.repeat)
+    python_us = {run: python_update_us(*run, data) for run in RUNS}
+    with tempfile.TemporaryDirectory() as build:
+        counted = {} if args.no_callgrind else counts(Path(build))
+    print(f"Data: {description}; C batch and VQF: best of {args.repeat}; instructions: callgrind, "
+          f"(count(2N) - count(N)) / N with N = {COUNTED_UPDATES}, double, -O2.\n")
+    print(table(timings, python_us, vqf_ns, counted))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

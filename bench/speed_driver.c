@@ -1,0 +1,80 @@
+/*
+ * N updates of the sepahrs runtime (double) on the samples of speed_samples.h, for
+ * instruction counting: bench/speed.py runs it under callgrind with N and 2N and
+ * divides the difference by N (set-up and start-up cancel).
+ * Usage: speed_driver N SCHEME ATTITUDE MODE
+ *   MODE update: sepahrs_update with a constant dt (the tuning is computed once);
+ *        jitter: sepahrs_update with dt alternating between two values (the tuning every sample);
+ *        kernel: the sepahrs_filter_<attitude>_<scheme> kernel alone, fed back its own outputs.
+ */
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sepahrs.h"
+#include "speed_samples.h"
+
+typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
+
+static const kernel_function FILTERS[2][3] = {
+    {sepahrs_filter_dcm_unseparated, sepahrs_filter_dcm_columns, sepahrs_filter_dcm_orthogonal},
+    {sepahrs_filter_quaternion_unseparated, NULL, sepahrs_filter_quaternion_orthogonal},
+};
+
+static double gyr[3 * SPEED_SAMPLES], acc[3 * SPEED_SAMPLES], mag[3 * SPEED_SAMPLES];
+
+/* The filter kernel alone, n times, on the state of an initialised runtime. */
+static void kernel_only(sepahrs_state *state, long n, kernel_function kernel)
+{
+    const double valid[2] = {1.0, 1.0}, dt = SPEED_DT;
+    double attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
+    const double *args[12];
+    double *res[4] = {attitude, bias, monitor, flags};
+    long k;
+    for (k = 0; k < n; ++k) {
+        int s = (int)(k % SPEED_SAMPLES);
+        args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = gyr + 3 * s;
+        args[4] = acc + 3 * s; args[5] = mag + 3 * s; args[6] = valid; args[7] = &dt;
+        args[8] = state->gain_acc; args[9] = state->gain_mag; args[10] = &state->params.gravity;
+        args[11] = state->tuning;
+        kernel(args, res, NULL, NULL, 0);
+        memcpy(state->attitude, attitude, sizeof attitude);
+        memcpy(state->bias, bias, sizeof bias);
+        memcpy(state->monitor, monitor, sizeof monitor);
+    }
+}
+
+int main(int argc, char **argv)
+{
+    sepahrs_params params;
+    sepahrs_state state;
+    sepahrs_status any = 0;
+    double q[4];
+    long n, k;
+    if (argc != 5) {
+        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|kernel\n", argv[0]);
+        return 2;
+    }
+    n = atol(argv[1]);
+    speed_samples(gyr, acc, mag);
+    sepahrs_default_params(&params);
+    params.scheme = (sepahrs_scheme)atoi(argv[2]);
+    params.attitude = (sepahrs_attitude)atoi(argv[3]);
+    if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
+        return 2;
+    }
+    any |= sepahrs_update(&state, gyr, acc, mag, SPEED_DT);
+    if (strcmp(argv[4], "kernel") == 0) {
+        kernel_only(&state, n, FILTERS[params.attitude][params.scheme]);
+    } else {
+        int jitter = strcmp(argv[4], "jitter") == 0;
+        for (k = 0; k < n; ++k) {
+            int s = (int)(k % SPEED_SAMPLES);
+            double dt = jitter && (k & 1) ? 1.01 * SPEED_DT : SPEED_DT;
+            any |= sepahrs_update(&state, gyr + 3 * s, acc + 3 * s, mag + 3 * s, dt);
+        }
+    }
+    sepahrs_get_quaternion(&state, q);
+    printf("%.6f %.6f %.6f %.6f status %u\n", q[0], q[1], q[2], q[3], (unsigned)any);
+    return 0;
+}

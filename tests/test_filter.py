@@ -1,0 +1,160 @@
+"""The filter beyond the paper on simulated recordings with known truth (runtime/simulate.py):
+gyro bias recovered at rest and kept in motion, a magnet's pass flagged with the heading held,
+a short start-up transient, and the accelerometer low-pass against linear acceleration."""
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sepahrs.runtime import Estimator, Status
+from sepahrs.runtime.metrics import error_angles
+from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+
+DT = 0.01
+BIAS = np.radians([0.5, -0.3, 0.4])  # rad/s
+PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=math.inf, rest_min_time=math.inf, mag_rejection=False,
+                  tau_field_reference=math.inf)
+SCHEMES = [("orthogonal", "dcm"), ("orthogonal", "quaternion"), ("columns", "dcm")]
+
+
+def errors_deg(result, recording):
+    """{"inclination", "heading"}: (N,) errors in degrees against the truth (BROAD's metric)."""
+    return {name: np.degrees(angles) for name, angles in error_angles(result.quaternion,
+                                                                       recording.quaternion_true).items()}
+
+
+def rms(x):
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+# ---------------------------------------------------------------- (a) gyro bias
+
+BIAS_TOLERANCE = 0.05  # deg/s per axis
+
+
+@pytest.mark.parametrize("scheme,attitude", SCHEMES)
+def test_gyro_bias_is_recovered_at_rest_and_kept_in_motion(scheme, attitude):
+    """120 s: still during 5-35 s, then motion. At rest the bias follows the low-passed rate
+    (tau_rest_bias = 10 s, so 30 s of rest bring it within 0.05 deg/s per axis); the 85 s of motion
+    that follow keep it there (the accelerometer observes the horizontal part only)."""
+    still = (5.0, 35.0)
+    recording = simulate(SimulationSettings(duration=120.0, seed=1, gyr_bias=tuple(BIAS), still=(still,)))
+    est = Estimator(scheme=scheme, attitude=attitude)
+    end_of_rest = int(round(still[1] / DT))
+    res = est.run(recording.gyr[:end_of_rest], recording.acc[:end_of_rest], recording.mag[:end_of_rest], dt=DT)
+    assert np.all(np.abs(np.degrees(est.bias - BIAS)) < BIAS_TOLERANCE), np.degrees(est.bias - BIAS)
+    at_rest = (res.status & Status.AT_REST) != 0
+    assert np.mean(at_rest[recording.still[:end_of_rest]]) > 0.8  # most of the still samples are detected
+    est.run(recording.gyr[end_of_rest:], recording.acc[end_of_rest:], recording.mag[end_of_rest:], dt=DT)
+    error = np.degrees(est.bias - BIAS)
+    up = recording.dcm_true[-1][:, 2]
+    assert np.all(np.abs(error) < BIAS_TOLERANCE), error
+    assert np.linalg.norm(error - np.dot(error, up) * up) < BIAS_TOLERANCE
+
+
+def test_rest_detection_has_few_false_alarms_in_motion():
+    recording = simulate(SimulationSettings(duration=120.0, seed=1, gyr_bias=tuple(BIAS), still=((5.0, 35.0),)))
+    res = Estimator().run(recording.gyr, recording.acc, recording.mag, dt=DT)
+    at_rest = (res.status & Status.AT_REST) != 0
+    moving = recording.t > 40.0
+    assert np.mean(at_rest[moving]) < 0.01
+
+
+def test_without_bias_estimation_the_bias_stays_zero_and_the_tilt_suffers():
+    recording = simulate(SimulationSettings(duration=120.0, seed=1, gyr_bias=tuple(BIAS), still=((5.0, 35.0),)))
+    results = {}
+    for name, kw in (("estimated", {}), ("off", dict(bias_clip=0.0))):
+        est = Estimator(**kw)
+        results[name] = errors_deg(est.run(recording.gyr, recording.acc, recording.mag, dt=DT), recording)
+        if name == "off":
+            np.testing.assert_array_equal(est.bias, [0.0, 0.0, 0.0])
+    after_rest = recording.t > 40.0
+    assert rms(results["estimated"]["inclination"][after_rest]) < 0.5 * rms(results["off"]["inclination"][after_rest])
+
+
+# ---------------------------------------------------------------- (b) magnetic disturbance
+
+HEADING_BOUND = 3.0  # deg, during the magnet's pass
+
+
+@pytest.fixture(scope="module")
+def magnet_pass():
+    """60 s with a magnet (4.2 A m^2) carried past the sensor at 20 cm during 20-35 s."""
+    return simulate(SimulationSettings(duration=60.0, seed=0, magnets=(MagnetPass(t_start=20.0, t_end=35.0),)))
+
+
+@pytest.mark.parametrize("scheme,attitude", SCHEMES + [("unseparated", "dcm")])
+def test_a_magnet_pass_is_flagged_and_the_heading_held(magnet_pass, scheme, attitude):
+    recording = magnet_pass
+    earth = math.hypot(recording.settings.field_h, recording.settings.field_z)
+    strong = np.linalg.norm(recording.mag_disturbance, axis=1) > 0.2 * earth  # beyond mag_norm_th = 0.1
+    present = (recording.t >= 20.0) & (recording.t <= 35.0)
+    res = Estimator(scheme=scheme, attitude=attitude).run(recording.gyr, recording.acc, recording.mag, dt=DT)
+    flagged = (res.status & Status.MAG_DISTURBED) != 0
+    assert strong.sum() > 300
+    assert np.mean(flagged[strong]) > 0.8
+    assert np.mean(flagged[~present]) < 0.01
+    heading = errors_deg(res, recording)["heading"]
+    assert np.max(heading[present]) < HEADING_BOUND
+    unrejected = Estimator(scheme=scheme, attitude=attitude, mag_rejection=False).run(
+        recording.gyr, recording.acc, recording.mag, dt=DT)
+    assert not np.any(unrejected.status & Status.MAG_DISTURBED)
+    assert np.max(errors_deg(unrejected, recording)["heading"][present]) > 2 * HEADING_BOUND
+
+
+# ---------------------------------------------------------------- (c) initial alignment
+
+@pytest.mark.parametrize("scheme,attitude", SCHEMES + [("unseparated", "quaternion")])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_start_up_transient_is_shorter_than_3_s(scheme, attitude, seed):
+    """Ideal-ish sensors (a tenth of the default noise), moving from the first sample: from 3 s on
+    the tilt error stays below 1 deg and the heading error below 2 deg."""
+    defaults = SimulationSettings()
+    recording = simulate(SimulationSettings(
+        duration=20.0, seed=seed, initial_quaternion=(0.8, 0.3, -0.4, 0.3), translation_rms=0.1,
+        gyr_noise_density=0.1 * defaults.gyr_noise_density, acc_noise_density=0.1 * defaults.acc_noise_density,
+        mag_noise_density=0.1 * defaults.mag_noise_density))
+    res = Estimator(scheme=scheme, attitude=attitude).run(recording.gyr, recording.acc, recording.mag, dt=DT)
+    errors = errors_deg(res, recording)
+    settled = recording.t >= 3.0
+    assert np.max(errors["inclination"][settled]) < 1.0
+    assert np.max(errors["heading"][settled]) < 2.0
+    assert not np.any(res.status & (Status.MAG_DISTURBED | Status.AT_REST | Status.ACC_REJECTED))
+
+
+# ---------------------------------------------------------------- (d) the accelerometer low-pass
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_low_pass_cuts_the_tilt_error_of_linear_acceleration(seed):
+    """3 m/s^2 RMS of zero-mean linear acceleration (0.2-1 Hz): the low-pass in the gyro-propagated frame
+    (tau_acc = 3 s) averages it out; the paper's plain filter (tau 3 s on the raw accelerometer) cannot."""
+    recording = simulate(SimulationSettings(duration=60.0, seed=seed, translation_rms=3.0))
+    after_start = recording.t > 10.0
+    tilt = {name: rms(errors_deg(Estimator(**kw).run(recording.gyr, recording.acc, recording.mag, dt=DT),
+                                 recording)["inclination"][after_start])
+            for name, kw in (("low-pass", {}), ("paper", PAPER_MODE))}
+    assert tilt["low-pass"] < 0.4 * tilt["paper"], tilt
+    assert tilt["low-pass"] < 0.6
+
+
+def test_simulated_still_intervals_hold_the_sensor_still():
+    """The simulator's still option (runtime/simulate.py): rate and linear acceleration exactly zero
+    inside, smooth outside; the acceleration is the second derivative of the position."""
+    settings = SimulationSettings(duration=30.0, still=((5.0, 10.0), (15.0, 20.0)), gyr_noise_density=0.0,
+                                  acc_noise_density=0.0, translation_rms=2.0)
+    recording = simulate(settings)
+    inside = recording.still
+    assert inside.sum() == 2 * 501
+    np.testing.assert_array_equal(recording.gyr[inside & np.roll(inside, 1)], 0.0)
+    linear = np.einsum("nji,nj->ni", recording.dcm_true, recording.acc) - [0.0, 0.0, settings.g]
+    assert np.max(np.abs(linear[inside])) < 1e-12
+    p = recording.position
+    second_difference = (p[2:] - 2 * p[1:-1] + p[:-2]) / DT**2
+    ramp = settings.still_ramp
+    kinks = [t + offset for interval in settings.still for t in interval for offset in (-ramp, 0.0, ramp)]
+    smooth = np.min(np.abs(recording.t[1:-1, None] - np.array(kinks)), axis=1) > 1.5 * DT  # the jerk jumps there
+    assert np.max(np.abs(second_difference - linear[1:-1])[smooth]) < 2e-3
+    assert np.max(np.abs(linear)) > 1.0
+    with pytest.raises(ValueError, match="still intervals 0 and 1"):
+        simulate(replace(settings, still=((5.0, 10.0), (11.0, 20.0))))
