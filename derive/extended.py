@@ -62,16 +62,18 @@ def accel_filter_initial_state(acc, coefficients):
 
 
 def accel_filtered(state, acc, rotation, coefficients):
-    """(filtered acc, state): the accelerometer low-passed in the gyro-propagated frame.
+    """(filtered acc, state, state carried without a sample): the accelerometer
+    low-passed in the gyro-propagated frame.
 
     The state vectors are carried with the body by the same rotation as the DCM
     step (v_b' = R v_b), so the filter runs in an inertial frame, where linear
     acceleration averages out (velocity stays bounded); it uses only the gyro
-    and the accelerometer, never the magnetometer. Direct form II transposed."""
+    and the accelerometer, never the magnetometer. Direct form II transposed.
+    The third result is the state for a sample without accelerometer."""
     b0, b1, b2, a1, a2 = ca.vertsplit(coefficients)
     z1, z2 = rotation @ state[0:3], rotation @ state[3:6]
     y = b0 * acc + z1
-    return y, ca.vertcat(b1 * acc - a1 * y + z2, b2 * acc - a2 * y)
+    return y, ca.vertcat(b1 * acc - a1 * y + z2, b2 * acc - a2 * y), ca.vertcat(z1, z2)
 
 
 def accel_rotation_error(up_hat, acc, g):
@@ -95,11 +97,14 @@ def field_components(mag, up):
 
 def field_consistent(field, reference, norm_th, sin_dip_th):
     """1 where a field [H, Z] matches a reference [H, Z]: norms within norm_th (relative)
-    and dip angles within asin(sin_dip_th) (compared through the sine of their difference)."""
+    and dip angles within asin(sin_dip_th) (through the sine of their difference, and
+    its cosine's sign, so that a difference near 180 degrees is not taken as small;
+    sin_dip_th >= 1 switches the dip test off)."""
     n = safe_sqrt(ca.dot(field, field))
     n_ref = safe_sqrt(ca.dot(reference, reference))
     sin_dip_difference = field[0] * reference[1] - field[1] * reference[0]
-    return (ca.fabs(n - n_ref) < norm_th * n_ref) * (ca.fabs(sin_dip_difference) < sin_dip_th * n * n_ref)
+    return ((ca.fabs(n - n_ref) < norm_th * n_ref) * (ca.fabs(sin_dip_difference) < sin_dip_th * n * n_ref)
+            * ca.logic_or(ca.dot(field, reference) > 0, sin_dip_th >= 1))
 
 
 def magnetic_disturbance(reference, candidate, candidate_time, disturbed_time, field, mag_valid, dt,
@@ -195,8 +200,9 @@ def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt,
 
     rate = gyr - bias
     attitude_hat = _predicted(form, attitude, rate, dt)
-    acc_lowpassed, acc_filter = accel_filtered(m["acc_filter"], acc, kinematics.rotation_step(rate, dt), t["acc_filter"])
-    acc_filter = ca.if_else(acc_valid, acc_filter, m["acc_filter"])
+    acc_lowpassed, acc_filter, acc_filter_carried = accel_filtered(
+        m["acc_filter"], acc, kinematics.rotation_step(rate, dt), t["acc_filter"])
+    acc_filter = ca.if_else(acc_valid, acc_filter, acc_filter_carried)
     acc_weight = accel_accepted(acc, g, acc_valid, t["acc_rejection"])
     acc = acc_lowpassed
     accel_error = accel_rotation_error(_up(form, attitude_hat), acc, g)

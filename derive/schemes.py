@@ -21,13 +21,14 @@ QUATERNION_SCHEMES = ("unseparated", "orthogonal")
 
 
 def orthonormalized_keeping_up(C, fallback):
-    """Gram-Schmidt from column 3: normalise c3, remove it from c2, normalise c2,
-    c1 = c2 x c3. A column that degenerates to zero is taken from `fallback`
-    (the predicted DCM); the runtime rejects the inputs that could cause it."""
+    """Orthonormalisation from column 3: normalise c3, c1 = unit(c2 x c3), c2 = c3 x c1.
+    The cross products make the columns orthogonal by construction, even for a c2
+    nearly parallel to c3 (where subtracting a projection loses orthogonality). A
+    column that degenerates to zero is taken from `fallback` (the predicted DCM);
+    the runtime rejects the inputs that could cause it."""
     c3 = normalized_or(C[:, 2], fallback[:, 2])
-    c2_perp = C[:, 1] - ca.dot(C[:, 1], c3) * c3
-    c2 = normalized_or(c2_perp, fallback[:, 1])
-    return ca.horzcat(ca.cross(c2, c3), c2, c3)
+    c1 = normalized_or(ca.cross(C[:, 1], c3), fallback[:, 0])
+    return ca.horzcat(c1, ca.cross(c3, c1), c3)
 
 
 def dcm_corrected_unseparated(C_hat, acc, mag, K_a, K_m, g, H, Z):

@@ -2,7 +2,9 @@
 
 One recording is simulated (runtime/simulate.py; default 60 s at 100 Hz) in which a
 magnet is carried past the sensor, 20 cm away, during the middle of the run. Every
-scheme runs on it twice: as recorded, and with the magnet removed (the same seed, so the
+scheme runs as the paper's plain filter (params.PAPER_MODE), and the default estimator
+(orthogonal DCM with low-pass, bias and disturbance rejection) runs beside them. Each
+runs on the recording twice: as recorded, and with the magnet removed (the same seed, so the
 same motion and the same noise). The table gives the tilt (inclination) and heading RMSE
 in degrees with BROAD's metric (runtime/metrics.py) over the disturbed samples and over
 the rest, and the tilt change: the largest angle between the up vectors estimated with
@@ -19,10 +21,13 @@ import numpy as np
 from sepahrs.runtime.csv_io import write_sensor_csv
 from sepahrs.runtime.estimator import Estimator
 from sepahrs.runtime.metrics import error_angles, rmse
-from sepahrs.runtime.params import ATTITUDES, SCHEMES_OF_ATTITUDE
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_ATTITUDE
 from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
 
-RUNS = tuple((attitude, scheme) for attitude in ATTITUDES for scheme in SCHEMES_OF_ATTITUDE[attitude])
+# name -> Estimator arguments: the paper's filter for every scheme, then the default estimator.
+RUNS = {**{f"{attitude}/{scheme}": dict(PAPER_MODE, attitude=attitude, scheme=scheme)
+           for attitude in ATTITUDES for scheme in SCHEMES_OF_ATTITUDE[attitude]},
+        "default:dcm/orthogonal": {}}
 CASES = ("with", "without")  # the recording with the magnet, and the same recording with the magnet removed
 ERRORS = ("tilt", "heading")
 EPISODE = (1 / 3, 7 / 12)  # the magnet's pass as fractions of the duration (20-35 s of 60 s)
@@ -49,10 +54,9 @@ def main(args):
     progress("simulating")
     recordings = {"with": simulate(settings), "without": simulate(without_disturbance(settings))}
     errors = {}
-    for i, (attitude, scheme) in enumerate(RUNS):
-        progress(f"running {attitude}/{scheme} ({i + 1}/{len(RUNS)})")
-        errors[f"{attitude}/{scheme}"] = {case: run_errors(recordings[case], attitude, scheme, args.backend)
-                                          for case in CASES}
+    for i, (name, params) in enumerate(RUNS.items()):
+        progress(f"running {name} ({i + 1}/{len(RUNS)})")
+        errors[name] = {case: run_errors(recordings[case], params, args.backend) for case in CASES}
     recording = recordings["with"]
     print(scenario(recording))
     print(table(errors, recording.disturbed))
@@ -85,10 +89,10 @@ def progress(message):
     print(f"sepahrs demo: {message} ...", file=sys.stderr, flush=True)
 
 
-def run_errors(recording, attitude, scheme, backend):
+def run_errors(recording, params, backend):
     """{"tilt", "heading"}: (N,) errors in degrees of an estimator run against the truth (BROAD's metric),
     and "up": (N, 3) the estimated up vector in body axes (column 3 of the DCM)."""
-    estimator = Estimator(scheme=scheme, attitude=attitude, backend=backend)
+    estimator = Estimator(backend=backend, **params)
     result = estimator.run(recording.gyr, recording.acc, recording.mag, dt=1.0 / recording.rate)
     angles = error_angles(result.quaternion, recording.quaternion_true)
     return {"tilt": np.degrees(angles["inclination"]), "heading": np.degrees(angles["heading"]),
@@ -122,7 +126,8 @@ def scenario(recording):
             f"Disturbed samples (magnet field > {100 * settings.disturbance_threshold:g}% of the Earth field): "
             f"{recording.disturbed.sum() / recording.rate:.1f} s. RMSE in degrees (BROAD's metric), "
             "'in' over the disturbed samples, 'out' over the rest.\n"
-            "Tilt change: the largest angle between the up vectors estimated with and without the magnet.\n")
+            "Tilt change: the largest angle between the up vectors estimated with and without the magnet.\n"
+            "Schemes run as the paper's filter (no low-pass, bias or rejection); the default estimator adds them.\n")
 
 
 def table(errors, disturbed):

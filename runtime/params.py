@@ -54,6 +54,11 @@ class Params:
 
 
 NAMES = tuple(f.name for f in dataclasses.fields(Params))
+
+# The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection;
+# the accelerometer stage (14) and the magnetometer stage (15) with time constants of 3 s and 9 s.
+PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, tau_bias=math.inf, rest_min_time=math.inf,
+                  mag_rejection=False, tau_field_reference=math.inf)
 # Parameters that must be > 0 (+inf included) and >= 0 (the C is_positive and is_non_negative).
 POSITIVE = ("tau_acc_stage", "tau_mag", "acc_rejection", "acc_max", "tau_bias", "tau_rest", "rest_min_time", "tau_rest_bias",
             "mag_norm_th", "mag_dip_th", "tau_field_reference", "new_field_time", "gyr_saturation", "dt_max")

@@ -9,7 +9,7 @@ import pytest
 
 from sepahrs.generated.python import sepahrs_kernels as K
 from sepahrs.runtime import Estimator, Status, c_backend
-from sepahrs.runtime.params import Params
+from sepahrs.runtime.params import PAPER_MODE, Params
 from sepahrs.runtime.python_backend import tuning_for
 
 BACKENDS = ["c", "python"]
@@ -23,8 +23,6 @@ C0 = np.asarray(K.sepahrs_dcm_from_euler([0.3, 0.2, -0.1]))
 ACC0, MAG0 = G * C0[:, 2], C0 @ [0.0, H, Z]
 NAN, INF = math.nan, math.inf
 ZERO = [0.0, 0.0, 0.0]
-PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=INF, rest_min_time=INF, mag_rejection=False,
-                  tau_field_reference=INF)
 
 
 def aligned_estimator(backend, attitude="dcm", scheme="orthogonal", **kw):
@@ -249,8 +247,8 @@ def test_paper_mode_is_the_papers_filter(backend, scheme, attitude):
     """With tau_acc = 0 and the extensions off, each path is the generated kernel of the paper's equations."""
     cases = [  # (acc, mag, kernel, its inputs after (attitude, gyr))
         (ACC0 + 0.3, MAG0 + 2.0, f"sepahrs_update_{attitude}_{scheme}",
-         (ACC0 + 0.3, MAG0 + 2.0, DT, gain(3.0), gain(20.0), G, H, Z)),
-        (ACC0 + 0.3, None, f"sepahrs_update_{attitude}_6d", (ACC0 + 0.3, DT, gain(3.0), G)),
+         (ACC0 + 0.3, MAG0 + 2.0, DT, gain(PAPER_MODE["tau_acc_stage"]), gain(PAPER_MODE["tau_mag"]), G, H, Z)),
+        (ACC0 + 0.3, None, f"sepahrs_update_{attitude}_6d", (ACC0 + 0.3, DT, gain(PAPER_MODE["tau_acc_stage"]), G)),
         ([NAN, 0.0, 0.0], None, f"sepahrs_predict_{attitude}", (DT,)),
     ]
     for acc, mag, name, inputs in cases:

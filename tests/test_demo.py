@@ -12,7 +12,8 @@ from sepahrs.runtime.metrics import rmse
 from sepahrs.runtime.simulate import simulate, without_disturbance
 
 DURATION = 20.0  # s; the magnet passes during 6.7-11.7 s
-SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal")
+SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal")  # the paper's filter
+DEFAULT = "default:dcm/orthogonal"  # the default estimator, with disturbance rejection
 UNSEPARATED = ("dcm/unseparated", "quaternion/unseparated")
 
 
@@ -29,13 +30,13 @@ def demo(tmp_path_factory):
     out, printed = tmp_path_factory.mktemp("demo"), io.StringIO()
     with contextlib.redirect_stdout(printed):
         assert sepahrs("demo", "--out", out, "--duration", DURATION, "--seed", 3) == 0
-    rows = [line.split() for line in printed.getvalue().splitlines() if line.startswith(("dcm/", "quaternion/"))]
+    rows = [line.split() for line in printed.getvalue().splitlines() if line.startswith(("dcm/", "quaternion/", "default:"))]
     return {row[0]: [float(x) for x in row[1:]] for row in rows}, out
 
 
 def test_table_has_a_row_per_run_with_rmse_with_and_without_magnet_and_tilt_change(demo):
     table, _ = demo
-    assert list(table) == [f"{attitude}/{scheme}" for attitude, scheme in RUNS]
+    assert list(table) == list(RUNS)
     assert all(len(row) == 9 and np.all(np.isfinite(row)) for row in table.values())
 
 
@@ -46,6 +47,13 @@ def test_separated_tilt_is_identical_with_and_without_the_magnet(demo, name):
     assert tilt_with == tilt_without
     assert tilt_change <= 1e-9
     assert row[2] > 2.0 * row[6]  # yet the magnet did disturb the heading
+
+
+def test_default_estimator_keeps_the_tilt_and_rejects_the_disturbance_in_heading(demo):
+    table = demo[0]
+    row, paper = table[DEFAULT], table["dcm/orthogonal"]
+    assert row[0:2] == row[4:6] and row[8] <= 1e-9   # separated: tilt untouched by the magnet
+    assert row[2] < 0.5 * paper[2]                   # heading in the disturbance: rejection beats the paper's filter
 
 
 @pytest.mark.parametrize("name", UNSEPARATED)
@@ -67,15 +75,15 @@ def test_demo_writes_the_plot_and_the_recording(demo):
 def test_separated_up_vector_agrees_sample_by_sample(backend):
     settings = demo_settings(DURATION, seed=5)
     recordings = simulate(settings), simulate(without_disturbance(settings))
-    for attitude, scheme in RUNS:
-        errors = dict(zip(("with", "without"), (run_errors(r, attitude, scheme, backend) for r in recordings)))
+    for name, params in RUNS.items():
+        errors = dict(zip(("with", "without"), (run_errors(r, params, backend) for r in recordings)))
         tilt_rmse = [rmse(errors[case]["tilt"]) for case in ("with", "without")]
-        if scheme == "unseparated":
-            assert largest_tilt_change(errors) > 1.0, (attitude, scheme)
-            assert tilt_rmse[0] > 2.0 * tilt_rmse[1], (attitude, scheme)
+        if params.get("scheme") == "unseparated":
+            assert largest_tilt_change(errors) > 1.0, name
+            assert tilt_rmse[0] > 2.0 * tilt_rmse[1], name
         else:
-            assert largest_tilt_change(errors) <= 1e-9, (attitude, scheme)
-            assert tilt_rmse[0] == pytest.approx(tilt_rmse[1], rel=0, abs=1e-9), (attitude, scheme)
+            assert largest_tilt_change(errors) <= 1e-9, name
+            assert tilt_rmse[0] == pytest.approx(tilt_rmse[1], rel=0, abs=1e-9), name
 
 
 def test_no_plot_writes_no_png(tmp_path, capsys):

@@ -9,12 +9,11 @@ import pytest
 
 from sepahrs.runtime import Estimator, Status
 from sepahrs.runtime.metrics import error_angles
+from sepahrs.runtime.params import PAPER_MODE
 from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
 
 DT = 0.01
 BIAS = np.radians([0.5, -0.3, 0.4])  # rad/s
-PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=math.inf, rest_min_time=math.inf, mag_rejection=False,
-                  tau_field_reference=math.inf)
 SCHEMES = [("orthogonal", "dcm"), ("orthogonal", "quaternion"), ("columns", "dcm")]
 
 

@@ -19,7 +19,7 @@ from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.broad import load_trial
 from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
 from sepahrs.runtime.metrics import error_angles
-from sepahrs.runtime.params import ATTITUDES, NAMES, SCHEMES, Params
+from sepahrs.runtime.params import ATTITUDES, NAMES, PAPER_MODE, Params, SCHEMES
 from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,9 +33,6 @@ BACKENDS = ["c", "python"]
 G, H, Z = 9.81, 19.0, -47.0
 DT = 0.01
 BIAS = tuple(np.radians([0.5, -0.3, 0.4]))  # rad/s
-# The paper's plain filter (sepahrs.h): no low-pass, bias, rest detection or disturbance rejection.
-PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_bias=math.inf, rest_min_time=math.inf, mag_rejection=False,
-                  tau_field_reference=math.inf)
 # The separated 9D and 6D runs of the quaternion form differ by rounding only (the up of a quaternion is not
 # kept bit for bit by a rotation about it); the bias loop integrates those 1e-16 steps to ~2e-12 on a real trial.
 QUATERNION_SEPARATION = 1e-11
