@@ -8,6 +8,10 @@ checks the published estimators against the reference figures of the data README
 exits 1 if VQF with default parameters misses them by more than 0.05 deg (that check
 proves the metric and the frames). Progress goes to stderr.
 
+Every sepahrs scheme runs twice: with the default parameters (the paper's stages plus the
+accelerometer low-pass, gyro bias estimation and magnetic disturbance rejection) and as
+"paper's filter" (runtime/params.py PAPER_MODE: the paper's two stages alone, tau 3 s / 9 s).
+
 Frames: BROAD's reference is body -> ENU, [w x y z]. VQF and ahrs' Mahony already output
 that. ahrs' Madgwick uses an x-north, z-up earth frame (NWU), so its output is rotated
 by +90 deg about up: q_ENU = Rz(90°) ⊗ q_NWU (as BROAD's own example code does).
@@ -31,6 +35,7 @@ from sepahrs.runtime.broad import load_trial, recording_files
 from sepahrs.runtime.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
                                       trial_figures)
 from sepahrs.runtime.metrics import quaternion_product
+from sepahrs.runtime.params import PAPER_MODE
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "broad"
 STANDARD_GRAVITY = 9.81  # m/s^2, to give Fusion its accelerometer in g
@@ -97,9 +102,9 @@ def fusion(trial):
     return q
 
 
-def sepahrs(attitude, scheme, trial):
-    """A sepahrs scheme (9D) at default parameters, C backend."""
-    return sepahrs_estimate(scheme, attitude, {})(trial)
+def sepahrs(attitude, scheme, params, trial):
+    """A sepahrs scheme (9D) with Estimator arguments `params` (the rest at their defaults), C backend."""
+    return sepahrs_estimate(scheme, attitude, params)(trial)
 
 
 def estimators():
@@ -107,8 +112,8 @@ def estimators():
     published = {"Mahony Kp=0.74 Ki=0.0012": mahony, "Madgwick beta=0.12": madgwick,
                  "Fusion README settings": fusion, "VQF default": vqf_default,
                  "VQF no mag. rejection": vqf_no_mag_rejection, "VQF basic": vqf_basic}
-    own = {f"sepahrs {attitude}/{scheme}": functools.partial(sepahrs, attitude, scheme)
-           for attitude, scheme in SEPAHRS}
+    own = {f"sepahrs {attitude}/{scheme}{label}": functools.partial(sepahrs, attitude, scheme, params)
+           for label, params in (("", {}), (" paper's filter", PAPER_MODE)) for attitude, scheme in SEPAHRS}
     return {**published, **own}
 
 
@@ -150,9 +155,9 @@ def reference_rows(summaries):
 
 
 def mean_table(summaries):
-    """Markdown table: one row per estimator, mean total/heading/inclination RMSE (deg)."""
+    """Markdown table: one row per estimator, mean total/heading/inclination RMSE (deg, 3 decimals)."""
     lines = ["| estimator | total (deg) | heading (deg) | inclination (deg) |", "|---|---:|---:|---:|"]
-    lines += [f"| {name} | " + " | ".join(f"{s['mean'][m]:.2f}" for m in METRICS) + " |"
+    lines += [f"| {name} | " + " | ".join(f"{s['mean'][m]:.3f}" for m in METRICS) + " |"
               for name, s in summaries.items()]
     return "\n".join(lines)
 
