@@ -70,7 +70,9 @@ def field_reference_from_sample(acc, mag):
 
 def dcm_from_accel_mag(acc, mag):
     """(8)-(9) initial alignment: the DCM from one accelerometer and one magnetometer sample,
-    with the field reference taken from the same sample (so the result is orthonormal)."""
-    H, Z = ca.vertsplit(field_reference_from_sample(acc, mag))
-    g = safe_sqrt(ca.dot(acc, acc))
-    return dcm_from_vector_pair(acc, mag, ca.vertcat(0, 0, g), ca.vertcat(0, H, Z))
+    with the field reference taken from the same sample (so the result is orthonormal).
+    Both are scaled to unit length first, so no product under- or overflows."""
+    up = normalized_or(acc, ca.DM([0, 0, 1]))
+    field = normalized_or(mag, ca.DM([0, 1, 0]))
+    H, Z = ca.vertsplit(field_reference_from_sample(up, field))
+    return dcm_from_vector_pair(up, field, ca.DM([0, 0, 1]), ca.vertcat(0, H, Z))

@@ -227,13 +227,13 @@ def test_nan_rows_mark_missing_magnetometer_samples(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scheme", ["unseparated", "columns", "orthogonal"])
-def test_overflowing_kernel_result_keeps_the_state(backend, scheme):
-    """m / H overflows the squared norms inside the kernel: the DCM collapses, the sample is rejected.
-    (With the field monitor on, this field is a disturbance and never reaches the stage.)"""
+def test_huge_field_leaves_an_orthonormal_attitude(backend, scheme):
+    """m / H of 1e161 (a 1e150 field against H = 1e-11) with rejection off: the orthonormalisation scales
+    column 2 before its cross product, so the result is still a valid attitude; with the monitor on the
+    field is a disturbance and never reaches the stage."""
     est = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z), mag_rejection=False, tau_field_reference=INF)
-    before = state_of(est)
-    assert est.update(GYR, ACC0, 1e150 * MAG0, dt=DT) == Status.SAMPLE_REJECTED
-    assert_unchanged(est, before)
+    assert not est.update(GYR, ACC0, 1e150 * MAG0, dt=DT) & Status.SAMPLE_REJECTED
+    np.testing.assert_allclose(est.dcm.T @ est.dcm, np.eye(3), atol=1e-12)
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING  # and goes on
     monitored = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z))
     assert monitored.update(GYR, ACC0, 1e150 * MAG0, dt=DT) == Status.MAG_DISTURBED

@@ -1,0 +1,85 @@
+# Cortex-M4F cross build of the runtime and its QEMU test programs (issue 6).
+#   make                         libsepahrs_m4f.a, the minimal firmware and the size/stack report
+#   make replay SAMPLES=dir      replay.elf (QEMU) and replay_host (gcc) for dir/replay_samples.h
+#   make BUILD=/tmp/x ...        another build folder (default: build/ here)
+# Needs arm-none-eabi-gcc with newlib (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi).
+
+HERE := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
+RUNTIME := $(HERE)/..
+GENERATED := $(HERE)/../../../generated/c
+BOARD := $(HERE)/cortex-m4
+BUILD ?= $(HERE)/build
+SAMPLES ?= $(BUILD)
+
+CROSS ?= arm-none-eabi-
+ARM_CC := $(CROSS)gcc
+ARM_AR := $(CROSS)ar
+HOST_CC ?= gcc
+comma := ,
+PYTHON ?= python3
+
+# The flags of issue 6; -fcallgraph-info=su writes the call graph with frame sizes (.ci) next to each .su.
+ARCH := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+WARNINGS := -std=c99 -pedantic -Wall -Wextra -Werror -Wdouble-promotion -Wfloat-conversion
+ARM_CFLAGS := $(ARCH) -O2 $(WARNINGS) -DSEPAHRS_FLOAT -ffunction-sections -fdata-sections -fstack-usage \
+              -fcallgraph-info=su -I$(RUNTIME) -I$(GENERATED) -I$(BOARD)
+ARM_LDFLAGS := $(ARCH) -nostartfiles -T $(BOARD)/mps2_an386.ld -Wl,--gc-sections --specs=nano.specs \
+               --specs=nosys.specs
+HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Werror -DSEPAHRS_FLOAT -I$(RUNTIME) -I$(GENERATED)
+
+LIB_OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_kernels_float.o
+BOARD_OBJECTS := $(BUILD)/startup.o
+
+.PHONY: all lib report replay clean
+all: lib $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/state_size.o report
+
+lib: $(BUILD)/libsepahrs_m4f.a
+
+$(BUILD)/sepahrs.o: $(RUNTIME)/sepahrs.c $(RUNTIME)/sepahrs.h | $(BUILD)
+	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
+
+$(BUILD)/sepahrs_kernels_float.o: $(GENERATED)/sepahrs_kernels_float.c | $(BUILD)
+	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
+
+$(BUILD)/startup.o: $(BOARD)/startup.c $(BOARD)/semihosting.h | $(BUILD)
+	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
+
+$(BUILD)/state_size.o: $(HERE)/state_size.c $(RUNTIME)/sepahrs.h | $(BUILD)
+	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
+
+$(BUILD)/libsepahrs_m4f.a: $(LIB_OBJECTS)
+	rm -f $@ && $(ARM_AR) rcs $@ $^
+
+$(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
+	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) \
+	  -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
+
+# The same program keeping every public function (-u): the call graph of the stack analysis.
+PUBLIC := sepahrs_default_params sepahrs_init sepahrs_update sepahrs_update_batch sepahrs_get_quaternion \
+          sepahrs_get_dcm sepahrs_get_euler sepahrs_get_bias
+$(BUILD)/all_functions.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
+	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(addprefix -Wl$(comma)-u$(comma),$(PUBLIC)) -L$(BUILD) \
+	  -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
+
+report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/state_size.o
+	$(PYTHON) $(HERE)/embedded_report.py --build $(BUILD) --cross $(CROSS)
+
+# REPLAY_DEFINES: e.g. -DREPLAY_ONLY=0 -DREPLAY_LIMIT=100 -DREPLAY_QUIET; REPLAY_NAME names the outputs.
+REPLAY_DEFINES ?=
+REPLAY_NAME ?= replay
+replay: $(BUILD)/$(REPLAY_NAME).elf $(BUILD)/$(REPLAY_NAME)_host
+
+$(BUILD)/$(REPLAY_NAME).elf: $(HERE)/replay.c $(SAMPLES)/replay_samples.h $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
+	$(ARM_CC) $(ARM_CFLAGS) -DSEPAHRS_SEMIHOSTING $(REPLAY_DEFINES) -I$(SAMPLES) $< $(BOARD_OBJECTS) \
+	  -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
+
+$(BUILD)/$(REPLAY_NAME)_host: $(HERE)/replay.c $(SAMPLES)/replay_samples.h $(RUNTIME)/sepahrs.c \
+                              $(GENERATED)/sepahrs_kernels_float.c
+	$(HOST_CC) $(HOST_CFLAGS) $(REPLAY_DEFINES) -I$(SAMPLES) $< $(RUNTIME)/sepahrs.c \
+	  $(GENERATED)/sepahrs_kernels_float.c -lm -o $@
+
+$(BUILD):
+	mkdir -p $@
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,87 @@
+/*
+ * A ctypes-friendly wrapper of the runtime for bench/float_accuracy.py: one static estimator, inputs and
+ * outputs in double whatever the precision it is built with (-DSEPAHRS_FLOAT: the float runtime), so the
+ * float and double builds are driven by the same Python code. Not part of the runtime.
+ */
+#include <math.h>
+#include <stddef.h>
+
+#include "sepahrs.h"
+
+static sepahrs_state state;
+
+/* The parameter sets of shim_init. */
+enum { MODE_DEFAULT, MODE_NO_LOWPASS, MODE_PAPER };
+
+/* sepahrs_init with scheme and attitude form as in sepahrs.h and the parameters of `mode`: the defaults;
+ * the defaults without the accelerometer low-pass (tau_acc = 0, tau_acc_stage = 3 s as sepahrs.h advises);
+ * or the paper's plain filter (sepahrs.h "paper mode"). */
+int shim_init(int scheme, int attitude, int mode)
+{
+    sepahrs_params params;
+    sepahrs_default_params(&params);
+    params.scheme = (sepahrs_scheme)scheme;
+    params.attitude = (sepahrs_attitude)attitude;
+    if (mode != MODE_DEFAULT) {
+        params.tau_acc = 0;
+        params.tau_acc_stage = 3;
+    }
+    if (mode == MODE_PAPER) {
+        params.tau_bias = (sepahrs_real)INFINITY;
+        params.rest_min_time = (sepahrs_real)INFINITY;
+        params.mag_rejection = 0;
+        params.tau_field_reference = (sepahrs_real)INFINITY;
+    }
+    return (int)sepahrs_init(&state, &params);
+}
+
+static void to_real(const double *in, sepahrs_real *out)
+{
+    int i;
+    for (i = 0; i < 3; ++i) {
+        out[i] = (sepahrs_real)in[i];
+    }
+}
+
+/* max |C^T C - I| of the DCM getter, in double. */
+static double orthonormality_error(void)
+{
+    sepahrs_real C[9];
+    double worst = 0.0;
+    int i, j, k;
+    sepahrs_get_dcm(&state, C);
+    for (i = 0; i < 3; ++i) {
+        for (j = 0; j < 3; ++j) {
+            double e = (i == j) ? -1.0 : 0.0;
+            for (k = 0; k < 3; ++k) {
+                e += (double)C[3 * i + k] * (double)C[3 * j + k];
+            }
+            worst = fabs(e) > worst ? fabs(e) : worst;
+        }
+    }
+    return worst;
+}
+
+/* n samples (row-major n x 3; a mag row with a NaN: missing), quaternions to out_q (n x 4), and the running
+ * maxima stats[0] = max |C^T C - I| and stats[1] = max | |q| - 1 | over the samples (both in double). */
+void shim_run(size_t n, const double *gyr, const double *acc, const double *mag, const double *dt, double *out_q,
+              double *stats)
+{
+    sepahrs_real g[3], a[3], m[3], q[4];
+    size_t k;
+    int i;
+    for (k = 0; k < n; ++k) {
+        double norm = 0.0;
+        to_real(gyr + 3 * k, g);
+        to_real(acc + 3 * k, a);
+        to_real(mag + 3 * k, m);
+        sepahrs_update(&state, g, a, isnan(mag[3 * k]) ? NULL : m, (sepahrs_real)dt[k]);
+        sepahrs_get_quaternion(&state, q);
+        for (i = 0; i < 4; ++i) {
+            out_q[4 * k + i] = (double)q[i];
+            norm += (double)q[i] * (double)q[i];
+        }
+        stats[0] = fmax(stats[0], orthonormality_error());
+        stats[1] = fmax(stats[1], fabs(sqrt(norm) - 1.0));
+    }
+}

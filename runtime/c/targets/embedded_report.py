@@ -1,0 +1,312 @@
+"""Size, stack and precision report of the Cortex-M4F build (runtime/c/targets/Makefile `report`).
+
+Usage: python3 embedded_report.py --build DIR [--cross arm-none-eabi-] [--json FILE]
+Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes) and
+DIR/all_functions.elf (the same program keeping every public function: the call graph);
+prints the tables and exits 1 if a check fails:
+  - the float objects reference a double-precision maths function or a soft-float/double helper;
+  - the worst-case stack of a public function cannot be bounded (recursion, unknown frame).
+The 4 KiB / 256 B budgets of the 9D orthogonal update are reported as met or not (not a failure:
+the lead decides on the kernel table and the kernel size).
+
+Worst-case stack method:
+  frames: the .su files (-fstack-usage) for our two objects; for library functions (newlib's libm,
+  memcpy, ...), which come without .su, the prologue of their disassembly in the linked program
+  (push/vpush/sub sp: registers x 4 bytes, d registers x 8, plus the immediate).
+  call graph: `objdump -d` of the linked program: bl and b.w/b to another function (tail calls, counted
+  as calls: an upper bound) and blx rN (indirect). An indirect call may reach every function whose
+  address is stored in a table that the calling function refers to (relocations of sepahrs.o: the
+  function's code -> .rodata.TABLE -> functions); for the path of one scheme the kernel table's entries are
+  narrowed to that scheme's kernel (ORTHOGONAL_DCM_TARGETS).
+  The worst case of a function is its frame plus the largest worst case of its callees (max over paths).
+  -fcallgraph-info=su writes the same graph per object (the .ci files); the objdump graph is used because
+  it also covers the library and shows the calls left after inlining.
+"""
+import argparse
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+PUBLIC = ("sepahrs_default_params", "sepahrs_init", "sepahrs_update", "sepahrs_update_batch",
+          "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler", "sepahrs_get_bias")
+OBJECTS = ("sepahrs.o", "sepahrs_kernels_float.o")
+# Double-precision maths; the float forms end in f (sinf, sqrtf, ...).
+DOUBLE_MATHS = {
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "sqrt", "cbrt", "hypot", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow", "fabs", "fmax",
+    "fmin", "fmod", "floor", "ceil", "round", "trunc", "lround", "copysign", "erf", "erfc", "sincos", "fma",
+    "remainder", "nearbyint", "rint", "ldexp", "frexp", "modf",
+}
+# ARM EABI double helpers (__aeabi_dadd, __aeabi_f2d, __aeabi_d2f, ...), libgcc's (__adddf3, ...), and the
+# single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
+FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
+# The 9D orthogonal DCM update (issue 6): budgets and the kernels an indirect call may reach on its path.
+BUDGET_TEXT = 4096
+BUDGET_STACK = 256
+ORTHOGONAL_DCM_TARGETS = re.compile(r"^sepahrs_(filter|update)_dcm_orthogonal$")
+
+
+def run(*command):
+    return subprocess.run(command, capture_output=True, text=True, check=True).stdout
+
+
+def forbidden_symbols(cross, objects):
+    """{object: sorted forbidden undefined symbols}."""
+    found = {}
+    for obj in objects:
+        names = {line.split()[-1] for line in run(f"{cross}nm", "-u", str(obj)).splitlines() if line.strip()}
+        found[obj.name] = sorted(n for n in names if n in DOUBLE_MATHS or FORBIDDEN_HELPER.match(n))
+    return found
+
+
+def section_sizes(cross, objects):
+    """{object: (text, data, bss)} from `size` (Berkeley format)."""
+    sizes = {}
+    for line in run(f"{cross}size", *map(str, objects)).splitlines()[1:]:
+        text, data, bss, _, _, name = line.split()
+        sizes[Path(name).name] = (int(text), int(data), int(bss))
+    return sizes
+
+
+def struct_sizes(cross, obj):
+    """{name: bytes} of the char arrays sized by sizeof in state_size.c."""
+    sizes = {}
+    for line in run(f"{cross}nm", "-S", str(obj)).splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[3].startswith("sepahrs_sizeof_"):
+            sizes[parts[3][len("sepahrs_sizeof_"):]] = int(parts[1], 16)
+    return sizes
+
+
+def su_frames(build):
+    """{function: bytes} from the .su files; ValueError on a dynamic frame."""
+    frames = {}
+    for su in sorted(build.glob("*.su")):
+        for line in su.read_text().splitlines():
+            location, size, kind = line.rsplit("\t", 2)
+            if kind != "static":
+                raise ValueError(f"{su}: {location} has a {kind} frame")
+            frames[location.rsplit(":", 1)[-1]] = int(size)
+    return frames
+
+
+FUNCTION = re.compile(r"^[0-9a-f]+ <([^>]+)>:$")
+INSTRUCTION = re.compile(r"^\s*[0-9a-f]+:\s+(\S+)\s*(.*)$")
+TARGET = re.compile(r"<([^>+]+)(\+0x[0-9a-f]+)?>")
+
+
+def register_count(operands):
+    """Registers in a {r4, r5, lr} / {d8-d11} / {s16-s19} list, and bytes per register."""
+    count, width = 0, 4
+    for part in operands.strip("{} ").split(","):
+        part = part.strip()
+        width = 8 if part.startswith("d") else 4
+        if "-" in part:
+            low, high = (int(re.sub(r"\D", "", x)) for x in part.split("-"))
+            count += high - low + 1
+        elif part:
+            count += 1
+    return count * width
+
+
+def disassembly(cross, elf):
+    """{function: {"frame": prologue bytes, "calls": set, "indirect": bool}} of the linked program."""
+    functions, current = {}, None
+    for line in run(f"{cross}objdump", "-d", "--no-show-raw-insn", str(elf)).splitlines():
+        header = FUNCTION.match(line)
+        if header:
+            current = functions.setdefault(header.group(1), {"frame": 0, "calls": set(), "indirect": False})
+            name = header.group(1)
+            continue
+        instruction = INSTRUCTION.match(line)
+        if current is None or instruction is None:
+            continue
+        mnemonic, operands = instruction.group(1), instruction.group(2)
+        if mnemonic in ("push", "push.w", "stmdb") and "sp" not in operands.split("{")[0].replace("sp!", "sp"):
+            current["frame"] += register_count(operands[operands.index("{"):])
+        elif mnemonic in ("push", "push.w"):
+            current["frame"] += register_count(operands)
+        elif mnemonic == "vpush":
+            current["frame"] += register_count(operands)
+        elif mnemonic in ("sub", "sub.w", "subw") and operands.startswith("sp,"):
+            current["frame"] += int(operands.split("#")[-1].split()[0], 0)
+        elif mnemonic in ("bl", "blx") and "<" in operands:
+            current["calls"].add(TARGET.search(operands).group(1))
+        elif mnemonic == "blx" or (mnemonic == "bx" and operands != "lr"):
+            current["indirect"] = True
+        elif mnemonic.startswith("b") and "<" in operands:
+            target = TARGET.search(operands)
+            if target.group(1) != name and target.group(2) is None:
+                current["calls"].add(target.group(1))  # a tail call
+    return functions
+
+
+def indirect_targets(cross, obj):
+    """{function: the functions its indirect calls may reach}: for each function of sepahrs.o, the
+    functions stored in the tables (.rodata/.data sections) that its code refers to."""
+    tables, uses, section = {}, {}, None
+    for line in run(f"{cross}readelf", "-rW", str(obj)).splitlines():
+        if line.startswith("Relocation section"):
+            section = line.split("'")[1]
+        elif section and "R_ARM_" in line:
+            symbol = line.split()[-1]
+            if section.startswith(".rel.text."):
+                uses.setdefault(section[len(".rel.text."):], set()).add(symbol)
+            elif "R_ARM_ABS32" in line:
+                tables.setdefault(section[len(".rel"):], set()).add(symbol)
+    return {function: set().union(*(tables.get(symbol, set()) for symbol in symbols))
+            for function, symbols in uses.items()}
+
+
+def callees(function, graph, targets):
+    """Direct callees, and the indirect ones from `targets` ({function: set}) if it calls through a pointer."""
+    node = graph.get(function, {"calls": set(), "indirect": False})
+    indirect = targets.get(function, set()) if node["indirect"] else set()
+    if node["indirect"] and not indirect:
+        raise ValueError(f"{function} makes an indirect call to an unknown target")
+    return set(node["calls"]) | indirect
+
+
+def worst_stack(function, graph, frames, targets, stack=()):
+    """(bytes, path) of the deepest call path from `function`; ValueError on recursion or a missing frame."""
+    if function in stack:
+        raise ValueError(f"recursion: {' -> '.join(stack + (function,))}")
+    if function not in frames:
+        raise ValueError(f"no frame size for {function}")
+    best = (0, ())
+    for callee in sorted(callees(function, graph, targets)):
+        best = max(best, worst_stack(callee, graph, frames, targets, stack + (function,)))
+    return frames[function] + best[0], (function,) + best[1]
+
+
+def reachable(function, graph, targets, seen=None):
+    """Every function a call from `function` may reach (itself included)."""
+    seen = set() if seen is None else seen
+    if function not in seen:
+        seen.add(function)
+        for callee in callees(function, graph, targets):
+            reachable(callee, graph, targets, seen)
+    return seen
+
+
+def narrowed(targets, keep):
+    """The indirect targets with the kernels of other schemes and forms left out: a kernel table entry
+    stays if `keep` matches it or if it is no filter/update kernel (the attitude conversions)."""
+    other_kernel = re.compile(r"^sepahrs_(filter|update)_")
+    return {f: {t for t in ts if keep.match(t) or not other_kernel.match(t)} for f, ts in targets.items()}
+
+
+def symbol_sizes(cross, elf):
+    """{function: bytes} of the linked program (nm -S)."""
+    sizes = {}
+    for line in run(f"{cross}nm", "-S", "--size-sort", str(elf)).splitlines():
+        parts = line.split()
+        if len(parts) == 4 and parts[2] in "tTwW":
+            sizes[parts[3]] = int(parts[1], 16)
+    return sizes
+
+
+def origin(function, runtime_functions, kernel_functions):
+    if function in kernel_functions:
+        return "kernels"
+    if function in runtime_functions:
+        return "runtime"
+    return "library"
+
+
+def defined_functions(cross, obj):
+    return {line.split()[-1] for line in run(f"{cross}nm", str(obj)).splitlines()
+            if len(line.split()) == 3 and line.split()[1] in "tT"}
+
+
+def report(build, cross):
+    objects = [build / name for name in OBJECTS]
+    result = {"forbidden": forbidden_symbols(cross, objects), "sections": section_sizes(cross, objects),
+              "structs": struct_sizes(cross, build / "state_size.o")}
+    elf = build / "minimal_orthogonal.elf"
+    graph = disassembly(cross, build / "all_functions.elf")
+    frames = {name: node["frame"] for name, node in graph.items()}
+    frames.update(su_frames(build))
+    tables = indirect_targets(cross, build / "sepahrs.o")
+    result["indirect_targets"] = sorted(set().union(*tables.values()))
+    sizes = symbol_sizes(cross, elf)
+    runtime_functions = defined_functions(cross, build / "sepahrs.o")
+    kernel_functions = defined_functions(cross, build / "sepahrs_kernels_float.o")
+    result["stack"] = {}
+    for function in PUBLIC:
+        if function in graph:
+            depth, path = worst_stack(function, graph, frames, tables)
+            result["stack"][function] = {"bytes": depth, "path": path, "frame": frames[function]}
+    orthogonal_targets = narrowed(tables, ORTHOGONAL_DCM_TARGETS)
+    depth, path = worst_stack("sepahrs_update", graph, frames, orthogonal_targets)
+    path_functions = reachable("sepahrs_update", graph, orthogonal_targets)
+    by_origin = {}
+    for function in path_functions:
+        key = origin(function, runtime_functions, kernel_functions)
+        by_origin[key] = by_origin.get(key, 0) + sizes.get(function, 0)
+    result["orthogonal_dcm"] = {
+        "stack": depth, "stack_path": path, "targets": sorted(set().union(*orthogonal_targets.values())),
+        "stack_frames": [frames[f] for f in path],
+        "stack_without_library": sum(frames[f] for f in path if origin(f, runtime_functions, kernel_functions)
+                                     != "library"),
+        "text_by_origin": by_origin,
+        "text_runtime_and_kernels": by_origin.get("runtime", 0) + by_origin.get("kernels", 0),
+        "functions": sorted(((sizes.get(f, 0), f) for f in path_functions), reverse=True),
+    }
+    result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
+    result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
+    return result
+
+
+def print_report(result):
+    print("== sections per object (arm-none-eabi-size, bytes)")
+    print(f"{'object':28} {'.text':>7} {'.data':>6} {'.bss':>6}")
+    for name, (text, data, bss) in result["sections"].items():
+        print(f"{name:28} {text:7} {data:6} {bss:6}")
+    print("\n== struct sizes (float, Cortex-M4): " + ", ".join(f"sizeof(sepahrs_{k}) = {v} B"
+                                                          for k, v in result["structs"].items()))
+    print("\n== worst-case stack of the public functions (bytes; every kernel the tables hold may be called)")
+    for function, entry in result["stack"].items():
+        print(f"{function:26} {entry['bytes']:5}  (own frame {entry['frame']}; deepest: {' -> '.join(entry['path'])})")
+    ortho = result["orthogonal_dcm"]
+    print("\n== 9D orthogonal DCM update: sepahrs_update with the indirect call narrowed to "
+          + ", ".join(ortho["targets"]))
+    text = ortho["text_runtime_and_kernels"]
+    print(f".text runtime + kernels on the path: {text} B (budget {BUDGET_TEXT}: "
+          f"{'met' if text <= BUDGET_TEXT else 'NOT met'}); by origin: {ortho['text_by_origin']}")
+    print(f"stack: {ortho['stack']} B (budget {BUDGET_STACK}: {'met' if ortho['stack'] <= BUDGET_STACK else 'NOT met'});"
+          f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
+          f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
+    print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
+    print(f"\n== linked minimal firmware (orthogonal DCM only, --gc-sections): .text {result['linked_text']} B;"
+          f" the kernel table keeps {len(result['indirect_targets'])} kernels: {', '.join(result['indirect_targets'])}")
+    print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))
+    print("\n== double-precision / soft-float symbols referenced by the float objects")
+    for name, symbols in result["forbidden"].items():
+        print(f"{name:28} {', '.join(symbols) if symbols else 'none'}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--build", type=Path, required=True, help="build folder of runtime/c/targets/Makefile")
+    parser.add_argument("--cross", default="arm-none-eabi-", help="tool prefix (default arm-none-eabi-)")
+    parser.add_argument("--json", type=Path, help="also write the report as JSON here")
+    args = parser.parse_args()
+    try:
+        result = report(args.build, args.cross)
+    except ValueError as error:
+        print(f"stack analysis failed: {error}", file=sys.stderr)
+        return 1
+    print_report(result)
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1, default=list))
+    if any(result["forbidden"].values()):
+        print("FAIL: the float build references double-precision maths or soft-float helpers", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,8 @@
+/*
+ * sizeof the runtime's structs, read off the object file without running it:
+ * each size is the length of a char array (arm-none-eabi-nm -S prints it).
+ */
+#include "sepahrs.h"
+
+char sepahrs_sizeof_state[sizeof(sepahrs_state)];
+char sepahrs_sizeof_params[sizeof(sepahrs_params)];

@@ -1,0 +1,185 @@
+/*
+ * Sanitizer / valgrind driver of the C runtime: init, update and batch with good and bad inputs,
+ * every scheme and attitude form, in the precision it is compiled for (-DSEPAHRS_FLOAT or not).
+ * After every call the properties of sepahrs_checks.h hold (a failure aborts); run under
+ * -fsanitize=address,undefined -fno-sanitize-recover=all, or under valgrind --error-exitcode=1.
+ * Prints "driver: N calls checked" and exits 0.
+ */
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sepahrs_checks.h"
+
+#define SAMPLES 600
+#define BATCH 32
+
+static const struct {
+    sepahrs_scheme scheme;
+    sepahrs_attitude attitude;
+} COMBINATIONS[] = {
+    {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_DCM}, {SEPAHRS_SCHEME_COLUMNS, SEPAHRS_ATTITUDE_DCM},
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_DCM},  {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_QUATERNION},
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_QUATERNION},
+};
+#define COMBINATION_COUNT (sizeof COMBINATIONS / sizeof COMBINATIONS[0])
+
+static unsigned long calls;
+
+/* A small deterministic generator (xorshift32), so every run checks the same inputs. */
+static uint32_t random_state = 2463534242u;
+static double uniform(double low, double high)
+{
+    random_state ^= random_state << 13;
+    random_state ^= random_state >> 17;
+    random_state ^= random_state << 5;
+    return low + (high - low) * (random_state / 4294967296.0);
+}
+
+/* Sample k of a slow tumble with noise: gyr rad/s, acc m/s^2 (tilt oscillating), mag uT (a rough field, not
+ * consistent with the rate: the checks are about validity, not accuracy). */
+static void good_sample(int k, sepahrs_real gyr[3], sepahrs_real acc[3], sepahrs_real mag[3])
+{
+    double t = 0.01 * k, tilt = 0.3 * sin(0.5 * t), heading = 0.2 * t;
+    double up[3] = {sin(tilt), 0.0, cos(tilt)};
+    double north[3] = {0.0, cos(heading), sin(heading)};
+    int i;
+    for (i = 0; i < 3; ++i) {
+        gyr[i] = (sepahrs_real)(0.2 * sin(0.3 * t + i) + uniform(-0.01, 0.01));
+        acc[i] = (sepahrs_real)(9.81 * up[i] + uniform(-0.05, 0.05));
+        mag[i] = (sepahrs_real)(19.0 * north[i] - 47.0 * up[i] + uniform(-0.3, 0.3));
+    }
+}
+
+/* Bad value number `which` of the documented bad inputs. */
+static sepahrs_real bad_value(int which)
+{
+    static const double VALUES[] = {0.0, -1.0, 1e3, -1e3, 2.0, 1e-30};
+    switch (which) {
+    case 0: return (sepahrs_real)NAN;
+    case 1: return (sepahrs_real)INFINITY;
+    case 2: return (sepahrs_real)-INFINITY;
+    default: return (sepahrs_real)VALUES[(which - 3) % 6];
+    }
+}
+
+/* One sample through sepahrs_update, bad in one way every few samples. */
+static void checked_update(sepahrs_state *state, sepahrs_status init_status, int k)
+{
+    sepahrs_real gyr[3], acc[3], mag[3], dt = (sepahrs_real)0.01;
+    const sepahrs_real *mag_used = mag;
+    int kind = k % 7 == 3 ? (k / 7) % 9 : -1;
+    good_sample(k, gyr, acc, mag);
+    switch (kind) {
+    case 0: gyr[k % 3] = bad_value(k % 9); break;
+    case 1: acc[k % 3] = bad_value(k % 9); break;
+    case 2: mag[k % 3] = bad_value(k % 9); break;
+    case 3: dt = bad_value(k % 9); break;
+    case 4: mag_used = NULL; break;
+    case 5: memset(mag, 0, sizeof mag); break;
+    case 6: memcpy(mag, acc, sizeof mag); break;                 /* parallel to acc: no heading information */
+    case 7: gyr[0] = (sepahrs_real)100.0; break;                 /* saturated gyroscope */
+    case 8: memset(acc, 0, sizeof acc); break;                   /* free fall */
+    default: break;
+    }
+    check_after_call(state, sepahrs_update(state, gyr, acc, mag_used, dt), init_status, 1);
+    ++calls;
+}
+
+/* A batch with NaN rows (missing magnetometer), a NULL magnetometer every other call, and NULL outputs. */
+static void checked_batch(sepahrs_state *state, sepahrs_status init_status, int k0, int mag_null, int outputs)
+{
+    sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH], q_now[4];
+    sepahrs_status statuses[BATCH], returned, any = SEPAHRS_OK;
+    int k;
+    for (k = 0; k < BATCH; ++k) {
+        good_sample(k0 + k, gyr + 3 * k, acc + 3 * k, mag + 3 * k);
+        dt[k] = (sepahrs_real)0.01;
+        if (k % 5 == 2) {
+            mag[3 * k + 1] = (sepahrs_real)NAN;
+        }
+    }
+    returned = sepahrs_update_batch(state, BATCH, gyr, acc, mag_null ? NULL : mag, dt, outputs ? q : NULL,
+                                    outputs ? statuses : NULL);
+    check_after_call(state, returned, init_status, 0);
+    if (outputs) {
+        for (k = 0; k < BATCH; ++k) {
+            check_status(statuses[k], init_status == SEPAHRS_OK, 1);
+            any |= statuses[k];
+        }
+        CHECK(any == returned, "batch returned 0x%x, OR of its statuses 0x%x", (unsigned)returned, (unsigned)any);
+        sepahrs_get_quaternion(state, q_now);
+        CHECK(memcmp(q_now, q + 4 * (BATCH - 1), sizeof q_now) == 0, "last batch row differs from the getter");
+    }
+    ++calls;
+}
+
+static void run_estimator(const sepahrs_params *params)
+{
+    sepahrs_state state;
+    sepahrs_status init_status = sepahrs_init(&state, params);
+    int k;
+    CHECK(init_status == SEPAHRS_OK || init_status == STATUS_ERROR_PARAMS, "init returned 0x%x", (unsigned)init_status);
+    check_after_call(&state, init_status == SEPAHRS_OK ? SEPAHRS_NOT_INITIALISED : init_status, init_status, 1);
+    for (k = 0; k < SAMPLES; ++k) {
+        checked_update(&state, init_status, k);
+    }
+    for (k = 0; k < 8; ++k) {
+        checked_batch(&state, init_status, SAMPLES + BATCH * k, k % 2, k % 4 != 3);
+    }
+    checked_batch(&state, init_status, 0, 0, 1);
+    CHECK(sepahrs_update_batch(&state, 0, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK
+              || init_status != SEPAHRS_OK,
+          "an empty batch changed something");
+}
+
+/* Parameters number `which` of a list of invalid ones (each must give SEPAHRS_ERROR_PARAMS). */
+static int invalid_params(int which, sepahrs_params *p)
+{
+    sepahrs_default_params(p);
+    switch (which) {
+    case 0: p->scheme = (sepahrs_scheme)7; return 1;
+    case 1: p->attitude = (sepahrs_attitude)-1; return 1;
+    case 2: p->scheme = SEPAHRS_SCHEME_COLUMNS; p->attitude = SEPAHRS_ATTITUDE_QUATERNION; return 1;
+    case 3: p->tau_mag = (sepahrs_real)NAN; return 1;
+    case 4: p->tau_acc_stage = 0; return 1;
+    case 5: p->gravity = (sepahrs_real)-9.81; return 1;
+    case 6: p->mag_min_horizontal = 1; return 1;
+    case 7: p->dt_max = 0; return 1;
+    case 8: p->estimate_field = 0; p->field_horizontal = 0; return 1;
+    case 9: p->use_raw_gains = 1; p->gain_acc[0] = 2; return 1;
+    case 10: p->long_rejection_weight = (sepahrs_real)1.5; return 1;
+    case 11: p->tau_acc = (sepahrs_real)INFINITY; return 1;
+    default: return 0;
+    }
+}
+
+int main(void)
+{
+    sepahrs_params params;
+    sepahrs_state state;
+    size_t c;
+    int which;
+    for (c = 0; c < COMBINATION_COUNT; ++c) {
+        sepahrs_default_params(&params);
+        params.scheme = COMBINATIONS[c].scheme;
+        params.attitude = COMBINATIONS[c].attitude;
+        run_estimator(&params);
+        params.estimate_field = 0;
+        params.field_horizontal = (sepahrs_real)19.0;
+        params.field_up = (sepahrs_real)-47.0;
+        params.use_raw_gains = 1;
+        params.gain_acc[0] = params.gain_acc[4] = params.gain_acc[8] = (sepahrs_real)0.02;
+        params.gain_mag[0] = params.gain_mag[4] = params.gain_mag[8] = (sepahrs_real)0.01;
+        run_estimator(&params);
+    }
+    for (which = 0; invalid_params(which, &params); ++which) {
+        CHECK(sepahrs_init(&state, &params) == STATUS_ERROR_PARAMS, "invalid parameters %d accepted", which);
+        run_estimator(&params);
+    }
+    printf("driver: %lu calls checked\n", calls);
+    return 0;
+}

@@ -1,0 +1,276 @@
+"""The generated C is embedded-ready and hardened (issue 6).
+
+- Cortex-M4F cross build (runtime/c/targets/Makefile): no double-precision maths or soft-float helper in the
+  float objects, bounded worst-case stack of every public function, the 9D orthogonal budgets, the struct sizes.
+- QEMU (mps2-an386, Cortex-M4F): a simulated recording replayed on the target gives the host float build's
+  quaternions (within 1e-5) and statuses.
+- AddressSanitizer + UndefinedBehaviorSanitizer and valgrind on tests/fuzz/driver.c (good and bad inputs, every
+  scheme and form, both precisions); the fuzz harness on its seed corpus; the fuzzer's regression cases.
+
+Each test skips with the missing tool named; with SEPAHRS_REQUIRE_EMBEDDED=1 (set by .ci/embedded.sh) a
+missing tool is a failure instead.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNTIME = ROOT / "runtime" / "c"
+GENERATED = ROOT / "generated" / "c"
+TARGETS = RUNTIME / "targets"
+FUZZ = ROOT / "tests" / "fuzz"
+REQUIRED = os.environ.get("SEPAHRS_REQUIRE_EMBEDDED") == "1"
+PRECISIONS = ("float", "double")
+QEMU_TOLERANCE = 1e-5  # max |q_target - q_host| per component
+
+sys.path.insert(0, str(TARGETS))
+import embedded_report  # noqa: E402
+import make_replay_samples  # noqa: E402
+
+
+def unavailable(reason):
+    """Skip, or fail under SEPAHRS_REQUIRE_EMBEDDED=1."""
+    if REQUIRED:
+        pytest.fail(f"SEPAHRS_REQUIRE_EMBEDDED=1 but {reason}")
+    pytest.skip(reason)
+
+
+def need(*tools):
+    missing = [tool for tool in tools if shutil.which(tool) is None]
+    if missing:
+        unavailable(f"{', '.join(missing)} not found (Debian: see .ci/embedded.sh)")
+
+
+def run(command, **kwargs):
+    """Runs a command; on failure the assertion shows its output."""
+    result = subprocess.run(command, capture_output=True, text=True, **kwargs)
+    assert result.returncode == 0, f"{' '.join(map(str, command))} exited {result.returncode}:\n" \
+                                   f"{result.stdout[-4000:]}\n{result.stderr[-4000:]}"
+    return result
+
+
+def make(build, *targets, **variables):
+    settings = [f"{k}={v}" for k, v in {"BUILD": build, **variables}.items()]
+    return run(["make", "-s", "-C", str(TARGETS), *settings, *(str(t) for t in targets)])
+
+
+# ---------------------------------------------------------------- Cortex-M4F cross build
+
+@pytest.fixture(scope="session")
+def arm_build(tmp_path_factory):
+    """The build folder with libsepahrs_m4f.a, the minimal firmware, all_functions.elf and state_size.o."""
+    need("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump", "make")
+    build = tmp_path_factory.mktemp("m4f")
+    make(build, "lib", build / "minimal_orthogonal.elf", build / "all_functions.elf", build / "state_size.o")
+    return build
+
+
+@pytest.fixture(scope="session")
+def arm_report(arm_build):
+    return embedded_report.report(arm_build, "arm-none-eabi-")
+
+
+def test_float_objects_reference_no_double_maths(arm_report):
+    assert set(arm_report["forbidden"]) == {"sepahrs.o", "sepahrs_kernels_float.o"}
+    assert not any(arm_report["forbidden"].values()), f"double maths / soft-float helpers: {arm_report['forbidden']}"
+
+
+def test_symbol_check_detects_double_maths(arm_build):
+    """The check above can fail: double arithmetic and sin() on the M4F are flagged."""
+    source = arm_build / "uses_double.c"
+    source.write_text("#include <math.h>\ndouble f(double x) { return sin(x) * x; }\n"
+                      "double g(float y, double z) { return y + z; }\n")
+    obj = arm_build / "uses_double.o"
+    run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
+         "-c", str(source), "-o", str(obj)])
+    found = embedded_report.forbidden_symbols("arm-none-eabi-", [obj])["uses_double.o"]
+    assert "sin" in found and "__aeabi_dmul" in found and "__aeabi_f2d" in found, found
+
+
+def test_every_public_function_has_a_bounded_stack(arm_report):
+    assert set(arm_report["stack"]) == set(embedded_report.PUBLIC)
+    for function, entry in arm_report["stack"].items():
+        assert entry["path"][0] == function and entry["bytes"] >= entry["frame"], (function, entry)
+    update = arm_report["stack"]["sepahrs_update"]
+    assert any(name.startswith("sepahrs_filter_") or name.startswith("sepahrs_update_") for name in update["path"]), \
+        f"the deepest path of sepahrs_update reaches no kernel: {update['path']}"
+    assert arm_report["stack"]["sepahrs_update_batch"]["bytes"] > update["bytes"]
+
+
+def test_struct_sizes_are_reported(arm_report):
+    """sizeof in float on the M4F: the state holds the params, the attitude (9), the bias (3) and both gains (18)."""
+    sizes = arm_report["structs"]
+    assert sizes["params"] > 0 and sizes["state"] >= sizes["params"] + 4 * (9 + 3 + 18), sizes
+
+
+@pytest.mark.xfail(strict=True, reason="issue 6 budget not met: sepahrs_filter_dcm_orthogonal alone is ~5.5 KB of "
+                                       ".text on the M4F (see docs/embedding.md); strict: passes once it is met")
+def test_orthogonal_update_text_budget(arm_report):
+    text = arm_report["orthogonal_dcm"]["text_runtime_and_kernels"]
+    assert text <= embedded_report.BUDGET_TEXT, f"{text} B > {embedded_report.BUDGET_TEXT} B"
+
+
+@pytest.mark.xfail(strict=True, reason="issue 6 budget not met: sepahrs_update + filtered + the kernel frames are "
+                                       "~680 B, ~1.1 KB with newlib's sinf (see docs/embedding.md)")
+def test_orthogonal_update_stack_budget(arm_report):
+    stack = arm_report["orthogonal_dcm"]["stack"]
+    assert stack <= embedded_report.BUDGET_STACK, f"{stack} B > {embedded_report.BUDGET_STACK} B"
+
+
+@pytest.mark.xfail(strict=True, reason="the runtime's [attitude][scheme] kernel table refers to every filter kernel, so "
+                                       "--gc-sections keeps all five in a firmware that uses one (see docs/embedding.md)")
+def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
+    kept = [name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_")]
+    assert kept == ["sepahrs_filter_dcm_orthogonal"], f"the orthogonal-DCM firmware links {kept}"
+
+
+# ---------------------------------------------------------------- QEMU replay
+
+def parsed_replay(text):
+    """{(combination, sample): (status, q[4])} from replay.c's hex lines."""
+    samples = {}
+    for line in text.splitlines():
+        fields = line.split()
+        if len(fields) != 7:
+            continue
+        q = np.frombuffer(bytes.fromhex("".join(fields[3:])), dtype=">f4").astype(float)
+        samples[(int(fields[0], 16), int(fields[1], 16))] = (int(fields[2], 16), q)
+    return samples
+
+
+def qemu_command(elf, output):
+    return ["qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
+            "-serial", "none", "-chardev", f"file,id=sh,path={output}",
+            "-semihosting-config", "enable=on,target=native,chardev=sh", "-kernel", str(elf)]
+
+
+def test_qemu_replay_matches_host_float_build(arm_build):
+    need("qemu-system-arm", "gcc")
+    samples = arm_build / "samples"
+    samples.mkdir(exist_ok=True)
+    gyr, _, _, _ = make_replay_samples.write(samples)
+    make(arm_build, "replay", SAMPLES=samples, HOST_CC="gcc")
+    output = arm_build / "replay_arm.txt"
+    run(qemu_command(arm_build / "replay.elf", output), timeout=600)
+    target_text = output.read_text()
+    host_text = run([str(arm_build / "replay_host")], timeout=600).stdout
+    assert target_text.rstrip().endswith("done") and host_text.rstrip().endswith("done"), target_text[-300:]
+    target, host = parsed_replay(target_text), parsed_replay(host_text)
+    assert len(host) == 5 * len(gyr) and target.keys() == host.keys()
+    worst = max(float(np.max(np.abs(target[key][1] - host[key][1]))) for key in host)
+    different_status = [key for key in host if target[key][0] != host[key][0]]
+    assert worst <= QEMU_TOLERANCE, f"max |q_M4F - q_host| = {worst:.3g}"
+    assert not different_status, f"statuses differ at {different_status[:5]}"
+    unit = [abs(np.linalg.norm(q) - 1.0) for _, q in host.values()]
+    assert max(unit) < 1e-5, "host quaternions not normalised"
+
+
+# ---------------------------------------------------------------- sanitizers, valgrind, fuzz harness
+
+SANITIZE = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer"]
+
+
+def gcc_flags(precision, sanitize):
+    defines = ["-DSEPAHRS_FLOAT"] if precision == "float" else []
+    return ["-g", "-O1", "-std=c99", "-D_DEFAULT_SOURCE", "-Wall", "-Wextra", "-Werror", *defines,
+            *(SANITIZE if sanitize else []), f"-I{RUNTIME}", f"-I{GENERATED}", f"-I{FUZZ}"]
+
+
+_RUNTIME_OBJECTS = {}
+
+
+def runtime_objects(folder, precision, sanitize):
+    """The runtime and the kernels of `precision` compiled once per session (gcc -O1 -g)."""
+    key = (precision, sanitize)
+    if key not in _RUNTIME_OBJECTS:
+        objects = []
+        for source in (RUNTIME / "sepahrs.c", GENERATED / f"sepahrs_kernels_{precision}.c"):
+            obj = folder / f"{source.stem}_{precision}{'_san' if sanitize else ''}.o"
+            run(["gcc", *gcc_flags(precision, sanitize), "-c", str(source), "-o", str(obj)])
+            objects.append(obj)
+        _RUNTIME_OBJECTS[key] = objects
+    return _RUNTIME_OBJECTS[key]
+
+
+def host_build(folder, precision, sanitize, main_sources, name):
+    """main_sources linked with the runtime and the kernels of `precision`."""
+    output = folder / f"{name}_{precision}{'_san' if sanitize else ''}"
+    run(["gcc", *gcc_flags(precision, sanitize), *map(str, main_sources),
+         *map(str, runtime_objects(folder, precision, sanitize)), "-lm", "-o", str(output)])
+    return output
+
+
+@pytest.fixture(scope="session")
+def host_folder(tmp_path_factory):
+    need("gcc")
+    return tmp_path_factory.mktemp("hardening")
+
+
+def sanitizers_available(folder):
+    probe = folder / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    result = subprocess.run(["gcc", *SANITIZE, str(probe), "-o", str(folder / "probe")], capture_output=True)
+    if result.returncode != 0:
+        unavailable("gcc cannot link -fsanitize=address,undefined (Debian: libasan, libubsan come with gcc)")
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_driver_under_sanitizers(host_folder, precision):
+    sanitizers_available(host_folder)
+    driver = host_build(host_folder, precision, True, [FUZZ / "driver.c"], "driver")
+    result = run([str(driver)], timeout=600, env={**os.environ, "ASAN_OPTIONS": "detect_leaks=1:abort_on_error=1"})
+    assert result.stdout.startswith("driver: ") and int(result.stdout.split()[1]) > 10000, result.stdout
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_driver_under_valgrind(host_folder, precision):
+    need("valgrind")
+    driver = host_build(host_folder, precision, False, [FUZZ / "driver.c"], "driver")
+    result = run(["valgrind", "-q", "--error-exitcode=1", "--leak-check=full", "--errors-for-leak-kinds=all",
+                  str(driver)], timeout=900)
+    assert result.stdout.startswith("driver: "), result.stdout
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_fuzz_harness_passes_its_seed_corpus(host_folder, precision):
+    """The harness without libFuzzer (replay_main.c), under the sanitizers, on make_seeds.py's corpus."""
+    sanitizers_available(host_folder)
+    seeds = host_folder / "seeds"
+    run([sys.executable, str(FUZZ / "make_seeds.py"), str(seeds)])
+    replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
+    files = sorted(seeds.iterdir())
+    result = run([str(replay), *map(str, files)], timeout=600)
+    assert f"replayed {len(files)} input(s)" in result.stdout and len(files) >= 10
+
+
+# Every case found by the fuzzer, each fixed: tiny_magnetometer, heading_after_step and accelerometer_spike in
+# the runtime, gram_schmidt_huge and gram_schmidt_fallback in derive/schemes.py (orthonormalized_keeping_up).
+# See tests/fuzz/regressions.c.
+DOUBLE_ONLY = ("gram_schmidt_huge", "gram_schmidt_fallback")  # kernel-level cases with the fuzzer's double inputs
+REGRESSION_CASES = [(case, precision) for case in ("tiny_magnetometer", "heading_after_step", "accelerometer_spike",
+                                                   *DOUBLE_ONLY) for precision in PRECISIONS
+                    if not (case in DOUBLE_ONLY and precision == "float")]
+
+
+@pytest.mark.parametrize("case, precision", REGRESSION_CASES)
+def test_fuzz_regression(host_folder, case, precision):
+    sanitizers_available(host_folder)
+    regressions = host_build(host_folder, precision, True, [FUZZ / "regressions.c"], "regressions")
+    listed = run([str(regressions)]).stdout.split()
+    assert case in listed, f"{case} not in {listed}"
+    result = subprocess.run([str(regressions), case], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, f"{case} ({precision}):\n{result.stdout[-3000:]}{result.stderr[-3000:]}"
+
+
+def test_report_script_runs(arm_build, tmp_path):
+    """The Makefile's report target prints the tables and writes the JSON (exit 0: no forbidden symbol)."""
+    out = tmp_path / "report.json"
+    result = run([sys.executable, str(TARGETS / "embedded_report.py"), "--build", str(arm_build), "--json", str(out)])
+    assert "worst-case stack" in result.stdout
+    assert json.loads(out.read_text())["stack"]["sepahrs_update"]["bytes"] > 0
