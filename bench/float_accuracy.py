@@ -51,7 +51,7 @@ def library(folder, precision):
     output = folder / f"libaccuracy_{precision}.so"
     defines = ["-DSEPAHRS_FLOAT"] if precision == "float" else []
     subprocess.run([compiler(), "-O2", "-std=c99", "-shared", "-fPIC", *defines, f"-I{ROOT / 'runtime/c'}",
-                    f"-I{ROOT / 'generated/c'}", *map(str, SOURCES),
+                    f"-I{ROOT / 'generated/c'}", f"-I{ROOT / 'tests/fuzz'}", *map(str, SOURCES),
                     str(ROOT / f"generated/c/sepahrs_kernels_{precision}.c"), "-lm", "-o", str(output)], check=True)
     lib = ctypes.CDLL(str(output))
     pointer = ctypes.POINTER(ctypes.c_double)

@@ -2,18 +2,18 @@
 import re
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 import kernel_loader
 
-# Double-precision maths functions; their float forms end in f (sinf, sqrtf, ...).
-DOUBLE_MATHS = {
-    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
-    "sqrt", "cbrt", "hypot", "exp", "exp2", "expm1", "log", "log2", "log10", "log1p", "pow", "fabs", "fmax",
-    "fmin", "fmod", "floor", "ceil", "round", "trunc", "lround", "copysign", "erf", "erfc", "sincos", "fma",
-    "remainder", "nearbyint", "rint", "ldexp", "frexp", "modf",
-}
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "runtime" / "c" / "targets"))
+import embedded_report  # noqa: E402
+
+# The double-precision maths names, shared with the Cortex-M4F report; the float forms end in f.
+DOUBLE_MATHS = embedded_report.DOUBLE_MATHS
 # Soft-float / ABI helpers that mean double arithmetic: ARM EABI __aeabi_d*, libgcc __*df* (e.g. __adddf3).
 DOUBLE_HELPER = re.compile(r"^(__aeabi_d\w*|__\w*df\w*)$")
 

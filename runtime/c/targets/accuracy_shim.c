@@ -7,6 +7,7 @@
 #include <stddef.h>
 
 #include "sepahrs.h"
+#include "sepahrs_checks.h"
 
 static sepahrs_state state;
 
@@ -43,23 +44,12 @@ static void to_real(const double *in, sepahrs_real *out)
     }
 }
 
-/* max |C^T C - I| of the DCM getter, in double. */
+/* max |C^T C - I| of the DCM getter, in double (tests/fuzz/sepahrs_checks.h). */
 static double orthonormality_error(void)
 {
     sepahrs_real C[9];
-    double worst = 0.0;
-    int i, j, k;
     sepahrs_get_dcm(&state, C);
-    for (i = 0; i < 3; ++i) {
-        for (j = 0; j < 3; ++j) {
-            double e = (i == j) ? -1.0 : 0.0;
-            for (k = 0; k < 3; ++k) {
-                e += (double)C[3 * i + k] * (double)C[3 * j + k];
-            }
-            worst = fabs(e) > worst ? fabs(e) : worst;
-        }
-    }
-    return worst;
+    return dcm_orthonormality_error(C);
 }
 
 /* n samples (row-major n x 3; a mag row with a NaN: missing), quaternions to out_q (n x 4), and the running
