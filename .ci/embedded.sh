@@ -32,7 +32,7 @@ if grep -Eq "[0-9]+ skipped" "$WORK/pytest.txt"; then
   exit 1
 fi
 
-echo "== libFuzzer, ${FUZZ_SECONDS} s per precision (DCM orthonormality relaxed: one open failure, docs/embedding.md)"
+echo "== libFuzzer, ${FUZZ_SECONDS} s per precision (DCM orthonormality relaxed until a long strict run is clean, docs/embedding.md)"
 python3 tests/fuzz/make_seeds.py "$WORK/seeds"
 for precision in float double; do
   defines=""

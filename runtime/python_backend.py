@@ -15,10 +15,9 @@ from .status import Status
 
 # Below this squared norm a vector counts as zero (the kernels' TINY_SQUARED_NORM).
 TINY_SQUARED_NORM = 1e-24
-# Accepted deviation of a kernel result's squared norm from ATTITUDE_SQUARED_NORM.
-ATTITUDE_NORM_TOLERANCE = 0.25
-# Largest |c2 . c3| of a DCM result (rounding gives ~1e-16 in double).
-ORTHOGONALITY_TOLERANCE = 1e-12
+# Largest deviation of a kernel result from orthonormality: |q.q - 1|, or each entry of C^T C - I
+# (rounding gives ~1e-16 in double).
+ORTHONORMALITY_TOLERANCE = 1e-12
 # A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt).
 NYQUIST_TAU_PER_DT = 0.45015815807855303  # sqrt(2) / pi
 # The Status flags as plain ints (IntFlag arithmetic is slow in the per-sample loop).
@@ -40,9 +39,8 @@ FILTER_KERNELS = {
 }
 # [from]: the kernel converting an attitude of that form into the other form.
 CONVERSIONS = {"dcm": K.sepahrs_quaternion_from_dcm, "quaternion": K.sepahrs_dcm_from_quaternion}
-# Stored entries of each form, and their squared norm (3 for an orthonormal DCM, 1 for a unit quaternion).
+# Stored entries of each form.
 ATTITUDE_SIZE = {"dcm": 9, "quaternion": 4}
-ATTITUDE_SQUARED_NORM = {"dcm": 3.0, "quaternion": 1.0}
 # Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs).
 ZERO_VECTOR = [0.0, 0.0, 0.0]
 
@@ -76,10 +74,11 @@ def evaluated(kernel, *args):
 
 
 def is_valid_attitude(x, form):
-    """Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail; and for the DCM
-    columns 2 and 3 orthogonal (column 1 is their cross product)."""
-    return (abs(dot(x, x) - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE
-            and (form != "dcm" or abs(dot(x[3:6], x[6:9])) <= ORTHOGONALITY_TOLERANCE))
+    """Orthonormal to rounding (NaN and inf fail): a unit quaternion, or C^T C = I entry by entry."""
+    if form == "quaternion":
+        return abs(dot(x, x) - 1.0) <= ORTHONORMALITY_TOLERANCE
+    return all(abs(dot(x[3 * i:3 * i + 3], x[3 * j:3 * j + 3]) - (i == j)) <= ORTHONORMALITY_TOLERANCE
+               for i in range(3) for j in range(i, 3))
 
 
 def converted(x, from_form, to_form):

@@ -238,6 +238,17 @@ def test_driver_under_valgrind(host_folder, precision):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
+def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
+    """Inputs on which libFuzzer found a failing property (tests/fuzz/crashes/), replayed with every check on:
+    dcm_not_orthonormal_after_init left |C^T C - I| = 0.11 until the runtime checked all of C^T C = I."""
+    sanitizers_available(host_folder)
+    replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
+    files = sorted((FUZZ / "crashes").iterdir())
+    result = run([str(replay), *map(str, files)], timeout=600)
+    assert f"replayed {len(files)} input(s)" in result.stdout and files
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
 def test_fuzz_harness_passes_its_seed_corpus(host_folder, precision):
     """The harness without libFuzzer (replay_main.c), under the sanitizers, on make_seeds.py's corpus."""
     sanitizers_available(host_folder)

@@ -25,13 +25,12 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 
 /* Below this squared norm a vector counts as zero (the kernels' TINY_SQUARED_NORM). */
 #define TINY_SQUARED_NORM ((sepahrs_real)1e-24)
-/* Accepted deviation of a kernel result's squared norm from ATTITUDE_SQUARED_NORM. */
-#define ATTITUDE_NORM_TOLERANCE ((sepahrs_real)0.25)
-/* Largest |c2 . c3| of a DCM result (rounding gives ~1e-16 in double, ~1e-7 in float). */
+/* Largest deviation of a kernel result from orthonormality: |q.q - 1|, or each entry of C^T C - I
+ * (rounding gives ~1e-16 in double, ~1e-7 in float). */
 #ifdef SEPAHRS_FLOAT
-#define ORTHOGONALITY_TOLERANCE ((sepahrs_real)1e-5)
+#define ORTHONORMALITY_TOLERANCE ((sepahrs_real)1e-5)
 #else
-#define ORTHOGONALITY_TOLERANCE ((sepahrs_real)1e-12)
+#define ORTHONORMALITY_TOLERANCE ((sepahrs_real)1e-12)
 #endif
 /* A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt). */
 #define NYQUIST_TAU_PER_DT ((sepahrs_real)0.45015815807855303) /* sqrt(2) / pi */
@@ -57,9 +56,8 @@ static const kernel_function FILTER_KERNELS[ATTITUDE_COUNT][SCHEME_COUNT] = {
 /* [from]: the kernel converting an attitude of that form into the other form. */
 static const kernel_function CONVERSIONS[ATTITUDE_COUNT] = {sepahrs_quaternion_from_dcm, sepahrs_dcm_from_quaternion};
 
-/* Stored entries of each attitude form, and their squared norm (3 for an orthonormal DCM, 1 for a unit quaternion). */
+/* Stored entries of each attitude form. */
 static const size_t ATTITUDE_SIZE[ATTITUDE_COUNT] = {9, 4};
-static const sepahrs_real ATTITUDE_SQUARED_NORM[ATTITUDE_COUNT] = {3, 1};
 
 /* Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs). */
 static const sepahrs_real ZERO_VECTOR[3] = {0, 0, 0};
@@ -125,9 +123,18 @@ static int evaluated(kernel_function kernel, const sepahrs_real **args, sepahrs_
  * columns 2 and 3 orthogonal (column 1 is their cross product). */
 static int is_valid_attitude(const sepahrs_real *x, sepahrs_attitude form)
 {
-    sepahrs_real squared_norm = dot(x, x, ATTITUDE_SIZE[form]);
-    return REAL_FABS(squared_norm - ATTITUDE_SQUARED_NORM[form]) <= ATTITUDE_NORM_TOLERANCE
-           && (form != SEPAHRS_ATTITUDE_DCM || REAL_FABS(dot(x + 3, x + 6, 3)) <= ORTHOGONALITY_TOLERANCE);
+    size_t i, j;
+    if (form == SEPAHRS_ATTITUDE_QUATERNION) {
+        return REAL_FABS(dot(x, x, 4) - 1) <= ORTHONORMALITY_TOLERANCE;
+    }
+    for (i = 0; i < 3; ++i) {
+        for (j = i; j < 3; ++j) {
+            if (!(REAL_FABS(dot(x + 3 * i, x + 3 * j, 3) - (i == j)) <= ORTHONORMALITY_TOLERANCE)) {
+                return 0;
+            }
+        }
+    }
+    return 1;
 }
 
 /* The attitude x of form `from` written in form `to`. */

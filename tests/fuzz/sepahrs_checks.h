@@ -27,8 +27,8 @@
 
 /* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3 as issue 6 asks; double: 1e-6).
  * -DSEPAHRS_FUZZ_RELAX_ORTHONORMALITY skips the DCM orthonormality check only: CI's short fuzz run uses it
- * while an orthonormality failure found by the fuzzer is open (docs/embedding.md), so that CI reports new
- * bugs without failing on the known one; bench/fuzz_long.sh checks it. */
+ * until a long strict run is clean after the last orthonormality fix (docs/embedding.md);
+ * bench/fuzz_long.sh checks it. */
 #ifdef SEPAHRS_FLOAT
 #define NORM_TOLERANCE 1e-3
 #else
