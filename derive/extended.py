@@ -45,35 +45,31 @@ def rest_detector(gyr_lp, acc_lp, rest_time, gyr, acc, dt, k_rest, rest_gyr_th, 
     return gyr_lp, acc_lp, still * (rest_time + dt)
 
 
-def butterworth_coefficients(tau, dt):
-    """[b0, b1, b2, a1, a2] of the 2nd-order Butterworth low-pass with cutoff
-    sqrt(2) / (2 pi tau) [Hz], discretised by the bilinear transform (as VQF)."""
-    fc = ca.sqrt(2) / (2 * ca.pi * tau)
-    C = ca.tan(ca.pi * fc * dt)
-    D = C * C + ca.sqrt(2) * C + 1
-    b0 = C * C / D
-    return ca.vertcat(b0, 2 * b0, b0, 2 * (C * C - 1) / D, (1 - ca.sqrt(2) * C + C * C) / D)
-
-
-def accel_filter_initial_state(acc, coefficients):
-    """Filter state (z1, z2 stacked) at rest on acc: the output equals the input."""
-    b0, b1, b2, a1, a2 = ca.vertsplit(coefficients)
-    return ca.vertcat((b1 - a1) * acc + (b2 - a2) * acc, (b2 - a2) * acc)
+def accel_lowpass_coefficients(tau, dt):
+    """[c_y, c_x, c_v] of the accelerometer low-pass: 2nd order, Butterworth damping
+    1/sqrt(2) and natural frequency sqrt(2) / tau (cutoff sqrt(2) / (2 pi tau) Hz, as VQF's),
+    discretised by semi-implicit Euler (stable for tau > 1.4 dt):
+    v' = v + c_x (a - y) - c_v v, y' = y + c_y v' with c_y = dt, c_x = 2 dt / tau^2,
+    c_v = 2 dt / tau. Each step adds a small increment to the output y, so the state stays
+    accurate in single precision (a direct form with poles near 1 does not);
+    [1, 1, 1] passes the sample through."""
+    return ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau)
 
 
 def accel_filtered(state, acc, rotation, coefficients):
     """(filtered acc, state, state carried without a sample): the accelerometer
     low-passed in the gyro-propagated frame.
 
-    The state vectors are carried with the body by the same rotation as the DCM
-    step (v_b' = R v_b), so the filter runs in an inertial frame, where linear
-    acceleration averages out (velocity stays bounded); it uses only the gyro
-    and the accelerometer, never the magnetometer. Direct form II transposed.
-    The third result is the state for a sample without accelerometer."""
-    b0, b1, b2, a1, a2 = ca.vertsplit(coefficients)
-    z1, z2 = rotation @ state[0:3], rotation @ state[3:6]
-    y = b0 * acc + z1
-    return y, ca.vertcat(b1 * acc - a1 * y + z2, b2 * acc - a2 * y), ca.vertcat(z1, z2)
+    The state [y, v] (output and its rate) is carried with the body by the same
+    rotation as the DCM step (x_b' = R x_b), so the filter runs in an inertial frame,
+    where linear acceleration averages out (velocity stays bounded); it uses only the
+    gyro and the accelerometer, never the magnetometer. The third result is the state
+    for a sample without accelerometer."""
+    c_y, c_x, c_v = ca.vertsplit(coefficients)
+    y, v = rotation @ state[0:3], rotation @ state[3:6]
+    v_next = v + c_x * (acc - y) - c_v * v
+    y_next = y + c_y * v_next
+    return y_next, ca.vertcat(y_next, v_next), ca.vertcat(y, v)
 
 
 def accel_rotation_error(up_hat, acc, g):
@@ -132,10 +128,13 @@ def magnetic_disturbance(reference, candidate, candidate_time, disturbed_time, f
 
 # The monitor state and the tuning vector, by name and size, in order. The
 # generated C header and Python module carry these layouts as constants.
-MONITOR_LAYOUT = (("acc_filter", 6), ("gyr_lp", 3), ("acc_lp", 3), ("rest_time", 1), ("field_reference", 2),
+MONITOR_LAYOUT = (("acc_lowpass", 6), ("gyr_lp", 3), ("acc_lp", 3), ("rest_time", 1), ("field_reference", 2),
                   ("field_candidate", 2), ("candidate_time", 1), ("disturbed_time", 1))
 TUNING_LAYOUT = (
-    ("acc_filter", 5),             # Butterworth coefficients of the accelerometer low-pass
+    ("k_acc", 1),                  # factor: accelerometer stage gain, K_a = k_acc I (14)
+    ("k_mag", 1),                  # factor: magnetometer stage gain, K_m = k_mag I (15)
+    ("gravity", 1),                # m/s^2: g
+    ("acc_lowpass", 3),            # [c_y, c_x, c_v] of the accelerometer low-pass
     ("k_rest", 1),                 # low-pass factor of the rest detector's signals
     ("rest_gyr_th", 1),            # rad/s: deviation of the rate allowed at rest
     ("rest_acc_th", 1),            # m/s^2: deviation of the specific force allowed at rest
@@ -169,8 +168,8 @@ def _up(form, attitude):
 
 def _predicted(form, attitude, rate, dt):
     if form == "dcm":
-        return kinematics.dcm_step_exact(attitude, rate, dt)
-    return kinematics.quaternion_step_exact(attitude, rate, dt)
+        return kinematics.dcm_step_series(attitude, rate, dt)
+    return kinematics.quaternion_step_series(attitude, rate, dt)
 
 
 def _accel_corrected(form, attitude, acc, K_a, g):
@@ -184,13 +183,15 @@ def _corrected(form, scheme, attitude_hat, acc, mag, K_a, K_m, g, H, Z):
     return corrections[scheme](attitude_hat, acc, mag, K_a, K_m, g, H, Z)
 
 
-def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt, K_a, K_m, g, tuning):
+def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt, tuning):
     """One sample of the full estimator: rest detection, bias, prediction, gated
     accelerometer stage, field monitor, weighted magnetometer stage of `scheme`.
-    valid = [acc_valid, mag_valid] (0 or 1); invalid vectors must be finite (zeros).
+    valid = [acc_valid, mag_valid] (0 or 1); invalid vectors must be finite (zeros);
+    the step angle |gyr - bias| dt at most SERIES_MAX_ANGLE.
     Returns (attitude, bias, monitor, flags)."""
     m, t = split(monitor, MONITOR_LAYOUT), split(tuning, TUNING_LAYOUT)
     acc_valid, mag_valid = valid[0], valid[1]
+    K_a, K_m, g = t["k_acc"] * ca.SX.eye(3), t["k_mag"] * ca.SX.eye(3), t["gravity"]
 
     gyr_lp, acc_lp, rest_time = rest_detector(m["gyr_lp"], m["acc_lp"], m["rest_time"], gyr, acc, dt,
                                               t["k_rest"], t["rest_gyr_th"], t["rest_acc_th"], t["bias_clip"])
@@ -200,9 +201,9 @@ def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt,
 
     rate = gyr - bias
     attitude_hat = _predicted(form, attitude, rate, dt)
-    acc_lowpassed, acc_filter, acc_filter_carried = accel_filtered(
-        m["acc_filter"], acc, kinematics.rotation_step(rate, dt), t["acc_filter"])
-    acc_filter = ca.if_else(acc_valid, acc_filter, acc_filter_carried)
+    acc_lowpassed, acc_lowpass, acc_lowpass_carried = accel_filtered(
+        m["acc_lowpass"], acc, kinematics.rotation_step_series(rate, dt), t["acc_lowpass"])
+    acc_lowpass = ca.if_else(acc_valid, acc_lowpass, acc_lowpass_carried)
     acc_weight = accel_accepted(acc, g, acc_valid, t["acc_rejection"])
     acc = acc_lowpassed
     accel_error = accel_rotation_error(_up(form, attitude_hat), acc, g)
@@ -218,5 +219,5 @@ def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt,
 
     attitude = _corrected(form, scheme, attitude_hat, acc, mag, acc_weight * K_a, mag_weight * K_m, g,
                           reference[0], reference[1])
-    monitor = ca.vertcat(acc_filter, gyr_lp, acc_lp, rest_time, reference, candidate, candidate_time, disturbed_time)
+    monitor = ca.vertcat(acc_lowpass, gyr_lp, acc_lp, rest_time, reference, candidate, candidate_time, disturbed_time)
     return attitude, bias, monitor, ca.vertcat(at_rest, acc_weight, mag_weight, disturbed)

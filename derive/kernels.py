@@ -17,7 +17,7 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1), "coefficients": (5, 1),
+    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1),
     "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
     "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
 }
@@ -122,13 +122,10 @@ def update_kernels():
 
 def filter_kernels():
     """The full estimator per sample (beyond the paper): bias, rest, gating, field monitor."""
-    inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "K_a", "K_m", "g", "tuning"]
+    inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "tuning"]
     outputs = ["bias_next", "monitor_next", "flags"]
-    helpers = [
-        _kernel("butterworth_coefficients", ["tau", "dt"], ["coefficients"], extended.butterworth_coefficients),
-        _kernel("accel_filter_initial_state", ["acc", "coefficients"], ["acc_filter"],
-                extended.accel_filter_initial_state),
-    ]
+    helpers = [_kernel("accel_lowpass_coefficients", ["tau", "dt"], ["coefficients"],
+                       extended.accel_lowpass_coefficients)]
     forms = [("dcm", "C", s) for s in schemes.DCM_SCHEMES] + [("quaternion", "q", s) for s in schemes.QUATERNION_SCHEMES]
     return helpers + [_kernel(f"filter_{form}_{scheme}", [attitude] + inputs, [attitude + "_next"] + outputs,
                               lambda *args, form=form, scheme=scheme: extended.filter_step(form, scheme, *args))

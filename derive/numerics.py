@@ -7,6 +7,8 @@ round-off. Where a guard only has to keep a zero finite, it is branch-free
 between two values uses `if_else`. The thresholds are far below anything a
 valid input produces and are representable in single precision.
 """
+from math import factorial
+
 import casadi as ca
 
 # Below this squared norm a vector counts as zero.
@@ -41,3 +43,22 @@ def normalized_or(v, fallback):
     the runtime sees a blown-up result instead of a silent fallback."""
     n2 = ca.dot(v, v)
     return ca.if_else(n2 <= TINY_SQUARED_NORM, fallback, v * (1 / ca.sqrt(n2 + TINY_SQUARE)))
+
+
+# Largest rotation angle [rad] of one step evaluated by the series below: their first
+# omitted terms are below 1e-17 there (the runtime limits the step angle to it).
+SERIES_MAX_ANGLE = 1.0
+SERIES_TERMS = 9
+# Taylor coefficients in t^2 of sin t / t, (1 - cos t) / t^2, cos(t/2) and sin(t/2) / t.
+SIN_OVER_ANGLE = tuple((-1) ** n / factorial(2 * n + 1) for n in range(SERIES_TERMS))
+ONE_MINUS_COS_OVER_ANGLE_SQ = tuple((-1) ** n / factorial(2 * n + 2) for n in range(SERIES_TERMS))
+COS_HALF = tuple((-1) ** n / (4 ** n * factorial(2 * n)) for n in range(SERIES_TERMS))
+SIN_HALF_OVER_ANGLE = tuple((-1) ** n / (2 * 4 ** n * factorial(2 * n + 1)) for n in range(SERIES_TERMS))
+
+
+def series(x, coefficients):
+    """sum_n coefficients[n] x^n by Horner's rule: trigonometry without library calls."""
+    result = coefficients[-1]
+    for c in reversed(coefficients[:-1]):
+        result = c + x * result
+    return result

@@ -32,7 +32,7 @@ class CParams(ctypes.Structure):
     _fields_ = [
         ("scheme", ctypes.c_int), ("attitude", ctypes.c_int),
         ("tau_acc", real), ("tau_acc_stage", real), ("acc_rejection", real), ("acc_max", real),
-        ("tau_mag", real), ("use_raw_gains", ctypes.c_int), ("gain_acc", real * 9), ("gain_mag", real * 9),
+        ("tau_mag", real), ("use_raw_gains", ctypes.c_int), ("gain_acc", real), ("gain_mag", real),
         ("tau_bias", real), ("bias_clip", real),
         ("tau_rest", real), ("rest_gyr_th", real), ("rest_acc_th", real), ("rest_min_time", real),
         ("tau_rest_bias", real),
@@ -52,7 +52,7 @@ class CState(ctypes.Structure):
     """sepahrs_state."""
     _fields_ = [
         ("params", CParams), ("attitude", real * 9), ("bias", real * 3), ("monitor", real * MONITOR_SIZE),
-        ("tuning", real * TUNING_SIZE), ("gain_acc", real * 9), ("gain_mag", real * 9), ("tuning_dt", real),
+        ("tuning", real * TUNING_SIZE), ("tuning_dt", real),
         ("configured", ctypes.c_int), ("initialised", ctypes.c_int), ("heading_aligned", ctypes.c_int),
     ]
 
@@ -100,8 +100,8 @@ def c_params(params):
         setattr(c, name, getattr(params, name))
     c.use_raw_gains = params.use_raw_gains
     if params.use_raw_gains:
-        c.gain_acc[:] = params.gain_acc
-        c.gain_mag[:] = params.gain_mag
+        c.gain_acc = params.gain_acc
+        c.gain_mag = params.gain_mag
     c.estimate_field = params.field is None
     if params.field is not None:
         c.field_horizontal, c.field_up = params.field

@@ -96,9 +96,9 @@ class Estimator:
     scheme          "orthogonal" (default), "columns" (DCM only) or "unseparated" (the paper's baseline)
     attitude        "dcm" (default) or "quaternion": the form the state is integrated in
     accelerometer:
-    tau_acc         s, time constant of the 2nd-order Butterworth low-pass of the accelerometer, run in the
-                    gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or a cutoff at
-                    or above the Nyquist frequency) disables it; finite
+    tau_acc         s, time constant of the accelerometer's 2nd-order low-pass (Butterworth damping), run in
+                    the gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or
+                    tau_acc <= 2 dt) disables it; finite
     tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-dt / tau_acc_stage)) I (default 0.01; inf: no
                     correction); with tau_acc=0 use ~3
     acc_rejection   | |a| / g - 1 | beyond which the accelerometer stage is skipped (default inf: off). Off
@@ -109,7 +109,8 @@ class Estimator:
                     little; inf: off), so that a garbage reading cannot swamp the low-pass for minutes
     magnetometer:
     tau_mag         s, K_m = (1 - exp(-dt / tau_mag)) I (default 20.0; inf: no correction)
-    gain_acc, gain_mag  raw 3x3 gains K_a, K_m instead of tau_acc_stage, tau_mag (both or neither; default None)
+    gain_acc, gain_mag  raw per-sample gains k_a, k_m in [0, 1] (K = k I) instead of tau_acc_stage, tau_mag
+                        (both or neither; default None)
     gyroscope bias:
     tau_bias        s, bias integral in motion, k_bias = dt / (tau_acc_stage tau_bias) rad/s per rad of
                     accelerometer error (default 300; inf: no bias estimation in motion)

@@ -4,7 +4,6 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-import numpy as np
 
 SCHEMES = ("unseparated", "columns", "orthogonal")    # sepahrs_scheme order
 ATTITUDES = ("dcm", "quaternion")                     # sepahrs_attitude order
@@ -22,8 +21,8 @@ class Params:
     acc_max: float = 160.0              # m/s^2, largest |component| of a valid accelerometer, > 0 (inf: off)
     # magnetometer
     tau_mag: float = 20.0               # s, K_m = (1 - exp(-dt / tau)) I, > 0 (inf: no correction)
-    gain_acc: tuple = None              # raw K_a, 9 floats column-major in [-1, 1] (with gain_mag replaces the taus)
-    gain_mag: tuple = None              # raw K_m, 9 floats column-major in [-1, 1]
+    gain_acc: float = None              # raw k_a of K_a = k_a I per sample, in [0, 1] (with gain_mag replaces the taus)
+    gain_mag: float = None              # raw k_m of K_m = k_m I per sample, in [0, 1]
     # gyroscope bias
     tau_bias: float = 300.0             # s, k_bias = dt / (tau_acc_stage tau_bias), > 0 (inf: off in motion)
     bias_clip: float = math.radians(2)  # rad/s, largest bias, >= 0 (0: no bias estimation)
@@ -65,27 +64,15 @@ POSITIVE = ("tau_acc_stage", "tau_mag", "acc_rejection", "acc_max", "tau_bias", 
 NON_NEGATIVE = ("bias_clip", "rest_gyr_th", "rest_acc_th", "max_rejection_time")
 
 
-def _bounded(values, bound):
-    """Every |v| <= bound (NaN fails), as the C is_bounded_vector."""
-    return all(abs(v) <= bound for v in values)
-
-
-def _gain(matrix, name):
-    """A 3x3 gain as 9 floats, column-major."""
-    K = np.asarray(matrix, dtype=float)
-    if K.shape != (3, 3):
-        raise ValueError(f"{name} must be 3x3, got shape {K.shape}")
-    return tuple(K.reshape(-1, order="F").tolist())
-
-
 def params_problem(p):
     """Why `p` is invalid (the rules of the C are_params_valid), or None."""
     if p.attitude not in ATTITUDES:
         return f"attitude must be one of {ATTITUDES}, not {p.attitude!r}"
     if p.scheme not in SCHEMES_OF_ATTITUDE[p.attitude]:
         return f"scheme must be one of {SCHEMES_OF_ATTITUDE[p.attitude]} for attitude {p.attitude!r}, not {p.scheme!r}"
-    if p.use_raw_gains and (p.gain_acc is None or p.gain_mag is None or not _bounded(p.gain_acc + p.gain_mag, 1.0)):
-        return "gain_acc and gain_mag must both be given, with entries in [-1, 1]"
+    if p.use_raw_gains and (p.gain_acc is None or p.gain_mag is None
+                            or not (0 <= p.gain_acc <= 1 and 0 <= p.gain_mag <= 1)):
+        return "gain_acc and gain_mag must both be given, in [0, 1]"
     if not (math.isfinite(p.tau_acc) and p.tau_acc >= 0):
         return f"tau_acc must be finite and >= 0 s (0: no low-pass), got {p.tau_acc}"
     for name in POSITIVE:
@@ -112,7 +99,7 @@ def _converted(name, value):
     if name == "mag_rejection":
         return bool(value)
     if name.startswith("gain_"):
-        return None if value is None else _gain(value, name)
+        return None if value is None else float(value)
     if name == "field":
         if value is None:
             return None

@@ -18,8 +18,10 @@ TINY_SQUARED_NORM = 1e-24
 # Largest deviation of a kernel result from orthonormality: |q.q - 1|, or each entry of C^T C - I
 # (rounding gives ~1e-16 in double).
 ORTHONORMALITY_TOLERANCE = 1e-12
-# A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt).
-NYQUIST_TAU_PER_DT = 0.45015815807855303  # sqrt(2) / pi
+# A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt.
+LOWPASS_MIN_TAU_PER_DT = 2.0
+# Largest step angle |rate| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py).
+MAX_STEP_ANGLE = 1.0
 # The Status flags as plain ints (IntFlag arithmetic is slow in the per-sample loop).
 OK, ACC_REJECTED, MAG_REJECTED, MAG_MISSING, GYR_SATURATED, SAMPLE_REJECTED, NOT_INITIALISED, MAG_DISTURBED, AT_REST = (
     int(Status[name]) for name in ("OK", "ACC_REJECTED", "MAG_REJECTED", "MAG_MISSING", "GYR_SATURATED",
@@ -105,16 +107,12 @@ def gain_for(dt, tau):
     return 1.0 - math.exp(-dt / tau)
 
 
-def scaled_identity(k):
-    return [k, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, k]
-
-
-def accel_filter_coefficients(tau, dt):
-    """[b0 b1 b2 a1 a2] of the accelerometer low-pass: the generated Butterworth, or the identity
-    filter [1 0 0 0 0] when tau_acc = 0 or its cutoff is at or above the Nyquist frequency."""
-    if not tau > NYQUIST_TAU_PER_DT * dt:
-        return [1.0, 0.0, 0.0, 0.0, 0.0]
-    return flat(K.sepahrs_butterworth_coefficients(tau, dt))
+def accel_lowpass_coefficients(tau, dt):
+    """[c_y c_x c_v] of the accelerometer low-pass: the generated one, or [1 1 1] (the sample passed through)
+    when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt."""
+    if not tau > LOWPASS_MIN_TAU_PER_DT * dt:
+        return [1.0, 1.0, 1.0]
+    return flat(K.sepahrs_accel_lowpass_coefficients(tau, dt))
 
 
 def dip_sine(threshold):
@@ -126,7 +124,10 @@ def tuning_for(p, dt):
     """The kernel's tuning vector for dt (the C refresh_tuning)."""
     off = math.inf
     values = {
-        "acc_filter": accel_filter_coefficients(p.tau_acc, dt),
+        "k_acc": [p.gain_acc if p.use_raw_gains else gain_for(dt, p.tau_acc_stage)],
+        "k_mag": [p.gain_mag if p.use_raw_gains else gain_for(dt, p.tau_mag)],
+        "gravity": [p.g],
+        "acc_lowpass": accel_lowpass_coefficients(p.tau_acc, dt),
         "k_rest": [gain_for(dt, p.tau_rest)],
         "rest_gyr_th": [p.rest_gyr_th],
         "rest_acc_th": [p.rest_acc_th],
@@ -152,10 +153,17 @@ def is_timing_valid(dt, dt_max):
     return dt > 0 and dt <= dt_max and math.isfinite(dt)
 
 
-def clipped_rate(gyr, limit):
-    """(gyr clipped to +-limit, GYR_SATURATED if a component was beyond)."""
+def clipped_rate(gyr, limit, dt):
+    """(gyr clipped to +-limit, then scaled so that the step angle |rate| dt is at most MAX_STEP_ANGLE;
+    GYR_SATURATED if either changed it)."""
     rate = [limit if w > limit else (-limit if w < -limit else w) for w in gyr]
-    return rate, (GYR_SATURATED if rate != list(gyr) else OK)
+    status = GYR_SATURATED if rate != list(gyr) else OK
+    step_sq = dot(rate, rate) * dt * dt
+    if step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE:
+        scale = MAX_STEP_ANGLE / math.sqrt(step_sq)
+        rate = [w * scale for w in rate]
+        status = GYR_SATURATED
+    return rate, status
 
 
 def is_bounded_vector(v, bound):
@@ -215,8 +223,6 @@ class PythonBackend:
         self.bias = [0.0, 0.0, 0.0]
         self.monitor = [0.0] * MONITOR_SIZE
         self.tuning = [0.0] * TUNING_SIZE
-        self.gain_acc = list(params.gain_acc) if params.use_raw_gains else [0.0] * 9
-        self.gain_mag = list(params.gain_mag) if params.use_raw_gains else [0.0] * 9
         self.tuning_dt = 0.0
         self.initialised = False
         self.heading_aligned = False
@@ -231,13 +237,10 @@ class PythonBackend:
         put(self.monitor, MONITOR, "disturbed_time", [0.0])
 
     def refresh_tuning(self, dt):
-        """The kernel's tuning vector and the gains for dt, recomputed only when dt changes."""
+        """The kernel's tuning vector for dt, recomputed only when dt changes."""
         if dt == self.tuning_dt:
             return
         self.tuning = tuning_for(self.params, dt)
-        if not self.params.use_raw_gains:
-            self.gain_acc = scaled_identity(gain_for(dt, self.params.tau_acc_stage))
-            self.gain_mag = scaled_identity(gain_for(dt, self.params.tau_mag))
         self.tuning_dt = dt
 
     def initialisation_flag(self):
@@ -269,22 +272,20 @@ class PythonBackend:
         self.set_field_reference(field if self.params.field is None else list(self.params.field))
         self.heading_aligned = True
 
-    def start_filter(self, rate, acc, dt):
-        """The filter at rest on the first sample: low-pass output = acc, rest detector on (rate, acc);
-        the bias is 0 from __init__."""
-        self.refresh_tuning(dt)
-        put(self.monitor, MONITOR, "acc_filter",
-            flat(K.sepahrs_accel_filter_initial_state(acc, part(self.tuning, TUNING, "acc_filter"))))
+    def start_filter(self, rate, acc):
+        """The filter at rest on the first sample: low-pass output = acc and its rate 0, rest detector on
+        (rate, acc); the bias is 0 from __init__."""
+        put(self.monitor, MONITOR, "acc_lowpass", list(acc) + [0.0, 0.0, 0.0])
         put(self.monitor, MONITOR, "gyr_lp", rate)
         put(self.monitor, MONITOR, "acc_lp", acc)
         put(self.monitor, MONITOR, "rest_time", [0.0])
 
-    def started(self, rate, acc, mag, dt):
+    def started(self, rate, acc, mag):
         """The first alignment by (8)-(9) from acc and mag (None: arbitrary heading), and the filter started."""
         alignment = aligned_dcm(acc, mag if mag is not None else perpendicular_axis(acc))
         if alignment is None or self.set_attitude(alignment[0]) != OK:
             return SAMPLE_REJECTED
-        self.start_filter(rate, acc, dt)
+        self.start_filter(rate, acc)
         if mag is not None:
             self.set_heading_aligned(alignment[1])
         self.initialised = True
@@ -314,11 +315,10 @@ class PythonBackend:
         """One filter kernel step with acc and mag (None: invalid, passed as zeros); the state is kept
         if the result is not a valid state."""
         form = self.params.attitude
-        self.refresh_tuning(dt)
         valid = [float(acc is not None), float(mag is not None)]
         result = evaluated(FILTER_KERNELS[form][self.params.scheme], self.attitude, self.bias, self.monitor, rate,
                            acc if acc is not None else ZERO_VECTOR, mag if mag is not None else ZERO_VECTOR, valid,
-                           dt, self.gain_acc, self.gain_mag, self.params.g, self.tuning)
+                           dt, self.tuning)
         if result is None:
             return SAMPLE_REJECTED
         attitude, bias, monitor, flags = (flat(r) for r in result)
@@ -331,14 +331,15 @@ class PythonBackend:
         """One sample (lists of 3 floats, mag None if missing, dt float s) -> int status."""
         if not is_timing_valid(dt, self.params.dt_max) or not is_finite_vector(gyr):
             return SAMPLE_REJECTED | self.initialisation_flag()
-        rate, status = clipped_rate(gyr, self.params.gyr_saturation)
+        self.refresh_tuning(dt)
+        rate, status = clipped_rate(gyr, self.params.gyr_saturation, dt)
         status |= acc_assessment(self.params, acc)
         status |= self.mag_assessment(status & ACC_REJECTED, acc, mag)
         acc_used = None if status & ACC_REJECTED else acc
         mag_used = None if status & MAG_UNUSABLE else mag
         if not self.initialised:
             if acc_used is not None:
-                status |= self.started(rate, acc, mag_used, dt)
+                status |= self.started(rate, acc, mag_used)
         elif self.is_heading_pending(status):
             status |= self.filtered(rate, acc_used, None, dt)
             if not status & SAMPLE_REJECTED:

@@ -116,8 +116,8 @@ class Trial:
             "mag_error": lambda: rng.normal(0.0, 0.05, 3),
             "bias": lambda: rng.normal(0.0, 0.01, 3),
             "tau": lambda: rng.uniform(0.5, 5.0),
-            "coefficients": self._butterworth,
-            "acc_filter": lambda: self._filter_state(self["acc"]),
+            "coefficients": self._lowpass,
+            "acc_lowpass": lambda: np.concatenate([self["acc"], rng.normal(0.0, 0.05, 3)]),
             "valid": lambda: rng.integers(0, 2, 2).astype(float),
             "monitor": self._monitor,
             "tuning": self._tuning,
@@ -127,19 +127,14 @@ class Trial:
         return draws[name]()
 
 
-    def _butterworth(self):
-        """[b0, b1, b2, a1, a2] of a 2nd-order Butterworth low-pass (SciPy), cutoff sqrt(2)/(2 pi tau)."""
+    def _lowpass(self):
+        """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
+        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler."""
         from scipy.signal import butter
 
         fc = np.sqrt(2) / (2 * np.pi * self["tau"])
-        b, a = butter(2, fc, fs=1.0 / self["dt"])
-        return np.array([b[0], b[1], b[2], a[1], a[2]])
-
-    def _filter_state(self, acc):
-        """Direct-form-II-transposed state [z1; z2] of that filter near rest on acc."""
-        b0, b1, b2, a1, a2 = self["coefficients"]
-        z1, z2 = (b1 - a1 + b2 - a2) * acc, (b2 - a2) * acc
-        return np.concatenate([z1, z2]) + self.gen.rng.normal(0.0, 0.05, 6)
+        _, a = butter(2, 2 * np.pi * fc, analog=True)
+        return self["dt"] * np.array([1.0, a[2], a[1]])
 
     def _monitor(self):
         """The filter's monitor state, part by part (layout from derive/extended.py)."""
@@ -147,7 +142,7 @@ class Trial:
 
         rng, field = self.gen.rng, np.array([self.H, self.Z])
         parts = {
-            "acc_filter": lambda: self["acc_filter"],
+            "acc_lowpass": lambda: self["acc_lowpass"],
             "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
             "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
             "rest_time": lambda: rng.uniform(0.0, 3.0, 1),
@@ -163,14 +158,14 @@ class Trial:
         from sepahrs.derive.extended import TUNING_LAYOUT
 
         ranges = {
-            "k_rest": (0.01, 0.2), "rest_gyr_th": (0.05, 0.5), "rest_acc_th": (0.1, 1.0),
+            "k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "gravity": (self.g, self.g), "k_rest": (0.01, 0.2), "rest_gyr_th": (0.05, 0.5), "rest_acc_th": (0.1, 1.0),
             "rest_min_time": (0.5, 2.0), "k_rest_bias": (0.01, 0.1), "k_bias": (0.001, 0.01),
             "bias_clip": (0.05, 0.2), "acc_rejection": (0.05, 0.3), "k_field_reference": (0.001, 0.05),
             "mag_norm_th": (0.05, 0.3), "mag_sin_dip_th": (0.05, 0.3), "new_field_time": (1.0, 5.0),
             "max_rejection_time": (1.0, 10.0), "long_rejection_weight": (0.0, 0.5),
         }
         parts = {name: (lambda lo_hi=lo_hi: self.gen.rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
-        parts["acc_filter"] = lambda: self["coefficients"]
+        parts["acc_lowpass"] = lambda: self["coefficients"]
         return self._by_layout(TUNING_LAYOUT, parts, "tuning")
 
     @staticmethod

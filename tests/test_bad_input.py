@@ -33,6 +33,7 @@ def aligned_estimator(backend, attitude="dcm", scheme="orthogonal", **kw):
 
 
 def gain(tau):
+    """K = k I of a time constant (the paper's update kernels take 3x3 gains)."""
     return (1 - math.exp(-DT / tau)) * np.eye(3)
 
 
@@ -50,8 +51,7 @@ def filter_step(est, gyr, acc, mag, valid):
     p = est.params
     x = est.dcm if p.attitude == "dcm" else est.quaternion
     kernel = getattr(K, f"sepahrs_filter_{p.attitude}_{p.scheme}")
-    out = kernel(x, est.bias, est.monitor, gyr, acc, mag, valid, DT, gain(p.tau_acc_stage), gain(p.tau_mag), G,
-                 tuning_for(p, DT))
+    out = kernel(x, est.bias, est.monitor, gyr, acc, mag, valid, DT, tuning_for(p, DT))
     return quaternion_of(p.attitude, out[0]), np.ravel(out[1]), np.ravel(out[2])
 
 

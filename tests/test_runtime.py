@@ -163,9 +163,7 @@ def test_alignment_reproduces_the_true_attitude_and_starts_the_filter(backend, a
         assert est.field == pytest.approx((H, Z), abs=1e-12)
         np.testing.assert_array_equal(est.bias, [0.0, 0.0, 0.0])
         m = {name: est.monitor[offset:offset + size] for name, (offset, size) in monitor.items()}
-        coefficients = np.ravel(K.sepahrs_butterworth_coefficients(3.0, 0.01))
-        np.testing.assert_allclose(m["acc_filter"], np.ravel(K.sepahrs_accel_filter_initial_state(acc, coefficients)),
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(m["acc_lowpass"], np.concatenate([acc, np.zeros(3)]))
         np.testing.assert_array_equal(m["gyr_lp"], gyr)
         np.testing.assert_array_equal(m["acc_lp"], acc)
         assert np.all(m["field_candidate"] == m["field_reference"])
@@ -266,7 +264,8 @@ def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
 def expected_tuning(dt):
     """The default tuning vector by the formulas documented in sepahrs.h, by name."""
     return {
-        "acc_filter": np.ravel(K.sepahrs_butterworth_coefficients(3.0, dt)),
+        "k_acc": 1 - math.exp(-dt / 0.01), "k_mag": 1 - math.exp(-dt / 20.0), "gravity": 9.81,
+        "acc_lowpass": [dt, 2 * dt / 3.0**2, 2 * dt / 3.0],
         "k_rest": 1 - math.exp(-dt / 0.5), "rest_gyr_th": math.radians(2), "rest_acc_th": 0.5,
         "rest_min_time": 1.5, "k_rest_bias": 1 - math.exp(-dt / 10.0), "k_bias": dt / (0.01 * 300.0),
         "bias_clip": math.radians(2), "acc_rejection": math.inf, "k_field_reference": 1 - math.exp(-dt / 10.0),
@@ -276,13 +275,10 @@ def expected_tuning(dt):
 
 
 def tuning_of(est):
-    """(tuning by name, K_a, K_m) of an estimator's state."""
+    """The tuning vector of an estimator's state, by name."""
     state = est._state
-    if est.backend == "c":
-        tuning, K_a, K_m = (np.array(v[:]) for v in (state.state.tuning, state.state.gain_acc, state.state.gain_mag))
-    else:
-        tuning, K_a, K_m = (np.array(v) for v in (state.tuning, state.gain_acc, state.gain_mag))
-    return {name: tuning[offset:offset + size] for name, (offset, size) in K.LAYOUTS["tuning"].items()}, K_a, K_m
+    tuning = np.array(state.state.tuning[:] if est.backend == "c" else state.tuning)
+    return {name: tuning[offset:offset + size] for name, (offset, size) in K.LAYOUTS["tuning"].items()}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -291,17 +287,16 @@ def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
     est = Estimator(backend=backend)
     for dt in (0.01, 0.004, 0.01):
         est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
-        tuning, K_a, K_m = tuning_of(est)
+        tuning = tuning_of(est)
+        assert set(tuning) == set(expected_tuning(dt))
         for name, value in expected_tuning(dt).items():
             np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
-        np.testing.assert_allclose(K_a, (1 - math.exp(-dt / 0.01)) * np.eye(3).ravel(), rtol=1e-15, atol=0)
-        np.testing.assert_allclose(K_m, (1 - math.exp(-dt / 20.0)) * np.eye(3).ravel(), rtol=1e-15, atol=0)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("params,entry,value", [
-    (dict(tau_acc=0.0), "acc_filter", [1, 0, 0, 0, 0]),
-    (dict(tau_acc=0.004), "acc_filter", [1, 0, 0, 0, 0]),  # cutoff above the Nyquist frequency
+    (dict(tau_acc=0.0), "acc_lowpass", [1, 1, 1]),
+    (dict(tau_acc=2 * DT), "acc_lowpass", [1, 1, 1]),  # at most two samples: off
     (dict(mag_rejection=False), "mag_norm_th", [math.inf]), (dict(mag_rejection=False), "mag_sin_dip_th", [math.inf]),
     (dict(mag_dip_th=math.pi / 2), "mag_sin_dip_th", [math.inf]), (dict(tau_bias=math.inf), "k_bias", [0.0]),
     (dict(tau_field_reference=math.inf), "k_field_reference", [0.0]),
@@ -310,7 +305,7 @@ def test_disabling_values_reach_the_kernel(backend, params, entry, value):
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(backend=backend, **params)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
-    np.testing.assert_array_equal(tuning_of(est)[0][entry], value)
+    np.testing.assert_array_equal(tuning_of(est)[entry], value)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -335,7 +330,7 @@ def test_raw_gains_equal_time_constants(backend, attitude):
     data = recording(20.0)
     k_acc, k_mag = 1 - math.exp(-DT / 0.01), 1 - math.exp(-DT / 20.0)
     est_tau = Estimator(attitude=attitude, backend=backend)
-    est_raw = Estimator(attitude=attitude, gain_acc=k_acc * np.eye(3), gain_mag=k_mag * np.eye(3), backend=backend)
+    est_raw = Estimator(attitude=attitude, gain_acc=k_acc, gain_mag=k_mag, backend=backend)
     tau = est_tau.run(data.gyr, data.acc, data.mag, dt=DT)
     raw = est_raw.run(data.gyr, data.acc, data.mag, dt=DT)
     np.testing.assert_array_equal(tau.quaternion, raw.quaternion)
@@ -416,12 +411,12 @@ def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
         10.0, 20.0, 60.0, 0.5)
 
 
-IDENTITY_GAIN = tuple(np.eye(3).ravel() * 0.01)
 INVALID_PARAMS = [
     dict(scheme="columns", attitude="quaternion"), dict(scheme="kalman"), dict(attitude="euler"),
     dict(tau_acc=-1.0), dict(tau_acc=math.inf), dict(tau_acc=math.nan), dict(tau_acc_stage=0.0),
     dict(tau_mag=-1.0), dict(tau_acc_stage=math.nan),
-    dict(gain_acc=IDENTITY_GAIN, gain_mag=(math.nan,) * 9), dict(gain_acc=(math.inf,) * 9, gain_mag=IDENTITY_GAIN),
+    dict(gain_acc=0.01, gain_mag=math.nan), dict(gain_acc=math.inf, gain_mag=0.01), dict(gain_acc=-0.01, gain_mag=0.01),
+    dict(gain_acc=0.01, gain_mag=1.5),
     dict(tau_bias=0.0), dict(bias_clip=-1e-3), dict(bias_clip=math.nan), dict(tau_rest=0.0), dict(rest_gyr_th=-1.0),
     dict(rest_acc_th=math.nan), dict(rest_min_time=0.0), dict(tau_rest_bias=-1.0),
     dict(mag_norm_th=0.0), dict(mag_dip_th=0.0), dict(tau_field_reference=0.0), dict(new_field_time=0.0),
@@ -436,16 +431,11 @@ VALID_EDGE_PARAMS = [
     dict(tau_acc_stage=math.inf, tau_mag=math.inf), dict(acc_rejection=math.inf), dict(gyr_saturation=math.inf),
     dict(acc_max=math.inf),
     dict(dt_max=math.inf), dict(mag_min_horizontal=0.0), dict(field=(20.0, 0.0)), dict(tau_acc=0.0),
-    dict(gain_acc=IDENTITY_GAIN, gain_mag=(0.0,) * 9), dict(scheme="columns", attitude="dcm"),
+    dict(gain_acc=0.01, gain_mag=0.0), dict(gain_acc=1.0, gain_mag=1.0), dict(scheme="columns", attitude="dcm"),
     dict(tau_bias=math.inf, bias_clip=0.0, rest_min_time=math.inf, rest_gyr_th=0.0, rest_acc_th=0.0),
     dict(mag_norm_th=math.inf, mag_dip_th=math.inf, tau_field_reference=math.inf, new_field_time=math.inf),
     dict(max_rejection_time=0.0, long_rejection_weight=0.0), dict(max_rejection_time=math.inf), PAPER_MODE,
 ]
-
-
-def estimator_kwargs(params):
-    """Params keywords as Estimator keywords (gains as 3x3 matrices)."""
-    return {k: np.reshape(v, (3, 3), order="F") if k.startswith("gain_") else v for k, v in params.items()}
 
 
 @pytest.mark.parametrize("params", INVALID_PARAMS, ids=str)
@@ -453,19 +443,19 @@ def test_invalid_params_are_refused_by_python_and_c(params):
     assert c_backend.init_status(Params(**params)) == Status.ERROR_PARAMS
     for backend in BACKENDS:
         with pytest.raises(ValueError):
-            Estimator(backend=backend, **estimator_kwargs(params))
+            Estimator(backend=backend, **params)
 
 
 @pytest.mark.parametrize("params", VALID_EDGE_PARAMS, ids=str)
 def test_edge_params_are_accepted_by_python_and_c(params):
     assert c_backend.init_status(Params(**params)) == Status.OK
     for backend in BACKENDS:
-        Estimator(backend=backend, **estimator_kwargs(params))
+        Estimator(backend=backend, **params)
 
 
 def test_one_raw_gain_alone_is_refused():
     with pytest.raises(ValueError, match="gain_acc and gain_mag"):
-        Estimator(gain_acc=np.eye(3))
+        Estimator(gain_acc=0.01)
 
 
 def test_an_unknown_parameter_is_a_type_error_naming_it():

@@ -492,42 +492,24 @@ int sepahrs_predict_quaternion_work_bytes(casadi_int *sz_arg, casadi_int* sz_res
 #define sepahrs_predict_quaternion_SZ_RES 1
 #define sepahrs_predict_quaternion_SZ_IW 0
 #define sepahrs_predict_quaternion_SZ_W 0
-int sepahrs_butterworth_coefficients(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_butterworth_coefficients_checkout(void);
-void sepahrs_butterworth_coefficients_release(int mem);
-void sepahrs_butterworth_coefficients_incref(void);
-void sepahrs_butterworth_coefficients_decref(void);
-casadi_int sepahrs_butterworth_coefficients_n_in(void);
-casadi_int sepahrs_butterworth_coefficients_n_out(void);
-casadi_real sepahrs_butterworth_coefficients_default_in(casadi_int i);
-const char* sepahrs_butterworth_coefficients_name_in(casadi_int i);
-const char* sepahrs_butterworth_coefficients_name_out(casadi_int i);
-const casadi_int* sepahrs_butterworth_coefficients_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_butterworth_coefficients_sparsity_out(casadi_int i);
-int sepahrs_butterworth_coefficients_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_butterworth_coefficients_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_butterworth_coefficients_SZ_ARG 2
-#define sepahrs_butterworth_coefficients_SZ_RES 1
-#define sepahrs_butterworth_coefficients_SZ_IW 0
-#define sepahrs_butterworth_coefficients_SZ_W 0
-int sepahrs_accel_filter_initial_state(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_accel_filter_initial_state_checkout(void);
-void sepahrs_accel_filter_initial_state_release(int mem);
-void sepahrs_accel_filter_initial_state_incref(void);
-void sepahrs_accel_filter_initial_state_decref(void);
-casadi_int sepahrs_accel_filter_initial_state_n_in(void);
-casadi_int sepahrs_accel_filter_initial_state_n_out(void);
-casadi_real sepahrs_accel_filter_initial_state_default_in(casadi_int i);
-const char* sepahrs_accel_filter_initial_state_name_in(casadi_int i);
-const char* sepahrs_accel_filter_initial_state_name_out(casadi_int i);
-const casadi_int* sepahrs_accel_filter_initial_state_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_accel_filter_initial_state_sparsity_out(casadi_int i);
-int sepahrs_accel_filter_initial_state_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_accel_filter_initial_state_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_accel_filter_initial_state_SZ_ARG 2
-#define sepahrs_accel_filter_initial_state_SZ_RES 1
-#define sepahrs_accel_filter_initial_state_SZ_IW 0
-#define sepahrs_accel_filter_initial_state_SZ_W 0
+int sepahrs_accel_lowpass_coefficients(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_accel_lowpass_coefficients_checkout(void);
+void sepahrs_accel_lowpass_coefficients_release(int mem);
+void sepahrs_accel_lowpass_coefficients_incref(void);
+void sepahrs_accel_lowpass_coefficients_decref(void);
+casadi_int sepahrs_accel_lowpass_coefficients_n_in(void);
+casadi_int sepahrs_accel_lowpass_coefficients_n_out(void);
+casadi_real sepahrs_accel_lowpass_coefficients_default_in(casadi_int i);
+const char* sepahrs_accel_lowpass_coefficients_name_in(casadi_int i);
+const char* sepahrs_accel_lowpass_coefficients_name_out(casadi_int i);
+const casadi_int* sepahrs_accel_lowpass_coefficients_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_accel_lowpass_coefficients_sparsity_out(casadi_int i);
+int sepahrs_accel_lowpass_coefficients_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_accel_lowpass_coefficients_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_accel_lowpass_coefficients_SZ_ARG 2
+#define sepahrs_accel_lowpass_coefficients_SZ_RES 1
+#define sepahrs_accel_lowpass_coefficients_SZ_IW 0
+#define sepahrs_accel_lowpass_coefficients_SZ_W 0
 int sepahrs_filter_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int sepahrs_filter_dcm_unseparated_checkout(void);
 void sepahrs_filter_dcm_unseparated_release(int mem);
@@ -542,7 +524,7 @@ const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_in(casadi_int i);
 const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_out(casadi_int i);
 int sepahrs_filter_dcm_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_dcm_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_unseparated_SZ_ARG 12
+#define sepahrs_filter_dcm_unseparated_SZ_ARG 9
 #define sepahrs_filter_dcm_unseparated_SZ_RES 4
 #define sepahrs_filter_dcm_unseparated_SZ_IW 0
 #define sepahrs_filter_dcm_unseparated_SZ_W 0
@@ -560,7 +542,7 @@ const casadi_int* sepahrs_filter_dcm_columns_sparsity_in(casadi_int i);
 const casadi_int* sepahrs_filter_dcm_columns_sparsity_out(casadi_int i);
 int sepahrs_filter_dcm_columns_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_dcm_columns_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_columns_SZ_ARG 12
+#define sepahrs_filter_dcm_columns_SZ_ARG 9
 #define sepahrs_filter_dcm_columns_SZ_RES 4
 #define sepahrs_filter_dcm_columns_SZ_IW 0
 #define sepahrs_filter_dcm_columns_SZ_W 0
@@ -578,7 +560,7 @@ const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_in(casadi_int i);
 const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_out(casadi_int i);
 int sepahrs_filter_dcm_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_dcm_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_orthogonal_SZ_ARG 12
+#define sepahrs_filter_dcm_orthogonal_SZ_ARG 9
 #define sepahrs_filter_dcm_orthogonal_SZ_RES 4
 #define sepahrs_filter_dcm_orthogonal_SZ_IW 0
 #define sepahrs_filter_dcm_orthogonal_SZ_W 0
@@ -596,7 +578,7 @@ const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_in(casadi_int i
 const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_out(casadi_int i);
 int sepahrs_filter_quaternion_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_quaternion_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_quaternion_unseparated_SZ_ARG 12
+#define sepahrs_filter_quaternion_unseparated_SZ_ARG 9
 #define sepahrs_filter_quaternion_unseparated_SZ_RES 4
 #define sepahrs_filter_quaternion_unseparated_SZ_IW 0
 #define sepahrs_filter_quaternion_unseparated_SZ_W 0
@@ -614,7 +596,7 @@ const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_in(casadi_int i)
 const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_out(casadi_int i);
 int sepahrs_filter_quaternion_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_quaternion_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_quaternion_orthogonal_SZ_ARG 12
+#define sepahrs_filter_quaternion_orthogonal_SZ_ARG 9
 #define sepahrs_filter_quaternion_orthogonal_SZ_RES 4
 #define sepahrs_filter_quaternion_orthogonal_SZ_IW 0
 #define sepahrs_filter_quaternion_orthogonal_SZ_W 0
@@ -716,7 +698,7 @@ int sepahrs_kernels_float_casadi_real_size(void);
 #endif
 /* Vector layouts of the filter kernels (offsets into each vector). */
 #define SEPAHRS_MONITOR_SIZE 19
-#define SEPAHRS_MONITOR_ACC_FILTER 0
+#define SEPAHRS_MONITOR_ACC_LOWPASS 0
 #define SEPAHRS_MONITOR_GYR_LP 6
 #define SEPAHRS_MONITOR_ACC_LP 9
 #define SEPAHRS_MONITOR_REST_TIME 12
@@ -724,22 +706,25 @@ int sepahrs_kernels_float_casadi_real_size(void);
 #define SEPAHRS_MONITOR_FIELD_CANDIDATE 15
 #define SEPAHRS_MONITOR_CANDIDATE_TIME 17
 #define SEPAHRS_MONITOR_DISTURBED_TIME 18
-#define SEPAHRS_TUNING_SIZE 19
-#define SEPAHRS_TUNING_ACC_FILTER 0
-#define SEPAHRS_TUNING_K_REST 5
-#define SEPAHRS_TUNING_REST_GYR_TH 6
-#define SEPAHRS_TUNING_REST_ACC_TH 7
-#define SEPAHRS_TUNING_REST_MIN_TIME 8
-#define SEPAHRS_TUNING_K_REST_BIAS 9
-#define SEPAHRS_TUNING_K_BIAS 10
-#define SEPAHRS_TUNING_BIAS_CLIP 11
-#define SEPAHRS_TUNING_ACC_REJECTION 12
-#define SEPAHRS_TUNING_K_FIELD_REFERENCE 13
-#define SEPAHRS_TUNING_MAG_NORM_TH 14
-#define SEPAHRS_TUNING_MAG_SIN_DIP_TH 15
-#define SEPAHRS_TUNING_NEW_FIELD_TIME 16
-#define SEPAHRS_TUNING_MAX_REJECTION_TIME 17
-#define SEPAHRS_TUNING_LONG_REJECTION_WEIGHT 18
+#define SEPAHRS_TUNING_SIZE 20
+#define SEPAHRS_TUNING_K_ACC 0
+#define SEPAHRS_TUNING_K_MAG 1
+#define SEPAHRS_TUNING_GRAVITY 2
+#define SEPAHRS_TUNING_ACC_LOWPASS 3
+#define SEPAHRS_TUNING_K_REST 6
+#define SEPAHRS_TUNING_REST_GYR_TH 7
+#define SEPAHRS_TUNING_REST_ACC_TH 8
+#define SEPAHRS_TUNING_REST_MIN_TIME 9
+#define SEPAHRS_TUNING_K_REST_BIAS 10
+#define SEPAHRS_TUNING_K_BIAS 11
+#define SEPAHRS_TUNING_BIAS_CLIP 12
+#define SEPAHRS_TUNING_ACC_REJECTION 13
+#define SEPAHRS_TUNING_K_FIELD_REFERENCE 14
+#define SEPAHRS_TUNING_MAG_NORM_TH 15
+#define SEPAHRS_TUNING_MAG_SIN_DIP_TH 16
+#define SEPAHRS_TUNING_NEW_FIELD_TIME 17
+#define SEPAHRS_TUNING_MAX_REJECTION_TIME 18
+#define SEPAHRS_TUNING_LONG_REJECTION_WEIGHT 19
 #define SEPAHRS_FLAGS_SIZE 4
 #define SEPAHRS_FLAGS_AT_REST 0
 #define SEPAHRS_FLAGS_ACC_WEIGHT 1

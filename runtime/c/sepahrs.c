@@ -32,19 +32,20 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 #else
 #define ORTHONORMALITY_TOLERANCE ((sepahrs_real)1e-12)
 #endif
-/* A low-pass with tau_acc <= this * dt has its cutoff sqrt(2) / (2 pi tau_acc) at or above the Nyquist 1 / (2 dt). */
-#define NYQUIST_TAU_PER_DT ((sepahrs_real)0.45015815807855303) /* sqrt(2) / pi */
+/* A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt. */
+#define LOWPASS_MIN_TAU_PER_DT ((sepahrs_real)2)
+/* Largest step angle |rate| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py). */
+#define MAX_STEP_ANGLE ((sepahrs_real)1)
 #define HALF_PI ((sepahrs_real)1.5707963267948966)
 #define DEG ((sepahrs_real)0.017453292519943295) /* rad per degree */
-#define BUTTERWORTH_SIZE 5
+#define LOWPASS_SIZE 3
 
 #define SCHEME_COUNT 3
 #define ATTITUDE_COUNT 2
 #define MAG_UNUSABLE (SEPAHRS_MAG_MISSING | SEPAHRS_MAG_REJECTED)
 
 /* The inputs and outputs of the filter kernels, in their argument order. */
-enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_GAIN_ACC, IN_GAIN_MAG,
-       IN_GRAVITY, IN_TUNING, IN_COUNT };
+enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_TUNING, IN_COUNT };
 enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 
 /* [attitude form][scheme]; NULL: the scheme does not exist for the form. */
@@ -154,7 +155,7 @@ static void converted(const sepahrs_real *x, sepahrs_attitude from, sepahrs_atti
 static int are_gains_valid(const sepahrs_params *p)
 {
     return is_positive(p->tau_acc_stage) && is_positive(p->tau_mag)
-           && (!p->use_raw_gains || (is_bounded_vector(p->gain_acc, 9, 1) && is_bounded_vector(p->gain_mag, 9, 1)));
+           && (!p->use_raw_gains || (p->gain_acc >= 0 && p->gain_acc <= 1 && p->gain_mag >= 0 && p->gain_mag <= 1));
 }
 
 static int are_filter_params_valid(const sepahrs_params *p)
@@ -245,10 +246,6 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
         const sepahrs_real field[2] = {params->field_horizontal, params->field_up};
         set_field_reference(state, field);
     }
-    if (params->use_raw_gains) {
-        memcpy(state->gain_acc, params->gain_acc, sizeof state->gain_acc);
-        memcpy(state->gain_mag, params->gain_mag, sizeof state->gain_mag);
-    }
     state->configured = 1;
     return SEPAHRS_OK;
 }
@@ -258,29 +255,20 @@ static sepahrs_real gain_for(sepahrs_real dt, sepahrs_real tau)
     return 1 - REAL_EXP(-dt / tau);
 }
 
-static void set_scaled_identity(sepahrs_real K[9], sepahrs_real k)
-{
-    memset(K, 0, 9 * sizeof *K);
-    K[0] = k;
-    K[4] = k;
-    K[8] = k;
-}
-
-/* [b0 b1 b2 a1 a2] of the accelerometer low-pass: the generated Butterworth, or the identity
- * filter [1 0 0 0 0] when tau_acc = 0 or its cutoff is at or above the Nyquist frequency. */
-static void set_accel_filter_coefficients(sepahrs_real tau, sepahrs_real dt, sepahrs_real coefficients[5])
+/* [c_y c_x c_v] of the accelerometer low-pass: the generated one, or [1 1 1] (the sample passed through)
+ * when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt. */
+static void set_accel_lowpass_coefficients(sepahrs_real tau, sepahrs_real dt, sepahrs_real coefficients[LOWPASS_SIZE])
 {
     const sepahrs_real *args[2];
     sepahrs_real *res[1];
-    if (!(tau > NYQUIST_TAU_PER_DT * dt)) {
-        memset(coefficients, 0, BUTTERWORTH_SIZE * sizeof *coefficients);
-        coefficients[0] = 1;
+    if (!(tau > LOWPASS_MIN_TAU_PER_DT * dt)) {
+        coefficients[0] = coefficients[1] = coefficients[2] = 1;
         return;
     }
     args[0] = &tau;
     args[1] = &dt;
     res[0] = coefficients;
-    (void)evaluated(sepahrs_butterworth_coefficients, args, res);
+    (void)evaluated(sepahrs_accel_lowpass_coefficients, args, res);
 }
 
 /* The sine of the dip threshold; INFINITY (no dip check) from pi/2 on, where the sine would decrease. */
@@ -298,7 +286,10 @@ static void refresh_tuning(sepahrs_state *state, sepahrs_real dt)
     if (dt == state->tuning_dt) {
         return;
     }
-    set_accel_filter_coefficients(p->tau_acc, dt, t + SEPAHRS_TUNING_ACC_FILTER);
+    t[SEPAHRS_TUNING_K_ACC] = p->use_raw_gains ? p->gain_acc : gain_for(dt, p->tau_acc_stage);
+    t[SEPAHRS_TUNING_K_MAG] = p->use_raw_gains ? p->gain_mag : gain_for(dt, p->tau_mag);
+    t[SEPAHRS_TUNING_GRAVITY] = p->gravity;
+    set_accel_lowpass_coefficients(p->tau_acc, dt, t + SEPAHRS_TUNING_ACC_LOWPASS);
     t[SEPAHRS_TUNING_K_REST] = gain_for(dt, p->tau_rest);
     t[SEPAHRS_TUNING_REST_GYR_TH] = p->rest_gyr_th;
     t[SEPAHRS_TUNING_REST_ACC_TH] = p->rest_acc_th;
@@ -313,10 +304,6 @@ static void refresh_tuning(sepahrs_state *state, sepahrs_real dt)
     t[SEPAHRS_TUNING_NEW_FIELD_TIME] = p->new_field_time;
     t[SEPAHRS_TUNING_MAX_REJECTION_TIME] = p->max_rejection_time;
     t[SEPAHRS_TUNING_LONG_REJECTION_WEIGHT] = p->long_rejection_weight;
-    if (!p->use_raw_gains) {
-        set_scaled_identity(state->gain_acc, gain_for(dt, p->tau_acc_stage));
-        set_scaled_identity(state->gain_mag, gain_for(dt, p->tau_mag));
-    }
     state->tuning_dt = dt;
 }
 
@@ -330,16 +317,27 @@ static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
     return dt > 0 && dt <= dt_max && isfinite(dt);
 }
 
-/* gyr clipped to +-limit; SEPAHRS_GYR_SATURATED if a component was beyond. */
-static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, sepahrs_real rate[3])
+/* gyr clipped to +-limit, then scaled so that the step angle |rate| dt is at most MAX_STEP_ANGLE (a longer
+ * step cannot be integrated from one sample; the bias adds at most sqrt(3) bias_clip dt, and the kernels'
+ * series stay exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
+static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, sepahrs_real dt, sepahrs_real rate[3])
 {
     sepahrs_status status = SEPAHRS_OK;
+    sepahrs_real step_sq;
     size_t i;
     for (i = 0; i < 3; ++i) {
         rate[i] = gyr[i] > limit ? limit : (gyr[i] < -limit ? -limit : gyr[i]);
         if (rate[i] != gyr[i]) {
             status = SEPAHRS_GYR_SATURATED;
         }
+    }
+    step_sq = dot(rate, rate, 3) * dt * dt;
+    if (step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE) {
+        sepahrs_real scale = MAX_STEP_ANGLE / REAL_SQRT(step_sq);
+        for (i = 0; i < 3; ++i) {
+            rate[i] *= scale;
+        }
+        status = SEPAHRS_GYR_SATURATED;
     }
     return status;
 }
@@ -438,17 +436,12 @@ static void set_heading_aligned(sepahrs_state *state, const sepahrs_real field[2
     state->heading_aligned = 1;
 }
 
-/* The filter at rest on the first sample: low-pass output = acc, rest detector on (rate, acc); the bias is 0
- * from sepahrs_init. */
-static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3], sepahrs_real dt)
+/* The filter at rest on the first sample: low-pass output = acc and its rate 0, rest detector on (rate, acc);
+ * the bias is 0 from sepahrs_init. */
+static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3])
 {
-    const sepahrs_real *args[2];
-    sepahrs_real *res[1];
-    refresh_tuning(state, dt);
-    args[0] = acc;
-    args[1] = state->tuning + SEPAHRS_TUNING_ACC_FILTER;
-    res[0] = state->monitor + SEPAHRS_MONITOR_ACC_FILTER;
-    (void)evaluated(sepahrs_accel_filter_initial_state, args, res);
+    memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS, acc, 3 * sizeof *acc);
+    memset(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS + 3, 0, 3 * sizeof *acc);
     memcpy(state->monitor + SEPAHRS_MONITOR_GYR_LP, rate, 3 * sizeof *rate);
     memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LP, acc, 3 * sizeof *acc);
     state->monitor[SEPAHRS_MONITOR_REST_TIME] = 0;
@@ -456,14 +449,14 @@ static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const
 
 /* The first alignment by (8)-(9) from acc and mag (NULL: arbitrary heading), and the filter started. */
 static sepahrs_status started(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3],
-                              const sepahrs_real *mag, sepahrs_real dt)
+                              const sepahrs_real *mag)
 {
     sepahrs_real axis[3], dcm[9], field[2];
     if (!aligned_dcm(acc, mag != NULL ? mag : perpendicular_axis(acc, axis), dcm, field)
         || set_attitude(state, dcm) != SEPAHRS_OK) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
-    start_filter(state, rate, acc, dt);
+    start_filter(state, rate, acc);
     if (mag != NULL) {
         set_heading_aligned(state, field);
     }
@@ -515,7 +508,6 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3],
     const sepahrs_real *args[IN_COUNT];
     sepahrs_real attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
     sepahrs_real *res[OUT_COUNT];
-    refresh_tuning(state, dt);
     args[IN_ATTITUDE] = state->attitude;
     args[IN_BIAS] = state->bias;
     args[IN_MONITOR] = state->monitor;
@@ -524,9 +516,6 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3],
     args[IN_MAG] = mag != NULL ? mag : ZERO_VECTOR;
     args[IN_VALID] = valid;
     args[IN_DT] = &dt;
-    args[IN_GAIN_ACC] = state->gain_acc;
-    args[IN_GAIN_MAG] = state->gain_mag;
-    args[IN_GRAVITY] = &state->params.gravity;
     args[IN_TUNING] = state->tuning;
     res[OUT_ATTITUDE] = attitude;
     res[OUT_BIAS] = bias;
@@ -554,13 +543,14 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     if (!is_timing_valid(dt, state->params.dt_max) || !is_finite_vector(gyr, 3)) {
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
-    status = clipped_rate(gyr, state->params.gyr_saturation, rate) | acc_assessment(&state->params, acc);
+    refresh_tuning(state, dt);
+    status = clipped_rate(gyr, state->params.gyr_saturation, dt, rate) | acc_assessment(&state->params, acc);
     status |= mag_assessment(state, status & SEPAHRS_ACC_REJECTED, acc, mag);
     acc_used = (status & SEPAHRS_ACC_REJECTED) ? NULL : acc;
     mag_used = (status & MAG_UNUSABLE) ? NULL : mag;
     if (!state->initialised) {
         if (acc_used != NULL) {
-            status |= started(state, rate, acc, mag_used, dt);
+            status |= started(state, rate, acc, mag_used);
         }
     } else if (is_heading_pending(state, status)) {
         status |= filtered(state, rate, acc_used, NULL, dt);

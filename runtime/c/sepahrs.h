@@ -29,10 +29,12 @@
  *   - gyroscope bias: at rest the bias follows the low-passed rate (tau_rest_bias);
  *     in motion it integrates the accelerometer's rotation error (tau_bias); it
  *     is clipped to bias_clip and subtracted before the prediction;
- *   - prediction: the exact step (Rodrigues / quaternion exponential) with gyr - bias;
- *   - accelerometer: a 2nd-order Butterworth low-pass (tau_acc) run in the
+ *   - prediction: the exact step (Rodrigues / quaternion exponential) with gyr - bias,
+ *     its sines and cosines as Taylor series exact to rounding for step angles up to 1 rad
+ *     (no library call per sample);
+ *   - accelerometer: a 2nd-order low-pass with Butterworth damping (tau_acc) run in the
  *     gyro-propagated frame, so linear acceleration averages out, then the
- *     paper's accelerometer stage (14) with K_a (tau_acc_stage), skipped when
+ *     paper's accelerometer stage (14) with K_a = k_a I (tau_acc_stage), skipped when
  *     | |a| / g - 1 | > acc_rejection;
  *   - magnetometer: a field monitor compares the field [H, Z] seen in the
  *     accelerometer-corrected frame with the reference it learns online
@@ -40,7 +42,7 @@
  *     mag_dip_th (dip angle) is a disturbance: the heading correction stops for
  *     up to max_rejection_time, then runs at long_rejection_weight; a disturbed
  *     field that stays consistent for new_field_time becomes the reference;
- *     then the scheme's magnetometer stage with K_m (tau_mag) and the reference.
+ *     then the scheme's magnetometer stage with K_m = k_m I (tau_mag) and the reference.
  * Separation holds over whole recordings: nothing the magnetometer sees reaches
  * the bias, the rest detector or the accelerometer stage, so with the COLUMNS
  * and ORTHOGONAL schemes the tilt of a 9D run equals the 6D run's (bit for bit
@@ -53,7 +55,9 @@
  *   - gyroscope with a NaN or inf component, dt <= 0, dt not finite or
  *     dt > dt_max: SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  *   - |gyroscope component| > gyr_saturation: SEPAHRS_GYR_SATURATED, the
- *     component is clipped to +-gyr_saturation, then used.
+ *     component is clipped to +-gyr_saturation, then used; a step angle
+ *     |gyr| dt above 1 rad (a gap of missing samples while turning): the rate
+ *     is scaled down to it, SEPAHRS_GYR_SATURATED.
  *   - accelerometer with a NaN or inf component, a component beyond +-acc_max,
  *     |a|^2 <= 1e-24 (zero) or overflowing: SEPAHRS_ACC_REJECTED; the kernel gets zeros with acc_valid = 0:
  *     no accelerometer stage, the low-pass, the rest detector and the bias
@@ -97,9 +101,9 @@
  * the attitude is the identity.
  *
  * Sizes (x86-64, gcc; runtime/c/example.c prints them, tests/test_runtime.py checks them):
- *   sizeof(sepahrs_params) = 368 bytes in double, 188 in float;
- *   sizeof(sepahrs_state) = 936 bytes in double, 476 in float (the parameters, attitude, bias,
- *   monitor, tuning, gains, cached dt and three int flags).
+ *   sizeof(sepahrs_params) = 240 bytes in double, 124 in float;
+ *   sizeof(sepahrs_state) = 672 bytes in double, 344 in float (the parameters, attitude, bias,
+ *   monitor, tuning, cached dt and three int flags).
  */
 #ifndef SEPAHRS_H
 #define SEPAHRS_H
@@ -127,7 +131,7 @@ enum {
     SEPAHRS_ACC_REJECTED = 1,       /* accelerometer invalid, or gated by acc_rejection: no accelerometer stage */
     SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or parallel to the up vector: no magnetometer stage */
     SEPAHRS_MAG_MISSING = 4,        /* magnetometer NULL or not finite: no magnetometer stage */
-    SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation */
+    SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad */
     SEPAHRS_SAMPLE_REJECTED = 16,   /* gyroscope or dt invalid, or kernel result invalid: state unchanged */
     SEPAHRS_NOT_INITIALISED = 32,   /* no attitude yet (no accepted accelerometer so far) */
     SEPAHRS_ERROR_PARAMS = 64,      /* sepahrs_init: invalid parameters; returned by every later update */
@@ -155,9 +159,9 @@ typedef struct {
     sepahrs_scheme scheme;          /* default SEPAHRS_SCHEME_ORTHOGONAL */
     sepahrs_attitude attitude;      /* default SEPAHRS_ATTITUDE_DCM; COLUMNS needs the DCM */
     /* accelerometer */
-    sepahrs_real tau_acc;           /* s, time constant of the accelerometer's 2nd-order Butterworth low-pass
-                                       (cutoff sqrt(2) / (2 pi tau_acc) Hz), finite, >= 0; 0 (or a cutoff at
-                                       or above the Nyquist frequency 1 / (2 dt)) disables it; default 3.0 */
+    sepahrs_real tau_acc;           /* s, time constant of the accelerometer's 2nd-order low-pass (Butterworth
+                                       damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), finite, >= 0; 0 (or
+                                       tau_acc <= 2 dt) disables it; default 3.0 */
     sepahrs_real tau_acc_stage;     /* s, the accelerometer stage: K_a = (1 - exp(-dt / tau_acc_stage)) I,
                                        > 0 (INFINITY: no correction); default 0.01 (the low-pass sets the
                                        bandwidth; with tau_acc = 0 use ~3) */
@@ -173,8 +177,8 @@ typedef struct {
     sepahrs_real tau_mag;           /* s, K_m = (1 - exp(-dt / tau_mag)) I, > 0 (INFINITY: no correction);
                                        default 20.0 */
     int use_raw_gains;              /* 0: K_a, K_m from tau_acc_stage, tau_mag (default); 1: gain_acc, gain_mag */
-    sepahrs_real gain_acc[9];       /* K_a, 3x3 column-major, entries in [-1, 1], used if use_raw_gains; default 0 */
-    sepahrs_real gain_mag[9];       /* K_m, 3x3 column-major, entries in [-1, 1], used if use_raw_gains; default 0 */
+    sepahrs_real gain_acc;          /* k_a of K_a = k_a I per sample, in [0, 1], used if use_raw_gains; default 0 */
+    sepahrs_real gain_mag;          /* k_m of K_m = k_m I per sample, in [0, 1], used if use_raw_gains; default 0 */
     /* gyroscope bias */
     sepahrs_real tau_bias;          /* s, bias integral in motion: k_bias = dt / (tau_acc_stage tau_bias) rad/s per
                                        rad of accelerometer error (tau_acc_stage also with raw gains), > 0
@@ -227,10 +231,9 @@ typedef struct {
     sepahrs_real bias[3];           /* rad/s, estimated gyroscope bias */
     sepahrs_real monitor[SEPAHRS_MONITOR_SIZE]; /* the filter's memory, layout SEPAHRS_MONITOR_* (low-pass,
                                        rest detector, field reference [H, Z] in mag units, candidate, timers) */
-    sepahrs_real tuning[SEPAHRS_TUNING_SIZE];   /* the kernel's tuning for tuning_dt, layout SEPAHRS_TUNING_* */
-    sepahrs_real gain_acc[9];       /* K_a in use, column-major */
-    sepahrs_real gain_mag[9];       /* K_m in use, column-major */
-    sepahrs_real tuning_dt;         /* s, dt that tuning and the gains were computed for (0: not yet) */
+    sepahrs_real tuning[SEPAHRS_TUNING_SIZE];   /* the kernel's tuning (gains, g, thresholds) for tuning_dt,
+                                       layout SEPAHRS_TUNING_* */
+    sepahrs_real tuning_dt;         /* s, dt that tuning was computed for (0: not yet) */
     int configured;                 /* 1 after a successful sepahrs_init */
     int initialised;                /* 1 once the tilt is aligned */
     int heading_aligned;            /* 1 once aligned by (8)-(9) with a magnetometer */

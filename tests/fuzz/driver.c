@@ -150,7 +150,7 @@ static int invalid_params(int which, sepahrs_params *p)
     case 6: p->mag_min_horizontal = 1; return 1;
     case 7: p->dt_max = 0; return 1;
     case 8: p->estimate_field = 0; p->field_horizontal = 0; return 1;
-    case 9: p->use_raw_gains = 1; p->gain_acc[0] = 2; return 1;
+    case 9: p->use_raw_gains = 1; p->gain_acc = 2; return 1;
     case 10: p->long_rejection_weight = (sepahrs_real)1.5; return 1;
     case 11: p->tau_acc = (sepahrs_real)INFINITY; return 1;
     default: return 0;
@@ -172,8 +172,8 @@ int main(void)
         params.field_horizontal = (sepahrs_real)19.0;
         params.field_up = (sepahrs_real)-47.0;
         params.use_raw_gains = 1;
-        params.gain_acc[0] = params.gain_acc[4] = params.gain_acc[8] = (sepahrs_real)0.02;
-        params.gain_mag[0] = params.gain_mag[4] = params.gain_mag[8] = (sepahrs_real)0.01;
+        params.gain_acc = (sepahrs_real)0.02;
+        params.gain_mag = (sepahrs_real)0.01;
         run_estimator(&params);
     }
     for (which = 0; invalid_params(which, &params); ++which) {

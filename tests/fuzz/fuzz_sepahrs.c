@@ -15,7 +15,8 @@
  *   byte  attitude, the same way
  *   byte  use_raw_gains (bit 0), estimate_field (bit 1), mag_rejection (bit 2)
  *   u32   override mask: bit i set -> real parameter i (the order of `fields` in decoded_params) drawn by
- *         next_real; the next two bits: gain_acc, gain_mag (9 values each) drawn
+ *         next_real; the next two bits: gain_acc, gain_mag drawn, each the first of 9 values (the layout
+ *         of the former 3x3 gains, kept so that the corpus and the crash inputs decode as before)
  *   then samples until the input ends, each:
  *     byte  mode: bit 0 mag NULL, bit 1 batch, bits 2-4 batch length - 1
  *     per sample: gyr[3], acc[3], mag[3], dt, each drawn by next_real
@@ -154,9 +155,17 @@ static void decoded_params(reader *r, sepahrs_params *p)
             *fields[i] = next_real(r, 16.0);
         }
     }
+    p->gain_acc = (sepahrs_real)0.02;
+    p->gain_mag = (sepahrs_real)0.01;
     for (i = 0; i < 9; ++i) {
-        p->gain_acc[i] = (mask & (1u << field_count)) ? next_real(r, 1.0) : (sepahrs_real)(i % 4 == 0) * 0.02f;
-        p->gain_mag[i] = (mask & (1u << (field_count + 1))) ? next_real(r, 1.0) : (sepahrs_real)(i % 4 == 0) * 0.01f;
+        if (mask & (1u << field_count)) {
+            sepahrs_real drawn = next_real(r, 1.0);
+            p->gain_acc = i == 0 ? drawn : p->gain_acc;
+        }
+        if (mask & (1u << (field_count + 1))) {
+            sepahrs_real drawn = next_real(r, 1.0);
+            p->gain_mag = i == 0 ? drawn : p->gain_mag;
+        }
     }
 }
 

@@ -41,6 +41,34 @@ static int orthonormal_throughout(const watch *w)
     return w->worst <= NORM_TOLERANCE;
 }
 
+#ifndef SEPAHRS_FLOAT
+/* Kernel-level inputs found with an earlier layout (a Butterworth low-pass in direct form, 3x3 gains and g
+ * as separate inputs), ported to the current one: the old monitor's first 3 entries (z1, about the filtered
+ * accelerometer) become the low-pass output y, its rate v is 0, the rest is unchanged; the old tuning's
+ * entries after its 5 Butterworth coefficients are those from SEPAHRS_TUNING_K_REST on, in order. */
+#define OLD_TUNING_SIZE 19
+#define OLD_BUTTERWORTH_SIZE 5
+
+static void ported_monitor(const double old[SEPAHRS_MONITOR_SIZE], double monitor[SEPAHRS_MONITOR_SIZE])
+{
+    memcpy(monitor, old, SEPAHRS_MONITOR_SIZE * sizeof *monitor);
+    memset(monitor + SEPAHRS_MONITOR_ACC_LOWPASS + 3, 0, 3 * sizeof *monitor);
+}
+
+static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, double k_mag, double g, double tau,
+                          double dt, double tuning[SEPAHRS_TUNING_SIZE])
+{
+    const double *args[2] = {&tau, &dt};
+    double *res[1] = {tuning + SEPAHRS_TUNING_ACC_LOWPASS};
+    tuning[SEPAHRS_TUNING_K_ACC] = k_acc;
+    tuning[SEPAHRS_TUNING_K_MAG] = k_mag;
+    tuning[SEPAHRS_TUNING_GRAVITY] = g;
+    sepahrs_accel_lowpass_coefficients(args, res, NULL, NULL, 0);
+    memcpy(tuning + SEPAHRS_TUNING_K_REST, old + OLD_BUTTERWORTH_SIZE,
+           (OLD_TUNING_SIZE - OLD_BUTTERWORTH_SIZE) * sizeof *tuning);
+}
+#endif
+
 /*
  * tiny_magnetometer: a magnetometer reading that is tiny but not zero (|m|^2 below the kernels'
  * TINY_SQUARED_NORM = 1e-24, e.g. a sensor returning denormals) passes mag_assessment, which rejects
@@ -143,7 +171,7 @@ static int accelerometer_spike(void)
  * accelerometer_spike) returns a DCM that is not orthonormal (max |C^T C - I| = 0.017): column 2 before the
  * Gram-Schmidt of orthonormalized_keeping_up is huge and nearly parallel to column 3, so one projection
  * leaves rounding noise that is not orthogonal to column 3. Double precision only (the inputs are the
- * fuzzer's, bit for bit).
+ * fuzzer's, bit for bit, ported to the current layout by ported_monitor and ported_tuning).
  */
 static int gram_schmidt_huge(void)
 {
@@ -155,25 +183,24 @@ static int gram_schmidt_huge(void)
                                 -0x1.5a772a1a27acp-8, 0x1.f74fab62b8b7dp-1, 0x1.778ad322b224cp-3,
                                 -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8};
     static const double bias[3] = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5};
-    static const double monitor[SEPAHRS_MONITOR_SIZE] = {
+    static const double old_monitor[SEPAHRS_MONITOR_SIZE] = {
         -0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112, 0x1.e697cdeb85aa3p+118,
         0x1.a3f2c17a31961p+111, -0x1.c7a1094ecd474p+111, -0x1.88feb9b73d8f4p+2, 0x1.3a1244a38acdep-4,
         0x1.deeb0302a5dbap+0, -0x1.433a083133dc4p+125, -0x1.0f28dc8b9de09p-1, 0x1.975c794746dfbp+2, 0x0p+0,
         0x1.2e5025f2d07c4p+4, -0x1.5b1bf57a35925p+5, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
     static const double gyr[3] = {0x1.9p+1, -0x1.2p+0, 0x1.2p+0}, acc[3] = {-0x1.ep+2, 0x1.2p+1, 0x1p+0};
     static const double mag[3] = {0x0p+0, 0x0p+0, 0x1.ep+2}, valid[2] = {1, 1}, dt = 0x1.ccccccccccccdp-7;
-    static const double tuning[SEPAHRS_TUNING_SIZE] = {
+    static const double old_tuning[OLD_TUNING_SIZE] = {
         0x1.6eeb31f53a0fdp-17, 0x1.6eeb31f53a0fdp-16, 0x1.6eeb31f53a0fdp-17, -0x1.fd999abe728b9p+0,
         0x1.fb38f129acecp-1, 0x1.c6615cfec0c4p-6, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1.8p+0, 0x1.70618411916p-10,
         0x1.3333333333333p-8, 0x1.1df46a2529d39p-5, INFINITY, 0x1.70618411916p-10, INFINITY, INFINITY, 0x1.4p+4,
         0x1.ep+5, 0x1p-1};
-    static const double g = 9.81;
-    double K_a[9] = {0}, K_m[9] = {0}, C_next[9], bias_next[3], monitor_next[SEPAHRS_MONITOR_SIZE];
-    double flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[12] = {C, bias, monitor, gyr, acc, mag, valid, &dt, K_a, K_m, &g, tuning};
+    double monitor[SEPAHRS_MONITOR_SIZE], tuning[SEPAHRS_TUNING_SIZE];
+    double C_next[9], bias_next[3], monitor_next[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
+    const double *args[9] = {C, bias, monitor, gyr, acc, mag, valid, &dt, tuning};
     double *res[4] = {C_next, bias_next, monitor_next, flags};
-    K_a[0] = K_a[4] = K_a[8] = 0x1.82876cccccf9ap-1;
-    K_m[0] = K_m[4] = K_m[8] = 0x1.7082ab90908p-11;
+    ported_monitor(old_monitor, monitor);
+    ported_tuning(old_tuning, 0x1.82876cccccf9ap-1, 0x1.7082ab90908p-11, 9.81, 3.0, dt, tuning);
     sepahrs_filter_dcm_unseparated(args, res, NULL, NULL, 0);
     printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
            NORM_TOLERANCE);
@@ -188,7 +215,7 @@ static int gram_schmidt_huge(void)
  * tau_acc_stage = 0.01 s) and a gravity of 1e-85 (valid: > 0): the accelerometer stage makes every column
  * parallel to the accelerometer. The runtime's is_valid_attitude checks only c2 . c3 and the sum of
  * squares, so the state keeps it. Kernel level (sepahrs_filter_dcm_columns), the fuzzer's inputs bit for
- * bit, double precision; the layout of monitor and tuning is that of generated/c at the time of writing.
+ * bit, double precision (ported to the current layout by ported_monitor and ported_tuning).
  */
 static int gram_schmidt_fallback(void)
 {
@@ -198,15 +225,16 @@ static int gram_schmidt_fallback(void)
 #else
     static const double C[9] = {-0x1.b2780ec585c84p-1, -0x1.0e276c6406e74p-5, 0x1.0e5cacfac08p-1, 0x1.d3c3da115caafp-2, -0x1.1933c4780ddb2p-1, 0x1.664902567f1ebp-1, 0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2};
     static const double bias[3] = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5};
-    static const double monitor[SEPAHRS_MONITOR_SIZE] = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2, -0x1.46be66c6574c9p-3, -0x1.05fd0bec1ee17p-1, -0x1.2b53c38eab9dap-2, 0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3, 0x1p-1, 0x1p-1, 0x1p-1, 0x0p+0, 0x1p-1, 0x1p-1, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
+    static const double old_monitor[SEPAHRS_MONITOR_SIZE] = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2, -0x1.46be66c6574c9p-3, -0x1.05fd0bec1ee17p-1, -0x1.2b53c38eab9dap-2, 0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3, 0x1p-1, 0x1p-1, 0x1p-1, 0x0p+0, 0x1p-1, 0x1p-1, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
     static const double gyr[3] = {0x1p-1, 0x1p-1, 0x1p-1}, acc[3] = {0x1p-1, 0x1p-1, 0x1p-1}, mag[3] = {0x1p-1, 0x1p-1, 0x1p-1}, valid[2] = {0x1p+0, 0x1p+0};
     static const double dt = 0x1p-1, g = 0x1.e2e2e2e2e2e2ep-285;
-    static const double K_a[9] = {0x1p+0, 0x0p+0, 0x0p+0, 0x0p+0, 0x1p+0, 0x0p+0, 0x0p+0, 0x0p+0, 0x1p+0};
-    static const double K_m[9] = {0x1.9485bc17ea48p-6, 0x0p+0, 0x0p+0, 0x0p+0, 0x1.9485bc17ea48p-6, 0x0p+0, 0x0p+0, 0x0p+0, 0x1.9485bc17ea48p-6};
-    static const double tuning[SEPAHRS_TUNING_SIZE] = {0x1.84ce31e73c06fp-7, 0x1.84ce31e73c06fp-6, 0x1.84ce31e73c06fp-7, -0x1.ab49604d126dap+0, 0x1.6edfa3b8989bap-1, 0x1.43a54e4e98864p-1, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1p-1, 0x1.43a54e4e98864p-1, 0x1.5555555555555p-3, 0x1.1df46a2529d39p-5, INFINITY, 0x1.43a54e4e98864p-1, INFINITY, INFINITY, 0x1.4p+4, 0x1p-1, 0x1p-1};
+    static const double old_tuning[OLD_TUNING_SIZE] = {0x1.84ce31e73c06fp-7, 0x1.84ce31e73c06fp-6, 0x1.84ce31e73c06fp-7, -0x1.ab49604d126dap+0, 0x1.6edfa3b8989bap-1, 0x1.43a54e4e98864p-1, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1p-1, 0x1.43a54e4e98864p-1, 0x1.5555555555555p-3, 0x1.1df46a2529d39p-5, INFINITY, 0x1.43a54e4e98864p-1, INFINITY, INFINITY, 0x1.4p+4, 0x1p-1, 0x1p-1};
+    double monitor[SEPAHRS_MONITOR_SIZE], tuning[SEPAHRS_TUNING_SIZE];
     double C_next[9], bias_next[3], monitor_next[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[12] = {C, bias, monitor, gyr, acc, mag, valid, &dt, K_a, K_m, &g, tuning};
+    const double *args[9] = {C, bias, monitor, gyr, acc, mag, valid, &dt, tuning};
     double *res[4] = {C_next, bias_next, monitor_next, flags};
+    ported_monitor(old_monitor, monitor);
+    ported_tuning(old_tuning, 1.0, 0x1.9485bc17ea48p-6, g, 3.0, dt, tuning);
     sepahrs_filter_dcm_columns(args, res, NULL, NULL, 0);
     printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
            NORM_TOLERANCE);
