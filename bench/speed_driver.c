@@ -28,15 +28,14 @@ static void kernel_only(sepahrs_state *state, long n, kernel_function kernel)
 {
     const double valid[2] = {1.0, 1.0}, dt = SPEED_DT;
     double attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[12];
+    const double *args[9];
     double *res[4] = {attitude, bias, monitor, flags};
     long k;
     for (k = 0; k < n; ++k) {
         int s = (int)(k % SPEED_SAMPLES);
         args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = gyr + 3 * s;
         args[4] = acc + 3 * s; args[5] = mag + 3 * s; args[6] = valid; args[7] = &dt;
-        args[8] = state->gain_acc; args[9] = state->gain_mag; args[10] = &state->params.gravity;
-        args[11] = state->tuning;
+        args[8] = state->tuning;
         kernel(args, res, NULL, NULL, 0);
         memcpy(state->attitude, attitude, sizeof attitude);
         memcpy(state->bias, bias, sizeof bias);

@@ -92,16 +92,18 @@ def correction_kernels():
 
 def _dcm_update(correction):
     return lambda C, gyr, acc, mag, dt, K_a, K_m, g, H, Z: correction(
-        kinematics.dcm_step_exact(C, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
+        kinematics.dcm_step_series(C, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
 
 
 def _quaternion_update(correction):
     return lambda q, gyr, acc, mag, dt, K_a, K_m, g, H, Z: correction(
-        kinematics.quaternion_step_exact(q, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
+        kinematics.quaternion_step_series(q, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
 
 
 def update_kernels():
-    """Fused per-sample updates: predict, correct, re-orthonormalise."""
+    """Fused per-sample updates: predict, correct, re-orthonormalise. The prediction is the
+    exact step with its trigonometry as series (no library call for the DCM): step angles
+    |gyr| dt up to SERIES_MAX_ANGLE = 1 rad."""
     dcm = [_kernel(f"update_dcm_{s}", ["C"] + UPDATE_INPUTS, ["C_next"], _dcm_update(schemes.DCM_CORRECTIONS[s]))
            for s in schemes.DCM_SCHEMES]
     quaternion = [_kernel(f"update_quaternion_{s}", ["q"] + UPDATE_INPUTS, ["q_next"],
@@ -109,14 +111,14 @@ def update_kernels():
                   for s in schemes.QUATERNION_SCHEMES]
     return dcm + quaternion + [
         _kernel("update_dcm_6d", ["C"] + UPDATE_6D_INPUTS, ["C_next"],
-                lambda C, gyr, acc, dt, K_a, g: schemes.dcm_corrected_6d(kinematics.dcm_step_exact(C, gyr, dt), acc, K_a, g)),
+                lambda C, gyr, acc, dt, K_a, g: schemes.dcm_corrected_6d(kinematics.dcm_step_series(C, gyr, dt), acc, K_a, g)),
         _kernel("update_quaternion_6d", ["q"] + UPDATE_6D_INPUTS, ["q_next"],
                 lambda q, gyr, acc, dt, K_a, g: schemes.quaternion_corrected_6d(
-                    kinematics.quaternion_step_exact(q, gyr, dt), acc, K_a, g)),
+                    kinematics.quaternion_step_series(q, gyr, dt), acc, K_a, g)),
         _kernel("predict_dcm", ["C", "gyr", "dt"], ["C_next"],
-                lambda C, gyr, dt: schemes.orthonormalized_keeping_up(kinematics.dcm_step_exact(C, gyr, dt), C)),
+                lambda C, gyr, dt: schemes.orthonormalized_keeping_up(kinematics.dcm_step_series(C, gyr, dt), C)),
         _kernel("predict_quaternion", ["q", "gyr", "dt"], ["q_next"],
-                lambda q, gyr, dt: schemes.normalized_quaternion(kinematics.quaternion_step_exact(q, gyr, dt))),
+                lambda q, gyr, dt: schemes.normalized_quaternion(kinematics.quaternion_step_series(q, gyr, dt))),
     ]
 
 

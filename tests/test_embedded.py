@@ -20,6 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sepahrs.generated.python import sepahrs_kernels as K
+
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "runtime" / "c"
 GENERATED = ROOT / "generated" / "c"
@@ -64,10 +66,12 @@ def make(build, *targets, **variables):
 
 @pytest.fixture(scope="session")
 def arm_build(tmp_path_factory):
-    """The build folder with libsepahrs_m4f.a, the minimal firmware, all_functions.elf and state_size.o."""
+    """The build folder with libsepahrs_m4f.a, the minimal firmware, all_functions.elf, paper_orthogonal.elf and
+    state_size.o."""
     need("arm-none-eabi-gcc", "arm-none-eabi-nm", "arm-none-eabi-objdump", "make")
     build = tmp_path_factory.mktemp("m4f")
-    make(build, "lib", build / "minimal_orthogonal.elf", build / "all_functions.elf", build / "state_size.o")
+    make(build, "lib", build / "minimal_orthogonal.elf", build / "all_functions.elf", build / "paper_orthogonal.elf",
+         build / "state_size.o")
     return build
 
 
@@ -104,23 +108,24 @@ def test_every_public_function_has_a_bounded_stack(arm_report):
 
 
 def test_struct_sizes_are_reported(arm_report):
-    """sizeof in float on the M4F: the state holds the params, the attitude (9), the bias (3) and both gains (18)."""
+    """sizeof in float on the M4F: the state holds the params, the attitude (9), the bias (3), the monitor and the
+    tuning."""
     sizes = arm_report["structs"]
-    assert sizes["params"] > 0 and sizes["state"] >= sizes["params"] + 4 * (9 + 3 + 18), sizes
+    monitor, tuning = (sum(size for _, size in K.LAYOUTS[name].values()) for name in ("monitor", "tuning"))
+    assert sizes["params"] > 0 and sizes["state"] >= sizes["params"] + 4 * (9 + 3 + monitor + tuning), sizes
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6 budget not met: sepahrs_filter_dcm_orthogonal alone is ~5.5 KB of "
-                                       ".text on the M4F (see docs/embedding.md); strict: passes once it is met")
 def test_orthogonal_update_text_budget(arm_report):
-    text = arm_report["orthogonal_dcm"]["text_runtime_and_kernels"]
-    assert text <= embedded_report.BUDGET_TEXT, f"{text} B > {embedded_report.BUDGET_TEXT} B"
+    """The 9D orthogonal update (the generated sepahrs_update_dcm_orthogonal) with everything it calls,
+    library included, in at most 4 KiB; no library call at all (the step's trigonometry is a series)."""
+    paper = arm_report["paper_update"]
+    assert paper["text"] <= embedded_report.BUDGET_TEXT, f"{paper['text']} B > {embedded_report.BUDGET_TEXT} B"
+    assert [f for _, f in paper["functions"]] == [embedded_report.PAPER_UPDATE], paper["functions"]
 
 
-@pytest.mark.xfail(strict=True, reason="issue 6 budget not met: sepahrs_update + filtered + the kernel frames are "
-                                       "~680 B, ~1.1 KB with newlib's sinf (see docs/embedding.md)")
 def test_orthogonal_update_stack_budget(arm_report):
-    stack = arm_report["orthogonal_dcm"]["stack"]
-    assert stack <= embedded_report.BUDGET_STACK, f"{stack} B > {embedded_report.BUDGET_STACK} B"
+    paper = arm_report["paper_update"]
+    assert 0 < paper["stack"] <= embedded_report.BUDGET_STACK, f"{paper['stack']} B > {embedded_report.BUDGET_STACK} B"
 
 
 @pytest.mark.xfail(strict=True, reason="the runtime's [attitude][scheme] kernel table refers to every filter kernel, so "

@@ -5,6 +5,7 @@ import pytest
 from scipy.linalg import expm
 
 from conftest import assert_close, dcm_of_quaternion, orthonormality_error
+from sepahrs.derive.numerics import SERIES_MAX_ANGLE
 
 EXACT_TOL = 1e-14
 
@@ -23,13 +24,15 @@ def reference_step(C, gyr, dt):
 # Rotation angles |omega dt| per step: zero, tiny, both sides of the series switch at
 # angle^2 = 1e-6, ordinary, and large (up to beyond pi).
 STEP_ANGLES = [0.0, 1e-12, 1e-9, 1e-6, 0.999e-3, 1.001e-3, 0.01, 0.3, 1.0, 3.0, np.pi - 1e-6, np.pi, 5.0, 10.0]
+# The predict kernels' trigonometry is a series, exact to rounding up to SERIES_MAX_ANGLE (the runtime's limit).
+SERIES_STEP_ANGLES = [angle for angle in STEP_ANGLES if angle <= SERIES_MAX_ANGLE]
 
 
-def rate_cases(gen):
-    """(gyr, dt) pairs covering STEP_ANGLES about the axes and random axes."""
+def rate_cases(gen, angles=STEP_ANGLES):
+    """(gyr, dt) pairs covering `angles` about the axes and random axes."""
     axes = [np.eye(3)[i] for i in range(3)] + [gen.unit() for _ in range(3)]
     cases = []
-    for angle in STEP_ANGLES:
+    for angle in angles:
         for axis in axes:
             dt = gen.rng.uniform(0.001, 0.05)
             cases.append((axis * angle / dt, dt))
@@ -50,7 +53,7 @@ def test_zero_rate_leaves_dcm_unchanged(implementation, gen):
 
 
 def test_predict_dcm_is_the_exact_step(implementation, gen):
-    for gyr, dt in rate_cases(gen):
+    for gyr, dt in rate_cases(gen, SERIES_STEP_ANGLES):
         C = gen.dcm()
         C_next = implementation["predict_dcm"](C, gyr, dt)
         assert_close(C_next, reference_step(C, gyr, dt), EXACT_TOL, f"{implementation.label} predict_dcm")
@@ -89,7 +92,7 @@ def test_quaternion_step_equals_dcm_step(implementation, gen):
 
 
 def test_predict_quaternion_is_the_exact_step(implementation, gen):
-    for gyr, dt in rate_cases(gen):
+    for gyr, dt in rate_cases(gen, SERIES_STEP_ANGLES):
         q = gen.quaternion()
         q_next = implementation["predict_quaternion"](q, gyr, dt).ravel()
         assert_close(dcm_of_quaternion(q_next), reference_step(dcm_of_quaternion(q), gyr, dt), EXACT_TOL,

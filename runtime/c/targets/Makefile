@@ -18,10 +18,11 @@ HOST_CC ?= gcc
 comma := ,
 PYTHON ?= python3
 
-# The flags of issue 6; -fcallgraph-info=su writes the call graph with frame sizes (.ci) next to each .su.
+# The flags of issue 6; -fcallgraph-info=su writes the call graph with frame sizes (.ci) next to each .su;
+# -fno-math-errno lets sqrtf be the FPU's vsqrt.f32 (no errno, so no call into newlib for it).
 ARCH := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 WARNINGS := -std=c99 -pedantic -Wall -Wextra -Werror -Wdouble-promotion -Wfloat-conversion
-ARM_CFLAGS := $(ARCH) -O2 $(WARNINGS) -DSEPAHRS_FLOAT -ffunction-sections -fdata-sections -fstack-usage \
+ARM_CFLAGS := $(ARCH) -O2 -fno-math-errno $(WARNINGS) -DSEPAHRS_FLOAT -ffunction-sections -fdata-sections -fstack-usage \
               -fcallgraph-info=su -I$(RUNTIME) -I$(GENERATED) -I$(BOARD)
 ARM_LDFLAGS := $(ARCH) -nostartfiles -T $(BOARD)/mps2_an386.ld -Wl,--gc-sections --specs=nano.specs \
                --specs=nosys.specs
@@ -31,7 +32,8 @@ LIB_OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_kernels_float.o
 BOARD_OBJECTS := $(BUILD)/startup.o
 
 .PHONY: all lib report replay clean
-all: lib $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/state_size.o report
+all: lib $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf \
+     $(BUILD)/state_size.o report
 
 lib: $(BUILD)/libsepahrs_m4f.a
 
@@ -61,7 +63,11 @@ $(BUILD)/all_functions.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUIL
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(addprefix -Wl$(comma)-u$(comma),$(PUBLIC)) -L$(BUILD) \
 	  -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
 
-report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/state_size.o
+# The paper's 9D orthogonal update alone (the generated kernel called directly): the budget figures.
+$(BUILD)/paper_orthogonal.elf: $(HERE)/paper_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
+	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
+
+report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o
 	$(PYTHON) $(HERE)/embedded_report.py --build $(BUILD) --cross $(CROSS)
 
 # REPLAY_DEFINES: e.g. -DREPLAY_ONLY=0 -DREPLAY_LIMIT=100 -DREPLAY_QUIET; REPLAY_NAME names the outputs.

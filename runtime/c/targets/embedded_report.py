@@ -1,13 +1,16 @@
 """Size, stack and precision report of the Cortex-M4F build (runtime/c/targets/Makefile `report`).
 
 Usage: python3 embedded_report.py --build DIR [--cross arm-none-eabi-] [--json FILE]
-Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes) and
-DIR/all_functions.elf (the same program keeping every public function: the call graph);
+Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes),
+DIR/all_functions.elf (the same program keeping every public function: the call graph) and
+DIR/paper_orthogonal.elf (the generated 9D orthogonal update called alone);
 prints the tables and exits 1 if a check fails:
   - the float objects reference a double-precision maths function or a soft-float/double helper;
-  - the worst-case stack of a public function cannot be bounded (recursion, unknown frame).
-The 4 KiB / 256 B budgets of the 9D orthogonal update are reported as met or not (not a failure:
-the lead decides on the kernel table and the kernel size).
+  - the worst-case stack of a public function cannot be bounded (recursion, unknown frame);
+  - the 9D orthogonal update, sepahrs_update_dcm_orthogonal with everything it calls (library
+    included), exceeds the budgets of 4 KiB of .text or 256 B of stack.
+The full estimator's sepahrs_update on the orthogonal DCM path (input checks, bias, low-pass, field
+monitor: issue 5) is reported against the same figures, without failing.
 
 Worst-case stack method:
   frames: the .su files (-fstack-usage) for our two objects; for library functions (newlib's libm,
@@ -46,6 +49,7 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
 ORTHOGONAL_DCM_TARGETS = re.compile(r"^sepahrs_(filter|update)_dcm_orthogonal$")
+PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
 
 def run(*command):
@@ -221,6 +225,31 @@ def defined_functions(cross, obj):
             if len(line.split()) == 3 and line.split()[1] in "tT"}
 
 
+def paper_update(build, cross, su):
+    """.text (every function it may reach, library included) and worst-case stack of PAPER_UPDATE in
+    paper_orthogonal.elf."""
+    elf = build / "paper_orthogonal.elf"
+    graph = disassembly(cross, elf)
+    frames = {name: node["frame"] for name, node in graph.items()}
+    frames.update(su)
+    sizes = symbol_sizes(cross, elf)
+    functions = reachable(PAPER_UPDATE, graph, {})
+    depth, path = worst_stack(PAPER_UPDATE, graph, frames, {})
+    return {"text": sum(sizes.get(f, 0) for f in functions), "stack": depth, "stack_path": path,
+            "functions": sorted(((sizes.get(f, 0), f) for f in functions), reverse=True)}
+
+
+def budget_problems(result):
+    """The budgets of the 9D orthogonal update that are exceeded, as messages."""
+    paper = result["paper_update"]
+    problems = []
+    if paper["text"] > BUDGET_TEXT:
+        problems.append(f"{PAPER_UPDATE}: .text {paper['text']} B > {BUDGET_TEXT} B")
+    if paper["stack"] > BUDGET_STACK:
+        problems.append(f"{PAPER_UPDATE}: stack {paper['stack']} B > {BUDGET_STACK} B")
+    return problems
+
+
 def report(build, cross):
     objects = [build / name for name in OBJECTS]
     result = {"forbidden": forbidden_symbols(cross, objects), "sections": section_sizes(cross, objects),
@@ -255,6 +284,7 @@ def report(build, cross):
         "text_runtime_and_kernels": by_origin.get("runtime", 0) + by_origin.get("kernels", 0),
         "functions": sorted(((sizes.get(f, 0), f) for f in path_functions), reverse=True),
     }
+    result["paper_update"] = paper_update(build, cross, su_frames(build))
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
     return result
@@ -270,13 +300,20 @@ def print_report(result):
     print("\n== worst-case stack of the public functions (bytes; every kernel the tables hold may be called)")
     for function, entry in result["stack"].items():
         print(f"{function:26} {entry['bytes']:5}  (own frame {entry['frame']}; deepest: {' -> '.join(entry['path'])})")
+    paper = result["paper_update"]
+    print(f"\n== the 9D orthogonal update: {PAPER_UPDATE} (the paper's filter as one generated function) with "
+          "everything it calls")
+    print(f".text {paper['text']} B (budget {BUDGET_TEXT}: {'met' if paper['text'] <= BUDGET_TEXT else 'NOT met'}): "
+          + ", ".join(f"{f} {s}" for s, f in paper["functions"]))
+    print(f"stack {paper['stack']} B (budget {BUDGET_STACK}: {'met' if paper['stack'] <= BUDGET_STACK else 'NOT met'}):"
+          f" {' -> '.join(paper['stack_path'])}")
     ortho = result["orthogonal_dcm"]
-    print("\n== 9D orthogonal DCM update: sepahrs_update with the indirect call narrowed to "
+    print("\n== the full estimator, orthogonal DCM: sepahrs_update with the indirect call narrowed to "
           + ", ".join(ortho["targets"]))
     text = ortho["text_runtime_and_kernels"]
-    print(f".text runtime + kernels on the path: {text} B (budget {BUDGET_TEXT}: "
-          f"{'met' if text <= BUDGET_TEXT else 'NOT met'}); by origin: {ortho['text_by_origin']}")
-    print(f"stack: {ortho['stack']} B (budget {BUDGET_STACK}: {'met' if ortho['stack'] <= BUDGET_STACK else 'NOT met'});"
+    print(f".text runtime + kernels on the path: {text} B (within {BUDGET_TEXT}: "
+          f"{'yes' if text <= BUDGET_TEXT else 'no'}); by origin: {ortho['text_by_origin']}")
+    print(f"stack: {ortho['stack']} B (within {BUDGET_STACK}: {'yes' if ortho['stack'] <= BUDGET_STACK else 'no'});"
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
@@ -302,10 +339,14 @@ def main():
     print_report(result)
     if args.json:
         args.json.write_text(json.dumps(result, indent=1, default=list))
+    failed = False
     if any(result["forbidden"].values()):
         print("FAIL: the float build references double-precision maths or soft-float helpers", file=sys.stderr)
-        return 1
-    return 0
+        failed = True
+    for problem in budget_problems(result):
+        print(f"FAIL: budget exceeded: {problem}", file=sys.stderr)
+        failed = True
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
