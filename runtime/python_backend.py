@@ -51,6 +51,14 @@ def is_finite_vector(v):
     return all(map(math.isfinite, v))
 
 
+def is_finite_sum(v):
+    """The sum of v is finite: no NaN or inf in v, and no overflow of the sum (a cheap check of a kernel result)."""
+    total = 0.0
+    for x in v:
+        total += x
+    return math.isfinite(total)
+
+
 def dot(a, b):
     total = 0.0
     for x, y in zip(a, b):
@@ -322,7 +330,7 @@ class PythonBackend:
         if result is None:
             return SAMPLE_REJECTED
         attitude, bias, monitor, flags = (flat(r) for r in result)
-        if not (is_valid_attitude(attitude, form) and is_finite_vector(bias) and is_finite_vector(monitor)):
+        if not (is_valid_attitude(attitude, form) and is_finite_sum(bias) and is_finite_sum(monitor)):
             return SAMPLE_REJECTED
         self.attitude, self.bias, self.monitor = attitude, bias, monitor
         return kernel_status(flags)

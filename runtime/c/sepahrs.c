@@ -74,6 +74,17 @@ static int is_finite_vector(const sepahrs_real *v, size_t n)
     return 1;
 }
 
+/* The sum of v is finite: no NaN or inf in v, and no overflow of the sum (a cheap check of a kernel result). */
+static int is_finite_sum(const sepahrs_real *v, size_t n)
+{
+    sepahrs_real sum = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        sum += v[i];
+    }
+    return isfinite(sum);
+}
+
 /* Every |v_i| <= bound (NaN fails). */
 static int is_bounded_vector(const sepahrs_real *v, size_t n, sepahrs_real bound)
 {
@@ -120,22 +131,26 @@ static int evaluated(kernel_function kernel, const sepahrs_real **args, sepahrs_
     return kernel(args, res, NULL, NULL, 0) == 0;
 }
 
-/* Finite and of the form's squared norm: NaN, inf and columns collapsed by overflow fail; and for the DCM
- * columns 2 and 3 orthogonal (column 1 is their cross product). */
+static sepahrs_real dot3(const sepahrs_real a[3], const sepahrs_real b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* |x| within ORTHONORMALITY_TOLERANCE (NaN fails). */
+static int is_negligible(sepahrs_real x)
+{
+    return REAL_FABS(x) <= ORTHONORMALITY_TOLERANCE;
+}
+
+/* Orthonormal to rounding (NaN and inf fail): a unit quaternion, or C^T C = I entry by entry. */
 static int is_valid_attitude(const sepahrs_real *x, sepahrs_attitude form)
 {
-    size_t i, j;
+    const sepahrs_real *c1 = x, *c2 = x + 3, *c3 = x + 6;
     if (form == SEPAHRS_ATTITUDE_QUATERNION) {
-        return REAL_FABS(dot(x, x, 4) - 1) <= ORTHONORMALITY_TOLERANCE;
+        return is_negligible(dot(x, x, 4) - 1);
     }
-    for (i = 0; i < 3; ++i) {
-        for (j = i; j < 3; ++j) {
-            if (!(REAL_FABS(dot(x + 3 * i, x + 3 * j, 3) - (i == j)) <= ORTHONORMALITY_TOLERANCE)) {
-                return 0;
-            }
-        }
-    }
-    return 1;
+    return is_negligible(dot3(c1, c1) - 1) && is_negligible(dot3(c2, c2) - 1) && is_negligible(dot3(c3, c3) - 1)
+           && is_negligible(dot3(c1, c2)) && is_negligible(dot3(c1, c3)) && is_negligible(dot3(c2, c3));
 }
 
 /* The attitude x of form `from` written in form `to`. */
@@ -364,13 +379,14 @@ static int is_mag_informative(const sepahrs_params *p, const sepahrs_real up[3],
            && dot(normal, normal, 3) > p->mag_min_horizontal * p->mag_min_horizontal * dot(up, up, 3) * squared_norm;
 }
 
-/* The estimated up vector, column 3 of the DCM. */
-static const sepahrs_real *estimated_up(const sepahrs_state *state, sepahrs_real up[3])
+/* The estimated up vector, column 3 of the DCM: in the state, or computed into buffer[9] for a quaternion. */
+static const sepahrs_real *estimated_up(const sepahrs_state *state, sepahrs_real buffer[9])
 {
-    sepahrs_real dcm[9];
-    sepahrs_get_dcm(state, dcm);
-    memcpy(up, dcm + 6, 3 * sizeof *up);
-    return up;
+    if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
+        return state->attitude + 6;
+    }
+    sepahrs_get_dcm(state, buffer);
+    return buffer + 6;
 }
 
 /* Missing, or checked against the up vector: the estimated one, or before the alignment the
@@ -378,7 +394,7 @@ static const sepahrs_real *estimated_up(const sepahrs_state *state, sepahrs_real
 static sepahrs_status mag_assessment(const sepahrs_state *state, sepahrs_status acc_status, const sepahrs_real acc[3],
                                      const sepahrs_real *mag)
 {
-    sepahrs_real buffer[3];
+    sepahrs_real buffer[9];
     const sepahrs_real *up;
     if (mag == NULL || !is_finite_vector(mag, 3)) {
         return SEPAHRS_MAG_MISSING;
@@ -469,8 +485,9 @@ static sepahrs_status started(sepahrs_state *state, const sepahrs_real rate[3], 
  * heading pending. */
 static sepahrs_status heading_aligned_about_up(sepahrs_state *state, const sepahrs_real mag[3])
 {
-    sepahrs_real up[3], dcm[9], field[2];
-    if (!is_mag_informative(&state->params, estimated_up(state, up), mag)) {
+    sepahrs_real buffer[9], up[3], dcm[9], field[2];
+    memcpy(up, estimated_up(state, buffer), sizeof up);
+    if (!is_mag_informative(&state->params, up, mag)) {
         return SEPAHRS_MAG_REJECTED;
     }
     if (!aligned_dcm(up, mag, dcm, field)) {
@@ -522,7 +539,7 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3],
     res[OUT_MONITOR] = monitor;
     res[OUT_FLAGS] = flags;
     if (!evaluated(FILTER_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
-        || !is_finite_vector(bias, 3) || !is_finite_vector(monitor, SEPAHRS_MONITOR_SIZE)) {
+        || !is_finite_sum(bias, 3) || !is_finite_sum(monitor, SEPAHRS_MONITOR_SIZE)) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
     memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);

@@ -75,11 +75,10 @@
  *     that |u|^2 |m|^2 overflows: SEPAHRS_MAG_REJECTED, handled as a missing one. This pre-check sees one
  *     sample; disturbances of the field (a magnet, iron) are the field
  *     monitor's: SEPAHRS_MAG_DISTURBED.
- *   - a kernel result that is not a valid state (NaN or inf anywhere, or a
- *     column or quaternion collapsed by overflow: its squared norm must be 3
- *     for the DCM and 1 for the quaternion, to +-0.25; or DCM columns 2 and 3
- *     not orthogonal, |c2 . c3| > 1e-12 (float: 1e-5), where extreme inputs defeat
- *     the kernel's Gram-Schmidt): SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
+ *   - a kernel result that is not a valid state (an attitude that is not orthonormal to rounding: each
+ *     entry of C^T C - I, or |q|^2 - 1, within 1e-12 in double and 1e-5 in float, NaN and inf failing;
+ *     or a bias or monitor whose sum is not finite: a NaN or inf entry, or an overflow), as extreme
+ *     inputs can produce: SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  * So the state never becomes NaN, and the DCM stays orthonormal (each kernel
  * ends with Gram-Schmidt keeping column 3 and c1 = c2 x c3, the quaternion ones
  * with a normalisation).
