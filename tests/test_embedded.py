@@ -128,11 +128,12 @@ def test_orthogonal_update_stack_budget(arm_report):
     assert 0 < paper["stack"] <= embedded_report.BUDGET_STACK, f"{paper['stack']} B > {embedded_report.BUDGET_STACK} B"
 
 
-@pytest.mark.xfail(strict=True, reason="the runtime's [attitude][scheme] kernel table refers to every filter kernel, so "
-                                       "--gc-sections keeps all five in a firmware that uses one (see docs/embedding.md)")
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
-    kept = [name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_")]
+    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the runtime's table holds one filter kernel (the
+    library build holds all five)."""
+    kept = [name for name in arm_report["minimal_firmware_targets"] if name.startswith("sepahrs_filter_")]
     assert kept == ["sepahrs_filter_dcm_orthogonal"], f"the orthogonal-DCM firmware links {kept}"
+    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_")]) == 5
 
 
 # ---------------------------------------------------------------- QEMU replay

@@ -535,3 +535,51 @@ def test_float_attitude_stays_normal(float_driver, scheme, attitude, updates):
     out = subprocess.run([str(float_driver), str(updates), str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))],
                          check=True, capture_output=True, text=True).stdout
     assert 0 < float(out) <= 1e-6
+
+
+# ---------------------------------------------------------------- one filter kernel built in (SEPAHRS_ONLY_*)
+
+ONLY_PROGRAM = r"""
+#include <stdio.h>
+#include "sepahrs.h"
+int main(void)
+{
+    sepahrs_params p;
+    sepahrs_state s;
+    const sepahrs_attitude attitudes[2] = {SEPAHRS_ATTITUDE_DCM, SEPAHRS_ATTITUDE_QUATERNION};
+    const sepahrs_scheme schemes[3] = {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_SCHEME_COLUMNS, SEPAHRS_SCHEME_ORTHOGONAL};
+    int a, k;
+    for (a = 0; a < 2; ++a) {
+        for (k = 0; k < 3; ++k) {
+            sepahrs_default_params(&p);
+            p.attitude = attitudes[a];
+            p.scheme = schemes[k];
+            printf("%d %d %u\n", a, k, (unsigned)sepahrs_init(&s, &p));
+        }
+    }
+    return 0;
+}
+"""
+
+
+def test_only_the_configured_filter_kernel_is_built_in(tmp_path):
+    """-DSEPAHRS_ONLY_ATTITUDE=DCM -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL: the runtime object refers to one filter
+    kernel, and sepahrs_init accepts that combination only."""
+    gcc = shutil.which("gcc")
+    if gcc is None:
+        pytest.skip("no gcc")
+    source = tmp_path / "only.c"
+    source.write_text(ONLY_PROGRAM)
+    defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
+    flags = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", f"-I{RUNTIME_C}", f"-I{ROOT / 'generated' / 'c'}"]
+    obj = tmp_path / "sepahrs_only.o"
+    subprocess.run([gcc, *flags, *defines, "-c", str(RUNTIME_C / "sepahrs.c"), "-o", str(obj)], check=True)
+    listing = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout
+    assert [n for n in listing.split() if n.startswith("sepahrs_filter_")] == ["sepahrs_filter_dcm_orthogonal"]
+    program = tmp_path / "only"
+    subprocess.run([gcc, *flags, str(source), str(obj), str(ROOT / "generated" / "c" / "sepahrs_kernels_double.c"),
+                    "-lm", "-o", str(program)], check=True)
+    accepted = {tuple(map(int, line.split()[:2])) for line in subprocess.run(
+        [str(program)], capture_output=True, text=True, check=True).stdout.splitlines()
+        if int(line.split()[2]) == Status.OK}
+    assert accepted == {(0, 2)}

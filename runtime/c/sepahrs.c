@@ -48,10 +48,26 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_TUNING, IN_COUNT };
 enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 
-/* [attitude form][scheme]; NULL: the scheme does not exist for the form. */
+/* The forms and schemes built in (SEPAHRS_ONLY_ATTITUDE, SEPAHRS_ONLY_SCHEME: see sepahrs.h). */
+#ifdef SEPAHRS_ONLY_ATTITUDE
+#define IS_BUILT_ATTITUDE(attitude) ((attitude) == SEPAHRS_ONLY_ATTITUDE)
+#else
+#define IS_BUILT_ATTITUDE(attitude) 1
+#endif
+#ifdef SEPAHRS_ONLY_SCHEME
+#define IS_BUILT_SCHEME(scheme) ((scheme) == SEPAHRS_ONLY_SCHEME)
+#else
+#define IS_BUILT_SCHEME(scheme) 1
+#endif
+#define BUILT(attitude, scheme, kernel) (IS_BUILT_ATTITUDE(attitude) && IS_BUILT_SCHEME(scheme) ? (kernel) : NULL)
+
+/* [attitude form][scheme]; NULL: the scheme does not exist for the form, or is not built in. */
 static const kernel_function FILTER_KERNELS[ATTITUDE_COUNT][SCHEME_COUNT] = {
-    {sepahrs_filter_dcm_unseparated, sepahrs_filter_dcm_columns, sepahrs_filter_dcm_orthogonal},
-    {sepahrs_filter_quaternion_unseparated, NULL, sepahrs_filter_quaternion_orthogonal},
+    {BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_dcm_unseparated),
+     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_COLUMNS, sepahrs_filter_dcm_columns),
+     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_dcm_orthogonal)},
+    {BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_quaternion_unseparated), NULL,
+     BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_quaternion_orthogonal)},
 };
 
 /* [from]: the kernel converting an attitude of that form into the other form. */

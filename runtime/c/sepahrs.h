@@ -8,7 +8,11 @@
  * Build: compile sepahrs.c with generated/c/sepahrs_kernels_double.c, or with
  * -DSEPAHRS_FLOAT and generated/c/sepahrs_kernels_float.c for single precision;
  * generated/c must be on the include path (this header includes sepahrs_kernels.h
- * for the sizes of the filter's vectors).
+ * for the sizes of the filter's vectors). To link one filter kernel instead of all
+ * five (a firmware with --gc-sections: ~20 KB less), also define
+ * SEPAHRS_ONLY_ATTITUDE (SEPAHRS_ATTITUDE_DCM or _QUATERNION) and/or
+ * SEPAHRS_ONLY_SCHEME (e.g. SEPAHRS_SCHEME_ORTHOGONAL); sepahrs_init then refuses
+ * the other forms and schemes with SEPAHRS_ERROR_PARAMS.
  *
  * Conventions (as in the paper and the generated kernels):
  *   n = ENU (east, magnetic north, up), b = sensor axes.

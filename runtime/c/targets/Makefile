@@ -52,9 +52,17 @@ $(BUILD)/state_size.o: $(HERE)/state_size.c $(RUNTIME)/sepahrs.h | $(BUILD)
 $(BUILD)/libsepahrs_m4f.a: $(LIB_OBJECTS)
 	rm -f $@ && $(ARM_AR) rcs $@ $^
 
-$(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
-	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) \
-	  -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
+# The runtime built with the default estimator's filter kernel only (sepahrs.h: SEPAHRS_ONLY_*), in its own
+# folder (its .su stays out of the report's frames): the minimal firmware's.
+ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL
+$(BUILD)/only/sepahrs_dcm_orthogonal.o: $(RUNTIME)/sepahrs.c $(RUNTIME)/sepahrs.h | $(BUILD)
+	mkdir -p $(BUILD)/only
+	$(ARM_CC) $(ARM_CFLAGS) $(ONLY_DEFAULT) -c $< -o $@
+
+$(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/only/sepahrs_dcm_orthogonal.o \
+                                 $(BUILD)/sepahrs_kernels_float.o
+	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(BUILD)/only/sepahrs_dcm_orthogonal.o \
+	  $(BUILD)/sepahrs_kernels_float.o -lm $(ARM_LDFLAGS) -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
 
 # The same program keeping every public function (-u): the call graph of the stack analysis.
 PUBLIC := sepahrs_default_params sepahrs_init sepahrs_update sepahrs_update_batch sepahrs_get_quaternion \

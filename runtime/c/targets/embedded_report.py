@@ -1,7 +1,8 @@
 """Size, stack and precision report of the Cortex-M4F build (runtime/c/targets/Makefile `report`).
 
 Usage: python3 embedded_report.py --build DIR [--cross arm-none-eabi-] [--json FILE]
-Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes),
+Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes; the runtime
+built for the default estimator only, DIR/only/sepahrs_dcm_orthogonal.o),
 DIR/all_functions.elf (the same program keeping every public function: the call graph) and
 DIR/paper_orthogonal.elf (the generated 9D orthogonal update called alone);
 prints the tables and exits 1 if a check fails:
@@ -260,6 +261,8 @@ def report(build, cross):
     frames.update(su_frames(build))
     tables = indirect_targets(cross, build / "sepahrs.o")
     result["indirect_targets"] = sorted(set().union(*tables.values()))
+    result["minimal_firmware_targets"] = sorted(set().union(*indirect_targets(
+        cross, build / "only" / "sepahrs_dcm_orthogonal.o").values()))
     sizes = symbol_sizes(cross, elf)
     runtime_functions = defined_functions(cross, build / "sepahrs.o")
     kernel_functions = defined_functions(cross, build / "sepahrs_kernels_float.o")
@@ -317,8 +320,8 @@ def print_report(result):
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
-    print(f"\n== linked minimal firmware (orthogonal DCM only, --gc-sections): .text {result['linked_text']} B;"
-          f" the kernel table keeps {len(result['indirect_targets'])} kernels: {', '.join(result['indirect_targets'])}")
+    print(f"\n== linked minimal firmware (the default estimator, runtime built with SEPAHRS_ONLY_*, --gc-sections):"
+          f" .text {result['linked_text']} B; its kernel tables hold {', '.join(result['minimal_firmware_targets'])}")
     print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))
     print("\n== double-precision / soft-float symbols referenced by the float objects")
     for name, symbols in result["forbidden"].items():
