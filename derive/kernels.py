@@ -6,7 +6,7 @@ does (C[:, j] is contiguous).
 """
 import casadi as ca
 
-from . import canonical, errors, extended, frames, kinematics, position_sensors, schemes
+from . import canonical, errors, extended, frames, kinematics, numerics, position_sensors, schemes
 
 PREFIX = "sepahrs_"
 
@@ -17,7 +17,7 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1),
+    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1), "angle": (1, 1),
     "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
     "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
 }
@@ -127,7 +127,8 @@ def filter_kernels():
     inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "tuning"]
     outputs = ["bias_next", "monitor_next", "flags"]
     helpers = [_kernel("accel_lowpass_coefficients", ["tau", "dt"], ["coefficients"],
-                       extended.accel_lowpass_coefficients)]
+                       extended.accel_lowpass_coefficients),
+               _kernel("sine", ["angle"], ["sine"], numerics.sine)]
     forms = [("dcm", "C", s) for s in schemes.DCM_SCHEMES] + [("quaternion", "q", s) for s in schemes.QUATERNION_SCHEMES]
     return helpers + [_kernel(f"filter_{form}_{scheme}", [attitude] + inputs, [attitude + "_next"] + outputs,
                               lambda *args, form=form, scheme=scheme: extended.filter_step(form, scheme, *args))

@@ -62,3 +62,12 @@ def series(x, coefficients):
     for c in reversed(coefficients[:-1]):
         result = c + x * result
     return result
+
+
+# sin x / x in x^2 to 13 terms: the first omitted term is below 1e-23 for |x| <= pi/2.
+SINE_OVER_ARGUMENT = tuple((-1) ** n / factorial(2 * n + 1) for n in range(13))
+
+
+def sine(x):
+    """sin x for |x| <= pi/2 by its Taylor series, exact to rounding; no library call."""
+    return x * series(x * x, SINE_OVER_ARGUMENT)

@@ -125,7 +125,7 @@ def accel_lowpass_coefficients(tau, dt):
 
 def dip_sine(threshold):
     """The sine of the dip threshold; inf (no dip check) from pi/2 on, where the sine would decrease."""
-    return math.sin(threshold) if threshold < math.pi / 2 else math.inf
+    return flat(K.sepahrs_sine(threshold))[0] if threshold < math.pi / 2 else math.inf
 
 
 def tuning_for(p, dt):

@@ -116,6 +116,7 @@ class Trial:
             "mag_error": lambda: rng.normal(0.0, 0.05, 3),
             "bias": lambda: rng.normal(0.0, 0.01, 3),
             "tau": lambda: rng.uniform(0.5, 5.0),
+            "angle": lambda: rng.uniform(-np.pi / 2, np.pi / 2),
             "coefficients": self._lowpass,
             "acc_lowpass": lambda: np.concatenate([self["acc"], rng.normal(0.0, 0.05, 3)]),
             "valid": lambda: rng.integers(0, 2, 2).astype(float),

@@ -112,3 +112,9 @@ def test_long_gyro_integration_stays_a_rotation(generated, gen, form):
     assert orthonormality_error(C) <= 1e-14, f"{generated.label} {form}: drift {orthonormality_error(C):.1e}"
     if form == "quaternion":
         assert abs(np.linalg.norm(state) - 1) <= 1e-14, f"{generated.label}: |q| drifted to {np.linalg.norm(state)}"
+
+
+def test_sine_series_is_sin_up_to_half_pi(implementation, gen):
+    """The runtime's dip-threshold sine (no library call): sin x to rounding for |x| <= pi/2."""
+    for x in np.concatenate([[0.0, 1e-300, 1e-8, np.pi / 2, -np.pi / 2], gen.rng.uniform(-np.pi / 2, np.pi / 2, 50)]):
+        assert abs(float(np.ravel(implementation["sine"](x))[0]) - np.sin(x)) <= 2.3e-16 * max(abs(np.sin(x)), 1e-300)

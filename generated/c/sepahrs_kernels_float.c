@@ -65,6 +65,7 @@ extern "C" {
 #define casadi_f34 CASADI_PREFIX(f34)
 #define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f36 CASADI_PREFIX(f36)
+#define casadi_f37 CASADI_PREFIX(f37)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -7013,8 +7014,129 @@ CASADI_SYMBOL_EXPORT int sepahrs_accel_lowpass_coefficients_work_bytes(casadi_in
   return 0;
 }
 
-/* sepahrs_filter_dcm_unseparated:(C[3x3],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(C_next[3x3],bias_next[3],monitor_next[19],flags[4]) */
+/* sepahrs_sine:(angle)->(sine) */
 static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  (void)iw; (void)w; (void)mem;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14;
+  a00=arg[0][0];
+  a01=1.f;
+  a02=casadi_sq(a00);
+  a03=-1.6666666666666666e-01f;
+  a04=8.3333333333333332e-03f;
+  a05=-1.9841269841269841e-04f;
+  a06=2.7557319223985893e-06f;
+  a07=-2.5052108385441720e-08f;
+  a08=1.6059043836821613e-10f;
+  a09=-7.6471637318198164e-13f;
+  a10=2.8114572543455206e-15f;
+  a11=-8.2206352466243295e-18f;
+  a12=1.9572941063391263e-20f;
+  a13=-3.8681701706306841e-23f;
+  a14=6.4469502843844736e-26f;
+  a14=(a14*a02);
+  a13=(a13+a14);
+  a13=(a02*a13);
+  a12=(a12+a13);
+  a12=(a02*a12);
+  a11=(a11+a12);
+  a11=(a02*a11);
+  a10=(a10+a11);
+  a10=(a02*a10);
+  a09=(a09+a10);
+  a09=(a02*a09);
+  a08=(a08+a09);
+  a08=(a02*a08);
+  a07=(a07+a08);
+  a07=(a02*a07);
+  a06=(a06+a07);
+  a06=(a02*a06);
+  a05=(a05+a06);
+  a05=(a02*a05);
+  a04=(a04+a05);
+  a04=(a02*a04);
+  a03=(a03+a04);
+  a02=(a02*a03);
+  a01=(a01+a02);
+  a00=(a00*a01);
+  res[0][0]=a00;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_sine(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f27(arg, res, iw, w, mem);
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_sine_checkout(void) {
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_sine_release(int mem) {
+  (void)mem;
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_sine_incref(void) {
+}
+
+CASADI_SYMBOL_EXPORT void sepahrs_sine_decref(void) {
+}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_sine_n_in(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_int sepahrs_sine_n_out(void) { return 1;}
+
+CASADI_SYMBOL_EXPORT casadi_real sepahrs_sine_default_in(casadi_int i) {
+  switch (i) {
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_sine_name_in(casadi_int i) {
+  switch (i) {
+    case 0: return "angle";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const char* sepahrs_sine_name_out(casadi_int i) {
+  switch (i) {
+    case 0: return "sine";
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sine_sparsity_in(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT const casadi_int* sepahrs_sine_sparsity_out(casadi_int i) {
+  switch (i) {
+    case 0: return casadi_s3;
+    default: return 0;
+  }
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_sine_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1;
+  if (sz_res) *sz_res = 1;
+  if (sz_iw) *sz_iw = 0;
+  if (sz_w) *sz_w = 0;
+  return 0;
+}
+
+CASADI_SYMBOL_EXPORT int sepahrs_sine_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w) {
+  if (sz_arg) *sz_arg = 1*sizeof(const casadi_real*);
+  if (sz_res) *sz_res = 1*sizeof(casadi_real*);
+  if (sz_iw) *sz_iw = 0*sizeof(casadi_int);
+  if (sz_w) *sz_w = 0*sizeof(casadi_real);
+  return 0;
+}
+
+/* sepahrs_filter_dcm_unseparated:(C[3x3],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(C_next[3x3],bias_next[3],monitor_next[19],flags[4]) */
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -7804,7 +7926,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f28(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_unseparated_checkout(void) {
@@ -7898,7 +8020,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_unseparated_work_bytes(casadi_int *s
 }
 
 /* sepahrs_filter_dcm_columns:(C[3x3],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(C_next[3x3],bias_next[3],monitor_next[19],flags[4]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -8647,7 +8769,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f28(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_columns_checkout(void) {
@@ -8741,7 +8863,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_columns_work_bytes(casadi_int *sz_ar
 }
 
 /* sepahrs_filter_dcm_orthogonal:(C[3x3],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(C_next[3x3],bias_next[3],monitor_next[19],flags[4]) */
-static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -9483,7 +9605,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f29(arg, res, iw, w, mem);
+  return casadi_f30(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_orthogonal_checkout(void) {
@@ -9577,7 +9699,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_filter_dcm_orthogonal_work_bytes(casadi_int *sz
 }
 
 /* sepahrs_filter_quaternion_unseparated:(q[4],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(q_next[4],bias_next[3],monitor_next[19],flags[4]) */
-static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -10393,7 +10515,7 @@ static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f30(arg, res, iw, w, mem);
+  return casadi_f31(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_unseparated_checkout(void) {
@@ -10487,7 +10609,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_unseparated_work_bytes(casadi
 }
 
 /* sepahrs_filter_quaternion_orthogonal:(q[4],bias[3],monitor[19],gyr[3],acc[3],mag[3],valid[2],dt,tuning[20])->(q_next[4],bias_next[3],monitor_next[19],flags[4]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -11310,7 +11432,7 @@ static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f31(arg, res, iw, w, mem);
+  return casadi_f32(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_orthogonal_checkout(void) {
@@ -11404,7 +11526,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_filter_quaternion_orthogonal_work_bytes(casadi_
 }
 
 /* sepahrs_sensitivity_dcm_unseparated:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -13043,7 +13165,7 @@ static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f32(arg, res, iw, w, mem);
+  return casadi_f33(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated_checkout(void) {
@@ -13135,7 +13257,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_unseparated_work_bytes(casadi_i
 }
 
 /* sepahrs_sensitivity_dcm_columns:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -14280,7 +14402,7 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns_checkout(void) {
@@ -14372,7 +14494,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_columns_work_bytes(casadi_int *
 }
 
 /* sepahrs_sensitivity_dcm_orthogonal:(C_hat[3x3],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -15611,7 +15733,7 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f34(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal_checkout(void) {
@@ -15703,7 +15825,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_dcm_orthogonal_work_bytes(casadi_in
 }
 
 /* sepahrs_sensitivity_quaternion_unseparated:(q_hat[4],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -17289,7 +17411,7 @@ static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f35(arg, res, iw, w, mem);
+  return casadi_f36(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated_checkout(void) {
@@ -17381,7 +17503,7 @@ CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_unseparated_work_bytes(c
 }
 
 /* sepahrs_sensitivity_quaternion_orthogonal:(q_hat[4],acc[3],mag[3],K_a[3x3],K_m[3x3],g,H,Z)->(up_per_acc[3x3],up_per_mag[3x3],heading_per_acc[1x3],heading_per_mag[1x3]) */
-static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
@@ -19172,7 +19294,7 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f36(arg, res, iw, w, mem);
+  return casadi_f37(arg, res, iw, w, mem);
 }
 
 CASADI_SYMBOL_EXPORT int sepahrs_sensitivity_quaternion_orthogonal_checkout(void) {

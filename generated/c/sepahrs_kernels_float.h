@@ -510,6 +510,24 @@ int sepahrs_accel_lowpass_coefficients_work_bytes(casadi_int *sz_arg, casadi_int
 #define sepahrs_accel_lowpass_coefficients_SZ_RES 1
 #define sepahrs_accel_lowpass_coefficients_SZ_IW 0
 #define sepahrs_accel_lowpass_coefficients_SZ_W 0
+int sepahrs_sine(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_sine_checkout(void);
+void sepahrs_sine_release(int mem);
+void sepahrs_sine_incref(void);
+void sepahrs_sine_decref(void);
+casadi_int sepahrs_sine_n_in(void);
+casadi_int sepahrs_sine_n_out(void);
+casadi_real sepahrs_sine_default_in(casadi_int i);
+const char* sepahrs_sine_name_in(casadi_int i);
+const char* sepahrs_sine_name_out(casadi_int i);
+const casadi_int* sepahrs_sine_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_sine_sparsity_out(casadi_int i);
+int sepahrs_sine_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_sine_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_sine_SZ_ARG 1
+#define sepahrs_sine_SZ_RES 1
+#define sepahrs_sine_SZ_IW 0
+#define sepahrs_sine_SZ_W 0
 int sepahrs_filter_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int sepahrs_filter_dcm_unseparated_checkout(void);
 void sepahrs_filter_dcm_unseparated_release(int mem);

@@ -30,7 +30,7 @@ def _nonzeros(x, n, name):
 def _dense(values, shape):
     return np.array(values).reshape(shape, order="F")
 
-__all__ = ['sepahrs_dcm_from_euler', 'sepahrs_euler_from_dcm', 'sepahrs_dcm_from_quaternion', 'sepahrs_quaternion_from_dcm', 'sepahrs_dcm_step_first_order', 'sepahrs_dcm_step_exact', 'sepahrs_quaternion_step_exact', 'sepahrs_canonical_transform', 'sepahrs_dcm_from_vector_pair', 'sepahrs_dcm_from_accel_mag', 'sepahrs_accel_stage', 'sepahrs_mag_stage', 'sepahrs_corrected_dcm_error_first_order', 'sepahrs_two_stage_error_jacobians', 'sepahrs_two_stage_error_jacobians_closed_form', 'sepahrs_dcm_up_per_mag_closed_form', 'sepahrs_quaternion_up_per_mag_closed_form', 'sepahrs_update_dcm_unseparated', 'sepahrs_update_dcm_columns', 'sepahrs_update_dcm_orthogonal', 'sepahrs_update_quaternion_unseparated', 'sepahrs_update_quaternion_orthogonal', 'sepahrs_update_dcm_6d', 'sepahrs_update_quaternion_6d', 'sepahrs_predict_dcm', 'sepahrs_predict_quaternion', 'sepahrs_accel_lowpass_coefficients', 'sepahrs_filter_dcm_unseparated', 'sepahrs_filter_dcm_columns', 'sepahrs_filter_dcm_orthogonal', 'sepahrs_filter_quaternion_unseparated', 'sepahrs_filter_quaternion_orthogonal', 'sepahrs_sensitivity_dcm_unseparated', 'sepahrs_sensitivity_dcm_columns', 'sepahrs_sensitivity_dcm_orthogonal', 'sepahrs_sensitivity_quaternion_unseparated', 'sepahrs_sensitivity_quaternion_orthogonal']
+__all__ = ['sepahrs_dcm_from_euler', 'sepahrs_euler_from_dcm', 'sepahrs_dcm_from_quaternion', 'sepahrs_quaternion_from_dcm', 'sepahrs_dcm_step_first_order', 'sepahrs_dcm_step_exact', 'sepahrs_quaternion_step_exact', 'sepahrs_canonical_transform', 'sepahrs_dcm_from_vector_pair', 'sepahrs_dcm_from_accel_mag', 'sepahrs_accel_stage', 'sepahrs_mag_stage', 'sepahrs_corrected_dcm_error_first_order', 'sepahrs_two_stage_error_jacobians', 'sepahrs_two_stage_error_jacobians_closed_form', 'sepahrs_dcm_up_per_mag_closed_form', 'sepahrs_quaternion_up_per_mag_closed_form', 'sepahrs_update_dcm_unseparated', 'sepahrs_update_dcm_columns', 'sepahrs_update_dcm_orthogonal', 'sepahrs_update_quaternion_unseparated', 'sepahrs_update_quaternion_orthogonal', 'sepahrs_update_dcm_6d', 'sepahrs_update_quaternion_6d', 'sepahrs_predict_dcm', 'sepahrs_predict_quaternion', 'sepahrs_accel_lowpass_coefficients', 'sepahrs_sine', 'sepahrs_filter_dcm_unseparated', 'sepahrs_filter_dcm_columns', 'sepahrs_filter_dcm_orthogonal', 'sepahrs_filter_quaternion_unseparated', 'sepahrs_filter_quaternion_orthogonal', 'sepahrs_sensitivity_dcm_unseparated', 'sepahrs_sensitivity_dcm_columns', 'sepahrs_sensitivity_dcm_orthogonal', 'sepahrs_sensitivity_quaternion_unseparated', 'sepahrs_sensitivity_quaternion_orthogonal']
 
 # Vector layouts of the filter kernels: {vector: {part: (offset, size)}}.
 LAYOUTS = {
@@ -4834,6 +4834,54 @@ def sepahrs_accel_lowpass_coefficients(tau, dt):
     w0 = (w0 / w1)
     out0[2] = w0
     return _dense(out0, (3, 1))
+
+
+def sepahrs_sine(angle):
+    """(angle[1x1]) -> (sine[1x1])"""
+    angle = _nonzeros(angle, 1, 'angle')
+    out0 = [0.0] * 1
+    w0 = angle[0]
+    w1 = 1.0
+    w2 = (w0 * w0)
+    w3 = -0.16666666666666666
+    w4 = 0.008333333333333333
+    w5 = -0.0001984126984126984
+    w6 = 2.7557319223985893e-06
+    w7 = -2.505210838544172e-08
+    w8 = 1.6059043836821613e-10
+    w9 = -7.647163731819816e-13
+    w10 = 2.8114572543455206e-15
+    w11 = -8.22063524662433e-18
+    w12 = 1.9572941063391263e-20
+    w13 = -3.868170170630684e-23
+    w14 = 6.446950284384474e-26
+    w14 = (w14 * w2)
+    w13 = (w13 + w14)
+    w13 = (w2 * w13)
+    w12 = (w12 + w13)
+    w12 = (w2 * w12)
+    w11 = (w11 + w12)
+    w11 = (w2 * w11)
+    w10 = (w10 + w11)
+    w10 = (w2 * w10)
+    w9 = (w9 + w10)
+    w9 = (w2 * w9)
+    w8 = (w8 + w9)
+    w8 = (w2 * w8)
+    w7 = (w7 + w8)
+    w7 = (w2 * w7)
+    w6 = (w6 + w7)
+    w6 = (w2 * w6)
+    w5 = (w5 + w6)
+    w5 = (w2 * w5)
+    w4 = (w4 + w5)
+    w4 = (w2 * w4)
+    w3 = (w3 + w4)
+    w2 = (w2 * w3)
+    w1 = (w1 + w2)
+    w0 = (w0 * w1)
+    out0[0] = w0
+    return _dense(out0, (1, 1))
 
 
 def sepahrs_filter_dcm_unseparated(C, bias, monitor, gyr, acc, mag, valid, dt, tuning):

@@ -10,12 +10,10 @@
 
 #ifdef SEPAHRS_FLOAT
 #define REAL_EXP expf
-#define REAL_SIN sinf
 #define REAL_SQRT sqrtf
 #define REAL_FABS fabsf
 #else
 #define REAL_EXP exp
-#define REAL_SIN sin
 #define REAL_SQRT sqrt
 #define REAL_FABS fabs
 #endif
@@ -305,7 +303,15 @@ static void set_accel_lowpass_coefficients(sepahrs_real tau, sepahrs_real dt, se
 /* The sine of the dip threshold; INFINITY (no dip check) from pi/2 on, where the sine would decrease. */
 static sepahrs_real dip_sine(sepahrs_real threshold)
 {
-    return threshold < HALF_PI ? REAL_SIN(threshold) : (sepahrs_real)INFINITY;
+    const sepahrs_real *args[1];
+    sepahrs_real *res[1], sine;
+    if (!(threshold < HALF_PI)) {
+        return (sepahrs_real)INFINITY;
+    }
+    args[0] = &threshold;
+    res[0] = &sine;
+    (void)evaluated(sepahrs_sine, args, res);
+    return sine;
 }
 
 /* The kernel's tuning vector and the gains for dt, recomputed only when dt changes. */
