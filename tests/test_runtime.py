@@ -487,8 +487,8 @@ def documented_sizes(precision):
     return {name: int(double if precision == "double" else single) for name, double, single in found}
 
 
-# The float example's error is the Butterworth low-pass's rounding in single precision (poles near 1).
-EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 3e-4}
+# The example prints 6 decimals; float rounding adds about 1e-6.
+EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 1e-5}
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])

@@ -142,7 +142,7 @@ static int heading_after_step(void)
 /*
  * accelerometer_spike: one accelerometer sample of 1e4 m/s^2 (a corrupted read; a MEMS part saturates at
  * 16 g = 157 m/s^2) is accepted (only non-finite, zero or overflowing |a|^2 is rejected, acc_rejection is
- * off by default) and enters the Butterworth low-pass, whose output then tilts the estimate by tens of
+ * off by default) and enters the accelerometer low-pass, whose output then tilts the estimate by tens of
  * degrees for seconds. Property: the tilt stays within 5 deg of the truth (level) 5 s later.
  */
 static int accelerometer_spike(void)
