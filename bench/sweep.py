@@ -4,7 +4,7 @@ correction for each scheme, and one-dimensional sweeps of further parameters at 
     python bench/sweep.py [PATH...] [--schemes dcm/orthogonal ...] [--tau-acc 1 2 3 4 5] [--tau-mag 9 15 20 30]
                           [--line NAME V V ...] [--param K=V ...] [--jobs 2] [--json FILE]
 
-Grid: tau_acc (s, time constant of the 2nd-order Butterworth low-pass of the accelerometer in
+Grid: tau_acc (s, time constant of the 2nd-order low-pass (Butterworth damping) of the accelerometer in
 the gyro frame) x tau_mag (s, the magnetometer stage K_m = (1 - exp(-dt / tau_mag)) I).
 Lines (default tau_bias in {100, 300, 1000, inf} s and tau_acc_stage in {0.003, 0.01, 0.03,
 0.1} s): one parameter varied, every other at its default. Every other Estimator argument is
