@@ -32,12 +32,12 @@ if grep -Eq "[0-9]+ skipped" "$WORK/pytest.txt"; then
   exit 1
 fi
 
-echo "== libFuzzer, ${FUZZ_SECONDS} s per precision (DCM orthonormality relaxed until a long strict run is clean, docs/embedding.md)"
+echo "== libFuzzer, ${FUZZ_SECONDS} s per precision"
 python3 tests/fuzz/make_seeds.py "$WORK/seeds"
 for precision in float double; do
   defines=""
   [ "$precision" = float ] && defines="-DSEPAHRS_FLOAT"
-  clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -DSEPAHRS_FUZZ_RELAX_ORTHONORMALITY \
+  clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
     $defines -Iruntime/c -Igenerated/c -Itests/fuzz tests/fuzz/fuzz_sepahrs.c runtime/c/sepahrs.c \
     "generated/c/sepahrs_kernels_$precision.c" -lm -o "$WORK/fuzz_$precision"
   mkdir -p "$WORK/corpus_$precision"

@@ -25,10 +25,7 @@
 #define STATUS_DEFINED_MASK 0x1FFu
 #define STATUS_ERROR_PARAMS 64u
 
-/* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3 as issue 6 asks; double: 1e-6).
- * -DSEPAHRS_FUZZ_RELAX_ORTHONORMALITY skips the DCM orthonormality check only: CI's short fuzz run uses it
- * until a long strict run is clean after the last orthonormality fix (docs/embedding.md);
- * bench/fuzz_long.sh checks it. */
+/* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3 as issue 6 asks; double: 1e-6). */
 #ifdef SEPAHRS_FLOAT
 #define NORM_TOLERANCE 1e-3
 #else
@@ -110,9 +107,7 @@ static inline void check_attitude(const sepahrs_state *state)
     CHECK(all_finite(q, 4), "quaternion [%g %g %g %g]", (double)q[0], (double)q[1], (double)q[2], (double)q[3]);
     CHECK(quaternion_norm_error(q) <= NORM_TOLERANCE, "| |q| - 1 | = %g", quaternion_norm_error(q));
     CHECK(all_finite(C, 9), "DCM not finite");
-#ifndef SEPAHRS_FUZZ_RELAX_ORTHONORMALITY
     CHECK(dcm_orthonormality_error(C) <= NORM_TOLERANCE, "max |C^T C - I| = %g", dcm_orthonormality_error(C));
-#endif
     CHECK(all_finite(euler, 3), "euler [%g %g %g]", (double)euler[0], (double)euler[1], (double)euler[2]);
     sepahrs_get_bias(state, bias);
     CHECK(all_finite(bias, 3), "bias [%g %g %g]", (double)bias[0], (double)bias[1], (double)bias[2]);
