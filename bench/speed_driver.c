@@ -5,7 +5,9 @@
  * Usage: speed_driver N SCHEME ATTITUDE MODE
  *   MODE update: sepahrs_update with a constant dt (the tuning is computed once);
  *        jitter: sepahrs_update with dt alternating between two values (the tuning every sample);
- *        kernel: the sepahrs_filter_<attitude>_<scheme> kernel alone, fed back its own outputs.
+ *        kernel: the sepahrs_filter_<attitude>_<scheme> kernel alone, fed back its own outputs;
+ *        paper: the paper's fused update sepahrs_update_<attitude>_<scheme> alone (K = k I with the
+ *        runtime's gains), fed back its own attitude.
  */
 #include <stdio.h>
 #include <stdlib.h>
@@ -19,6 +21,11 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 static const kernel_function FILTERS[2][3] = {
     {sepahrs_filter_dcm_unseparated, sepahrs_filter_dcm_columns, sepahrs_filter_dcm_orthogonal},
     {sepahrs_filter_quaternion_unseparated, NULL, sepahrs_filter_quaternion_orthogonal},
+};
+
+static const kernel_function PAPER_UPDATES[2][3] = {
+    {sepahrs_update_dcm_unseparated, sepahrs_update_dcm_columns, sepahrs_update_dcm_orthogonal},
+    {sepahrs_update_quaternion_unseparated, NULL, sepahrs_update_quaternion_orthogonal},
 };
 
 static double gyr[3 * SPEED_SAMPLES], acc[3 * SPEED_SAMPLES], mag[3 * SPEED_SAMPLES];
@@ -43,6 +50,26 @@ static void kernel_only(sepahrs_state *state, long n, kernel_function kernel)
     }
 }
 
+/* The paper's fused update alone, n times, from the attitude of an initialised runtime. */
+static void paper_only(sepahrs_state *state, long n, kernel_function update)
+{
+    const double dt = SPEED_DT, g = state->params.gravity;
+    const double k_a = state->tuning[SEPAHRS_TUNING_K_ACC], k_m = state->tuning[SEPAHRS_TUNING_K_MAG];
+    const double K_a[9] = {k_a, 0, 0, 0, k_a, 0, 0, 0, k_a}, K_m[9] = {k_m, 0, 0, 0, k_m, 0, 0, 0, k_m};
+    const double *H = state->monitor + SEPAHRS_MONITOR_FIELD_REFERENCE, *Z = H + 1;
+    double next[9];
+    const double *args[10];
+    double *res[1] = {next};
+    long k;
+    for (k = 0; k < n; ++k) {
+        int s = (int)(k % SPEED_SAMPLES);
+        args[0] = state->attitude; args[1] = gyr + 3 * s; args[2] = acc + 3 * s; args[3] = mag + 3 * s;
+        args[4] = &dt; args[5] = K_a; args[6] = K_m; args[7] = &g; args[8] = H; args[9] = Z;
+        update(args, res, NULL, NULL, 0);
+        memcpy(state->attitude, next, sizeof next);
+    }
+}
+
 int main(int argc, char **argv)
 {
     sepahrs_params params;
@@ -51,7 +78,7 @@ int main(int argc, char **argv)
     double q[4];
     long n, k;
     if (argc != 5) {
-        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|kernel\n", argv[0]);
+        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|kernel|paper\n", argv[0]);
         return 2;
     }
     n = atol(argv[1]);
@@ -65,6 +92,8 @@ int main(int argc, char **argv)
     any |= sepahrs_update(&state, gyr, acc, mag, SPEED_DT);
     if (strcmp(argv[4], "kernel") == 0) {
         kernel_only(&state, n, FILTERS[params.attitude][params.scheme]);
+    } else if (strcmp(argv[4], "paper") == 0) {
+        paper_only(&state, n, PAPER_UPDATES[params.attitude][params.scheme]);
     } else {
         int jitter = strcmp(argv[4], "jitter") == 0;
         for (k = 0; k < n; ++k) {
