@@ -8,7 +8,7 @@ R(q) = C^T.
 """
 import casadi as ca
 
-from .numerics import half_angle_terms, safe_sqrt
+from .numerics import TINY_SQUARE, half_angle_terms, normalized_or, safe_sqrt
 
 
 def skew(v):
@@ -100,3 +100,25 @@ def up_in_body(q):
 def north_in_body(q):
     """Column 2 of C: magnetic north in body axes, for a quaternion."""
     return dcm_from_quaternion(q)[:, 1]
+
+
+def orthonormalized_keeping_up(C, fallback):
+    """Orthonormalisation from column 3: normalise c3, c1 = unit(c2 x c3), c2 = c3 x c1.
+    c2 is scaled to unit length first and c1 is made orthogonal to c3 again, so a
+    huge c2 nearly parallel to c3 still gives orthonormal columns. Where c2 x c3
+    vanishes, c1 comes from `fallback` (the predicted DCM), made orthogonal to c3:
+    its column 1, or else its column 2 turned about c3 (they cannot both lie along c3)."""
+    c3 = normalized_or(C[:, 2], fallback[:, 2])
+    c1 = normalized_or(perpendicular_part(ca.cross(scaled_to_unit(C[:, 1]), c3), c3),
+                       normalized_or(perpendicular_part(fallback[:, 0], c3), ca.cross(fallback[:, 1], c3)))
+    return ca.horzcat(c1, ca.cross(c3, c1), c3)
+
+
+def scaled_to_unit(v):
+    """v / |v| without a branch (zero stays zero): keeps a huge vector's cross products exact."""
+    return v * (1 / ca.sqrt(ca.dot(v, v) + TINY_SQUARE))
+
+
+def perpendicular_part(v, unit):
+    """v without its component along the unit vector: v - (v . u) u."""
+    return v - ca.dot(v, unit) * unit

@@ -116,7 +116,7 @@ def update_kernels():
                 lambda q, gyr, acc, dt, K_a, g: schemes.quaternion_corrected_6d(
                     kinematics.quaternion_step_series(q, gyr, dt), acc, K_a, g)),
         _kernel("predict_dcm", ["C", "gyr", "dt"], ["C_next"],
-                lambda C, gyr, dt: schemes.orthonormalized_keeping_up(kinematics.dcm_step_series(C, gyr, dt), C)),
+                lambda C, gyr, dt: frames.orthonormalized_keeping_up(kinematics.dcm_step_series(C, gyr, dt), C)),
         _kernel("predict_quaternion", ["q", "gyr", "dt"], ["q_next"],
                 lambda q, gyr, dt: schemes.normalized_quaternion(kinematics.quaternion_step_series(q, gyr, dt))),
     ]

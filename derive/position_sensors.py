@@ -7,6 +7,7 @@ vertical-up component, Z < 0 in the northern hemisphere).
 import casadi as ca
 
 from .canonical import canonical_transform
+from .frames import orthonormalized_keeping_up
 from .numerics import normalized_or, reciprocal_or_zero, safe_sqrt
 
 
@@ -70,9 +71,12 @@ def field_reference_from_sample(acc, mag):
 
 def dcm_from_accel_mag(acc, mag):
     """(8)-(9) initial alignment: the DCM from one accelerometer and one magnetometer sample,
-    with the field reference taken from the same sample (so the result is orthonormal).
-    Both are scaled to unit length first, so no product under- or overflows."""
+    with the field reference taken from the same sample. Both are scaled to unit length first,
+    so no product under- or overflows. (9) divides the field's horizontal part by H, so a field
+    nearly along up leaves column 2 off column 3 by about eps / H (0.15 where H is at rounding
+    level): the result is re-orthonormalised keeping column 3 (a rounding-level change otherwise)."""
     up = normalized_or(acc, ca.DM([0, 0, 1]))
     field = normalized_or(mag, ca.DM([0, 1, 0]))
     H, Z = ca.vertsplit(field_reference_from_sample(up, field))
-    return dcm_from_vector_pair(up, field, ca.DM([0, 0, 1]), ca.vertcat(0, H, Z))
+    return orthonormalized_keeping_up(dcm_from_vector_pair(up, field, ca.DM([0, 0, 1]), ca.vertcat(0, H, Z)),
+                                      ca.DM.eye(3))

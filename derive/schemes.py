@@ -6,40 +6,19 @@
 - `orthogonal` (method 2): the magnetometer stage uses the horizontal field
   against the reference [0 H 0], which projects on eta only.
 
-Every DCM scheme ends with a re-orthonormalisation that keeps column 3, so
-the magnetometer cannot reach the tilt through it.
+Every DCM scheme ends with a re-orthonormalisation that keeps column 3
+(`frames.orthonormalized_keeping_up`), so the magnetometer cannot reach the
+tilt through it.
 """
 import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage, two_stage_correction
-from .frames import dcm_from_quaternion, quaternion_from_rotation_vector, quaternion_product
-from .numerics import TINY_SQUARE, normalized_or, reciprocal_or_zero
+from .frames import dcm_from_quaternion, orthonormalized_keeping_up, quaternion_from_rotation_vector, quaternion_product
+from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
 DCM_SCHEMES = ("unseparated", "columns", "orthogonal")
 QUATERNION_SCHEMES = ("unseparated", "orthogonal")
-
-
-def orthonormalized_keeping_up(C, fallback):
-    """Orthonormalisation from column 3: normalise c3, c1 = unit(c2 x c3), c2 = c3 x c1.
-    c2 is scaled to unit length first and c1 is made orthogonal to c3 again, so a
-    huge c2 nearly parallel to c3 still gives orthonormal columns. Where c2 x c3
-    vanishes, c1 comes from `fallback` (the predicted DCM), made orthogonal to c3:
-    its column 1, or else its column 2 turned about c3 (they cannot both lie along c3)."""
-    c3 = normalized_or(C[:, 2], fallback[:, 2])
-    c1 = normalized_or(perpendicular_part(ca.cross(scaled_to_unit(C[:, 1]), c3), c3),
-                       normalized_or(perpendicular_part(fallback[:, 0], c3), ca.cross(fallback[:, 1], c3)))
-    return ca.horzcat(c1, ca.cross(c3, c1), c3)
-
-
-def scaled_to_unit(v):
-    """v / |v| without a branch (zero stays zero): keeps a huge vector's cross products exact."""
-    return v * (1 / ca.sqrt(ca.dot(v, v) + TINY_SQUARE))
-
-
-def perpendicular_part(v, unit):
-    """v without its component along the unit vector: v - (v . u) u."""
-    return v - ca.dot(v, unit) * unit
 
 
 def dcm_corrected_unseparated(C_hat, acc, mag, K_a, K_m, g, H, Z):

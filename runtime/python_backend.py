@@ -161,15 +161,16 @@ def is_timing_valid(dt, dt_max):
     return dt > 0 and dt <= dt_max and math.isfinite(dt)
 
 
-def clipped_rate(gyr, limit, dt):
-    """(gyr clipped to +-limit, then scaled so that the step angle |rate| dt is at most MAX_STEP_ANGLE;
-    GYR_SATURATED if either changed it)."""
+def clipped_rate(gyr, limit, bias, dt):
+    """(gyr clipped to +-limit, then, if the kernel's step angle |rate - bias| dt exceeds MAX_STEP_ANGLE,
+    rate - bias scaled down to it; GYR_SATURATED if either changed it)."""
     rate = [limit if w > limit else (-limit if w < -limit else w) for w in gyr]
     status = GYR_SATURATED if rate != list(gyr) else OK
-    step_sq = dot(rate, rate) * dt * dt
+    step = [(w - b) * dt for w, b in zip(rate, bias)]
+    step_sq = dot(step, step)
     if step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE:
         scale = MAX_STEP_ANGLE / math.sqrt(step_sq)
-        rate = [w * scale for w in rate]
+        rate = [b + (w - b) * scale for w, b in zip(rate, bias)]
         status = GYR_SATURATED
     return rate, status
 
@@ -340,7 +341,7 @@ class PythonBackend:
         if not is_timing_valid(dt, self.params.dt_max) or not is_finite_vector(gyr):
             return SAMPLE_REJECTED | self.initialisation_flag()
         self.refresh_tuning(dt)
-        rate, status = clipped_rate(gyr, self.params.gyr_saturation, dt)
+        rate, status = clipped_rate(gyr, self.params.gyr_saturation, self.bias, dt)
         status |= acc_assessment(self.params, acc)
         status |= self.mag_assessment(status & ACC_REJECTED, acc, mag)
         acc_used = None if status & ACC_REJECTED else acc

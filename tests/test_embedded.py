@@ -255,6 +255,18 @@ def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
+def test_fuzz_trace_build_prints_the_decoded_calls(host_folder, precision):
+    """-DSEPAHRS_FUZZ_TRACE (the debugging build of docs/embedding.md) compiles warning-free and prints every
+    decoded call of an input."""
+    output = host_folder / f"trace_{precision}"
+    run(["gcc", *gcc_flags(precision, False), "-DSEPAHRS_FUZZ_TRACE", str(FUZZ / "fuzz_sepahrs.c"),
+         str(FUZZ / "replay_main.c"), *map(str, runtime_objects(host_folder, precision, False)), "-lm", "-o", str(output)])
+    crash = sorted((FUZZ / "crashes").iterdir())[0]
+    result = run([str(output), str(crash)], timeout=600)
+    assert "params scheme" in result.stdout + result.stderr and "-> status" in result.stdout + result.stderr
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
 def test_fuzz_harness_passes_its_seed_corpus(host_folder, precision):
     """The harness without libFuzzer (replay_main.c), under the sanitizers, on make_seeds.py's corpus."""
     sanitizers_available(host_folder)

@@ -345,6 +345,18 @@ def test_dcm_from_accel_mag_is_equations_8_and_9(implementation, gen):
         assert_close(C, exact, 1e-13, f"{implementation.label} alignment from perfect sensors")
 
 
+def test_alignment_with_a_field_nearly_along_up_is_orthonormal(implementation):
+    """(9) divides the field's horizontal part by H: with the field 8.7e-16 rad off up (the fuzzer's input
+    behind tests/fuzz/crashes/dcm_not_orthonormal_after_init.bin) the plain formula left c2 . c3 = 0.147; the
+    kernel re-orthonormalises keeping column 3."""
+    up = np.array([float.fromhex(x) for x in ("0x1.279a745903322p-1", "0x1.279a745903317p-1", "0x1.279a74590331cp-1")])
+    for angle in (1e-3, 2.4e-7, 2.6e-9, 8.7e-16):
+        mag = np.full(3, 0.5) if angle == 8.7e-16 else np.array([1.0, 1.0, 1.0 + angle * np.sqrt(3)])
+        C, _ = implementation["dcm_from_accel_mag"](up, mag)
+        assert orthonormality_error(C) <= 1e-15 * 4, f"{implementation.label}: angle {angle}: {orthonormality_error(C)}"
+        np.testing.assert_array_equal(np.asarray(C)[:, 2], up / np.linalg.norm(up))
+
+
 # ---------------------------------------------------------------- (12)-(15) correction stages
 
 C_HAT, K_A, K_M = mat("c", 3, 3), mat("ka", 3, 3), mat("km", 3, 3)

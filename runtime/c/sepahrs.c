@@ -354,25 +354,27 @@ static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
     return dt > 0 && dt <= dt_max && isfinite(dt);
 }
 
-/* gyr clipped to +-limit, then scaled so that the step angle |rate| dt is at most MAX_STEP_ANGLE (a longer
- * step cannot be integrated from one sample; the bias adds at most sqrt(3) bias_clip dt, and the kernels'
- * series stay exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
-static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, sepahrs_real dt, sepahrs_real rate[3])
+/* gyr clipped to +-limit, then, if the step angle |rate - bias| dt of the kernel exceeds MAX_STEP_ANGLE (a
+ * longer step cannot be integrated from one sample), rate - bias scaled down to it (the kernels' series stay
+ * exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
+static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, const sepahrs_real bias[3],
+                                   sepahrs_real dt, sepahrs_real rate[3])
 {
     sepahrs_status status = SEPAHRS_OK;
-    sepahrs_real step_sq;
+    sepahrs_real step[3], step_sq;
     size_t i;
     for (i = 0; i < 3; ++i) {
         rate[i] = gyr[i] > limit ? limit : (gyr[i] < -limit ? -limit : gyr[i]);
         if (rate[i] != gyr[i]) {
             status = SEPAHRS_GYR_SATURATED;
         }
+        step[i] = (rate[i] - bias[i]) * dt;
     }
-    step_sq = dot(rate, rate, 3) * dt * dt;
+    step_sq = dot(step, step, 3);
     if (step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE) {
         sepahrs_real scale = MAX_STEP_ANGLE / REAL_SQRT(step_sq);
         for (i = 0; i < 3; ++i) {
-            rate[i] *= scale;
+            rate[i] = bias[i] + (rate[i] - bias[i]) * scale;
         }
         status = SEPAHRS_GYR_SATURATED;
     }
@@ -583,7 +585,7 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
     refresh_tuning(state, dt);
-    status = clipped_rate(gyr, state->params.gyr_saturation, dt, rate) | acc_assessment(&state->params, acc);
+    status = clipped_rate(gyr, state->params.gyr_saturation, state->bias, dt, rate) | acc_assessment(&state->params, acc);
     status |= mag_assessment(state, status & SEPAHRS_ACC_REJECTED, acc, mag);
     acc_used = (status & SEPAHRS_ACC_REJECTED) ? NULL : acc;
     mag_used = (status & MAG_UNUSABLE) ? NULL : mag;

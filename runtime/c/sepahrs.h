@@ -60,8 +60,8 @@
  *     dt > dt_max: SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  *   - |gyroscope component| > gyr_saturation: SEPAHRS_GYR_SATURATED, the
  *     component is clipped to +-gyr_saturation, then used; a step angle
- *     |gyr| dt above 1 rad (a gap of missing samples while turning): the rate
- *     is scaled down to it, SEPAHRS_GYR_SATURATED.
+ *     |gyr - bias| dt above 1 rad (a gap of missing samples while turning): the
+ *     rate less the bias is scaled down to it, SEPAHRS_GYR_SATURATED.
  *   - accelerometer with a NaN or inf component, a component beyond +-acc_max,
  *     |a|^2 <= 1e-24 (zero) or overflowing: SEPAHRS_ACC_REJECTED; the kernel gets zeros with acc_valid = 0:
  *     no accelerometer stage, the low-pass, the rest detector and the bias

@@ -195,8 +195,8 @@ static void trace_params(sepahrs_params *p)
     for (i = 0; i < REAL_PARAM_COUNT; ++i) {
         TRACE("  %s %a\n", REAL_PARAM_NAMES[i], (double)*fields[i]);
     }
-    TRACE_VECTOR("  gain_acc:", p->gain_acc, 9);
-    TRACE_VECTOR("  gain_mag:", p->gain_mag, 9);
+    TRACE_VECTOR("  gain_acc:", &p->gain_acc, 1);
+    TRACE_VECTOR("  gain_mag:", &p->gain_mag, 1);
     (void)fields, (void)i, (void)REAL_PARAM_NAMES;
 }
 
