@@ -302,17 +302,15 @@ class PythonBackend:
 
     def heading_aligned_about_up(self, mag):
         """The heading by (8)-(9) about the estimated up, whose column is kept bit for bit (the tilt is kept); the
-        magnetometer is checked again against this up (the sample's step has moved it): MAG_REJECTED leaves
-        the heading pending."""
+        magnetometer is checked again against this up (the sample's step has moved it). MAG_REJECTED (also when
+        the alignment gives no valid attitude) leaves the heading pending; the sample's filter step stays."""
         up = self.estimated_up()
-        if not is_mag_informative(self.params, up, mag):
-            return MAG_REJECTED
-        alignment = aligned_dcm(up, mag)
+        alignment = aligned_dcm(up, mag) if is_mag_informative(self.params, up, mag) else None
         if alignment is None:
-            return SAMPLE_REJECTED
+            return MAG_REJECTED
         dcm, field = alignment
         if self.set_attitude(dcm[0:6] + up) != OK:
-            return SAMPLE_REJECTED
+            return MAG_REJECTED
         self.set_heading_aligned(field)
         return OK
 

@@ -505,21 +505,18 @@ static sepahrs_status started(sepahrs_state *state, const sepahrs_real rate[3], 
 }
 
 /* The heading by (8)-(9) about the estimated up, whose column is kept bit for bit (the tilt is kept); the
- * magnetometer is checked again against this up (the sample's step has moved it): MAG_REJECTED leaves the
- * heading pending. */
+ * magnetometer is checked again against this up (the sample's step has moved it). MAG_REJECTED (also when
+ * the alignment gives no valid attitude) leaves the heading pending; the sample's filter step stays. */
 static sepahrs_status heading_aligned_about_up(sepahrs_state *state, const sepahrs_real mag[3])
 {
     sepahrs_real buffer[9], up[3], dcm[9], field[2];
     memcpy(up, estimated_up(state, buffer), sizeof up);
-    if (!is_mag_informative(&state->params, up, mag)) {
+    if (!is_mag_informative(&state->params, up, mag) || !aligned_dcm(up, mag, dcm, field)) {
         return SEPAHRS_MAG_REJECTED;
-    }
-    if (!aligned_dcm(up, mag, dcm, field)) {
-        return SEPAHRS_SAMPLE_REJECTED;
     }
     memcpy(dcm + 6, up, sizeof up);
     if (set_attitude(state, dcm) != SEPAHRS_OK) {
-        return SEPAHRS_SAMPLE_REJECTED;
+        return SEPAHRS_MAG_REJECTED;
     }
     set_heading_aligned(state, field);
     return SEPAHRS_OK;

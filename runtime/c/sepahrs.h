@@ -99,7 +99,9 @@
  *     The first later sample with an accepted magnetometer (checked before and
  *     after the step) is then filtered without it and followed by a heading
  *     alignment by (8)-(9) about the estimated up (column 3 kept bit for bit, so a 9D run's tilt still equals
- *     the 6D run's under separation), which sets the field monitor's reference.
+ *     the 6D run's under separation), which sets the field monitor's reference. If the magnetometer fails the
+ *     check after the step, or the alignment gives no valid attitude: SEPAHRS_MAG_REJECTED, the sample's
+ *     filter step is kept and the heading stays pending.
  * Until the first alignment every status carries SEPAHRS_NOT_INITIALISED and
  * the attitude is the identity.
  *
