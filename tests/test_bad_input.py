@@ -410,3 +410,19 @@ def test_c_updates_after_a_failed_init_return_the_params_error():
     q = (c_backend.real * 4)()
     lib.sepahrs_get_quaternion(ctypes.byref(state), q)
     assert list(q) == [1.0, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("attitude", ATTITUDES)
+def test_a_step_beyond_one_radian_is_limited_to_it_and_flagged(backend, attitude):
+    """|gyr - bias| dt above 1 rad (the kernels' series range; a gap while turning) is scaled to 1 rad and
+    flagged GYR_SATURATED; 0.9 rad passes unchanged. Corrections off, so the step alone turns the estimate."""
+    no_correction = dict(tau_acc_stage=math.inf, tau_mag=math.inf, tau_bias=math.inf, rest_min_time=math.inf)
+    for step, turned, flagged in ((2.0, 1.0, True), (0.9, 0.9, False)):
+        est = aligned_estimator(backend, attitude, **no_correction)
+        before = est.dcm
+        status = est.update([0.0, 0.0, step / 0.5], ACC0, MAG0, dt=0.5)
+        assert bool(status & Status.GYR_SATURATED) == flagged, status
+        relative = est.dcm @ before.T
+        angle = math.acos(max(-1.0, min(1.0, (np.trace(relative) - 1) / 2)))
+        assert abs(angle - turned) <= 1e-12, (step, angle)

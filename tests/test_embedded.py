@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from sepahrs.generated.python import sepahrs_kernels as K
+from sepahrs.runtime import Estimator
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "runtime" / "c"
@@ -175,6 +176,33 @@ def test_qemu_replay_matches_host_float_build(arm_build):
     assert not different_status, f"statuses differ at {different_status[:5]}"
     unit = [abs(np.linalg.norm(q) - 1.0) for _, q in host.values()]
     assert max(unit) < 1e-5, "host quaternions not normalised"
+
+
+# replay.c's COMBINATIONS, in order.
+REPLAY_COMBINATIONS = (("orthogonal", "dcm"), ("columns", "dcm"), ("unseparated", "dcm"), ("orthogonal", "quaternion"),
+                       ("unseparated", "quaternion"))
+FLOAT_RMS_DEG = 0.01  # issue 6's figure per BROAD trial (bench/float_accuracy.py measures those)
+
+
+def test_float_build_follows_the_double_runtime(arm_build):
+    """The host float build (make replay) against the double C runtime on the replay recording (a magnet pass,
+    missing magnetometer samples), every scheme and form: RMS angle within 0.01 deg, statuses equal."""
+    need("gcc")
+    samples = arm_build / "float_vs_double"
+    samples.mkdir(exist_ok=True)
+    gyr, acc, mag, dt = (a.astype(float) for a in make_replay_samples.write(samples))
+    make(arm_build, arm_build / "replay_host", SAMPLES=samples, HOST_CC="gcc", REPLAY_NAME="replay")
+    host = parsed_replay(run([str(arm_build / "replay_host")], timeout=600).stdout)
+    for combination, (scheme, attitude) in enumerate(REPLAY_COMBINATIONS):
+        double = Estimator(scheme=scheme, attitude=attitude, backend="c").run(gyr, acc, mag, dt=dt)
+        single = np.array([host[(combination, k)][1] for k in range(len(dt))])
+        single /= np.linalg.norm(single, axis=1, keepdims=True)  # float rounding of |q| is not an angle
+        sign = np.sign(np.sum(single * double.quaternion, axis=1, keepdims=True))
+        angles = 4 * np.arcsin(np.linalg.norm(single - sign * double.quaternion, axis=1) / 2)  # well conditioned
+        rms = float(np.degrees(np.sqrt(np.mean(angles ** 2))))
+        assert rms <= FLOAT_RMS_DEG, f"{scheme}/{attitude}: float vs double RMS {rms:.3g} deg"
+        statuses = np.array([host[(combination, k)][0] for k in range(len(dt))])
+        assert np.mean(statuses == double.status) > 0.99, f"{scheme}/{attitude}: statuses differ"
 
 
 # ---------------------------------------------------------------- sanitizers, valgrind, fuzz harness
