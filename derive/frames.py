@@ -1,4 +1,5 @@
-"""Frames and attitude parametrisations: skew matrix, DCM (2), quaternions.
+"""Frames and attitude parametrisations: skew matrix, DCM (2), quaternions, and the
+DCM's re-orthonormalisation keeping column 3 (the up vector).
 
 Conventions: n = ENU (east, magnetic north, up); b = sensor axes.
 C = C_{n->b} maps n-vectors to body axes (v_b = C v_n); its columns are east,
@@ -106,7 +107,7 @@ def orthonormalized_keeping_up(C, fallback):
     """Orthonormalisation from column 3: normalise c3, c1 = unit(c2 x c3), c2 = c3 x c1.
     c2 is scaled to unit length first and c1 is made orthogonal to c3 again, so a
     huge c2 nearly parallel to c3 still gives orthonormal columns. Where c2 x c3
-    vanishes, c1 comes from `fallback` (the predicted DCM), made orthogonal to c3:
+    vanishes, c1 comes from `fallback` (e.g. the predicted DCM), made orthogonal to c3:
     its column 1, or else its column 2 turned about c3 (they cannot both lie along c3)."""
     c3 = normalized_or(C[:, 2], fallback[:, 2])
     c1 = normalized_or(perpendicular_part(ca.cross(scaled_to_unit(C[:, 1]), c3), c3),
