@@ -49,8 +49,10 @@ def normalized_or(v, fallback):
 # omitted terms are below 1e-17 there (the runtime limits the step angle to it).
 SERIES_MAX_ANGLE = 1.0
 SERIES_TERMS = 9
+# sin x / x in x^2 to 13 terms: the first omitted term is below 1e-23 for |x| <= pi/2 (`sine`).
+SINE_OVER_ARGUMENT = tuple((-1) ** n / factorial(2 * n + 1) for n in range(13))
 # Taylor coefficients in t^2 of sin t / t, (1 - cos t) / t^2, cos(t/2) and sin(t/2) / t.
-SIN_OVER_ANGLE = tuple((-1) ** n / factorial(2 * n + 1) for n in range(SERIES_TERMS))
+SIN_OVER_ANGLE = SINE_OVER_ARGUMENT[:SERIES_TERMS]
 ONE_MINUS_COS_OVER_ANGLE_SQ = tuple((-1) ** n / factorial(2 * n + 2) for n in range(SERIES_TERMS))
 COS_HALF = tuple((-1) ** n / (4 ** n * factorial(2 * n)) for n in range(SERIES_TERMS))
 SIN_HALF_OVER_ANGLE = tuple((-1) ** n / (2 * 4 ** n * factorial(2 * n + 1)) for n in range(SERIES_TERMS))
@@ -62,10 +64,6 @@ def series(x, coefficients):
     for c in reversed(coefficients[:-1]):
         result = c + x * result
     return result
-
-
-# sin x / x in x^2 to 13 terms: the first omitted term is below 1e-23 for |x| <= pi/2.
-SINE_OVER_ARGUMENT = tuple((-1) ** n / factorial(2 * n + 1) for n in range(13))
 
 
 def sine(x):

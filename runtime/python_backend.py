@@ -20,7 +20,7 @@ TINY_SQUARED_NORM = 1e-24
 ORTHONORMALITY_TOLERANCE = 1e-12
 # A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt.
 LOWPASS_MIN_TAU_PER_DT = 2.0
-# Largest step angle |rate| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py).
+# Largest step angle |rate - bias| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py).
 MAX_STEP_ANGLE = 1.0
 # The Status flags as plain ints (IntFlag arithmetic is slow in the per-sample loop).
 OK, ACC_REJECTED, MAG_REJECTED, MAG_MISSING, GYR_SATURATED, SAMPLE_REJECTED, NOT_INITIALISED, MAG_DISTURBED, AT_REST = (

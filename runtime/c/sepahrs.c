@@ -32,7 +32,7 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 #endif
 /* A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt. */
 #define LOWPASS_MIN_TAU_PER_DT ((sepahrs_real)2)
-/* Largest step angle |rate| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py). */
+/* Largest step angle |rate - bias| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py). */
 #define MAX_STEP_ANGLE ((sepahrs_real)1)
 #define HALF_PI ((sepahrs_real)1.5707963267948966)
 #define DEG ((sepahrs_real)0.017453292519943295) /* rad per degree */
@@ -145,6 +145,8 @@ static int evaluated(kernel_function kernel, const sepahrs_real **args, sepahrs_
     return kernel(args, res, NULL, NULL, 0) == 0;
 }
 
+/* dot(a, b, 3) unrolled: the orthonormality check runs on every sample, and gcc -O2 keeps dot's loop
+ * (43 instructions per update, bench/speed.py). */
 static sepahrs_real dot3(const sepahrs_real a[3], const sepahrs_real b[3])
 {
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];

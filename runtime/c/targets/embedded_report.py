@@ -257,8 +257,9 @@ def report(build, cross):
               "structs": struct_sizes(cross, build / "state_size.o")}
     elf = build / "minimal_orthogonal.elf"
     graph = disassembly(cross, build / "all_functions.elf")
+    su = su_frames(build)
     frames = {name: node["frame"] for name, node in graph.items()}
-    frames.update(su_frames(build))
+    frames.update(su)
     tables = indirect_targets(cross, build / "sepahrs.o")
     result["indirect_targets"] = sorted(set().union(*tables.values()))
     result["minimal_firmware_targets"] = sorted(set().union(*indirect_targets(
@@ -287,7 +288,7 @@ def report(build, cross):
         "text_runtime_and_kernels": by_origin.get("runtime", 0) + by_origin.get("kernels", 0),
         "functions": sorted(((sizes.get(f, 0), f) for f in path_functions), reverse=True),
     }
-    result["paper_update"] = paper_update(build, cross, su_frames(build))
+    result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
     return result
