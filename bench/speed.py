@@ -12,8 +12,10 @@ Prints a markdown table, one row per sepahrs scheme/form and one for VQF:
   the generated kernels) and bench/vqf_driver.cpp (VQF's C++ from the installed `vqf`
   package's sources) run N and 2N updates on the synthetic samples of bench/speed_samples.h;
   the difference of the two counts over N cancels start-up. Columns: the full sepahrs_update
-  with a constant dt, with a dt that changes every sample (the tuning is recomputed), the
-  filter kernel alone, and the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
+  with the defaults and a constant dt, with a dt that changes every sample (the tuning is
+  recomputed), with multi-rate corrections (correction_period = 0.05 s: every 5th sample at the
+  samples' 100 Hz), the prediction kernel alone, the correction kernel alone (its tuning for
+  0.05 s), and the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
 Data for the timings: a BROAD trial (default 32_disturbed_attached_magnet_1cm in
 ../shared/data/broad beside the repo), else a simulated 10 min recording (runtime/simulate.py).
 Reference (measured by the project earlier, x86-64): x-io Fusion ~360 instructions per update.
@@ -37,6 +39,7 @@ SCHEMES = ("unseparated", "columns", "orthogonal")
 ATTITUDES = ("dcm", "quaternion")
 COUNTED_UPDATES = 20_000  # N of the callgrind runs (N and 2N)
 PYTHON_SAMPLES = 2000
+MODES = ("update", "jitter", "multirate", "predict", "correct", "paper")  # bench/speed_driver.c
 
 
 def recording(trial):
@@ -148,7 +151,7 @@ def counts(build):
         for attitude, scheme in RUNS:
             args = [str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))]
             result[(attitude, scheme)] = {mode: per_update([str(driver)] + args + [mode])
-                                          for mode in ("update", "jitter", "kernel", "paper")}
+                                          for mode in MODES}
     vqf = vqf_driver(build)
     if vqf is not None:
         result["vqf"] = {"update": per_update([str(vqf)])}
@@ -160,17 +163,17 @@ def cell(value, fmt):
 
 
 def table(timings, python_us, vqf_ns, counted):
-    lines = ["| estimator | C batch ns/sample | Python update us/sample | instructions/update (constant dt) "
-             "| instructions/update (dt changing) | filter kernel alone | paper's fused update alone |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    lines = ["| estimator | C batch ns/sample | Python update us/sample | instructions/update (defaults, constant dt) "
+             "| instructions/update (dt changing) | instructions/update (corrections at 20 Hz) "
+             "| prediction kernel alone | correction kernel alone | paper's fused update alone |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for run in RUNS:
         c = counted.get(run, {})
-        lines.append(f"| sepahrs {run[0]}/{run[1]} | {timings[run]:.0f} | {python_us[run]:.0f} "
-                     f"| {cell(c.get('update'), ',.0f')} | {cell(c.get('jitter'), ',.0f')} "
-                     f"| {cell(c.get('kernel'), ',.0f')} | {cell(c.get('paper'), ',.0f')} |")
+        lines.append(f"| sepahrs {run[0]}/{run[1]} | {timings[run]:.0f} | {python_us[run]:.0f} | "
+                     + " | ".join(cell(c.get(mode), ',.0f') for mode in MODES) + " |")
     lines.append(f"| VQF 2.1 (full, C++) | {vqf_ns:.0f} (updateBatch) | - "
-                 f"| {cell(counted.get('vqf', {}).get('update'), ',.0f')} | - | - | - |")
-    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - |")
+                 f"| {cell(counted.get('vqf', {}).get('update'), ',.0f')} | - | - | - | - | - |")
+    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - | - | - |")
     return "\n".join(lines)
 
 

@@ -3,9 +3,12 @@
  * instruction counting: bench/speed.py runs it under callgrind with N and 2N and
  * divides the difference by N (set-up and start-up cancel).
  * Usage: speed_driver N SCHEME ATTITUDE MODE
- *   MODE update: sepahrs_update with a constant dt (the tuning is computed once);
- *        jitter: sepahrs_update with dt alternating between two values (the tuning every sample);
- *        kernel: the sepahrs_filter_<attitude>_<scheme> kernel alone, fed back its own outputs;
+ *   MODE update: sepahrs_update with the default parameters and a constant dt (the tuning is computed once);
+ *        jitter: sepahrs_update with dt alternating between two values (the tuning every sample and correction);
+ *        multirate: sepahrs_update with correction_period = MULTIRATE_PERIOD (the corrections at 20 Hz);
+ *        predict: the prediction kernel sepahrs_filter_predict_<attitude> alone, fed back its own outputs;
+ *        correct: the correction kernel sepahrs_filter_correct_<attitude>_<scheme> alone, fed back its own
+ *        outputs, with the tuning of the multirate interval;
  *        paper: the paper's fused update sepahrs_update_<attitude>_<scheme> alone (K = k I with the
  *        runtime's gains), fed back its own attitude.
  */
@@ -18,9 +21,15 @@
 
 typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 
-static const kernel_function FILTERS[2][3] = {
-    {sepahrs_filter_dcm_unseparated, sepahrs_filter_dcm_columns, sepahrs_filter_dcm_orthogonal},
-    {sepahrs_filter_quaternion_unseparated, NULL, sepahrs_filter_quaternion_orthogonal},
+/* s, the correction period of the multirate mode. */
+#define MULTIRATE_PERIOD 0.05
+
+static const kernel_function PREDICTIONS[2] = {sepahrs_filter_predict_dcm, sepahrs_filter_predict_quaternion};
+
+static const kernel_function CORRECTIONS[2][3] = {
+    {sepahrs_filter_correct_dcm_unseparated, sepahrs_filter_correct_dcm_columns,
+     sepahrs_filter_correct_dcm_orthogonal},
+    {sepahrs_filter_correct_quaternion_unseparated, NULL, sepahrs_filter_correct_quaternion_orthogonal},
 };
 
 static const kernel_function PAPER_UPDATES[2][3] = {
@@ -30,10 +39,29 @@ static const kernel_function PAPER_UPDATES[2][3] = {
 
 static double gyr[3 * SPEED_SAMPLES], acc[3 * SPEED_SAMPLES], mag[3 * SPEED_SAMPLES];
 
-/* The filter kernel alone, n times, on the state of an initialised runtime. */
-static void kernel_only(sepahrs_state *state, long n, kernel_function kernel)
+/* The prediction kernel alone, n times, on the state of an initialised runtime. */
+static void prediction_only(sepahrs_state *state, long n, kernel_function kernel)
 {
-    const double valid[2] = {1.0, 1.0}, dt = SPEED_DT;
+    const double acc_valid = 1.0, dt = SPEED_DT;
+    double attitude[9], lowpass[6];
+    const double *args[8];
+    double *res[2] = {attitude, lowpass};
+    double *state_lowpass = state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    long k;
+    for (k = 0; k < n; ++k) {
+        int s = (int)(k % SPEED_SAMPLES);
+        args[0] = state->attitude; args[1] = state->bias; args[2] = state_lowpass; args[3] = gyr + 3 * s;
+        args[4] = acc + 3 * s; args[5] = &acc_valid; args[6] = &dt; args[7] = state->tuning;
+        kernel(args, res, NULL, NULL, 0);
+        memcpy(state->attitude, attitude, sizeof attitude);
+        memcpy(state_lowpass, lowpass, sizeof lowpass);
+    }
+}
+
+/* The correction kernel alone, n times, on the state of an initialised runtime. */
+static void correction_only(sepahrs_state *state, long n, kernel_function kernel)
+{
+    const double valid[2] = {1.0, 1.0}, interval = state->tuning_interval;
     double attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
     const double *args[9];
     double *res[4] = {attitude, bias, monitor, flags};
@@ -41,7 +69,7 @@ static void kernel_only(sepahrs_state *state, long n, kernel_function kernel)
     for (k = 0; k < n; ++k) {
         int s = (int)(k % SPEED_SAMPLES);
         args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = gyr + 3 * s;
-        args[4] = acc + 3 * s; args[5] = mag + 3 * s; args[6] = valid; args[7] = &dt;
+        args[4] = acc + 3 * s; args[5] = mag + 3 * s; args[6] = valid; args[7] = &interval;
         args[8] = state->tuning;
         kernel(args, res, NULL, NULL, 0);
         memcpy(state->attitude, attitude, sizeof attitude);
@@ -78,7 +106,7 @@ int main(int argc, char **argv)
     double q[4];
     long n, k;
     if (argc != 5) {
-        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|kernel|paper\n", argv[0]);
+        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|multirate|predict|correct|paper\n", argv[0]);
         return 2;
     }
     n = atol(argv[1]);
@@ -86,12 +114,19 @@ int main(int argc, char **argv)
     sepahrs_default_params(&params);
     params.scheme = (sepahrs_scheme)atoi(argv[2]);
     params.attitude = (sepahrs_attitude)atoi(argv[3]);
+    if (strcmp(argv[4], "multirate") == 0 || strcmp(argv[4], "correct") == 0) {
+        params.correction_period = MULTIRATE_PERIOD;
+    }
     if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
         return 2;
     }
-    any |= sepahrs_update(&state, gyr, acc, mag, SPEED_DT);
-    if (strcmp(argv[4], "kernel") == 0) {
-        kernel_only(&state, n, FILTERS[params.attitude][params.scheme]);
+    for (k = 0; k * SPEED_DT <= params.correction_period; ++k) {
+        any |= sepahrs_update(&state, gyr, acc, mag, SPEED_DT); /* up to the first correction: its tuning */
+    }
+    if (strcmp(argv[4], "predict") == 0) {
+        prediction_only(&state, n, PREDICTIONS[params.attitude]);
+    } else if (strcmp(argv[4], "correct") == 0) {
+        correction_only(&state, n, CORRECTIONS[params.attitude][params.scheme]);
     } else if (strcmp(argv[4], "paper") == 0) {
         paper_only(&state, n, PAPER_UPDATES[params.attitude][params.scheme]);
     } else {

@@ -5,8 +5,12 @@ Separation is kept over whole recordings, not only one step: nothing the
 magnetometer sees reaches the bias, the rest detector or the accelerometer
 stage, so with a separated scheme the tilt of a 9D run equals the 6D run's.
 
-All gains are per-sample factors that the runtime computes from time
-constants (k = 1 - exp(-dt / tau)); thresholds are in the units stated.
+The filter is multi-rate: `predicted` (gyro step and accelerometer low-pass)
+runs on every sample, `corrected` once per correction interval (the runtime's
+correction_period) on the predicted attitude. The gains are per-interval factors
+that the runtime computes from time constants (k = 1 - exp(-T / tau) for an
+interval of T seconds), the low-pass coefficients per sample; thresholds are in
+the units stated.
 """
 import casadi as ca
 
@@ -56,20 +60,19 @@ def accel_lowpass_coefficients(tau, dt):
     return ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau)
 
 
-def accel_filtered(state, acc, rotation, coefficients):
-    """(filtered acc, state, state carried without a sample): the accelerometer
-    low-passed in the gyro-propagated frame.
+def accel_filtered(state, acc, weight, rotation, coefficients):
+    """(filtered acc, state): the accelerometer low-passed in the gyro-propagated frame.
 
     The state [y, v] (output and its rate) is carried with the body by the same
     rotation as the DCM step (x_b' = R x_b), so the filter runs in an inertial frame,
     where linear acceleration averages out (velocity stays bounded); it uses only the
-    gyro and the accelerometer, never the magnetometer. The third result is the state
-    for a sample without accelerometer."""
+    gyro and the accelerometer, never the magnetometer. weight 0 (no valid sample)
+    takes the sample as the filter's own output y: no new information, no select."""
     c_y, c_x, c_v = ca.vertsplit(coefficients)
     y, v = rotation @ state[0:3], rotation @ state[3:6]
-    v_next = v + c_x * (acc - y) - c_v * v
+    v_next = v + (weight * c_x) * (acc - y) - c_v * v
     y_next = y + c_y * v_next
-    return y_next, ca.vertcat(y_next, v_next), ca.vertcat(y, v)
+    return y_next, ca.vertcat(y_next, v_next)
 
 
 def accel_rotation_error(up_hat, acc, g):
@@ -127,7 +130,8 @@ def magnetic_disturbance(reference, candidate, candidate_time, disturbed_time, f
 
 
 # The monitor state and the tuning vector, by name and size, in order. The
-# generated C header and Python module carry these layouts as constants.
+# generated C header and Python module carry these layouts as constants. The
+# tuning's factors are for the correction interval, acc_lowpass for the sample.
 MONITOR_LAYOUT = (("acc_lowpass", 6), ("gyr_lp", 3), ("acc_lp", 3), ("rest_time", 1), ("field_reference", 2),
                   ("field_candidate", 2), ("candidate_time", 1), ("disturbed_time", 1))
 TUNING_LAYOUT = (
@@ -183,12 +187,27 @@ def _corrected(form, scheme, attitude_hat, acc, mag, K_a, K_m, g, H, Z):
     return corrections[scheme](attitude_hat, acc, mag, K_a, K_m, g, H, Z)
 
 
-def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt, tuning):
-    """One sample of the full estimator: rest detection, bias, prediction, gated
-    accelerometer stage, field monitor, weighted magnetometer stage of `scheme`.
+def predicted(form, attitude, bias, acc_lowpass, gyr, acc, acc_valid, dt, tuning, mag=None):
+    """The part of the filter that runs on every sample (beyond the paper: multi-rate):
+    the exact step of the bias-corrected rate (|gyr - bias| dt at most SERIES_MAX_ANGLE)
+    and the accelerometer low-pass fed with acc (acc_valid 0: no sample). With `mag`,
+    the latest magnetometer sample is carried with the body to this sample's frame.
+    Gyro and accelerometer only: nothing the magnetometer sees reaches the tilt.
+    Returns (attitude, acc_lowpass[, mag])."""
+    rate = gyr - bias
+    rotation = kinematics.rotation_step_series(rate, dt)
+    _, acc_lowpass = accel_filtered(acc_lowpass, acc, acc_valid, rotation, split(tuning, TUNING_LAYOUT)["acc_lowpass"])
+    attitude = _predicted(form, attitude, rate, dt)
+    return (attitude, acc_lowpass) if mag is None else (attitude, acc_lowpass, rotation @ mag)
+
+
+def corrected(form, scheme, attitude_hat, bias, monitor, gyr, acc, mag, valid, dt, tuning):
+    """The corrections, run once per correction interval dt [s] on the predicted attitude:
+    rest detection, bias, gated accelerometer stage on the low-passed acc, field monitor,
+    weighted magnetometer stage of `scheme`. gyr and acc are the interval's last sample
+    (rest detector, gating), mag the latest magnetometer sample in its frame;
     valid = [acc_valid, mag_valid] (0 or 1); invalid vectors must be finite (zeros);
-    the step angle |gyr - bias| dt at most SERIES_MAX_ANGLE.
-    Returns (attitude, bias, monitor, flags)."""
+    the tuning's gains are for dt. Returns (attitude, bias, monitor, flags)."""
     m, t = split(monitor, MONITOR_LAYOUT), split(tuning, TUNING_LAYOUT)
     acc_valid, mag_valid = valid[0], valid[1]
     K_a, K_m, g = t["k_acc"] * ca.SX.eye(3), t["k_mag"] * ca.SX.eye(3), t["gravity"]
@@ -199,13 +218,8 @@ def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt,
     rest_time = acc_valid * rest_time
     at_rest = rest_time >= t["rest_min_time"]
 
-    rate = gyr - bias
-    attitude_hat = _predicted(form, attitude, rate, dt)
-    acc_lowpassed, acc_lowpass, acc_lowpass_carried = accel_filtered(
-        m["acc_lowpass"], acc, kinematics.rotation_step_series(rate, dt), t["acc_lowpass"])
-    acc_lowpass = ca.if_else(acc_valid, acc_lowpass, acc_lowpass_carried)
     acc_weight = accel_accepted(acc, g, acc_valid, t["acc_rejection"])
-    acc = acc_lowpassed
+    acc = m["acc_lowpass"][0:3]
     accel_error = accel_rotation_error(_up(form, attitude_hat), acc, g)
     bias = bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, t["k_bias"], t["k_rest_bias"],
                           t["bias_clip"])
@@ -219,5 +233,6 @@ def filter_step(form, scheme, attitude, bias, monitor, gyr, acc, mag, valid, dt,
 
     attitude = _corrected(form, scheme, attitude_hat, acc, mag, acc_weight * K_a, mag_weight * K_m, g,
                           reference[0], reference[1])
-    monitor = ca.vertcat(acc_lowpass, gyr_lp, acc_lp, rest_time, reference, candidate, candidate_time, disturbed_time)
+    monitor = ca.vertcat(m["acc_lowpass"], gyr_lp, acc_lp, rest_time, reference, candidate, candidate_time,
+                         disturbed_time)
     return attitude, bias, monitor, ca.vertcat(at_rest, acc_weight, mag_weight, disturbed)

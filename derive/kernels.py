@@ -17,7 +17,8 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "bias": (3, 1), "valid": (2, 1), "tau": (1, 1), "angle": (1, 1),
+    "bias": (3, 1), "valid": (2, 1), "acc_valid": (1, 1), "tau": (1, 1), "angle": (1, 1),
+    "acc_lowpass": (dict(extended.MONITOR_LAYOUT)["acc_lowpass"], 1),
     "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
     "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
 }
@@ -123,16 +124,30 @@ def update_kernels():
 
 
 def filter_kernels():
-    """The full estimator per sample (beyond the paper): bias, rest, gating, field monitor."""
-    inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "tuning"]
-    outputs = ["bias_next", "monitor_next", "flags"]
+    """The full estimator (beyond the paper: bias, rest, gating, field monitor), multi-rate:
+    filter_predict_<form> on every sample (its _carrying_mag variant on a sample without a
+    magnetometer, carrying the latest one), filter_correct_<form>_<scheme> once per
+    correction interval."""
     helpers = [_kernel("accel_lowpass_coefficients", ["tau", "dt"], ["coefficients"],
                        extended.accel_lowpass_coefficients),
                _kernel("sine", ["angle"], ["sine"], numerics.sine)]
-    forms = [("dcm", "C", s) for s in schemes.DCM_SCHEMES] + [("quaternion", "q", s) for s in schemes.QUATERNION_SCHEMES]
-    return helpers + [_kernel(f"filter_{form}_{scheme}", [attitude] + inputs, [attitude + "_next"] + outputs,
-                              lambda *args, form=form, scheme=scheme: extended.filter_step(form, scheme, *args))
-                      for form, attitude, scheme in forms]
+    predict_inputs = ["bias", "acc_lowpass", "gyr", "acc", "acc_valid", "dt", "tuning"]
+    correct_inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "tuning"]
+    forms = {"dcm": "C", "quaternion": "q"}
+    predict = []
+    for form, attitude in forms.items():
+        predict.append(_kernel(f"filter_predict_{form}", [attitude] + predict_inputs,
+                               [attitude + "_next", "acc_lowpass_next"],
+                               lambda *args, form=form: extended.predicted(form, *args)))
+        predict.append(_kernel(f"filter_predict_{form}_carrying_mag", [attitude] + predict_inputs + ["mag"],
+                               [attitude + "_next", "acc_lowpass_next", "mag_next"],
+                               lambda *args, form=form: extended.predicted(form, *args)))
+    schemes_of = {"dcm": schemes.DCM_SCHEMES, "quaternion": schemes.QUATERNION_SCHEMES}
+    correct = [_kernel(f"filter_correct_{form}_{scheme}", [forms[form] + "_hat"] + correct_inputs,
+                       [forms[form] + "_next", "bias_next", "monitor_next", "flags"],
+                       lambda *args, form=form, scheme=scheme: extended.corrected(form, scheme, *args))
+               for form in forms for scheme in schemes_of[form]]
+    return helpers + predict + correct
 
 
 def sensitivity_kernels():

@@ -40,6 +40,7 @@ class CParams(ctypes.Structure):
         ("new_field_time", real), ("max_rejection_time", real), ("long_rejection_weight", real),
         ("estimate_field", ctypes.c_int), ("field_horizontal", real), ("field_up", real),
         ("gravity", real), ("mag_min_horizontal", real), ("gyr_saturation", real), ("dt_max", real),
+        ("correction_period", real),
     ]
 
 
@@ -52,7 +53,8 @@ class CState(ctypes.Structure):
     """sepahrs_state."""
     _fields_ = [
         ("params", CParams), ("attitude", real * 9), ("bias", real * 3), ("monitor", real * MONITOR_SIZE),
-        ("tuning", real * TUNING_SIZE), ("tuning_dt", real),
+        ("tuning", real * TUNING_SIZE), ("tuning_dt", real), ("tuning_interval", real), ("interval_time", real),
+        ("mag_latest", real * 3), ("has_mag_latest", ctypes.c_int), ("correction_status", ctypes.c_uint32),
         ("configured", ctypes.c_int), ("initialised", ctypes.c_int), ("heading_aligned", ctypes.c_int),
     ]
 

@@ -46,6 +46,8 @@ class Params:
     mag_min_horizontal: float = 0.1     # min sine of the angle between magnetometer and up vector, [0, 1)
     gyr_saturation: float = 34.9        # rad/s, > 0 (inf: off); just below 2000 deg/s
     dt_max: float = 1.0                 # s, largest accepted dt, > 0 (inf: off)
+    # multi-rate
+    correction_period: float = 0.0      # s, corrections once this long since the last, finite >= 0 (0: every sample)
 
     @property
     def use_raw_gains(self):
@@ -55,9 +57,9 @@ class Params:
 NAMES = tuple(f.name for f in dataclasses.fields(Params))
 
 # The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection;
-# the accelerometer stage (14) and the magnetometer stage (15) with time constants of 3 s and 9 s.
+# the accelerometer stage (14) and the magnetometer stage (15) with time constants of 3 s and 9 s, on every sample.
 PAPER_MODE = dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, tau_bias=math.inf, rest_min_time=math.inf,
-                  mag_rejection=False, tau_field_reference=math.inf)
+                  mag_rejection=False, tau_field_reference=math.inf, correction_period=0.0)
 # Parameters that must be > 0 (+inf included) and >= 0 (the C is_positive and is_non_negative).
 POSITIVE = ("tau_acc_stage", "tau_mag", "acc_rejection", "acc_max", "tau_bias", "tau_rest", "rest_min_time", "tau_rest_bias",
             "mag_norm_th", "mag_dip_th", "tau_field_reference", "new_field_time", "gyr_saturation", "dt_max")
@@ -89,6 +91,8 @@ def params_problem(p):
         return f"g must be finite and > 0 m/s^2, got {p.g}"
     if not 0 <= p.mag_min_horizontal < 1:
         return f"mag_min_horizontal must be in [0, 1), got {p.mag_min_horizontal}"
+    if not (math.isfinite(p.correction_period) and p.correction_period >= 0):
+        return f"correction_period must be finite and >= 0 s (0: every sample), got {p.correction_period}"
     return None
 
 

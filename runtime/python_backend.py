@@ -33,12 +33,18 @@ MONITOR_SIZE = sum(size for _, size in MONITOR.values())
 TUNING_SIZE = sum(size for _, size in TUNING.values())
 
 # [attitude form][scheme]; None: the scheme does not exist for the form.
-FILTER_KERNELS = {
-    "dcm": {"unseparated": K.sepahrs_filter_dcm_unseparated, "columns": K.sepahrs_filter_dcm_columns,
-            "orthogonal": K.sepahrs_filter_dcm_orthogonal},
-    "quaternion": {"unseparated": K.sepahrs_filter_quaternion_unseparated, "columns": None,
-                   "orthogonal": K.sepahrs_filter_quaternion_orthogonal},
+CORRECTION_KERNELS = {
+    "dcm": {"unseparated": K.sepahrs_filter_correct_dcm_unseparated, "columns": K.sepahrs_filter_correct_dcm_columns,
+            "orthogonal": K.sepahrs_filter_correct_dcm_orthogonal},
+    "quaternion": {"unseparated": K.sepahrs_filter_correct_quaternion_unseparated, "columns": None,
+                   "orthogonal": K.sepahrs_filter_correct_quaternion_orthogonal},
 }
+# [attitude form][carrying the latest magnetometer sample].
+PREDICTION_KERNELS = {
+    "dcm": {False: K.sepahrs_filter_predict_dcm, True: K.sepahrs_filter_predict_dcm_carrying_mag},
+    "quaternion": {False: K.sepahrs_filter_predict_quaternion, True: K.sepahrs_filter_predict_quaternion_carrying_mag},
+}
+LOWPASS = MONITOR["acc_lowpass"]
 # [from]: the kernel converting an attitude of that form into the other form.
 CONVERSIONS = {"dcm": K.sepahrs_quaternion_from_dcm, "quaternion": K.sepahrs_dcm_from_quaternion}
 # Stored entries of each form.
@@ -128,20 +134,25 @@ def dip_sine(threshold):
     return flat(K.sepahrs_sine(threshold))[0] if threshold < math.pi / 2 else math.inf
 
 
-def tuning_for(p, dt):
-    """The kernel's tuning vector for dt (the C refresh_tuning)."""
+def sample_tuning(p, dt):
+    """The low-pass coefficients of the tuning for a sample of dt (the C refresh_sample_tuning)."""
+    return accel_lowpass_coefficients(p.tau_acc, dt)
+
+
+def correction_tuning(p, dt):
+    """{part: values} of the rest of the tuning for a correction interval of dt (the C refresh_correction_tuning)."""
     off = math.inf
-    values = {
-        "k_acc": [p.gain_acc if p.use_raw_gains else gain_for(dt, p.tau_acc_stage)],
+    k_acc = p.gain_acc if p.use_raw_gains else gain_for(dt, p.tau_acc_stage)
+    return {
+        "k_acc": [k_acc],
         "k_mag": [p.gain_mag if p.use_raw_gains else gain_for(dt, p.tau_mag)],
         "gravity": [p.g],
-        "acc_lowpass": accel_lowpass_coefficients(p.tau_acc, dt),
         "k_rest": [gain_for(dt, p.tau_rest)],
         "rest_gyr_th": [p.rest_gyr_th],
         "rest_acc_th": [p.rest_acc_th],
         "rest_min_time": [p.rest_min_time],
         "k_rest_bias": [gain_for(dt, p.tau_rest_bias)],
-        "k_bias": [dt / (p.tau_acc_stage * p.tau_bias)],
+        "k_bias": [k_acc / p.tau_bias],
         "bias_clip": [p.bias_clip],
         "acc_rejection": [p.acc_rejection],
         "k_field_reference": [gain_for(dt, p.tau_field_reference)],
@@ -151,8 +162,13 @@ def tuning_for(p, dt):
         "max_rejection_time": [p.max_rejection_time],
         "long_rejection_weight": [p.long_rejection_weight],
     }
+
+
+def tuning_for(p, dt, interval=None):
+    """The whole tuning vector for samples of dt and a correction interval (default dt)."""
     tuning = [0.0] * TUNING_SIZE
-    for name, value in values.items():
+    put(tuning, TUNING, "acc_lowpass", sample_tuning(p, dt))
+    for name, value in correction_tuning(p, dt if interval is None else interval).items():
         put(tuning, TUNING, name, value)
     return tuning
 
@@ -233,6 +249,11 @@ class PythonBackend:
         self.monitor = [0.0] * MONITOR_SIZE
         self.tuning = [0.0] * TUNING_SIZE
         self.tuning_dt = 0.0
+        self.tuning_interval = 0.0
+        self.interval_time = 0.0
+        self.mag_latest = [0.0, 0.0, 0.0]
+        self.has_mag_latest = False
+        self.correction_status = OK
         self.initialised = False
         self.heading_aligned = False
         if params.field is not None:
@@ -245,12 +266,20 @@ class PythonBackend:
         put(self.monitor, MONITOR, "candidate_time", [0.0])
         put(self.monitor, MONITOR, "disturbed_time", [0.0])
 
-    def refresh_tuning(self, dt):
-        """The kernel's tuning vector for dt, recomputed only when dt changes."""
+    def refresh_sample_tuning(self, dt):
+        """The low-pass coefficients of the tuning for a sample of dt, recomputed only when dt changes."""
         if dt == self.tuning_dt:
             return
-        self.tuning = tuning_for(self.params, dt)
+        put(self.tuning, TUNING, "acc_lowpass", sample_tuning(self.params, dt))
         self.tuning_dt = dt
+
+    def refresh_correction_tuning(self, dt):
+        """The rest of the tuning, for a correction interval of dt, recomputed only when the interval changes."""
+        if dt == self.tuning_interval:
+            return
+        for name, value in correction_tuning(self.params, dt).items():
+            put(self.tuning, TUNING, name, value)
+        self.tuning_interval = dt
 
     def initialisation_flag(self):
         return OK if self.initialised else NOT_INITIALISED
@@ -318,27 +347,60 @@ class PythonBackend:
         """Initialised without a heading so far, and the magnetometer is accepted now."""
         return self.initialised and not self.heading_aligned and not status & MAG_UNUSABLE
 
-    def filtered(self, rate, acc, mag, dt):
-        """One filter kernel step with acc and mag (None: invalid, passed as zeros); the state is kept
-        if the result is not a valid state."""
+    def predicted(self, rate, acc, mag, dt):
+        """The prediction of one sample with acc (None: invalid, passed as zeros); the latest magnetometer sample
+        is mag if given, else the one carried into this sample's frame. False (state unchanged) if a result is
+        not finite."""
         form = self.params.attitude
-        valid = [float(acc is not None), float(mag is not None)]
-        result = evaluated(FILTER_KERNELS[form][self.params.scheme], self.attitude, self.bias, self.monitor, rate,
-                           acc if acc is not None else ZERO_VECTOR, mag if mag is not None else ZERO_VECTOR, valid,
-                           dt, self.tuning)
+        carrying = mag is None and self.has_mag_latest
+        offset, size = LOWPASS
+        args = [self.attitude, self.bias, self.monitor[offset:offset + size], rate,
+                acc if acc is not None else ZERO_VECTOR, float(acc is not None), dt, self.tuning]
+        result = evaluated(PREDICTION_KERNELS[form][carrying], *(args + [self.mag_latest] if carrying else args))
+        if result is None:
+            return False
+        result = [flat(r) for r in result]
+        if not all(is_finite_sum(r) for r in result):
+            return False
+        self.attitude = result[0]
+        self.monitor[offset:offset + size] = result[1]
+        if mag is not None or carrying:
+            self.mag_latest = list(mag) if mag is not None else result[2]
+            self.has_mag_latest = True
+        return True
+
+    def corrected(self, rate, acc):
+        """The corrections of the interval that ends with this sample (acc None: invalid); the attitude is kept
+        predicted if the result is not a valid state. Starts the next interval."""
+        form = self.params.attitude
+        interval, valid = self.interval_time, [float(acc is not None), float(self.has_mag_latest)]
+        mag = self.mag_latest if self.has_mag_latest else ZERO_VECTOR
+        self.refresh_correction_tuning(interval)
+        self.interval_time, self.has_mag_latest = 0.0, False
+        result = evaluated(CORRECTION_KERNELS[form][self.params.scheme], self.attitude, self.bias, self.monitor,
+                           rate, acc if acc is not None else ZERO_VECTOR, mag, valid, interval, self.tuning)
         if result is None:
             return SAMPLE_REJECTED
         attitude, bias, monitor, flags = (flat(r) for r in result)
         if not (is_valid_attitude(attitude, form) and is_finite_sum(bias) and is_finite_sum(monitor)):
             return SAMPLE_REJECTED
         self.attitude, self.bias, self.monitor = attitude, bias, monitor
-        return kernel_status(flags)
+        self.correction_status = kernel_status(flags)
+        return self.correction_status
+
+    def filtered(self, rate, acc, mag, dt):
+        """One sample through the filter: the prediction, then the corrections if the interval is complete."""
+        if not self.predicted(rate, acc, mag, dt):
+            return SAMPLE_REJECTED
+        self.interval_time += dt
+        return (self.correction_status if self.interval_time < self.params.correction_period
+                else self.corrected(rate, acc))
 
     def update(self, gyr, acc, mag, dt):
         """One sample (lists of 3 floats, mag None if missing, dt float s) -> int status."""
         if not is_timing_valid(dt, self.params.dt_max) or not is_finite_vector(gyr):
             return SAMPLE_REJECTED | self.initialisation_flag()
-        self.refresh_tuning(dt)
+        self.refresh_sample_tuning(dt)
         rate, status = clipped_rate(gyr, self.params.gyr_saturation, self.bias, dt)
         status |= acc_assessment(self.params, acc)
         status |= self.mag_assessment(status & ACC_REJECTED, acc, mag)

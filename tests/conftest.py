@@ -120,6 +120,7 @@ class Trial:
             "coefficients": self._lowpass,
             "acc_lowpass": lambda: np.concatenate([self["acc"], rng.normal(0.0, 0.05, 3)]),
             "valid": lambda: rng.integers(0, 2, 2).astype(float),
+            "acc_valid": lambda: rng.integers(0, 2, 1).astype(float),
             "monitor": self._monitor,
             "tuning": self._tuning,
         }

@@ -47,11 +47,17 @@ def state_of(est):
 
 
 def filter_step(est, gyr, acc, mag, valid):
-    """(quaternion, bias, monitor) after the filter kernel from est's state with these kernel inputs."""
+    """(quaternion, bias, monitor) after the filter kernels (prediction, then the corrections: the default
+    correction_period 0) from est's state with these kernel inputs."""
     p = est.params
     x = est.dcm if p.attitude == "dcm" else est.quaternion
-    kernel = getattr(K, f"sepahrs_filter_{p.attitude}_{p.scheme}")
-    out = kernel(x, est.bias, est.monitor, gyr, acc, mag, valid, DT, tuning_for(p, DT))
+    tuning, monitor = tuning_for(p, DT), np.array(est.monitor)
+    offset, size = K.LAYOUTS["monitor"]["acc_lowpass"]
+    predicted = getattr(K, f"sepahrs_filter_predict_{p.attitude}")(
+        x, est.bias, monitor[offset:offset + size], gyr, acc, valid[0], DT, tuning)
+    monitor[offset:offset + size] = np.ravel(predicted[1])
+    out = getattr(K, f"sepahrs_filter_correct_{p.attitude}_{p.scheme}")(
+        predicted[0], est.bias, monitor, gyr, acc, mag, valid, DT, tuning)
     return quaternion_of(p.attitude, out[0]), np.ravel(out[1]), np.ravel(out[2])
 
 

@@ -130,11 +130,13 @@ def test_orthogonal_update_stack_budget(arm_report):
 
 
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
-    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the runtime's table holds one filter kernel (the
-    library build holds all five)."""
-    kept = [name for name in arm_report["minimal_firmware_targets"] if name.startswith("sepahrs_filter_")]
-    assert kept == ["sepahrs_filter_dcm_orthogonal"], f"the orthogonal-DCM firmware links {kept}"
-    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_")]) == 5
+    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the runtime's tables hold one correction kernel and
+    the form's two prediction kernels (the library build holds all five and all four)."""
+    kept = sorted(name for name in arm_report["minimal_firmware_targets"] if name.startswith("sepahrs_filter_"))
+    assert kept == ["sepahrs_filter_correct_dcm_orthogonal", "sepahrs_filter_predict_dcm",
+                    "sepahrs_filter_predict_dcm_carrying_mag"], f"the orthogonal-DCM firmware links {kept}"
+    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_correct_")]) == 5
+    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_predict_")]) == 4
 
 
 # ---------------------------------------------------------------- QEMU replay

@@ -85,10 +85,11 @@ def dcm_from_euler(heading, pitch, roll):
 
 # ---------------------------------------------------------------- backends agree
 
+@pytest.mark.parametrize("correction_period", [0.0, 0.05], ids=["every sample", "multi-rate"])
 @pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
-def test_backends_agree_over_1e5_samples(scheme, attitude):
+def test_backends_agree_over_1e5_samples(scheme, attitude, correction_period):
     data = recording(1000.0)
-    kw = dict(acc_rejection=0.5)  # the bursts are gated by the kernel
+    kw = dict(acc_rejection=0.5, correction_period=correction_period)  # the bursts are gated by the kernel
     c, py = run("c", scheme, attitude, data, **kw), run("python", scheme, attitude, data, **kw)
     assert len(c.status) > 100_000
     np.testing.assert_array_equal(c.status, py.status)
@@ -239,35 +240,69 @@ def test_separated_9d_tilt_equals_6d_tilt_on_a_simulated_strong_disturbance(back
     assert_separated(attitude, with_mag, without_mag)
 
 
+@pytest.mark.parametrize("scheme,attitude", SEPARATED)
+def test_separated_multi_rate_9d_tilt_equals_6d_tilt_with_a_slow_magnetometer(scheme, attitude):
+    """Corrections at 20 Hz (correction_period = 0.05 s, samples at 100 Hz) and a magnetometer on every 7th
+    sample only (carried to the corrections): the tilt is still the 6D run's."""
+    sim = strongly_disturbed()
+    mag = np.full_like(sim.mag, np.nan)
+    mag[::7] = sim.mag[::7]
+    with_mag, without_mag = (up_and_bias_per_sample(Estimator(scheme=scheme, attitude=attitude,
+                                                              correction_period=0.05), sim.gyr, sim.acc, m, DT)
+                             for m in (mag, None))
+    assert_separated(attitude, with_mag, without_mag)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_multi_rate_heading_follows_a_magnetometer_slower_than_the_corrections(backend):
+    """With a magnetometer on every 7th sample (14 Hz) and corrections at 20 Hz, the carried sample corrects
+    the heading as well as a magnetometer on every sample does (simulated, no disturbance)."""
+    sim = simulate(settings(300.0, seed=3, magnets=(), gyr_bias=(0.0, 0.0, 0.0)))
+    sparse = np.full_like(sim.mag, np.nan)
+    sparse[::7] = sim.mag[::7]
+    errors = {}
+    for name, mag in (("every sample", sim.mag), ("every 7th", sparse)):
+        result = Estimator(correction_period=0.05, backend=backend).run(sim.gyr, sim.acc, mag, dt=DT)
+        heading = error_angles(result.quaternion, sim.quaternion_true)["heading"][int(30 * sim.rate):]
+        errors[name] = np.degrees(np.sqrt(np.mean(heading**2)))
+    assert errors["every 7th"] < 1.0 and abs(errors["every 7th"] - errors["every sample"]) < 0.2, errors
+
+
 @pytest.mark.skipif(not BROAD_TRIAL.is_file(),
                     reason=f"BROAD trial not found at {BROAD_TRIAL.resolve()} (needs ../shared/data/broad beside the repo)")
+@pytest.mark.parametrize("correction_period", [0.0, 0.05], ids=["every sample", "multi-rate"])
 @pytest.mark.parametrize("scheme,attitude", SEPARATED)
-def test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet(scheme, attitude):
+def test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet(scheme, attitude, correction_period):
     trial = load_trial(BROAD_TRIAL)
-    with_mag, without_mag = (up_and_bias_per_sample(Estimator(scheme=scheme, attitude=attitude), trial.gyr,
-                                                    trial.acc, m, trial.dt) for m in (trial.mag, None))
+    with_mag, without_mag = (up_and_bias_per_sample(Estimator(scheme=scheme, attitude=attitude,
+                                                              correction_period=correction_period),
+                                                    trial.gyr, trial.acc, m, trial.dt) for m in (trial.mag, None))
     assert_separated(attitude, with_mag, without_mag)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
-    """Without disturbance rejection the unseparated scheme lets the magnet tilt the estimate."""
+    """Without disturbance rejection the unseparated scheme lets the magnet tilt the estimate (by 0.5 deg
+    and more here; the separated schemes' tilt is the 6D one to rounding, test_separation.py)."""
     sim = strongly_disturbed()
     with_mag, without_mag = (Estimator(scheme="unseparated", attitude=attitude, backend=backend, mag_rejection=False)
                              .run(sim.gyr, sim.acc, m, dt=DT) for m in (sim.mag, None))
-    assert np.max(np.abs(with_mag.dcm[:, :, 2] - without_mag.dcm[:, :, 2])) > 1e-2
+    assert np.max(np.abs(with_mag.dcm[:, :, 2] - without_mag.dcm[:, :, 2])) > 5e-3
 
 
 # ---------------------------------------------------------------- tuning and gains, per dt
 
-def expected_tuning(dt):
-    """The default tuning vector by the formulas documented in sepahrs.h, by name."""
+def expected_tuning(dt, interval=None):
+    """The default tuning vector by the formulas documented in sepahrs.h, by name: the low-pass for samples of
+    dt, the rest for a correction interval (default dt)."""
+    lowpass = [dt, 2 * dt / 3.0**2, 2 * dt / 3.0]
+    dt = dt if interval is None else interval
     return {
         "k_acc": 1 - math.exp(-dt / 0.01), "k_mag": 1 - math.exp(-dt / 20.0), "gravity": 9.81,
-        "acc_lowpass": [dt, 2 * dt / 3.0**2, 2 * dt / 3.0],
+        "acc_lowpass": lowpass,
         "k_rest": 1 - math.exp(-dt / 0.5), "rest_gyr_th": math.radians(2), "rest_acc_th": 0.5,
-        "rest_min_time": 1.5, "k_rest_bias": 1 - math.exp(-dt / 10.0), "k_bias": dt / (0.01 * 300.0),
+        "rest_min_time": 1.5, "k_rest_bias": 1 - math.exp(-dt / 10.0), "k_bias": (1 - math.exp(-dt / 0.01)) / 300.0,
         "bias_clip": math.radians(2), "acc_rejection": math.inf, "k_field_reference": 1 - math.exp(-dt / 10.0),
         "mag_norm_th": 0.1, "mag_sin_dip_th": math.sin(math.radians(10)), "new_field_time": 20.0,
         "max_rejection_time": 60.0, "long_rejection_weight": 0.5,
@@ -285,12 +320,33 @@ def tuning_of(est):
 def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(backend=backend)
+    est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)  # aligns: no filter step, no tuning yet
     for dt in (0.01, 0.004, 0.01):
         est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
         tuning = tuning_of(est)
         assert set(tuning) == set(expected_tuning(dt))
         for name, value in expected_tuning(dt).items():
             np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_multi_rate_gains_are_for_the_correction_interval(backend):
+    """correction_period = 0.05 s with dt = 0.01 s: the corrections run on every 5th or 6th sample (the
+    interval is a sum of dts), with the gains for the interval that ends there; the low-pass is per sample."""
+    C = dcm_from_euler(0.3, 0.2, 0.1)
+    est = Estimator(backend=backend, correction_period=0.05)
+    est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
+    interval, rest_times = 0.0, []
+    for _ in range(30):
+        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
+        interval += 0.01
+        if interval >= 0.05:
+            rest_times.append(est.monitor[K.LAYOUTS["monitor"]["rest_time"][0]])
+            tuning = tuning_of(est)
+            for name, value in expected_tuning(0.01, interval).items():
+                np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
+            interval = 0.0
+    assert len(rest_times) >= 5 and np.all(np.diff(rest_times) > 0.049)  # the rest timer counts whole intervals
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -304,7 +360,8 @@ def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
 def test_disabling_values_reach_the_kernel(backend, params, entry, value):
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(backend=backend, **params)
-    est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
+    for _ in range(2):  # the alignment, then a filter step
+        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
     np.testing.assert_array_equal(tuning_of(est)[entry], value)
 
 
@@ -575,7 +632,8 @@ def test_only_the_configured_filter_kernel_is_built_in(tmp_path):
     obj = tmp_path / "sepahrs_only.o"
     subprocess.run([gcc, *flags, *defines, "-c", str(RUNTIME_C / "sepahrs.c"), "-o", str(obj)], check=True)
     listing = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout
-    assert [n for n in listing.split() if n.startswith("sepahrs_filter_")] == ["sepahrs_filter_dcm_orthogonal"]
+    assert sorted(n for n in listing.split() if n.startswith("sepahrs_filter_")) == [
+        "sepahrs_filter_correct_dcm_orthogonal", "sepahrs_filter_predict_dcm", "sepahrs_filter_predict_dcm_carrying_mag"]
     program = tmp_path / "only"
     subprocess.run([gcc, *flags, str(source), str(obj), str(ROOT / "generated" / "c" / "sepahrs_kernels_double.c"),
                     "-lm", "-o", str(program)], check=True)

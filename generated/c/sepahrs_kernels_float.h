@@ -528,96 +528,168 @@ int sepahrs_sine_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *
 #define sepahrs_sine_SZ_RES 1
 #define sepahrs_sine_SZ_IW 0
 #define sepahrs_sine_SZ_W 0
-int sepahrs_filter_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_filter_dcm_unseparated_checkout(void);
-void sepahrs_filter_dcm_unseparated_release(int mem);
-void sepahrs_filter_dcm_unseparated_incref(void);
-void sepahrs_filter_dcm_unseparated_decref(void);
-casadi_int sepahrs_filter_dcm_unseparated_n_in(void);
-casadi_int sepahrs_filter_dcm_unseparated_n_out(void);
-casadi_real sepahrs_filter_dcm_unseparated_default_in(casadi_int i);
-const char* sepahrs_filter_dcm_unseparated_name_in(casadi_int i);
-const char* sepahrs_filter_dcm_unseparated_name_out(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_unseparated_sparsity_out(casadi_int i);
-int sepahrs_filter_dcm_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_filter_dcm_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_unseparated_SZ_ARG 9
-#define sepahrs_filter_dcm_unseparated_SZ_RES 4
-#define sepahrs_filter_dcm_unseparated_SZ_IW 0
-#define sepahrs_filter_dcm_unseparated_SZ_W 0
-int sepahrs_filter_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_filter_dcm_columns_checkout(void);
-void sepahrs_filter_dcm_columns_release(int mem);
-void sepahrs_filter_dcm_columns_incref(void);
-void sepahrs_filter_dcm_columns_decref(void);
-casadi_int sepahrs_filter_dcm_columns_n_in(void);
-casadi_int sepahrs_filter_dcm_columns_n_out(void);
-casadi_real sepahrs_filter_dcm_columns_default_in(casadi_int i);
-const char* sepahrs_filter_dcm_columns_name_in(casadi_int i);
-const char* sepahrs_filter_dcm_columns_name_out(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_columns_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_columns_sparsity_out(casadi_int i);
-int sepahrs_filter_dcm_columns_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_filter_dcm_columns_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_columns_SZ_ARG 9
-#define sepahrs_filter_dcm_columns_SZ_RES 4
-#define sepahrs_filter_dcm_columns_SZ_IW 0
-#define sepahrs_filter_dcm_columns_SZ_W 0
-int sepahrs_filter_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_filter_dcm_orthogonal_checkout(void);
-void sepahrs_filter_dcm_orthogonal_release(int mem);
-void sepahrs_filter_dcm_orthogonal_incref(void);
-void sepahrs_filter_dcm_orthogonal_decref(void);
-casadi_int sepahrs_filter_dcm_orthogonal_n_in(void);
-casadi_int sepahrs_filter_dcm_orthogonal_n_out(void);
-casadi_real sepahrs_filter_dcm_orthogonal_default_in(casadi_int i);
-const char* sepahrs_filter_dcm_orthogonal_name_in(casadi_int i);
-const char* sepahrs_filter_dcm_orthogonal_name_out(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_filter_dcm_orthogonal_sparsity_out(casadi_int i);
-int sepahrs_filter_dcm_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_filter_dcm_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_dcm_orthogonal_SZ_ARG 9
-#define sepahrs_filter_dcm_orthogonal_SZ_RES 4
-#define sepahrs_filter_dcm_orthogonal_SZ_IW 0
-#define sepahrs_filter_dcm_orthogonal_SZ_W 0
-int sepahrs_filter_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_filter_quaternion_unseparated_checkout(void);
-void sepahrs_filter_quaternion_unseparated_release(int mem);
-void sepahrs_filter_quaternion_unseparated_incref(void);
-void sepahrs_filter_quaternion_unseparated_decref(void);
-casadi_int sepahrs_filter_quaternion_unseparated_n_in(void);
-casadi_int sepahrs_filter_quaternion_unseparated_n_out(void);
-casadi_real sepahrs_filter_quaternion_unseparated_default_in(casadi_int i);
-const char* sepahrs_filter_quaternion_unseparated_name_in(casadi_int i);
-const char* sepahrs_filter_quaternion_unseparated_name_out(casadi_int i);
-const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_filter_quaternion_unseparated_sparsity_out(casadi_int i);
-int sepahrs_filter_quaternion_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_filter_quaternion_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_quaternion_unseparated_SZ_ARG 9
-#define sepahrs_filter_quaternion_unseparated_SZ_RES 4
-#define sepahrs_filter_quaternion_unseparated_SZ_IW 0
-#define sepahrs_filter_quaternion_unseparated_SZ_W 0
-int sepahrs_filter_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int sepahrs_filter_quaternion_orthogonal_checkout(void);
-void sepahrs_filter_quaternion_orthogonal_release(int mem);
-void sepahrs_filter_quaternion_orthogonal_incref(void);
-void sepahrs_filter_quaternion_orthogonal_decref(void);
-casadi_int sepahrs_filter_quaternion_orthogonal_n_in(void);
-casadi_int sepahrs_filter_quaternion_orthogonal_n_out(void);
-casadi_real sepahrs_filter_quaternion_orthogonal_default_in(casadi_int i);
-const char* sepahrs_filter_quaternion_orthogonal_name_in(casadi_int i);
-const char* sepahrs_filter_quaternion_orthogonal_name_out(casadi_int i);
-const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_in(casadi_int i);
-const casadi_int* sepahrs_filter_quaternion_orthogonal_sparsity_out(casadi_int i);
-int sepahrs_filter_quaternion_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int sepahrs_filter_quaternion_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_quaternion_orthogonal_SZ_ARG 9
-#define sepahrs_filter_quaternion_orthogonal_SZ_RES 4
-#define sepahrs_filter_quaternion_orthogonal_SZ_IW 0
-#define sepahrs_filter_quaternion_orthogonal_SZ_W 0
+int sepahrs_filter_predict_dcm(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_predict_dcm_checkout(void);
+void sepahrs_filter_predict_dcm_release(int mem);
+void sepahrs_filter_predict_dcm_incref(void);
+void sepahrs_filter_predict_dcm_decref(void);
+casadi_int sepahrs_filter_predict_dcm_n_in(void);
+casadi_int sepahrs_filter_predict_dcm_n_out(void);
+casadi_real sepahrs_filter_predict_dcm_default_in(casadi_int i);
+const char* sepahrs_filter_predict_dcm_name_in(casadi_int i);
+const char* sepahrs_filter_predict_dcm_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_predict_dcm_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_predict_dcm_sparsity_out(casadi_int i);
+int sepahrs_filter_predict_dcm_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_predict_dcm_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_predict_dcm_SZ_ARG 8
+#define sepahrs_filter_predict_dcm_SZ_RES 2
+#define sepahrs_filter_predict_dcm_SZ_IW 0
+#define sepahrs_filter_predict_dcm_SZ_W 0
+int sepahrs_filter_predict_dcm_carrying_mag(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_predict_dcm_carrying_mag_checkout(void);
+void sepahrs_filter_predict_dcm_carrying_mag_release(int mem);
+void sepahrs_filter_predict_dcm_carrying_mag_incref(void);
+void sepahrs_filter_predict_dcm_carrying_mag_decref(void);
+casadi_int sepahrs_filter_predict_dcm_carrying_mag_n_in(void);
+casadi_int sepahrs_filter_predict_dcm_carrying_mag_n_out(void);
+casadi_real sepahrs_filter_predict_dcm_carrying_mag_default_in(casadi_int i);
+const char* sepahrs_filter_predict_dcm_carrying_mag_name_in(casadi_int i);
+const char* sepahrs_filter_predict_dcm_carrying_mag_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_predict_dcm_carrying_mag_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_predict_dcm_carrying_mag_sparsity_out(casadi_int i);
+int sepahrs_filter_predict_dcm_carrying_mag_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_predict_dcm_carrying_mag_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_predict_dcm_carrying_mag_SZ_ARG 9
+#define sepahrs_filter_predict_dcm_carrying_mag_SZ_RES 3
+#define sepahrs_filter_predict_dcm_carrying_mag_SZ_IW 0
+#define sepahrs_filter_predict_dcm_carrying_mag_SZ_W 0
+int sepahrs_filter_predict_quaternion(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_predict_quaternion_checkout(void);
+void sepahrs_filter_predict_quaternion_release(int mem);
+void sepahrs_filter_predict_quaternion_incref(void);
+void sepahrs_filter_predict_quaternion_decref(void);
+casadi_int sepahrs_filter_predict_quaternion_n_in(void);
+casadi_int sepahrs_filter_predict_quaternion_n_out(void);
+casadi_real sepahrs_filter_predict_quaternion_default_in(casadi_int i);
+const char* sepahrs_filter_predict_quaternion_name_in(casadi_int i);
+const char* sepahrs_filter_predict_quaternion_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_predict_quaternion_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_predict_quaternion_sparsity_out(casadi_int i);
+int sepahrs_filter_predict_quaternion_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_predict_quaternion_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_predict_quaternion_SZ_ARG 8
+#define sepahrs_filter_predict_quaternion_SZ_RES 2
+#define sepahrs_filter_predict_quaternion_SZ_IW 0
+#define sepahrs_filter_predict_quaternion_SZ_W 0
+int sepahrs_filter_predict_quaternion_carrying_mag(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_predict_quaternion_carrying_mag_checkout(void);
+void sepahrs_filter_predict_quaternion_carrying_mag_release(int mem);
+void sepahrs_filter_predict_quaternion_carrying_mag_incref(void);
+void sepahrs_filter_predict_quaternion_carrying_mag_decref(void);
+casadi_int sepahrs_filter_predict_quaternion_carrying_mag_n_in(void);
+casadi_int sepahrs_filter_predict_quaternion_carrying_mag_n_out(void);
+casadi_real sepahrs_filter_predict_quaternion_carrying_mag_default_in(casadi_int i);
+const char* sepahrs_filter_predict_quaternion_carrying_mag_name_in(casadi_int i);
+const char* sepahrs_filter_predict_quaternion_carrying_mag_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_predict_quaternion_carrying_mag_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_predict_quaternion_carrying_mag_sparsity_out(casadi_int i);
+int sepahrs_filter_predict_quaternion_carrying_mag_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_predict_quaternion_carrying_mag_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_predict_quaternion_carrying_mag_SZ_ARG 9
+#define sepahrs_filter_predict_quaternion_carrying_mag_SZ_RES 3
+#define sepahrs_filter_predict_quaternion_carrying_mag_SZ_IW 0
+#define sepahrs_filter_predict_quaternion_carrying_mag_SZ_W 0
+int sepahrs_filter_correct_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_correct_dcm_unseparated_checkout(void);
+void sepahrs_filter_correct_dcm_unseparated_release(int mem);
+void sepahrs_filter_correct_dcm_unseparated_incref(void);
+void sepahrs_filter_correct_dcm_unseparated_decref(void);
+casadi_int sepahrs_filter_correct_dcm_unseparated_n_in(void);
+casadi_int sepahrs_filter_correct_dcm_unseparated_n_out(void);
+casadi_real sepahrs_filter_correct_dcm_unseparated_default_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_unseparated_name_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_unseparated_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_unseparated_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_unseparated_sparsity_out(casadi_int i);
+int sepahrs_filter_correct_dcm_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_correct_dcm_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_correct_dcm_unseparated_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_unseparated_SZ_RES 4
+#define sepahrs_filter_correct_dcm_unseparated_SZ_IW 0
+#define sepahrs_filter_correct_dcm_unseparated_SZ_W 0
+int sepahrs_filter_correct_dcm_columns(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_correct_dcm_columns_checkout(void);
+void sepahrs_filter_correct_dcm_columns_release(int mem);
+void sepahrs_filter_correct_dcm_columns_incref(void);
+void sepahrs_filter_correct_dcm_columns_decref(void);
+casadi_int sepahrs_filter_correct_dcm_columns_n_in(void);
+casadi_int sepahrs_filter_correct_dcm_columns_n_out(void);
+casadi_real sepahrs_filter_correct_dcm_columns_default_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_columns_name_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_columns_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_columns_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_columns_sparsity_out(casadi_int i);
+int sepahrs_filter_correct_dcm_columns_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_correct_dcm_columns_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_correct_dcm_columns_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_columns_SZ_RES 4
+#define sepahrs_filter_correct_dcm_columns_SZ_IW 0
+#define sepahrs_filter_correct_dcm_columns_SZ_W 0
+int sepahrs_filter_correct_dcm_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_correct_dcm_orthogonal_checkout(void);
+void sepahrs_filter_correct_dcm_orthogonal_release(int mem);
+void sepahrs_filter_correct_dcm_orthogonal_incref(void);
+void sepahrs_filter_correct_dcm_orthogonal_decref(void);
+casadi_int sepahrs_filter_correct_dcm_orthogonal_n_in(void);
+casadi_int sepahrs_filter_correct_dcm_orthogonal_n_out(void);
+casadi_real sepahrs_filter_correct_dcm_orthogonal_default_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_orthogonal_name_in(casadi_int i);
+const char* sepahrs_filter_correct_dcm_orthogonal_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_orthogonal_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_correct_dcm_orthogonal_sparsity_out(casadi_int i);
+int sepahrs_filter_correct_dcm_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_correct_dcm_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_correct_dcm_orthogonal_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_orthogonal_SZ_RES 4
+#define sepahrs_filter_correct_dcm_orthogonal_SZ_IW 0
+#define sepahrs_filter_correct_dcm_orthogonal_SZ_W 0
+int sepahrs_filter_correct_quaternion_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_correct_quaternion_unseparated_checkout(void);
+void sepahrs_filter_correct_quaternion_unseparated_release(int mem);
+void sepahrs_filter_correct_quaternion_unseparated_incref(void);
+void sepahrs_filter_correct_quaternion_unseparated_decref(void);
+casadi_int sepahrs_filter_correct_quaternion_unseparated_n_in(void);
+casadi_int sepahrs_filter_correct_quaternion_unseparated_n_out(void);
+casadi_real sepahrs_filter_correct_quaternion_unseparated_default_in(casadi_int i);
+const char* sepahrs_filter_correct_quaternion_unseparated_name_in(casadi_int i);
+const char* sepahrs_filter_correct_quaternion_unseparated_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_correct_quaternion_unseparated_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_correct_quaternion_unseparated_sparsity_out(casadi_int i);
+int sepahrs_filter_correct_quaternion_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_correct_quaternion_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_correct_quaternion_unseparated_SZ_ARG 9
+#define sepahrs_filter_correct_quaternion_unseparated_SZ_RES 4
+#define sepahrs_filter_correct_quaternion_unseparated_SZ_IW 0
+#define sepahrs_filter_correct_quaternion_unseparated_SZ_W 0
+int sepahrs_filter_correct_quaternion_orthogonal(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int sepahrs_filter_correct_quaternion_orthogonal_checkout(void);
+void sepahrs_filter_correct_quaternion_orthogonal_release(int mem);
+void sepahrs_filter_correct_quaternion_orthogonal_incref(void);
+void sepahrs_filter_correct_quaternion_orthogonal_decref(void);
+casadi_int sepahrs_filter_correct_quaternion_orthogonal_n_in(void);
+casadi_int sepahrs_filter_correct_quaternion_orthogonal_n_out(void);
+casadi_real sepahrs_filter_correct_quaternion_orthogonal_default_in(casadi_int i);
+const char* sepahrs_filter_correct_quaternion_orthogonal_name_in(casadi_int i);
+const char* sepahrs_filter_correct_quaternion_orthogonal_name_out(casadi_int i);
+const casadi_int* sepahrs_filter_correct_quaternion_orthogonal_sparsity_in(casadi_int i);
+const casadi_int* sepahrs_filter_correct_quaternion_orthogonal_sparsity_out(casadi_int i);
+int sepahrs_filter_correct_quaternion_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int sepahrs_filter_correct_quaternion_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define sepahrs_filter_correct_quaternion_orthogonal_SZ_ARG 9
+#define sepahrs_filter_correct_quaternion_orthogonal_SZ_RES 4
+#define sepahrs_filter_correct_quaternion_orthogonal_SZ_IW 0
+#define sepahrs_filter_correct_quaternion_orthogonal_SZ_W 0
 int sepahrs_sensitivity_dcm_unseparated(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int sepahrs_sensitivity_dcm_unseparated_checkout(void);
 void sepahrs_sensitivity_dcm_unseparated_release(int mem);

@@ -42,7 +42,10 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 #define ATTITUDE_COUNT 2
 #define MAG_UNUSABLE (SEPAHRS_MAG_MISSING | SEPAHRS_MAG_REJECTED)
 
-/* The inputs and outputs of the filter kernels, in their argument order. */
+/* The inputs and outputs of the filter kernels, in their argument order: prediction, correction. */
+enum { PREDICT_ATTITUDE, PREDICT_BIAS, PREDICT_LOWPASS, PREDICT_GYR, PREDICT_ACC, PREDICT_ACC_VALID, PREDICT_DT,
+       PREDICT_TUNING, PREDICT_MAG, PREDICT_IN_COUNT };
+enum { PREDICTED_ATTITUDE, PREDICTED_LOWPASS, PREDICTED_MAG, PREDICT_OUT_COUNT };
 enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_TUNING, IN_COUNT };
 enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 
@@ -58,14 +61,24 @@ enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 #define IS_BUILT_SCHEME(scheme) 1
 #endif
 #define BUILT(attitude, scheme, kernel) (IS_BUILT_ATTITUDE(attitude) && IS_BUILT_SCHEME(scheme) ? (kernel) : NULL)
+#define BUILT_FORM(attitude, kernel) (IS_BUILT_ATTITUDE(attitude) ? (kernel) : NULL)
 
 /* [attitude form][scheme]; NULL: the scheme does not exist for the form, or is not built in. */
-static const kernel_function FILTER_KERNELS[ATTITUDE_COUNT][SCHEME_COUNT] = {
-    {BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_dcm_unseparated),
-     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_COLUMNS, sepahrs_filter_dcm_columns),
-     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_dcm_orthogonal)},
-    {BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_quaternion_unseparated), NULL,
-     BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_quaternion_orthogonal)},
+static const kernel_function CORRECTION_KERNELS[ATTITUDE_COUNT][SCHEME_COUNT] = {
+    {BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_correct_dcm_unseparated),
+     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_COLUMNS, sepahrs_filter_correct_dcm_columns),
+     BUILT(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_correct_dcm_orthogonal)},
+    {BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_UNSEPARATED, sepahrs_filter_correct_quaternion_unseparated),
+     NULL,
+     BUILT(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_ORTHOGONAL, sepahrs_filter_correct_quaternion_orthogonal)},
+};
+
+/* [attitude form][carrying the latest magnetometer sample]. */
+static const kernel_function PREDICTION_KERNELS[ATTITUDE_COUNT][2] = {
+    {BUILT_FORM(SEPAHRS_ATTITUDE_DCM, sepahrs_filter_predict_dcm),
+     BUILT_FORM(SEPAHRS_ATTITUDE_DCM, sepahrs_filter_predict_dcm_carrying_mag)},
+    {BUILT_FORM(SEPAHRS_ATTITUDE_QUATERNION, sepahrs_filter_predict_quaternion),
+     BUILT_FORM(SEPAHRS_ATTITUDE_QUATERNION, sepahrs_filter_predict_quaternion_carrying_mag)},
 };
 
 /* [from]: the kernel converting an attitude of that form into the other form. */
@@ -77,15 +90,11 @@ static const size_t ATTITUDE_SIZE[ATTITUDE_COUNT] = {9, 4};
 /* Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs). */
 static const sepahrs_real ZERO_VECTOR[3] = {0, 0, 0};
 
-static int is_finite_vector(const sepahrs_real *v, size_t n)
+/* The per-sample checks below are written out for 3-vectors: gcc -O2 keeps short loops as loops, and they
+ * run on every sample (bench/speed.py). */
+static int is_finite3(const sepahrs_real v[3])
 {
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        if (!isfinite(v[i])) {
-            return 0;
-        }
-    }
-    return 1;
+    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
 /* The sum of v is finite: no NaN or inf in v, and no overflow of the sum (a cheap check of a kernel result). */
@@ -100,25 +109,14 @@ static int is_finite_sum(const sepahrs_real *v, size_t n)
 }
 
 /* Every |v_i| <= bound (NaN fails). */
-static int is_bounded_vector(const sepahrs_real *v, size_t n, sepahrs_real bound)
+static int is_bounded3(const sepahrs_real v[3], sepahrs_real bound)
 {
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        if (!(REAL_FABS(v[i]) <= bound)) {
-            return 0;
-        }
-    }
-    return 1;
+    return REAL_FABS(v[0]) <= bound && REAL_FABS(v[1]) <= bound && REAL_FABS(v[2]) <= bound;
 }
 
-static sepahrs_real dot(const sepahrs_real *a, const sepahrs_real *b, size_t n)
+static sepahrs_real dot3(const sepahrs_real a[3], const sepahrs_real b[3])
 {
-    sepahrs_real sum = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        sum += a[i] * b[i];
-    }
-    return sum;
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
 static void cross(const sepahrs_real a[3], const sepahrs_real b[3], sepahrs_real out[3])
@@ -145,13 +143,6 @@ static int evaluated(kernel_function kernel, const sepahrs_real **args, sepahrs_
     return kernel(args, res, NULL, NULL, 0) == 0;
 }
 
-/* dot(a, b, 3) unrolled: the orthonormality check runs on every sample, and gcc -O2 keeps dot's loop
- * (43 instructions per update, bench/speed.py). */
-static sepahrs_real dot3(const sepahrs_real a[3], const sepahrs_real b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
 /* |x| within ORTHONORMALITY_TOLERANCE (NaN fails). */
 static int is_negligible(sepahrs_real x)
 {
@@ -163,7 +154,7 @@ static int is_valid_attitude(const sepahrs_real *x, sepahrs_attitude form)
 {
     const sepahrs_real *c1 = x, *c2 = x + 3, *c3 = x + 6;
     if (form == SEPAHRS_ATTITUDE_QUATERNION) {
-        return is_negligible(dot(x, x, 4) - 1);
+        return is_negligible(x[0] * x[0] + dot3(x + 1, x + 1) - 1);
     }
     return is_negligible(dot3(c1, c1) - 1) && is_negligible(dot3(c2, c2) - 1) && is_negligible(dot3(c3, c3) - 1)
            && is_negligible(dot3(c1, c2)) && is_negligible(dot3(c1, c3)) && is_negligible(dot3(c2, c3));
@@ -203,12 +194,13 @@ static int are_filter_params_valid(const sepahrs_params *p)
 static int are_params_valid(const sepahrs_params *p)
 {
     int scheme_exists = (unsigned)p->scheme < SCHEME_COUNT && (unsigned)p->attitude < ATTITUDE_COUNT
-                        && FILTER_KERNELS[p->attitude][p->scheme] != NULL;
+                        && CORRECTION_KERNELS[p->attitude][p->scheme] != NULL;
     int field_valid = p->estimate_field
                       || (isfinite(p->field_horizontal) && p->field_horizontal > 0 && isfinite(p->field_up));
     return scheme_exists && are_gains_valid(p) && are_filter_params_valid(p) && field_valid
            && isfinite(p->gravity) && p->gravity > 0 && p->mag_min_horizontal >= 0 && p->mag_min_horizontal < 1
-           && is_positive(p->gyr_saturation) && is_positive(p->dt_max);
+           && is_positive(p->gyr_saturation) && is_positive(p->dt_max)
+           && isfinite(p->correction_period) && p->correction_period >= 0;
 }
 
 void sepahrs_default_params(sepahrs_params *params)
@@ -240,6 +232,7 @@ void sepahrs_default_params(sepahrs_params *params)
     params->mag_min_horizontal = (sepahrs_real)0.1;
     params->gyr_saturation = (sepahrs_real)34.9;
     params->dt_max = (sepahrs_real)1.0;
+    params->correction_period = 0;
 }
 
 /* The identity attitude in the state's form. */
@@ -316,25 +309,34 @@ static sepahrs_real dip_sine(sepahrs_real threshold)
     return sine;
 }
 
-/* The kernel's tuning vector and the gains for dt, recomputed only when dt changes. */
-static void refresh_tuning(sepahrs_state *state, sepahrs_real dt)
+/* The low-pass coefficients of the tuning for a sample of dt, recomputed only when dt changes. */
+static void refresh_sample_tuning(sepahrs_state *state, sepahrs_real dt)
+{
+    if (dt == state->tuning_dt) {
+        return;
+    }
+    set_accel_lowpass_coefficients(state->params.tau_acc, dt, state->tuning + SEPAHRS_TUNING_ACC_LOWPASS);
+    state->tuning_dt = dt;
+}
+
+/* The rest of the tuning, for a correction interval of dt, recomputed only when the interval changes. */
+static void refresh_correction_tuning(sepahrs_state *state, sepahrs_real dt)
 {
     const sepahrs_params *p = &state->params;
     sepahrs_real *t = state->tuning;
     sepahrs_real off = (sepahrs_real)INFINITY;
-    if (dt == state->tuning_dt) {
+    if (dt == state->tuning_interval) {
         return;
     }
     t[SEPAHRS_TUNING_K_ACC] = p->use_raw_gains ? p->gain_acc : gain_for(dt, p->tau_acc_stage);
     t[SEPAHRS_TUNING_K_MAG] = p->use_raw_gains ? p->gain_mag : gain_for(dt, p->tau_mag);
     t[SEPAHRS_TUNING_GRAVITY] = p->gravity;
-    set_accel_lowpass_coefficients(p->tau_acc, dt, t + SEPAHRS_TUNING_ACC_LOWPASS);
     t[SEPAHRS_TUNING_K_REST] = gain_for(dt, p->tau_rest);
     t[SEPAHRS_TUNING_REST_GYR_TH] = p->rest_gyr_th;
     t[SEPAHRS_TUNING_REST_ACC_TH] = p->rest_acc_th;
     t[SEPAHRS_TUNING_REST_MIN_TIME] = p->rest_min_time;
     t[SEPAHRS_TUNING_K_REST_BIAS] = gain_for(dt, p->tau_rest_bias);
-    t[SEPAHRS_TUNING_K_BIAS] = dt / (p->tau_acc_stage * p->tau_bias);
+    t[SEPAHRS_TUNING_K_BIAS] = t[SEPAHRS_TUNING_K_ACC] / p->tau_bias;
     t[SEPAHRS_TUNING_BIAS_CLIP] = p->bias_clip;
     t[SEPAHRS_TUNING_ACC_REJECTION] = p->acc_rejection;
     t[SEPAHRS_TUNING_K_FIELD_REFERENCE] = gain_for(dt, p->tau_field_reference);
@@ -343,7 +345,7 @@ static void refresh_tuning(sepahrs_state *state, sepahrs_real dt)
     t[SEPAHRS_TUNING_NEW_FIELD_TIME] = p->new_field_time;
     t[SEPAHRS_TUNING_MAX_REJECTION_TIME] = p->max_rejection_time;
     t[SEPAHRS_TUNING_LONG_REJECTION_WEIGHT] = p->long_rejection_weight;
-    state->tuning_dt = dt;
+    state->tuning_interval = dt;
 }
 
 static sepahrs_status initialisation_flag(const sepahrs_state *state)
@@ -359,20 +361,28 @@ static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
 /* gyr clipped to +-limit, then, if the step angle |rate - bias| dt of the kernel exceeds MAX_STEP_ANGLE (a
  * longer step cannot be integrated from one sample), rate - bias scaled down to it (the kernels' series stay
  * exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
+/* x limited to [-limit, limit]. */
+static sepahrs_real clipped(sepahrs_real x, sepahrs_real limit)
+{
+    return x > limit ? limit : (x < -limit ? -limit : x);
+}
+
 static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, const sepahrs_real bias[3],
                                    sepahrs_real dt, sepahrs_real rate[3])
 {
     sepahrs_status status = SEPAHRS_OK;
     sepahrs_real step[3], step_sq;
     size_t i;
-    for (i = 0; i < 3; ++i) {
-        rate[i] = gyr[i] > limit ? limit : (gyr[i] < -limit ? -limit : gyr[i]);
-        if (rate[i] != gyr[i]) {
-            status = SEPAHRS_GYR_SATURATED;
-        }
-        step[i] = (rate[i] - bias[i]) * dt;
+    rate[0] = clipped(gyr[0], limit);
+    rate[1] = clipped(gyr[1], limit);
+    rate[2] = clipped(gyr[2], limit);
+    if (rate[0] != gyr[0] || rate[1] != gyr[1] || rate[2] != gyr[2]) {
+        status = SEPAHRS_GYR_SATURATED;
     }
-    step_sq = dot(step, step, 3);
+    step[0] = (rate[0] - bias[0]) * dt;
+    step[1] = (rate[1] - bias[1]) * dt;
+    step[2] = (rate[2] - bias[2]) * dt;
+    step_sq = dot3(step, step);
     if (step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE) {
         sepahrs_real scale = MAX_STEP_ANGLE / REAL_SQRT(step_sq);
         for (i = 0; i < 3; ++i) {
@@ -388,10 +398,10 @@ static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit
 static sepahrs_status acc_assessment(const sepahrs_params *p, const sepahrs_real acc[3])
 {
     sepahrs_real squared_norm;
-    if (!is_bounded_vector(acc, 3, p->acc_max)) {
+    if (!is_bounded3(acc, p->acc_max)) {
         return SEPAHRS_ACC_REJECTED;
     }
-    squared_norm = dot(acc, acc, 3);
+    squared_norm = dot3(acc, acc);
     return squared_norm > TINY_SQUARED_NORM && isfinite(squared_norm) ? SEPAHRS_OK : SEPAHRS_ACC_REJECTED;
 }
 
@@ -399,10 +409,10 @@ static sepahrs_status acc_assessment(const sepahrs_params *p, const sepahrs_real
  * |u x m|^2 > s^2 |u|^2 |m|^2. */
 static int is_mag_informative(const sepahrs_params *p, const sepahrs_real up[3], const sepahrs_real mag[3])
 {
-    sepahrs_real normal[3], squared_norm = dot(mag, mag, 3);
+    sepahrs_real normal[3], squared_norm = dot3(mag, mag);
     cross(up, mag, normal);
     return squared_norm > TINY_SQUARED_NORM
-           && dot(normal, normal, 3) > p->mag_min_horizontal * p->mag_min_horizontal * dot(up, up, 3) * squared_norm;
+           && dot3(normal, normal) > p->mag_min_horizontal * p->mag_min_horizontal * dot3(up, up) * squared_norm;
 }
 
 /* The estimated up vector, column 3 of the DCM: in the state, or computed into buffer[9] for a quaternion. */
@@ -422,7 +432,7 @@ static sepahrs_status mag_assessment(const sepahrs_state *state, sepahrs_status 
 {
     sepahrs_real buffer[9];
     const sepahrs_real *up;
-    if (mag == NULL || !is_finite_vector(mag, 3)) {
+    if (mag == NULL || !is_finite3(mag)) {
         return SEPAHRS_MAG_MISSING;
     }
     up = state->initialised ? estimated_up(state, buffer) : (acc_status ? NULL : acc);
@@ -453,7 +463,7 @@ static int aligned_dcm(const sepahrs_real up[3], const sepahrs_real across[3], s
     args[1] = across;
     res[0] = dcm;
     res[1] = field;
-    return evaluated(sepahrs_dcm_from_accel_mag, args, res) && is_finite_vector(field, 2);
+    return evaluated(sepahrs_dcm_from_accel_mag, args, res) && isfinite(field[0]) && isfinite(field[1]);
 }
 
 /* The attitude set from a DCM in the state's form, if valid. */
@@ -538,37 +548,90 @@ static sepahrs_status kernel_status(const sepahrs_real flags[SEPAHRS_FLAGS_SIZE]
            | (flags[SEPAHRS_FLAGS_AT_REST] != 0 ? SEPAHRS_AT_REST : SEPAHRS_OK);
 }
 
-/* One filter kernel step with acc and mag (NULL: invalid, passed as zeros); the state is kept
- * if the result is not a valid state. */
-static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
-                               const sepahrs_real *mag, sepahrs_real dt)
+/* The prediction of one sample with acc (NULL: invalid, passed as zeros); the latest magnetometer sample is
+ * mag if given, else the one carried into this sample's frame. 0 (state unchanged) if the low-pass is not
+ * finite (extreme inputs and tau_acc can overflow it). The other results are finite by construction: a
+ * rotation (a series of a step angle <= 1 rad) of a valid attitude, and of a magnetometer sample with a finite
+ * |m|^2 (mag_assessment). */
+static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
+                     const sepahrs_real *mag, sepahrs_real dt)
 {
     sepahrs_attitude form = state->params.attitude;
-    const sepahrs_real valid[2] = {acc != NULL, mag != NULL};
+    int carrying = mag == NULL && state->has_mag_latest;
+    const sepahrs_real acc_valid = acc != NULL;
+    const sepahrs_real *args[PREDICT_IN_COUNT];
+    sepahrs_real attitude[9], lowpass[2 * LOWPASS_SIZE], mag_next[3];
+    sepahrs_real *res[PREDICT_OUT_COUNT];
+    args[PREDICT_ATTITUDE] = state->attitude;
+    args[PREDICT_BIAS] = state->bias;
+    args[PREDICT_LOWPASS] = state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    args[PREDICT_GYR] = rate;
+    args[PREDICT_ACC] = acc != NULL ? acc : ZERO_VECTOR;
+    args[PREDICT_ACC_VALID] = &acc_valid;
+    args[PREDICT_DT] = &dt;
+    args[PREDICT_TUNING] = state->tuning;
+    args[PREDICT_MAG] = state->mag_latest;
+    res[PREDICTED_ATTITUDE] = attitude;
+    res[PREDICTED_LOWPASS] = lowpass;
+    res[PREDICTED_MAG] = mag_next;
+    if (!evaluated(PREDICTION_KERNELS[form][carrying], args, res) || !is_finite_sum(lowpass, 2 * LOWPASS_SIZE)) {
+        return 0;
+    }
+    memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
+    memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS, lowpass, sizeof lowpass);
+    if (mag != NULL || carrying) {
+        memcpy(state->mag_latest, mag != NULL ? mag : mag_next, sizeof mag_next);
+        state->has_mag_latest = 1;
+    }
+    return 1;
+}
+
+/* The corrections of the interval that ends with this sample (acc NULL: invalid); the attitude is kept predicted
+ * if the result is not a valid state. Starts the next interval. */
+static sepahrs_status corrected(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc)
+{
+    sepahrs_attitude form = state->params.attitude;
+    const sepahrs_real valid[2] = {acc != NULL, (sepahrs_real)state->has_mag_latest};
     const sepahrs_real *args[IN_COUNT];
     sepahrs_real attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    sepahrs_real *res[OUT_COUNT];
+    sepahrs_real *res[OUT_COUNT], interval = state->interval_time;
+    refresh_correction_tuning(state, interval);
     args[IN_ATTITUDE] = state->attitude;
     args[IN_BIAS] = state->bias;
     args[IN_MONITOR] = state->monitor;
     args[IN_GYR] = rate;
     args[IN_ACC] = acc != NULL ? acc : ZERO_VECTOR;
-    args[IN_MAG] = mag != NULL ? mag : ZERO_VECTOR;
+    args[IN_MAG] = state->has_mag_latest ? state->mag_latest : ZERO_VECTOR;
     args[IN_VALID] = valid;
-    args[IN_DT] = &dt;
+    args[IN_DT] = &interval;
     args[IN_TUNING] = state->tuning;
     res[OUT_ATTITUDE] = attitude;
     res[OUT_BIAS] = bias;
     res[OUT_MONITOR] = monitor;
     res[OUT_FLAGS] = flags;
-    if (!evaluated(FILTER_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
+    state->interval_time = 0;
+    state->has_mag_latest = 0;
+    if (!evaluated(CORRECTION_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
         || !is_finite_sum(bias, 3) || !is_finite_sum(monitor, SEPAHRS_MONITOR_SIZE)) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
     memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
     memcpy(state->bias, bias, sizeof bias);
     memcpy(state->monitor, monitor, sizeof monitor);
-    return kernel_status(flags);
+    state->correction_status = kernel_status(flags);
+    return state->correction_status;
+}
+
+/* One sample through the filter: the prediction, then the corrections if the interval is complete. */
+static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
+                               const sepahrs_real *mag, sepahrs_real dt)
+{
+    if (!predicted(state, rate, acc, mag, dt)) {
+        return SEPAHRS_SAMPLE_REJECTED;
+    }
+    state->interval_time += dt;
+    return state->interval_time < state->params.correction_period ? state->correction_status
+                                                                   : corrected(state, rate, acc);
 }
 
 sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], const sepahrs_real acc[3],
@@ -580,10 +643,10 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     if (!state->configured) {
         return SEPAHRS_ERROR_PARAMS;
     }
-    if (!is_timing_valid(dt, state->params.dt_max) || !is_finite_vector(gyr, 3)) {
+    if (!is_timing_valid(dt, state->params.dt_max) || !is_finite3(gyr)) {
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
-    refresh_tuning(state, dt);
+    refresh_sample_tuning(state, dt);
     status = clipped_rate(gyr, state->params.gyr_saturation, state->bias, dt, rate) | acc_assessment(&state->params, acc);
     status |= mag_assessment(state, status & SEPAHRS_ACC_REJECTED, acc, mag);
     acc_used = (status & SEPAHRS_ACC_REJECTED) ? NULL : acc;

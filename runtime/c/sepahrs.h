@@ -25,8 +25,16 @@
  *   Units: gyroscope rad/s, accelerometer m/s^2 (reads +g along up at rest),
  *   magnetometer any unit (the field reference H, Z in the same unit), dt s.
  *
- * Per sample, sepahrs_update calls one generated kernel,
- * sepahrs_filter_<attitude>_<scheme>, beyond the paper (derive/extended.py):
+ * The filter is multi-rate (beyond the paper, derive/extended.py). Every sample,
+ * sepahrs_update calls sepahrs_filter_predict_<attitude> (the gyroscope step and the
+ * accelerometer low-pass; its _carrying_mag variant on a sample without a magnetometer
+ * carries the latest magnetometer sample into the body frame of this one). Once the
+ * time since the last correction reaches correction_period, that sample also runs
+ * sepahrs_filter_correct_<attitude>_<scheme> (rest detection, bias, the accelerometer
+ * and magnetometer stages, the field monitor) with the gains for that interval T
+ * (k = 1 - exp(-T / tau)), the interval's low-passed accelerometer, the sample's gyroscope
+ * and accelerometer, and the interval's latest magnetometer sample. correction_period = 0
+ * corrects on every sample. In order:
  *   - rest detection: the gyroscope and accelerometer stay within rest_gyr_th and
  *     rest_acc_th of their low-passed values (time constant tau_rest) for
  *     rest_min_time;
@@ -52,8 +60,8 @@
  * and ORTHOGONAL schemes the tilt of a 9D run equals the 6D run's (bit for bit
  * for the DCM). The paper's plain filter ("paper mode"): tau_acc = 0,
  * tau_acc_stage = 3, tau_bias = INFINITY, rest_min_time = INFINITY,
- * mag_rejection = 0, tau_field_reference = INFINITY (the generated
- * sepahrs_update_* kernels compute the same, to rounding).
+ * mag_rejection = 0, tau_field_reference = INFINITY, correction_period = 0 (the
+ * generated sepahrs_update_* kernels compute the same, to rounding).
  *
  * Bad input (the Python runtime behaves identically):
  *   - gyroscope with a NaN or inf component, dt <= 0, dt not finite or
@@ -63,14 +71,16 @@
  *     |gyr - bias| dt above 1 rad (a gap of missing samples while turning): the
  *     rate less the bias is scaled down to it, SEPAHRS_GYR_SATURATED.
  *   - accelerometer with a NaN or inf component, a component beyond +-acc_max,
- *     |a|^2 <= 1e-24 (zero) or overflowing: SEPAHRS_ACC_REJECTED; the kernel gets zeros with acc_valid = 0:
- *     no accelerometer stage, the low-pass, the rest detector and the bias
- *     hold; the magnetometer still corrects the heading. The kernel's gate
+ *     |a|^2 <= 1e-24 (zero) or overflowing: SEPAHRS_ACC_REJECTED; the kernels get zeros with acc_valid = 0:
+ *     the low-pass takes its own output as the sample (no new information); on a correction sample,
+ *     no accelerometer stage, the rest detector and the bias hold; the magnetometer still corrects
+ *     the heading. The kernel's gate
  *     (| |a| / g - 1 | > acc_rejection: acc_weight = 0) also sets
  *     SEPAHRS_ACC_REJECTED (the low-pass then still takes the sample).
  *   - magnetometer NULL or with a NaN or inf component (a NaN row marks a
- *     missing sample in a batch): SEPAHRS_MAG_MISSING; the kernel gets zeros
- *     with mag_valid = 0: no magnetometer stage, the field monitor holds.
+ *     missing sample in a batch): SEPAHRS_MAG_MISSING; the interval's latest accepted sample (carried)
+ *     serves the next correction; an interval without one gives the correction zeros with mag_valid = 0:
+ *     no magnetometer stage, the field monitor holds.
  *   - magnetometer zero (|m|^2 <= 1e-24), nearly parallel to the up vector (the
  *     sine of the angle between them <= mag_min_horizontal: no heading
  *     information; the up vector is the estimated one before the sample's step
@@ -82,7 +92,8 @@
  *   - a kernel result that is not a valid state (an attitude that is not orthonormal to rounding: each
  *     entry of C^T C - I, or |q|^2 - 1, within 1e-12 in double and 1e-5 in float, NaN and inf failing;
  *     or a bias or monitor whose sum is not finite: a NaN or inf entry, or an overflow), as extreme
- *     inputs can produce: SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
+ *     inputs can produce: SEPAHRS_SAMPLE_REJECTED; a prediction's leaves the state unchanged, a
+ *     correction's leaves the sample's prediction (the next interval starts).
  * So the state never becomes NaN, and the DCM stays orthonormal (each kernel
  * ends with Gram-Schmidt keeping column 3 and c1 = c2 x c3, the quaternion ones
  * with a normalisation).
@@ -106,9 +117,10 @@
  * the attitude is the identity.
  *
  * Sizes (x86-64, gcc; runtime/c/example.c prints them, tests/test_runtime.py checks them):
- *   sizeof(sepahrs_params) = 240 bytes in double, 124 in float;
- *   sizeof(sepahrs_state) = 672 bytes in double, 344 in float (the parameters, attitude, bias,
- *   monitor, tuning, cached dt and three int flags).
+ *   sizeof(sepahrs_params) = 248 bytes in double, 128 in float;
+ *   sizeof(sepahrs_state) = 728 bytes in double, 376 in float (the parameters, attitude, bias,
+ *   monitor, tuning, the cached dt and interval, the correction interval's time, latest
+ *   magnetometer sample and status, and four int flags).
  */
 #ifndef SEPAHRS_H
 #define SEPAHRS_H
@@ -137,7 +149,8 @@ enum {
     SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or parallel to the up vector: no magnetometer stage */
     SEPAHRS_MAG_MISSING = 4,        /* magnetometer NULL or not finite: no magnetometer stage */
     SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad */
-    SEPAHRS_SAMPLE_REJECTED = 16,   /* gyroscope or dt invalid, or kernel result invalid: state unchanged */
+    SEPAHRS_SAMPLE_REJECTED = 16,   /* gyroscope or dt invalid, or kernel result invalid: state unchanged (a
+                                       correction's: its prediction kept) */
     SEPAHRS_NOT_INITIALISED = 32,   /* no attitude yet (no accepted accelerometer so far) */
     SEPAHRS_ERROR_PARAMS = 64,      /* sepahrs_init: invalid parameters; returned by every later update */
     SEPAHRS_MAG_DISTURBED = 128,    /* the field monitor sees a disturbance: heading correction stopped or weighted */
@@ -227,6 +240,12 @@ typedef struct {
     sepahrs_real gyr_saturation;    /* rad/s, > 0 (INFINITY: off); default 34.9, just below 2000 deg/s, so that
                                        a 2000 deg/s gyroscope's pinned readings are flagged */
     sepahrs_real dt_max;            /* s, largest accepted dt, > 0 (INFINITY: off); default 1.0 */
+    /* multi-rate */
+    sepahrs_real correction_period; /* s, the corrections run on the first sample at which the time since the
+                                       last correction reaches this, finite, >= 0; default 0 (every sample).
+                                       A longer period trades accuracy for time: at 0.05 s (20 Hz) an update
+                                       costs half the instructions, and BROAD's inclination RMSE rises by
+                                       0.002 deg (README, "Multi-rate") */
 } sepahrs_params;
 
 /* State; read it through the getters, change it only through sepahrs_init and the updates. */
@@ -236,9 +255,17 @@ typedef struct {
     sepahrs_real bias[3];           /* rad/s, estimated gyroscope bias */
     sepahrs_real monitor[SEPAHRS_MONITOR_SIZE]; /* the filter's memory, layout SEPAHRS_MONITOR_* (low-pass,
                                        rest detector, field reference [H, Z] in mag units, candidate, timers) */
-    sepahrs_real tuning[SEPAHRS_TUNING_SIZE];   /* the kernel's tuning (gains, g, thresholds) for tuning_dt,
-                                       layout SEPAHRS_TUNING_* */
-    sepahrs_real tuning_dt;         /* s, dt that tuning was computed for (0: not yet) */
+    sepahrs_real tuning[SEPAHRS_TUNING_SIZE];   /* the kernels' tuning, layout SEPAHRS_TUNING_*: the low-pass
+                                       coefficients for tuning_dt, the gains, g and thresholds for
+                                       tuning_interval */
+    sepahrs_real tuning_dt;         /* s, the sample dt of the low-pass coefficients (0: not yet) */
+    sepahrs_real tuning_interval;   /* s, the correction interval of the gains (0: not yet) */
+    sepahrs_real interval_time;     /* s, time since the last correction */
+    sepahrs_real mag_latest[3];     /* the interval's latest magnetometer sample, in the body frame of the last
+                                       sample, if has_mag_latest */
+    int has_mag_latest;             /* 1 if the interval has had an accepted magnetometer sample */
+    sepahrs_status correction_status; /* the last correction's SEPAHRS_ACC_REJECTED (gate), MAG_DISTURBED and
+                                       AT_REST, returned by the samples until the next correction */
     int configured;                 /* 1 after a successful sepahrs_init */
     int initialised;                /* 1 once the tilt is aligned */
     int heading_aligned;            /* 1 once aligned by (8)-(9) with a magnetometer */

@@ -76,6 +76,32 @@ static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, doubl
  * heading alignment by (8)-(9) then divides by a vanishing horizontal field and sets a DCM whose columns
  * are not orthogonal; is_valid_attitude accepts it (it checks the sum of squares only).
  */
+#ifndef SEPAHRS_FLOAT
+typedef int (*kernel_function)(const double **arg, double **res, casadi_int *iw, double *w, int mem);
+
+/* One sample through the filter kernels as sepahrs_update runs them with correction_period = 0: the
+ * prediction on the attitude and the monitor's low-pass, then `correct` on the predicted state. The
+ * arguments in the old fused kernel's order: C, bias, monitor, gyr, acc, mag, valid, dt, tuning. */
+static void filter_step(kernel_function correct, const double *const args[9], double *const res[4])
+{
+    double C_hat[9], monitor[SEPAHRS_MONITOR_SIZE];
+    const double *predict_args[8];
+    double *predict_res[2];
+    const double *correct_args[9];
+    memcpy(monitor, args[2], sizeof monitor);
+    predict_args[0] = args[0]; predict_args[1] = args[1]; predict_args[2] = args[2] + SEPAHRS_MONITOR_ACC_LOWPASS;
+    predict_args[3] = args[3]; predict_args[4] = args[4]; predict_args[5] = args[6]; predict_args[6] = args[7];
+    predict_args[7] = args[8];
+    predict_res[0] = C_hat;
+    predict_res[1] = monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    sepahrs_filter_predict_dcm(predict_args, predict_res, NULL, NULL, 0);
+    memcpy(correct_args, args, sizeof correct_args);
+    correct_args[0] = C_hat;
+    correct_args[2] = monitor;
+    correct(correct_args, (double **)res, NULL, NULL, 0);
+}
+#endif
+
 static int tiny_magnetometer(void)
 {
     sepahrs_params params;
@@ -166,7 +192,7 @@ static int accelerometer_spike(void)
 }
 
 /*
- * gram_schmidt_huge: a filter kernel step (sepahrs_filter_dcm_unseparated) on a state whose accelerometer
+ * gram_schmidt_huge: a filter step (filter_step with sepahrs_filter_correct_dcm_unseparated) on a state whose accelerometer
  * low-pass holds ~1e36 (reached by the fuzzer through an accelerometer sample of -3e38 m/s^2, see
  * accelerometer_spike) returns a DCM that is not orthonormal (max |C^T C - I| = 0.017): column 2 before the
  * Gram-Schmidt of orthonormalized_keeping_up is huge and nearly parallel to column 3, so one projection
@@ -201,7 +227,7 @@ static int gram_schmidt_huge(void)
     double *res[4] = {C_next, bias_next, monitor_next, flags};
     ported_monitor(old_monitor, monitor);
     ported_tuning(old_tuning, 0x1.82876cccccf9ap-1, 0x1.7082ab90908p-11, 9.81, 3.0, dt, tuning);
-    sepahrs_filter_dcm_unseparated(args, res, NULL, NULL, 0);
+    filter_step(sepahrs_filter_correct_dcm_unseparated, args, res);
     printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
            NORM_TOLERANCE);
     return dcm_orthonormality_error(C_next) <= NORM_TOLERANCE;
@@ -214,7 +240,7 @@ static int gram_schmidt_huge(void)
  * is not orthonormal (max |C^T C - I| = 0.41). Reached by the fuzzer with K_a = I (dt = 0.5 s,
  * tau_acc_stage = 0.01 s) and a gravity of 1e-85 (valid: > 0): the accelerometer stage makes every column
  * parallel to the accelerometer. The runtime's is_valid_attitude checks only c2 . c3 and the sum of
- * squares, so the state keeps it. Kernel level (sepahrs_filter_dcm_columns), the fuzzer's inputs bit for
+ * squares, so the state keeps it. Kernel level (filter_step with sepahrs_filter_correct_dcm_columns), the fuzzer's inputs bit for
  * bit, double precision (ported to the current layout by ported_monitor and ported_tuning).
  */
 static int gram_schmidt_fallback(void)
@@ -235,7 +261,7 @@ static int gram_schmidt_fallback(void)
     double *res[4] = {C_next, bias_next, monitor_next, flags};
     ported_monitor(old_monitor, monitor);
     ported_tuning(old_tuning, 1.0, 0x1.9485bc17ea48p-6, g, 3.0, dt, tuning);
-    sepahrs_filter_dcm_columns(args, res, NULL, NULL, 0);
+    filter_step(sepahrs_filter_correct_dcm_columns, args, res);
     printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
            NORM_TOLERANCE);
     return dcm_orthonormality_error(C_next) <= NORM_TOLERANCE;

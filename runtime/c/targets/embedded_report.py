@@ -49,7 +49,8 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # The 9D orthogonal DCM update (issue 6): budgets and the kernels an indirect call may reach on its path.
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-ORTHOGONAL_DCM_TARGETS = re.compile(r"^sepahrs_(filter|update)_dcm_orthogonal$")
+ORTHOGONAL_DCM_TARGETS = re.compile(
+    r"^sepahrs_(filter_correct_dcm_orthogonal|filter_predict_dcm|filter_predict_dcm_carrying_mag|update_dcm_orthogonal)$")
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
 
