@@ -21,8 +21,10 @@
 
 typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
 
-/* s, the correction period of the multirate mode. */
+/* s, the correction period of the multirate mode (-DMULTIRATE_PERIOD=... for another). */
+#ifndef MULTIRATE_PERIOD
 #define MULTIRATE_PERIOD 0.05
+#endif
 
 static const kernel_function PREDICTIONS[2] = {sepahrs_filter_predict_dcm, sepahrs_filter_predict_quaternion};
 

@@ -89,9 +89,11 @@ class Estimator:
     The filter (runtime/c/sepahrs.h has the full description): rest detection and gyro bias
     estimation, prediction with gyr - bias, the accelerometer low-passed in the gyro-propagated
     frame then the paper's accelerometer stage (14), and the scheme's magnetometer stage behind
-    a field monitor that rejects magnetic disturbances. A time constant tau [s] gives the
-    per-sample factor 1 - exp(-dt / tau). Paper mode (the paper's plain filter): tau_acc=0,
-    tau_acc_stage=3, tau_bias=inf, rest_min_time=inf, mag_rejection=False, tau_field_reference=inf.
+    a field monitor that rejects magnetic disturbances. Multi-rate: the prediction and the low-pass run
+    on every sample, the corrections once per correction_period. A time constant tau [s] gives the
+    factor 1 - exp(-T / tau) per correction interval T (the sample's dt by default). Paper mode (the
+    paper's plain filter): tau_acc=0, tau_acc_stage=3, tau_bias=inf, rest_min_time=inf,
+    mag_rejection=False, tau_field_reference=inf, correction_period=0.
 
     scheme          "orthogonal" (default), "columns" (DCM only) or "unseparated" (the paper's baseline)
     attitude        "dcm" (default) or "quaternion": the form the state is integrated in
@@ -112,8 +114,9 @@ class Estimator:
     gain_acc, gain_mag  raw per-sample gains k_a, k_m in [0, 1] (K = k I) instead of tau_acc_stage, tau_mag
                         (both or neither; default None)
     gyroscope bias:
-    tau_bias        s, bias integral in motion, k_bias = dt / (tau_acc_stage tau_bias) rad/s per rad of
-                    accelerometer error (default 300; inf: no bias estimation in motion)
+    tau_bias        s, bias integral in motion, k_bias = k_a / tau_bias rad/s per rad of accelerometer error
+                    (the accelerometer stage's correction over tau_bias, for any interval; default 300; inf: no
+                    bias estimation in motion)
     bias_clip       rad/s, largest |bias component| (default radians(2); 0: no bias estimation)
     rest detection:
     tau_rest        s, low-pass of the rest detector's gyroscope and accelerometer (default 0.5)
@@ -139,6 +142,10 @@ class Estimator:
                     magnetometer closer to the up vector is rejected (no heading information)
     gyr_saturation  rad/s, gyroscope components beyond are clipped and flagged (default 34.9; inf: off)
     dt_max          s, samples with a larger dt are rejected (default 1.0; inf: off)
+    multi-rate:
+    correction_period  s, the corrections run on the first sample at which the time since the last one
+                    reaches this (default 0: every sample; finite). 0.05 s halves the C update's instructions
+                    at 100 Hz and costs 0.002 deg of BROAD inclination (README, "Multi-rate")
 
     backend         "c" (default, the compiled C runtime in double precision) or "python" (NumPy kernels)
     strict          False (default): bad samples are flagged in the status; True: a sample with

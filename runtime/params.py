@@ -24,7 +24,7 @@ class Params:
     gain_acc: float = None              # raw k_a of K_a = k_a I per sample, in [0, 1] (with gain_mag replaces the taus)
     gain_mag: float = None              # raw k_m of K_m = k_m I per sample, in [0, 1]
     # gyroscope bias
-    tau_bias: float = 300.0             # s, k_bias = dt / (tau_acc_stage tau_bias), > 0 (inf: off in motion)
+    tau_bias: float = 300.0             # s, k_bias = k_a / tau_bias, > 0 (inf: off in motion)
     bias_clip: float = math.radians(2)  # rad/s, largest bias, >= 0 (0: no bias estimation)
     # rest detection
     tau_rest: float = 0.5               # s, low-pass of the rest detector, > 0

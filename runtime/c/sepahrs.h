@@ -171,8 +171,9 @@ typedef enum {
 } sepahrs_attitude;
 
 /* Parameters; sepahrs_default_params sets the defaults given here (the defaults of the
- * filter come from a sweep on BROAD). A time constant tau gives the per-sample factor
- * k = 1 - exp(-dt / tau) unless said otherwise; INFINITY is allowed where stated. */
+ * filter come from a sweep on BROAD). A time constant tau of a correction gives the factor
+ * k = 1 - exp(-T / tau) per correction interval T (dt with correction_period = 0) unless said
+ * otherwise; INFINITY is allowed where stated. */
 typedef struct {
     sepahrs_scheme scheme;          /* default SEPAHRS_SCHEME_ORTHOGONAL */
     sepahrs_attitude attitude;      /* default SEPAHRS_ATTITUDE_DCM; COLUMNS needs the DCM */
@@ -195,12 +196,13 @@ typedef struct {
     sepahrs_real tau_mag;           /* s, K_m = (1 - exp(-dt / tau_mag)) I, > 0 (INFINITY: no correction);
                                        default 20.0 */
     int use_raw_gains;              /* 0: K_a, K_m from tau_acc_stage, tau_mag (default); 1: gain_acc, gain_mag */
-    sepahrs_real gain_acc;          /* k_a of K_a = k_a I per sample, in [0, 1], used if use_raw_gains; default 0 */
-    sepahrs_real gain_mag;          /* k_m of K_m = k_m I per sample, in [0, 1], used if use_raw_gains; default 0 */
+    sepahrs_real gain_acc;          /* k_a of K_a = k_a I per correction, in [0, 1], used if use_raw_gains; default 0 */
+    sepahrs_real gain_mag;          /* k_m of K_m = k_m I per correction, in [0, 1], used if use_raw_gains; default 0 */
     /* gyroscope bias */
-    sepahrs_real tau_bias;          /* s, bias integral in motion: k_bias = dt / (tau_acc_stage tau_bias) rad/s per
-                                       rad of accelerometer error (tau_acc_stage also with raw gains), > 0
-                                       (INFINITY: no bias estimation in motion); default 300 */
+    sepahrs_real tau_bias;          /* s, bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of
+                                       accelerometer error (the stage's correction over tau_bias, for any
+                                       correction interval; raw gains too), > 0 (INFINITY: no bias estimation
+                                       in motion); default 300 */
     sepahrs_real bias_clip;         /* rad/s, largest |bias component| estimated, >= 0 (0: no bias estimation);
                                        default 0.0349 (2 deg/s) */
     /* rest detection */
