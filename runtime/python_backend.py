@@ -164,11 +164,11 @@ def correction_tuning(p, dt):
     }
 
 
-def tuning_for(p, dt, interval=None):
-    """The whole tuning vector for samples of dt and a correction interval (default dt)."""
+def tuning_for(p, dt):
+    """The whole tuning vector for samples of dt corrected on every sample (correction_period 0)."""
     tuning = [0.0] * TUNING_SIZE
     put(tuning, TUNING, "acc_lowpass", sample_tuning(p, dt))
-    for name, value in correction_tuning(p, dt if interval is None else interval).items():
+    for name, value in correction_tuning(p, dt).items():
         put(tuning, TUNING, name, value)
     return tuning
 
@@ -349,8 +349,8 @@ class PythonBackend:
 
     def predicted(self, rate, acc, mag, dt):
         """The prediction of one sample with acc (None: invalid, passed as zeros); the latest magnetometer sample
-        is mag if given, else the one carried into this sample's frame. False (state unchanged) if a result is
-        not finite."""
+        is mag if given, else the one carried into this sample's frame. False (state unchanged) if the low-pass
+        is not finite (the other results are finite by construction, see the C predicted)."""
         form = self.params.attitude
         carrying = mag is None and self.has_mag_latest
         offset, size = LOWPASS
@@ -360,7 +360,7 @@ class PythonBackend:
         if result is None:
             return False
         result = [flat(r) for r in result]
-        if not all(is_finite_sum(r) for r in result):
+        if not is_finite_sum(result[1]):
             return False
         self.attitude = result[0]
         self.monitor[offset:offset + size] = result[1]

@@ -94,9 +94,9 @@
  *     or a bias or monitor whose sum is not finite: a NaN or inf entry, or an overflow), as extreme
  *     inputs can produce: SEPAHRS_SAMPLE_REJECTED; a prediction's leaves the state unchanged, a
  *     correction's leaves the sample's prediction (the next interval starts).
- * So the state never becomes NaN, and the DCM stays orthonormal (each kernel
- * ends with Gram-Schmidt keeping column 3 and c1 = c2 x c3, the quaternion ones
- * with a normalisation).
+ * So the state never becomes NaN, and the DCM stays orthonormal (a prediction is
+ * an exact rotation; each correction kernel ends with Gram-Schmidt keeping column 3
+ * and c1 = c2 x c3, the quaternion ones with a normalisation).
  *
  * Initialisation: the first accepted sample with an accepted accelerometer
  * aligns the attitude without integrating its gyroscope reading, and starts
