@@ -16,7 +16,8 @@
  *   byte  use_raw_gains (bit 0), estimate_field (bit 1), mag_rejection (bit 2)
  *   u32   override mask: bit i set -> real parameter i (the order of `fields` in decoded_params) drawn by
  *         next_real; the next two bits: gain_acc, gain_mag drawn, each the first of 9 values (the layout
- *         of the former 3x3 gains, kept so that the corpus and the crash inputs decode as before)
+ *         of the former 3x3 gains, kept so that the corpus and the crash inputs decode as before); the
+ *         bit after them: correction_period drawn (one next_real, scale 0.05 s)
  *   then samples until the input ends, each:
  *     byte  mode: bit 0 mag NULL, bit 1 batch, bits 2-4 batch length - 1
  *     per sample: gyr[3], acc[3], mag[3], dt, each drawn by next_real
@@ -167,6 +168,9 @@ static void decoded_params(reader *r, sepahrs_params *p)
             p->gain_mag = i == 0 ? drawn : p->gain_mag;
         }
     }
+    if (mask & (1u << (field_count + 2))) {
+        p->correction_period = next_real(r, 0.05);
+    }
 }
 
 /* gyr, acc, mag and dt of one sample. */
@@ -197,6 +201,7 @@ static void trace_params(sepahrs_params *p)
     }
     TRACE_VECTOR("  gain_acc:", &p->gain_acc, 1);
     TRACE_VECTOR("  gain_mag:", &p->gain_mag, 1);
+    TRACE_VECTOR("  correction_period:", &p->correction_period, 1);
     (void)fields, (void)i, (void)REAL_PARAM_NAMES;
 }
 

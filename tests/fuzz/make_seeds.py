@@ -34,8 +34,16 @@ def sample(k):
     return b"".join(small(v, SCALES[kind]) for v, kind in values)
 
 
-def seed(scheme, attitude, mode):
-    header = bytes([(scheme + 1), (attitude + 1), 0b110]) + struct.pack("<I", 0)
+CORRECTION_PERIOD_BIT = 25  # of the override mask: after the 23 real fields and the two raw gains
+
+
+def seed(scheme, attitude, mode, correction_period=None):
+    """Parameters (the defaults, or with correction_period drawn), then SAMPLES samples in `mode`."""
+    if correction_period is None:
+        header = bytes([(scheme + 1), (attitude + 1), 0b110]) + struct.pack("<I", 0)
+    else:
+        header = (bytes([(scheme + 1), (attitude + 1), 0b110]) + struct.pack("<I", 1 << CORRECTION_PERIOD_BIT)
+                  + small(correction_period, SCALES["dt"]))
     return header + b"".join(bytes([mode]) + sample(k) for k in range(SAMPLES))
 
 
@@ -45,6 +53,7 @@ def main(folder):
     for scheme, attitude in COMBINATIONS:
         for mode, label in ((0, "mag"), (1, "nomag")):
             (folder / f"seed_s{scheme}_a{attitude}_{label}").write_bytes(seed(scheme, attitude, mode))
+        (folder / f"seed_s{scheme}_a{attitude}_multirate").write_bytes(seed(scheme, attitude, 0, 0.04))
     batch = bytes([3, 1, 0b110]) + struct.pack("<I", 0) + b"".join(bytes([0b11110]) + sample(k) * 8
                                                                   for k in range(4))
     (folder / "seed_batch").write_bytes(batch)
