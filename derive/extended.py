@@ -50,14 +50,14 @@ def rest_detector(gyr_lp, acc_lp, rest_time, gyr, acc, dt, k_rest, rest_gyr_th, 
 
 
 def accel_lowpass_coefficients(tau, dt):
-    """[c_y, c_x, c_v] of the accelerometer low-pass: 2nd order, Butterworth damping
+    """[c_y, c_x, c_v, c_rate] of the accelerometer low-pass: 2nd order, Butterworth damping
     1/sqrt(2) and natural frequency sqrt(2) / tau (cutoff sqrt(2) / (2 pi tau) Hz, as VQF's),
     discretised by semi-implicit Euler (stable for tau > 1.4 dt):
     v' = v + c_x (a - y) - c_v v, y' = y + c_y v' with c_y = dt, c_x = 2 dt / tau^2,
-    c_v = 2 dt / tau. Each step adds a small increment to the output y, so the state stays
-    accurate in single precision (a direct form with poles near 1 does not);
-    [1, 1, 1] passes the sample through."""
-    return ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau)
+    c_v = 2 dt / tau; the output's rate is c_rate v with c_rate = 1. Each step adds a small
+    increment to the output y, so the state stays accurate in single precision (a direct
+    form with poles near 1 does not); [1, 1, 1, 0] passes the sample through (no rate)."""
+    return ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau, 1)
 
 
 def accel_filtered(state, acc, weight, rotation, coefficients):
@@ -68,11 +68,32 @@ def accel_filtered(state, acc, weight, rotation, coefficients):
     where linear acceleration averages out (velocity stays bounded); it uses only the
     gyro and the accelerometer, never the magnetometer. weight 0 (no valid sample)
     takes the sample as the filter's own output y: no new information, no select."""
-    c_y, c_x, c_v = ca.vertsplit(coefficients)
+    c_y, c_x, c_v = coefficients[0], coefficients[1], coefficients[2]
     y, v = rotation @ state[0:3], rotation @ state[3:6]
     v_next = v + (weight * c_x) * (acc - y) - c_v * v
     y_next = y + c_y * v_next
     return y_next, ca.vertcat(y_next, v_next)
+
+
+def interval_sums(sums, step, acc, acc_valid):
+    """[sum of the step rotation vectors (gyr - bias) dt, sum of the valid acc samples, their
+    count] of the correction interval so far, after a sample (the corrections use the means;
+    acc is zeros when invalid)."""
+    return ca.vertcat(sums[0:3] + step, sums[3:6] + acc, sums[6] + acc_valid)
+
+
+def interval_means(sums, bias, dt):
+    """(rate, acc, acc_valid): the means over the interval of dt [s] from interval_sums (the bias
+    is constant over an interval); acc_valid 0 (and acc 0) if it had no valid accelerometer sample."""
+    acc_count = sums[6]
+    return sums[0:3] / dt + bias, sums[3:6] / ca.fmax(acc_count, 1), acc_count > 0
+
+
+def accel_lowpass_ahead(acc_lowpass, c_rate, lead):
+    """The low-passed acc extrapolated lead [s] ahead along its rate: y + lead c_rate v. The
+    corrections hold for an interval T; aimed at its middle (lead T / 2) they do not lag
+    the low-pass by T / 2 on average."""
+    return acc_lowpass[0:3] + (lead * c_rate) * acc_lowpass[3:6]
 
 
 def accel_rotation_error(up_hat, acc, g):
@@ -131,14 +152,17 @@ def magnetic_disturbance(reference, candidate, candidate_time, disturbed_time, f
 
 # The monitor state and the tuning vector, by name and size, in order. The
 # generated C header and Python module carry these layouts as constants. The
-# tuning's factors are for the correction interval, acc_lowpass for the sample.
-MONITOR_LAYOUT = (("acc_lowpass", 6), ("gyr_lp", 3), ("acc_lp", 3), ("rest_time", 1), ("field_reference", 2),
+# monitor starts with the sample memory, which the prediction updates on every
+# sample. The tuning's factors are for the correction interval, acc_lowpass for
+# the sample.
+SAMPLE_MEMORY_LAYOUT = (("acc_lowpass", 6), ("interval_sums", 7))
+MONITOR_LAYOUT = SAMPLE_MEMORY_LAYOUT + (("gyr_lp", 3), ("acc_lp", 3), ("rest_time", 1), ("field_reference", 2),
                   ("field_candidate", 2), ("candidate_time", 1), ("disturbed_time", 1))
 TUNING_LAYOUT = (
     ("k_acc", 1),                  # factor: accelerometer stage gain, K_a = k_acc I (14)
     ("k_mag", 1),                  # factor: magnetometer stage gain, K_m = k_mag I (15)
     ("gravity", 1),                # m/s^2: g
-    ("acc_lowpass", 3),            # [c_y, c_x, c_v] of the accelerometer low-pass
+    ("acc_lowpass", 4),            # [c_y, c_x, c_v, c_rate] of the accelerometer low-pass
     ("k_rest", 1),                 # low-pass factor of the rest detector's signals
     ("rest_gyr_th", 1),            # rad/s: deviation of the rate allowed at rest
     ("rest_acc_th", 1),            # m/s^2: deviation of the specific force allowed at rest
@@ -187,30 +211,34 @@ def _corrected(form, scheme, attitude_hat, acc, mag, K_a, K_m, g, H, Z):
     return corrections[scheme](attitude_hat, acc, mag, K_a, K_m, g, H, Z)
 
 
-def predicted(form, attitude, bias, acc_lowpass, gyr, acc, acc_valid, dt, tuning, mag=None):
+def predicted(form, attitude, bias, sample_memory, gyr, acc, acc_valid, dt, tuning, mag=None):
     """The part of the filter that runs on every sample (beyond the paper: multi-rate):
-    the exact step of the bias-corrected rate (|gyr - bias| dt at most SERIES_MAX_ANGLE)
-    and the accelerometer low-pass fed with acc (acc_valid 0: no sample). With `mag`,
-    the latest magnetometer sample is carried with the body to this sample's frame.
-    Gyro and accelerometer only: nothing the magnetometer sees reaches the tilt.
-    Returns (attitude, acc_lowpass[, mag])."""
+    the exact step of the bias-corrected rate (|gyr - bias| dt at most SERIES_MAX_ANGLE),
+    the accelerometer low-pass fed with acc (acc_valid 0: no sample) and the interval
+    sums. With `mag`, the latest magnetometer sample is carried with the body to this
+    sample's frame. Gyro and accelerometer only: nothing the magnetometer sees reaches
+    the tilt. Returns (attitude, sample_memory[, mag])."""
+    s = split(sample_memory, SAMPLE_MEMORY_LAYOUT)
     rate = gyr - bias
     rotation = kinematics.rotation_step_series(rate, dt)
-    _, acc_lowpass = accel_filtered(acc_lowpass, acc, acc_valid, rotation, split(tuning, TUNING_LAYOUT)["acc_lowpass"])
+    _, acc_lowpass = accel_filtered(s["acc_lowpass"], acc, acc_valid, rotation,
+                                    split(tuning, TUNING_LAYOUT)["acc_lowpass"])
+    memory = ca.vertcat(acc_lowpass, interval_sums(s["interval_sums"], rate * dt, acc, acc_valid))
     attitude = _predicted(form, attitude, rate, dt)
-    return (attitude, acc_lowpass) if mag is None else (attitude, acc_lowpass, rotation @ mag)
+    return (attitude, memory) if mag is None else (attitude, memory, rotation @ mag)
 
 
-def corrected(form, scheme, attitude_hat, bias, monitor, gyr, acc, mag, valid, dt, tuning):
+def corrected(form, scheme, attitude_hat, bias, monitor, mag, mag_valid, dt, tuning):
     """The corrections, run once per correction interval dt [s] on the predicted attitude:
-    rest detection, bias, gated accelerometer stage on the low-passed acc, field monitor,
-    weighted magnetometer stage of `scheme`. gyr and acc are the interval's last sample
-    (rest detector, gating), mag the latest magnetometer sample in its frame;
-    valid = [acc_valid, mag_valid] (0 or 1); invalid vectors must be finite (zeros);
-    the tuning's gains are for dt. Returns (attitude, bias, monitor, flags)."""
+    rest detection and gating on the interval's mean rate and acc, bias, accelerometer
+    stage toward the low-passed acc aimed at the middle of the next interval, field
+    monitor, weighted magnetometer stage of `scheme`. mag is the latest magnetometer
+    sample in its frame (mag_valid 0 or 1; an invalid one must be finite: zeros); the
+    tuning's gains are for dt. Returns (attitude, bias, monitor with the interval sums
+    reset, flags)."""
     m, t = split(monitor, MONITOR_LAYOUT), split(tuning, TUNING_LAYOUT)
-    acc_valid, mag_valid = valid[0], valid[1]
     K_a, K_m, g = t["k_acc"] * ca.SX.eye(3), t["k_mag"] * ca.SX.eye(3), t["gravity"]
+    gyr, acc, acc_valid = interval_means(m["interval_sums"], bias, dt)
 
     gyr_lp, acc_lp, rest_time = rest_detector(m["gyr_lp"], m["acc_lp"], m["rest_time"], gyr, acc, dt,
                                               t["k_rest"], t["rest_gyr_th"], t["rest_acc_th"], t["bias_clip"])
@@ -219,7 +247,7 @@ def corrected(form, scheme, attitude_hat, bias, monitor, gyr, acc, mag, valid, d
     at_rest = rest_time >= t["rest_min_time"]
 
     acc_weight = accel_accepted(acc, g, acc_valid, t["acc_rejection"])
-    acc = m["acc_lowpass"][0:3]
+    acc = accel_lowpass_ahead(m["acc_lowpass"], t["acc_lowpass"][3], dt / 2)
     accel_error = accel_rotation_error(_up(form, attitude_hat), acc, g)
     bias = bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, t["k_bias"], t["k_rest_bias"],
                           t["bias_clip"])
@@ -233,6 +261,6 @@ def corrected(form, scheme, attitude_hat, bias, monitor, gyr, acc, mag, valid, d
 
     attitude = _corrected(form, scheme, attitude_hat, acc, mag, acc_weight * K_a, mag_weight * K_m, g,
                           reference[0], reference[1])
-    monitor = ca.vertcat(m["acc_lowpass"], gyr_lp, acc_lp, rest_time, reference, candidate, candidate_time,
-                         disturbed_time)
+    monitor = ca.vertcat(m["acc_lowpass"], ca.SX.zeros(7), gyr_lp, acc_lp, rest_time, reference, candidate,
+                         candidate_time, disturbed_time)
     return attitude, bias, monitor, ca.vertcat(at_rest, acc_weight, mag_weight, disturbed)

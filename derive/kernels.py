@@ -17,8 +17,8 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "bias": (3, 1), "valid": (2, 1), "acc_valid": (1, 1), "tau": (1, 1), "angle": (1, 1),
-    "acc_lowpass": (dict(extended.MONITOR_LAYOUT)["acc_lowpass"], 1),
+    "bias": (3, 1), "acc_valid": (1, 1), "mag_valid": (1, 1), "tau": (1, 1), "angle": (1, 1),
+    "sample_memory": (sum(n for _, n in extended.SAMPLE_MEMORY_LAYOUT), 1),
     "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
     "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
 }
@@ -131,16 +131,16 @@ def filter_kernels():
     helpers = [_kernel("accel_lowpass_coefficients", ["tau", "dt"], ["coefficients"],
                        extended.accel_lowpass_coefficients),
                _kernel("sine", ["angle"], ["sine"], numerics.sine)]
-    predict_inputs = ["bias", "acc_lowpass", "gyr", "acc", "acc_valid", "dt", "tuning"]
-    correct_inputs = ["bias", "monitor", "gyr", "acc", "mag", "valid", "dt", "tuning"]
+    predict_inputs = ["bias", "sample_memory", "gyr", "acc", "acc_valid", "dt", "tuning"]
+    correct_inputs = ["bias", "monitor", "mag", "mag_valid", "dt", "tuning"]
     forms = {"dcm": "C", "quaternion": "q"}
     predict = []
     for form, attitude in forms.items():
         predict.append(_kernel(f"filter_predict_{form}", [attitude] + predict_inputs,
-                               [attitude + "_next", "acc_lowpass_next"],
+                               [attitude + "_next", "sample_memory_next"],
                                lambda *args, form=form: extended.predicted(form, *args)))
         predict.append(_kernel(f"filter_predict_{form}_carrying_mag", [attitude] + predict_inputs + ["mag"],
-                               [attitude + "_next", "acc_lowpass_next", "mag_next"],
+                               [attitude + "_next", "sample_memory_next", "mag_next"],
                                lambda *args, form=form: extended.predicted(form, *args)))
     schemes_of = {"dcm": schemes.DCM_SCHEMES, "quaternion": schemes.QUATERNION_SCHEMES}
     correct = [_kernel(f"filter_correct_{form}_{scheme}", [forms[form] + "_hat"] + correct_inputs,
@@ -172,7 +172,8 @@ def layouts():
             rows.append((part, start, size))
             start += size
         return rows
-    return {"monitor": offsets(extended.MONITOR_LAYOUT), "tuning": offsets(extended.TUNING_LAYOUT),
+    return {"sample_memory": offsets(extended.SAMPLE_MEMORY_LAYOUT), "monitor": offsets(extended.MONITOR_LAYOUT),
+            "tuning": offsets(extended.TUNING_LAYOUT),
             "flags": offsets((name, 1) for name in extended.FLAG_NAMES)}
 
 

@@ -53,7 +53,8 @@ class CState(ctypes.Structure):
     """sepahrs_state."""
     _fields_ = [
         ("params", CParams), ("attitude", real * 9), ("bias", real * 3), ("monitor", real * MONITOR_SIZE),
-        ("tuning", real * TUNING_SIZE), ("tuning_dt", real), ("tuning_interval", real), ("interval_time", real),
+        ("tuning", real * TUNING_SIZE), ("tuning_dt", real), ("step_may_exceed", ctypes.c_int),
+        ("tuning_interval", real), ("interval_time", real),
         ("mag_latest", real * 3), ("has_mag_latest", ctypes.c_int), ("correction_status", ctypes.c_uint32),
         ("configured", ctypes.c_int), ("initialised", ctypes.c_int), ("heading_aligned", ctypes.c_int),
     ]

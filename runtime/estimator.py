@@ -89,9 +89,10 @@ class Estimator:
     The filter (runtime/c/sepahrs.h has the full description): rest detection and gyro bias
     estimation, prediction with gyr - bias, the accelerometer low-passed in the gyro-propagated
     frame then the paper's accelerometer stage (14), and the scheme's magnetometer stage behind
-    a field monitor that rejects magnetic disturbances. Multi-rate: the prediction and the low-pass run
-    on every sample, the corrections once per correction_period. A time constant tau [s] gives the
-    factor 1 - exp(-T / tau) per correction interval T (the sample's dt by default). Paper mode (the
+    a field monitor that rejects magnetic disturbances. Multi-rate: the prediction, the low-pass and the
+    interval's sums run on every sample, the corrections once per correction_period on the interval's means,
+    with the accelerometer stage aimed at the middle of the next interval. A time constant tau [s] gives the
+    factor 1 - exp(-T / tau) per correction interval T. Paper mode (the
     paper's plain filter): tau_acc=0, tau_acc_stage=3, tau_bias=inf, rest_min_time=inf,
     mag_rejection=False, tau_field_reference=inf, correction_period=0.
 
@@ -101,7 +102,7 @@ class Estimator:
     tau_acc         s, time constant of the accelerometer's 2nd-order low-pass (Butterworth damping), run in
                     the gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or
                     tau_acc <= 2 dt) disables it; finite
-    tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-dt / tau_acc_stage)) I (default 0.01; inf: no
+    tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-T / tau_acc_stage)) I (default 0.01; inf: no
                     correction); with tau_acc=0 use ~3
     acc_rejection   | |a| / g - 1 | beyond which the accelerometer stage is skipped (default inf: off). Off
                     because with the low-pass, gating removes samples selectively, so linear acceleration no
@@ -110,8 +111,8 @@ class Estimator:
     acc_max         m/s^2, an accelerometer with a component beyond +-acc_max is invalid (default 160, 16 g and a
                     little; inf: off), so that a garbage reading cannot swamp the low-pass for minutes
     magnetometer:
-    tau_mag         s, K_m = (1 - exp(-dt / tau_mag)) I (default 20.0; inf: no correction)
-    gain_acc, gain_mag  raw per-sample gains k_a, k_m in [0, 1] (K = k I) instead of tau_acc_stage, tau_mag
+    tau_mag         s, K_m = (1 - exp(-T / tau_mag)) I (default 20.0; inf: no correction)
+    gain_acc, gain_mag  raw per-correction gains k_a, k_m in [0, 1] (K = k I) instead of tau_acc_stage, tau_mag
                         (both or neither; default None)
     gyroscope bias:
     tau_bias        s, bias integral in motion, k_bias = k_a / tau_bias rad/s per rad of accelerometer error
@@ -144,13 +145,14 @@ class Estimator:
     dt_max          s, samples with a larger dt are rejected (default 1.0; inf: off)
     multi-rate:
     correction_period  s, the corrections run on the first sample at which the time since the last one
-                    reaches this (default 0: every sample; finite). 0.05 s halves the C update's instructions
-                    at 100 Hz and costs 0.002 deg of BROAD inclination (README, "Multi-rate")
+                    reaches this (default 0.1; 0: every sample; finite). At 0.1 s BROAD's figures equal those of
+                    corrections on every sample, at a third of the C update's instructions (README, "Multi-rate")
 
     backend         "c" (default, the compiled C runtime in double precision) or "python" (NumPy kernels)
     strict          False (default): bad samples are flagged in the status; True: a sample with
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
-                    reason, and the estimator is left as before the call
+                    reason, and the estimator is left as before the call (MAG_REJECTED: at a correction, for
+                    the interval's latest magnetometer sample)
 
     An unknown parameter name raises TypeError, a value out of its range ValueError.
     """

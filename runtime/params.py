@@ -16,7 +16,7 @@ class Params:
     attitude: str = "dcm"               # "dcm" or "quaternion": the form the state is integrated in
     # accelerometer
     tau_acc: float = 3.0                # s, accelerometer low-pass, finite >= 0 (0: off)
-    tau_acc_stage: float = 0.01         # s, K_a = (1 - exp(-dt / tau)) I, > 0 (inf: no correction)
+    tau_acc_stage: float = 0.01         # s, K_a = (1 - exp(-T / tau)) I per correction interval T, > 0 (inf: no correction)
     acc_rejection: float = math.inf     # max | |a| / g - 1 | of a used accelerometer, > 0 (inf: off)
     acc_max: float = 160.0              # m/s^2, largest |component| of a valid accelerometer, > 0 (inf: off)
     # magnetometer
@@ -47,7 +47,7 @@ class Params:
     gyr_saturation: float = 34.9        # rad/s, > 0 (inf: off); just below 2000 deg/s
     dt_max: float = 1.0                 # s, largest accepted dt, > 0 (inf: off)
     # multi-rate
-    correction_period: float = 0.0      # s, corrections once this long since the last, finite >= 0 (0: every sample)
+    correction_period: float = 0.1      # s, corrections once this long since the last, finite >= 0 (0: every sample)
 
     @property
     def use_raw_gains(self):

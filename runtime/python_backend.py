@@ -6,6 +6,7 @@ backends take the same decisions (bit-identical for the input checks) and agree 
 state to rounding. See sepahrs.h for the rules.
 """
 import math
+import sys
 
 import numpy as np
 
@@ -22,6 +23,10 @@ ORTHONORMALITY_TOLERANCE = 1e-12
 LOWPASS_MIN_TAU_PER_DT = 2.0
 # Largest step angle |rate - bias| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py).
 MAX_STEP_ANGLE = 1.0
+# Below 1 by far more than the rounding of a step angle's bound.
+STEP_MARGIN = 0.99
+# The largest finite float.
+REAL_MAX = sys.float_info.max
 # The Status flags as plain ints (IntFlag arithmetic is slow in the per-sample loop).
 OK, ACC_REJECTED, MAG_REJECTED, MAG_MISSING, GYR_SATURATED, SAMPLE_REJECTED, NOT_INITIALISED, MAG_DISTURBED, AT_REST = (
     int(Status[name]) for name in ("OK", "ACC_REJECTED", "MAG_REJECTED", "MAG_MISSING", "GYR_SATURATED",
@@ -44,7 +49,10 @@ PREDICTION_KERNELS = {
     "dcm": {False: K.sepahrs_filter_predict_dcm, True: K.sepahrs_filter_predict_dcm_carrying_mag},
     "quaternion": {False: K.sepahrs_filter_predict_quaternion, True: K.sepahrs_filter_predict_quaternion_carrying_mag},
 }
-LOWPASS = MONITOR["acc_lowpass"]
+SAMPLE_MEMORY = K.LAYOUTS["sample_memory"]
+SAMPLE_MEMORY_SIZE = sum(size for _, size in SAMPLE_MEMORY.values())
+LOWPASS = SAMPLE_MEMORY["acc_lowpass"]
+INTERVAL_SUMS = SAMPLE_MEMORY["interval_sums"]
 # [from]: the kernel converting an attitude of that form into the other form.
 CONVERSIONS = {"dcm": K.sepahrs_quaternion_from_dcm, "quaternion": K.sepahrs_dcm_from_quaternion}
 # Stored entries of each form.
@@ -122,10 +130,10 @@ def gain_for(dt, tau):
 
 
 def accel_lowpass_coefficients(tau, dt):
-    """[c_y c_x c_v] of the accelerometer low-pass: the generated one, or [1 1 1] (the sample passed through)
-    when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt."""
+    """[c_y c_x c_v c_rate] of the accelerometer low-pass: the generated one, or [1 1 1 0] (the sample passed
+    through, no rate) when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt."""
     if not tau > LOWPASS_MIN_TAU_PER_DT * dt:
-        return [1.0, 1.0, 1.0]
+        return [1.0, 1.0, 1.0, 0.0]
     return flat(K.sepahrs_accel_lowpass_coefficients(tau, dt))
 
 
@@ -173,15 +181,32 @@ def tuning_for(p, dt):
     return tuning
 
 
+def finite_bound(x):
+    """x, or the largest finite value for x = +inf: a bound that neither inf nor NaN passes."""
+    return x if x < REAL_MAX else REAL_MAX
+
+
 def is_timing_valid(dt, dt_max):
-    return dt > 0 and dt <= dt_max and math.isfinite(dt)
+    return dt > 0 and dt <= finite_bound(dt_max)
 
 
-def clipped_rate(gyr, limit, bias, dt):
-    """(gyr clipped to +-limit, then, if the kernel's step angle |rate - bias| dt exceeds MAX_STEP_ANGLE,
-    rate - bias scaled down to it; GYR_SATURATED if either changed it)."""
-    rate = [limit if w > limit else (-limit if w < -limit else w) for w in gyr]
-    status = GYR_SATURATED if rate != list(gyr) else OK
+def may_step_exceed(p, dt):
+    """Whether a step of dt can exceed MAX_STEP_ANGLE: |rate - bias| <= sqrt(3) (gyr_saturation + bias_clip)."""
+    return not math.sqrt(3.0) * (p.gyr_saturation + p.bias_clip) * dt <= STEP_MARGIN * MAX_STEP_ANGLE
+
+
+def clipped_rate(gyr, limit, bias, dt, step_may_exceed):
+    """(rate, status): SAMPLE_REJECTED for a gyr that is not finite; else gyr clipped to +-limit, then, if the
+    kernel's step angle |rate - bias| dt can and does exceed MAX_STEP_ANGLE, rate - bias scaled down to it;
+    GYR_SATURATED if either changed it."""
+    rate, status = list(gyr), OK
+    if not is_bounded_vector(gyr, finite_bound(limit)):
+        if not is_finite_vector(gyr):
+            return rate, SAMPLE_REJECTED
+        rate = [limit if w > limit else (-limit if w < -limit else w) for w in gyr]
+        status = GYR_SATURATED
+    if not step_may_exceed:
+        return rate, status
     step = [(w - b) * dt for w, b in zip(rate, bias)]
     step_sq = dot(step, step)
     if step_sq > MAX_STEP_ANGLE * MAX_STEP_ANGLE:
@@ -249,6 +274,7 @@ class PythonBackend:
         self.monitor = [0.0] * MONITOR_SIZE
         self.tuning = [0.0] * TUNING_SIZE
         self.tuning_dt = 0.0
+        self.step_may_exceed = True
         self.tuning_interval = 0.0
         self.interval_time = 0.0
         self.mag_latest = [0.0, 0.0, 0.0]
@@ -267,10 +293,12 @@ class PythonBackend:
         put(self.monitor, MONITOR, "disturbed_time", [0.0])
 
     def refresh_sample_tuning(self, dt):
-        """The low-pass coefficients of the tuning for a sample of dt, recomputed only when dt changes."""
+        """The low-pass coefficients of the tuning for a sample of dt, and whether a step of dt can exceed
+        MAX_STEP_ANGLE; recomputed only when dt changes."""
         if dt == self.tuning_dt:
             return
         put(self.tuning, TUNING, "acc_lowpass", sample_tuning(self.params, dt))
+        self.step_may_exceed = may_step_exceed(self.params, dt)
         self.tuning_dt = dt
 
     def refresh_correction_tuning(self, dt):
@@ -289,10 +317,13 @@ class PythonBackend:
         return converted(self.attitude, self.params.attitude, "dcm")[6:9]
 
     def mag_assessment(self, acc_status, acc, mag):
-        """Missing, or checked against the up vector: the estimated one, or before the alignment the
-        accelerometer (if accepted; otherwise the magnetometer is unused)."""
+        """Missing, or for an alignment checked against the up vector: before the first one the accelerometer
+        (if accepted; otherwise the magnetometer is unused), while the heading is pending the estimated one.
+        Once the heading is aligned the corrections check the interval's latest sample (corrected)."""
         if mag is None or not is_finite_vector(mag):
             return MAG_MISSING
+        if self.heading_aligned:
+            return OK
         up = self.estimated_up() if self.initialised else (None if acc_status else acc)
         return MAG_REJECTED if up is not None and not is_mag_informative(self.params, up, mag) else OK
 
@@ -311,9 +342,10 @@ class PythonBackend:
         self.heading_aligned = True
 
     def start_filter(self, rate, acc):
-        """The filter at rest on the first sample: low-pass output = acc and its rate 0, rest detector on
-        (rate, acc); the bias is 0 from __init__."""
+        """The filter at rest on the first sample: low-pass output = acc and its rate 0, an empty interval, rest
+        detector on (rate, acc); the bias is 0 from __init__."""
         put(self.monitor, MONITOR, "acc_lowpass", list(acc) + [0.0, 0.0, 0.0])
+        put(self.monitor, MONITOR, "interval_sums", [0.0] * INTERVAL_SUMS[1])
         put(self.monitor, MONITOR, "gyr_lp", rate)
         put(self.monitor, MONITOR, "acc_lp", acc)
         put(self.monitor, MONITOR, "rest_time", [0.0])
@@ -353,39 +385,45 @@ class PythonBackend:
         is not finite (the other results are finite by construction, see the C predicted)."""
         form = self.params.attitude
         carrying = mag is None and self.has_mag_latest
-        offset, size = LOWPASS
-        args = [self.attitude, self.bias, self.monitor[offset:offset + size], rate,
+        args = [self.attitude, self.bias, self.monitor[0:SAMPLE_MEMORY_SIZE], rate,
                 acc if acc is not None else ZERO_VECTOR, float(acc is not None), dt, self.tuning]
         result = evaluated(PREDICTION_KERNELS[form][carrying], *(args + [self.mag_latest] if carrying else args))
         if result is None:
             return False
         result = [flat(r) for r in result]
-        if not is_finite_sum(result[1]):
+        offset, size = LOWPASS
+        if not is_finite_vector(result[1][offset:offset + size]):
             return False
         self.attitude = result[0]
-        self.monitor[offset:offset + size] = result[1]
-        if mag is not None or carrying:
-            self.mag_latest = list(mag) if mag is not None else result[2]
+        self.monitor[0:SAMPLE_MEMORY_SIZE] = result[1]
+        if mag is not None:
+            self.mag_latest = list(mag)
             self.has_mag_latest = True
+        elif carrying:
+            self.mag_latest = result[2]
         return True
 
-    def corrected(self, rate, acc):
-        """The corrections of the interval that ends with this sample (acc None: invalid); the attitude is kept
-        predicted if the result is not a valid state. Starts the next interval."""
+    def corrected(self):
+        """The corrections of the interval that ends with this sample, with its latest magnetometer sample if
+        informative against the predicted up (else MAG_REJECTED); the attitude is kept predicted if the result is
+        not a valid state. Starts the next interval."""
         form = self.params.attitude
-        interval, valid = self.interval_time, [float(acc is not None), float(self.has_mag_latest)]
-        mag = self.mag_latest if self.has_mag_latest else ZERO_VECTOR
+        mag_rejected = self.has_mag_latest and not is_mag_informative(self.params, self.estimated_up(),
+                                                                       self.mag_latest)
+        mag_valid = self.has_mag_latest and not mag_rejected
+        interval = self.interval_time
         self.refresh_correction_tuning(interval)
         self.interval_time, self.has_mag_latest = 0.0, False
         result = evaluated(CORRECTION_KERNELS[form][self.params.scheme], self.attitude, self.bias, self.monitor,
-                           rate, acc if acc is not None else ZERO_VECTOR, mag, valid, interval, self.tuning)
-        if result is None:
-            return SAMPLE_REJECTED
-        attitude, bias, monitor, flags = (flat(r) for r in result)
-        if not (is_valid_attitude(attitude, form) and is_finite_sum(bias) and is_finite_sum(monitor)):
+                           self.mag_latest if mag_valid else ZERO_VECTOR, float(mag_valid), interval, self.tuning)
+        if result is not None:
+            attitude, bias, monitor, flags = (flat(r) for r in result)
+        if result is None or not (is_valid_attitude(attitude, form) and is_finite_sum(bias)
+                                  and is_finite_sum(monitor)):
+            put(self.monitor, MONITOR, "interval_sums", [0.0] * INTERVAL_SUMS[1])
             return SAMPLE_REJECTED
         self.attitude, self.bias, self.monitor = attitude, bias, monitor
-        self.correction_status = kernel_status(flags)
+        self.correction_status = kernel_status(flags) | (MAG_REJECTED if mag_rejected else OK)
         return self.correction_status
 
     def filtered(self, rate, acc, mag, dt):
@@ -393,15 +431,16 @@ class PythonBackend:
         if not self.predicted(rate, acc, mag, dt):
             return SAMPLE_REJECTED
         self.interval_time += dt
-        return (self.correction_status if self.interval_time < self.params.correction_period
-                else self.corrected(rate, acc))
+        return self.correction_status if self.interval_time < self.params.correction_period else self.corrected()
 
     def update(self, gyr, acc, mag, dt):
         """One sample (lists of 3 floats, mag None if missing, dt float s) -> int status."""
-        if not is_timing_valid(dt, self.params.dt_max) or not is_finite_vector(gyr):
+        if not is_timing_valid(dt, self.params.dt_max):
             return SAMPLE_REJECTED | self.initialisation_flag()
         self.refresh_sample_tuning(dt)
-        rate, status = clipped_rate(gyr, self.params.gyr_saturation, self.bias, dt)
+        rate, status = clipped_rate(gyr, self.params.gyr_saturation, self.bias, dt, self.step_may_exceed)
+        if status & SAMPLE_REJECTED:
+            return status | self.initialisation_flag()
         status |= acc_assessment(self.params, acc)
         status |= self.mag_assessment(status & ACC_REJECTED, acc, mag)
         acc_used = None if status & ACC_REJECTED else acc
@@ -409,12 +448,11 @@ class PythonBackend:
         if not self.initialised:
             if acc_used is not None:
                 status |= self.started(rate, acc, mag_used)
-        elif self.is_heading_pending(status):
-            status |= self.filtered(rate, acc_used, None, dt)
-            if not status & SAMPLE_REJECTED:
-                status |= self.heading_aligned_about_up(mag)
         else:
-            status |= self.filtered(rate, acc_used, mag_used, dt)
+            heading_pending = self.is_heading_pending(status)
+            status |= self.filtered(rate, acc_used, None if heading_pending else mag_used, dt)
+            if heading_pending and not status & SAMPLE_REJECTED:
+                status |= self.heading_aligned_about_up(mag)
         return status | self.initialisation_flag()
 
     def run(self, gyr, acc, mag, dt):

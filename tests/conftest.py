@@ -119,8 +119,10 @@ class Trial:
             "angle": lambda: rng.uniform(-np.pi / 2, np.pi / 2),
             "coefficients": self._lowpass,
             "acc_lowpass": lambda: np.concatenate([self["acc"], rng.normal(0.0, 0.05, 3)]),
-            "valid": lambda: rng.integers(0, 2, 2).astype(float),
+            "interval_sums": self._interval_sums,
+            "sample_memory": self._sample_memory,
             "acc_valid": lambda: rng.integers(0, 2, 1).astype(float),
+            "mag_valid": lambda: rng.integers(0, 2, 1).astype(float),
             "monitor": self._monitor,
             "tuning": self._tuning,
         }
@@ -131,12 +133,27 @@ class Trial:
 
     def _lowpass(self):
         """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
-        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler."""
+        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler; c_rate = 1 (v is dy/dt)."""
         from scipy.signal import butter
 
         fc = np.sqrt(2) / (2 * np.pi * self["tau"])
         _, a = butter(2, 2 * np.pi * fc, analog=True)
-        return self["dt"] * np.array([1.0, a[2], a[1]])
+        return np.append(self["dt"] * np.array([1.0, a[2], a[1]]), 1.0)
+
+    def _interval_sums(self):
+        """[sum of step rotation vectors, sum of acc samples, their count] of an interval of 0 to 30 samples."""
+        rng = self.gen.rng
+        count = rng.integers(0, 31)
+        steps = rng.normal(0.0, 0.02, 3) * count
+        accs = count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count)
+        return np.concatenate([steps, accs, [float(count)]])
+
+    def _sample_memory(self):
+        """The monitor's first part, which the prediction updates (layout from derive/extended.py)."""
+        from sepahrs.derive.extended import SAMPLE_MEMORY_LAYOUT
+
+        parts = {"acc_lowpass": lambda: self["acc_lowpass"], "interval_sums": lambda: self["interval_sums"]}
+        return self._by_layout(SAMPLE_MEMORY_LAYOUT, parts, "sample_memory")
 
     def _monitor(self):
         """The filter's monitor state, part by part (layout from derive/extended.py)."""
@@ -145,6 +162,7 @@ class Trial:
         rng, field = self.gen.rng, np.array([self.H, self.Z])
         parts = {
             "acc_lowpass": lambda: self["acc_lowpass"],
+            "interval_sums": lambda: self["interval_sums"],
             "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
             "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
             "rest_time": lambda: rng.uniform(0.0, 3.0, 1),

@@ -26,7 +26,9 @@ ZERO = [0.0, 0.0, 0.0]
 
 
 def aligned_estimator(backend, attitude="dcm", scheme="orthogonal", **kw):
-    """An estimator aligned by (8)-(9) at C0 from noise-free samples."""
+    """An estimator aligned by (8)-(9) at C0 from noise-free samples; corrections on every sample unless
+    correction_period is given (each sample's decisions then reach its own correction)."""
+    kw.setdefault("correction_period", 0.0)
     est = Estimator(scheme=scheme, attitude=attitude, backend=backend, **kw)
     assert est.update([0.0, 0.0, 0.0], ACC0, MAG0, dt=DT) == Status.OK
     return est
@@ -47,17 +49,17 @@ def state_of(est):
 
 
 def filter_step(est, gyr, acc, mag, valid):
-    """(quaternion, bias, monitor) after the filter kernels (prediction, then the corrections: the default
-    correction_period 0) from est's state with these kernel inputs."""
+    """(quaternion, bias, monitor) after the filter kernels (prediction, then the corrections:
+    correction_period 0) from est's state with these kernel inputs, valid = [acc_valid, mag_valid]."""
     p = est.params
     x = est.dcm if p.attitude == "dcm" else est.quaternion
     tuning, monitor = tuning_for(p, DT), np.array(est.monitor)
-    offset, size = K.LAYOUTS["monitor"]["acc_lowpass"]
+    size = sum(size for _, size in K.LAYOUTS["sample_memory"].values())
     predicted = getattr(K, f"sepahrs_filter_predict_{p.attitude}")(
-        x, est.bias, monitor[offset:offset + size], gyr, acc, valid[0], DT, tuning)
-    monitor[offset:offset + size] = np.ravel(predicted[1])
+        x, est.bias, monitor[0:size], gyr, acc, valid[0], DT, tuning)
+    monitor[0:size] = np.ravel(predicted[1])
     out = getattr(K, f"sepahrs_filter_correct_{p.attitude}_{p.scheme}")(
-        predicted[0], est.bias, monitor, gyr, acc, mag, valid, DT, tuning)
+        predicted[0], est.bias, monitor, mag, valid[1], DT, tuning)
     return quaternion_of(p.attitude, out[0]), np.ravel(out[1]), np.ravel(out[2])
 
 
@@ -220,6 +222,26 @@ def test_magnetometer_beyond_the_minimum_angle_is_used(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_with_multi_rate_corrections_the_interval_s_latest_magnetometer_sample_is_checked(backend):
+    """Corrections on every 3rd sample (correction_period 0.025 s, dt 0.01 s): a magnetometer sample along up
+    is flagged only as the latest at a correction, which then has no magnetometer stage; an earlier one is
+    replaced by the next."""
+    def run(mags):
+        est = aligned_estimator(backend, correction_period=0.025, mag_rejection=False)
+        return est, [est.update(GYR, ACC0, m, dt=DT) for m in mags]
+
+    along_up, tilted = 3.0 * ACC0, C0 @ [5.0, H, Z]
+    est, status = run([along_up, tilted, along_up])
+    assert status == [Status.OK, Status.OK, Status.MAG_REJECTED]
+    without, status = run([None, None, None])
+    assert status == [Status.MAG_MISSING] * 3
+    assert np.max(np.abs(est.quaternion - without.quaternion)) <= 1e-15
+    carried, status = run([along_up, tilted, None])
+    assert status == [Status.OK, Status.OK, Status.MAG_MISSING]
+    assert np.max(np.abs(carried.quaternion - without.quaternion)) > 1e-6  # the tilted field turned the heading
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_nan_rows_mark_missing_magnetometer_samples(backend):
     n = 20
     mag = np.tile(MAG0, (n, 1))
@@ -301,9 +323,10 @@ def test_alignment_without_magnetometer_then_with(backend, attitude):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_late_heading_alignment_checks_the_magnetometer_against_the_up_after_the_step(backend, attitude):
-    """The step (K_a = 1: tau_acc_stage = 1e-6 s, no low-pass) turns up by 45 deg onto the magnetometer: the
-    sample passes the check before the step, and the heading alignment after it is refused."""
-    est = Estimator(attitude=attitude, backend=backend, tau_acc=0.0, tau_acc_stage=1e-6)
+    """The step (K_a = 1: tau_acc_stage = 1e-6 s, no low-pass, corrected on every sample) turns up by 45 deg onto
+    the magnetometer: the sample passes the check before the step, and the heading alignment after it is
+    refused."""
+    est = Estimator(attitude=attitude, backend=backend, tau_acc=0.0, tau_acc_stage=1e-6, correction_period=0.0)
     assert est.update([0.0, 0.0, 0.0], [0.0, 0.0, G], None, dt=DT) == Status.MAG_MISSING
     tilted, mag = [6.9367, 0.0, 6.9367], [36.355, 1.0, 35.355]
     assert est.update([0.0, 0.0, 0.0], tilted, mag, dt=DT) == Status.MAG_REJECTED
@@ -318,7 +341,7 @@ def test_late_heading_alignment_checks_the_magnetometer_against_the_up_after_the
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_strict_run_raises_with_index_and_reason_and_keeps_the_state(backend):
-    est = Estimator(backend=backend, strict=True)
+    est = Estimator(backend=backend, strict=True, correction_period=0.0)  # every sample's magnetometer checked
     n = 10
     gyr, acc, mag = np.zeros((n, 3)), np.tile(ACC0, (n, 1)), np.tile(MAG0, (n, 1))
     mag[2] = NAN  # missing: not a rejection

@@ -157,3 +157,127 @@ def test_simulated_still_intervals_hold_the_sensor_still():
     assert np.max(np.abs(linear)) > 1.0
     with pytest.raises(ValueError, match="still intervals 0 and 1"):
         simulate(replace(settings, still=((5.0, 10.0), (11.0, 20.0))))
+
+
+# ---------------------------------------------------------------- (e) multi-rate: interval means and the lead
+
+def kernel(name):
+    from sepahrs.generated.python import sepahrs_kernels as K
+    return getattr(K, name)
+
+
+def layout_part(vector, layout, name):
+    from sepahrs.generated.python import sepahrs_kernels as K
+    offset, size = K.LAYOUTS[layout][name]
+    return np.asarray(vector, dtype=float).ravel()[offset:offset + size]
+
+
+def interval_tuning(params, dt, interval):
+    """The runtime's tuning for samples of dt and corrections every `interval` s."""
+    from sepahrs.generated.python import sepahrs_kernels as K
+    from sepahrs.runtime.python_backend import correction_tuning, sample_tuning
+    tuning = np.zeros(sum(size for _, size in K.LAYOUTS["tuning"].values()))
+    offset, size = K.LAYOUTS["tuning"]["acc_lowpass"]
+    tuning[offset:offset + size] = sample_tuning(params, dt)
+    for name, value in correction_tuning(params, interval).items():
+        offset, size = K.LAYOUTS["tuning"][name]
+        tuning[offset:offset + size] = value
+    return tuning
+
+
+def random_monitor(rng, sums):
+    """A monitor with a low-pass near g up, these interval sums, and a rest detector and field monitor state."""
+    from sepahrs.generated.python import sepahrs_kernels as K
+    parts = {"acc_lowpass": np.concatenate([[0.1, -0.2, 9.8], rng.normal(0, 0.05, 3)]), "interval_sums": sums,
+             "gyr_lp": rng.normal(0, 0.01, 3), "acc_lp": [0.05, 0.1, 9.79], "rest_time": [0.7],
+             "field_reference": [19.0, -47.0], "field_candidate": [19.0, -47.0], "candidate_time": [0.0],
+             "disturbed_time": [0.0]}
+    return np.concatenate([np.asarray(parts[name], dtype=float) for name in K.LAYOUTS["monitor"]])
+
+
+@pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
+@pytest.mark.parametrize("acc_valid", [1.0, 0.0])
+def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc_valid):
+    """[sum of (gyr - bias) dt, sum of acc, count] grow by the sample (acc zeros when invalid, as the runtime
+    passes it); the attitude and low-pass do not depend on the sums."""
+    from sepahrs.runtime.params import checked_params
+    rng = np.random.default_rng(3)
+    p = checked_params(attitude=attitude)
+    x = np.eye(3) if attitude == "dcm" else np.array([1.0, 0.0, 0.0, 0.0])
+    bias, gyr, dt = rng.normal(0, 0.01, 3), rng.normal(0, 1, 3), 0.004
+    acc = np.array([0.3, -0.1, 9.7]) * acc_valid
+    sums = np.concatenate([rng.normal(0, 0.01, 3), [1.0, 2.0, 29.0], [3.0]])
+    memory = np.concatenate([[0.1, -0.2, 9.8, 0.01, 0.02, -0.03], sums])
+    predict = kernel(f"sepahrs_filter_predict_{attitude}")
+    tuning = interval_tuning(p, dt, 0.1)
+    out = np.ravel(predict(x, bias, memory, gyr, acc, acc_valid, dt, tuning)[1])
+    expected = sums + np.concatenate([(gyr - bias) * dt, acc, [acc_valid]])
+    np.testing.assert_allclose(layout_part(out, "sample_memory", "interval_sums"), expected, rtol=0, atol=1e-15)
+    empty = np.ravel(predict(x, bias, np.concatenate([memory[:6], np.zeros(7)]), gyr, acc, acc_valid, dt, tuning)[1])
+    np.testing.assert_array_equal(empty[:6], out[:6])
+
+
+@pytest.mark.parametrize("count", [4, 0])
+def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count):
+    """The rest detector's low-passes follow the interval's mean rate (sum / T + bias) and mean acc (sum / count);
+    an interval without an accelerometer sample holds them and the rest timer restarts; the sums come back 0."""
+    from sepahrs.runtime.params import checked_params
+    rng = np.random.default_rng(4)
+    p = checked_params()
+    T, bias = 0.1, rng.normal(0, 0.01, 3)
+    mean_rate, mean_acc = rng.normal(0, 0.01, 3), np.array([0.02, 0.12, 9.8])
+    sums = np.concatenate([(mean_rate - bias) * T, mean_acc * count, [count]])
+    monitor = random_monitor(rng, sums)
+    tuning = interval_tuning(p, 0.01, T)
+    out = kernel("sepahrs_filter_correct_dcm_orthogonal")(np.eye(3), bias, monitor, [19.0, 0.0, -47.0], 1.0, T,
+                                                         tuning)
+    monitor_next = np.ravel(out[2])
+    k_rest = 1 - math.exp(-T / p.tau_rest)
+    gyr_lp, acc_lp = (layout_part(monitor, "monitor", name) for name in ("gyr_lp", "acc_lp"))
+    if count:
+        np.testing.assert_allclose(layout_part(monitor_next, "monitor", "gyr_lp"),
+                                   gyr_lp + k_rest * (mean_rate - gyr_lp), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(layout_part(monitor_next, "monitor", "acc_lp"),
+                                   acc_lp + k_rest * (mean_acc - acc_lp), rtol=0, atol=1e-13)
+        assert layout_part(monitor_next, "monitor", "rest_time")[0] == pytest.approx(0.7 + T, abs=1e-15)
+    else:
+        np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "gyr_lp"), gyr_lp)
+        np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "acc_lp"), acc_lp)
+        assert layout_part(monitor_next, "monitor", "rest_time")[0] == 0.0
+    np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "interval_sums"), np.zeros(7))
+
+
+@pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
+@pytest.mark.parametrize("tau_acc", [3.0, 0.0], ids=["low-pass", "no low-pass"])
+def test_the_accelerometer_stage_aims_at_the_middle_of_the_next_interval(attitude, tau_acc):
+    """With a full accelerometer stage (tau_acc_stage << T) the corrected up is the low-pass output extrapolated
+    T / 2 along its rate, y + (T / 2) v: the hold until the next correction is centred on the low-pass;
+    without a low-pass (c_rate = 0) it is y itself."""
+    from sepahrs.runtime.params import checked_params
+    rng = np.random.default_rng(5)
+    p = checked_params(attitude=attitude, tau_acc=tau_acc, tau_acc_stage=1e-6)
+    T = 0.1
+    monitor = random_monitor(rng, [0.0, 0.0, 0.0, 0.5, 1.0, 98.0, 10.0])  # ten accelerometer samples
+    y, v = (layout_part(monitor, "monitor", "acc_lowpass")[i:i + 3] for i in (0, 3))
+    x = np.eye(3) if attitude == "dcm" else np.array([1.0, 0.0, 0.0, 0.0])
+    out = kernel(f"sepahrs_filter_correct_{attitude}_orthogonal")(x, np.zeros(3), monitor, np.zeros(3), 0.0, T,
+                                                                  interval_tuning(p, 0.01, T))
+    C = np.asarray(out[0]) if attitude == "dcm" else np.asarray(kernel("sepahrs_dcm_from_quaternion")(out[0]))
+    target = y + (T / 2) * v if tau_acc > 0 else y
+    # the DCM stage with K_a = I sets c3 onto a / |a|; the quaternion stage turns by the error's rotation
+    # vector, exact to first order (2e-5 here, for a 1.3 deg error; the lead itself moves the target 3e-4)
+    tolerance = 1e-12 if attitude == "dcm" else 5e-5
+    np.testing.assert_allclose(C[:, 2], target / np.linalg.norm(target), rtol=0, atol=tolerance)
+    if tau_acc > 0:
+        assert np.linalg.norm(target / np.linalg.norm(target) - y / np.linalg.norm(y)) > 2e-4
+
+
+def test_corrections_at_10_hz_keep_the_accuracy_of_corrections_on_every_sample():
+    """The default correction_period (0.1 s) against corrections on every sample, on a recording with motion,
+    gyro bias and a magnet pass: the inclination and heading RMS errors stay within 10 % (the interval means and
+    the lead make up for the hold; measured: see the assertion's message)."""
+    rec = simulate(SimulationSettings(duration=120.0, gyr_bias=tuple(BIAS), magnets=(MagnetPass(),), seed=2))
+    errors = {period: errors_deg(Estimator(correction_period=period).run(rec.gyr, rec.acc, rec.mag, dt=DT), rec)
+              for period in (0.0, 0.1)}
+    ratios = {name: rms(errors[0.1][name]) / rms(errors[0.0][name]) for name in ("inclination", "heading")}
+    assert all(ratio <= 1.1 for ratio in ratios.values()), ratios

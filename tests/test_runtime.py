@@ -192,7 +192,8 @@ def test_the_field_reference_is_learned_unless_fixed(backend):
     gyr, accs, mags = np.zeros((n, 3)), np.tile(acc, (n, 1)), np.tile(mag, (n, 1))
     adopting = Estimator(field=(H, Z), backend=backend)
     res = adopting.run(gyr, accs, mags, dt=DT)
-    assert np.all(res.status[1:2000] & Status.MAG_DISTURBED) and not np.any(res.status[2100:] & Status.MAG_DISTURBED)
+    # flagged from the first correction (0.1 s) on
+    assert np.all(res.status[12:2000] & Status.MAG_DISTURBED) and not np.any(res.status[2100:] & Status.MAG_DISTURBED)
     assert adopting.field == pytest.approx((1.2 * H, 1.2 * Z), rel=1e-6)
     fixed = Estimator(field=(H, Z), backend=backend, mag_rejection=False, tau_field_reference=math.inf)
     assert not np.any(fixed.run(gyr, accs, mags, dt=DT).status & Status.MAG_DISTURBED)
@@ -296,7 +297,7 @@ def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
 def expected_tuning(dt, interval=None):
     """The default tuning vector by the formulas documented in sepahrs.h, by name: the low-pass for samples of
     dt, the rest for a correction interval (default dt)."""
-    lowpass = [dt, 2 * dt / 3.0**2, 2 * dt / 3.0]
+    lowpass = [dt, 2 * dt / 3.0**2, 2 * dt / 3.0, 1.0]
     dt = dt if interval is None else interval
     return {
         "k_acc": 1 - math.exp(-dt / 0.01), "k_mag": 1 - math.exp(-dt / 20.0), "gravity": 9.81,
@@ -319,7 +320,7 @@ def tuning_of(est):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
     C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(backend=backend)
+    est = Estimator(backend=backend, correction_period=0.0)  # corrected on every sample: the gains per dt
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)  # aligns: no filter step, no tuning yet
     for dt in (0.01, 0.004, 0.01):
         est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
@@ -351,16 +352,16 @@ def test_multi_rate_gains_are_for_the_correction_interval(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("params,entry,value", [
-    (dict(tau_acc=0.0), "acc_lowpass", [1, 1, 1]),
-    (dict(tau_acc=2 * DT), "acc_lowpass", [1, 1, 1]),  # at most two samples: off
+    (dict(tau_acc=0.0), "acc_lowpass", [1, 1, 1, 0]),
+    (dict(tau_acc=2 * DT), "acc_lowpass", [1, 1, 1, 0]),  # at most two samples: off
     (dict(mag_rejection=False), "mag_norm_th", [math.inf]), (dict(mag_rejection=False), "mag_sin_dip_th", [math.inf]),
     (dict(mag_dip_th=math.pi / 2), "mag_sin_dip_th", [math.inf]), (dict(tau_bias=math.inf), "k_bias", [0.0]),
     (dict(tau_field_reference=math.inf), "k_field_reference", [0.0]),
 ], ids=str)
 def test_disabling_values_reach_the_kernel(backend, params, entry, value):
     C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(backend=backend, **params)
-    for _ in range(2):  # the alignment, then a filter step
+    est = Estimator(backend=backend, correction_period=0.0, **params)
+    for _ in range(2):  # the alignment, then a filter step with its corrections
         est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
     np.testing.assert_array_equal(tuning_of(est)[entry], value)
 
@@ -386,8 +387,8 @@ def test_paper_mode_gain_is_recomputed_when_dt_changes(backend):
 def test_raw_gains_equal_time_constants(backend, attitude):
     data = recording(20.0)
     k_acc, k_mag = 1 - math.exp(-DT / 0.01), 1 - math.exp(-DT / 20.0)
-    est_tau = Estimator(attitude=attitude, backend=backend)
-    est_raw = Estimator(attitude=attitude, gain_acc=k_acc, gain_mag=k_mag, backend=backend)
+    est_tau = Estimator(attitude=attitude, backend=backend, correction_period=0.0)  # raw gains are per correction
+    est_raw = Estimator(attitude=attitude, gain_acc=k_acc, gain_mag=k_mag, backend=backend, correction_period=0.0)
     tau = est_tau.run(data.gyr, data.acc, data.mag, dt=DT)
     raw = est_raw.run(data.gyr, data.acc, data.mag, dt=DT)
     np.testing.assert_array_equal(tau.quaternion, raw.quaternion)
@@ -588,10 +589,12 @@ def float_driver(tmp_path_factory):
     ("orthogonal", "dcm", 10_000_000), ("unseparated", "dcm", 1_000_000), ("columns", "dcm", 1_000_000),
     ("unseparated", "quaternion", 1_000_000), ("orthogonal", "quaternion", 1_000_000)])
 def test_float_attitude_stays_normal(float_driver, scheme, attitude, updates):
-    """||C^T C - I||_F (DCM) or | |q|^2 - 1 | (quaternion), the largest seen at every 1000th update, <= 1e-6."""
+    """||C^T C - I||_F (DCM) or | |q|^2 - 1 | (quaternion), the largest seen at every 1000th update, <= 2e-6
+    (the exact rotations of the ten predictions between two corrections add their rounding; each correction
+    re-orthonormalises)."""
     out = subprocess.run([str(float_driver), str(updates), str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))],
                          check=True, capture_output=True, text=True).stdout
-    assert 0 < float(out) <= 1e-6
+    assert 0 < float(out) <= 2e-6
 
 
 # ---------------------------------------------------------------- one filter kernel built in (SEPAHRS_ONLY_*)

@@ -614,7 +614,7 @@ const casadi_int* sepahrs_filter_correct_dcm_unseparated_sparsity_in(casadi_int 
 const casadi_int* sepahrs_filter_correct_dcm_unseparated_sparsity_out(casadi_int i);
 int sepahrs_filter_correct_dcm_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_correct_dcm_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_correct_dcm_unseparated_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_unseparated_SZ_ARG 7
 #define sepahrs_filter_correct_dcm_unseparated_SZ_RES 4
 #define sepahrs_filter_correct_dcm_unseparated_SZ_IW 0
 #define sepahrs_filter_correct_dcm_unseparated_SZ_W 0
@@ -632,7 +632,7 @@ const casadi_int* sepahrs_filter_correct_dcm_columns_sparsity_in(casadi_int i);
 const casadi_int* sepahrs_filter_correct_dcm_columns_sparsity_out(casadi_int i);
 int sepahrs_filter_correct_dcm_columns_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_correct_dcm_columns_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_correct_dcm_columns_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_columns_SZ_ARG 7
 #define sepahrs_filter_correct_dcm_columns_SZ_RES 4
 #define sepahrs_filter_correct_dcm_columns_SZ_IW 0
 #define sepahrs_filter_correct_dcm_columns_SZ_W 0
@@ -650,7 +650,7 @@ const casadi_int* sepahrs_filter_correct_dcm_orthogonal_sparsity_in(casadi_int i
 const casadi_int* sepahrs_filter_correct_dcm_orthogonal_sparsity_out(casadi_int i);
 int sepahrs_filter_correct_dcm_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_correct_dcm_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_correct_dcm_orthogonal_SZ_ARG 9
+#define sepahrs_filter_correct_dcm_orthogonal_SZ_ARG 7
 #define sepahrs_filter_correct_dcm_orthogonal_SZ_RES 4
 #define sepahrs_filter_correct_dcm_orthogonal_SZ_IW 0
 #define sepahrs_filter_correct_dcm_orthogonal_SZ_W 0
@@ -668,7 +668,7 @@ const casadi_int* sepahrs_filter_correct_quaternion_unseparated_sparsity_in(casa
 const casadi_int* sepahrs_filter_correct_quaternion_unseparated_sparsity_out(casadi_int i);
 int sepahrs_filter_correct_quaternion_unseparated_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_correct_quaternion_unseparated_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_correct_quaternion_unseparated_SZ_ARG 9
+#define sepahrs_filter_correct_quaternion_unseparated_SZ_ARG 7
 #define sepahrs_filter_correct_quaternion_unseparated_SZ_RES 4
 #define sepahrs_filter_correct_quaternion_unseparated_SZ_IW 0
 #define sepahrs_filter_correct_quaternion_unseparated_SZ_W 0
@@ -686,7 +686,7 @@ const casadi_int* sepahrs_filter_correct_quaternion_orthogonal_sparsity_in(casad
 const casadi_int* sepahrs_filter_correct_quaternion_orthogonal_sparsity_out(casadi_int i);
 int sepahrs_filter_correct_quaternion_orthogonal_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int sepahrs_filter_correct_quaternion_orthogonal_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define sepahrs_filter_correct_quaternion_orthogonal_SZ_ARG 9
+#define sepahrs_filter_correct_quaternion_orthogonal_SZ_ARG 7
 #define sepahrs_filter_correct_quaternion_orthogonal_SZ_RES 4
 #define sepahrs_filter_correct_quaternion_orthogonal_SZ_IW 0
 #define sepahrs_filter_correct_quaternion_orthogonal_SZ_W 0
@@ -787,34 +787,38 @@ int sepahrs_kernels_double_casadi_real_size(void);
 } /* extern "C" */
 #endif
 /* Vector layouts of the filter kernels (offsets into each vector). */
-#define SEPAHRS_MONITOR_SIZE 19
+#define SEPAHRS_SAMPLE_MEMORY_SIZE 13
+#define SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS 0
+#define SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS 6
+#define SEPAHRS_MONITOR_SIZE 26
 #define SEPAHRS_MONITOR_ACC_LOWPASS 0
-#define SEPAHRS_MONITOR_GYR_LP 6
-#define SEPAHRS_MONITOR_ACC_LP 9
-#define SEPAHRS_MONITOR_REST_TIME 12
-#define SEPAHRS_MONITOR_FIELD_REFERENCE 13
-#define SEPAHRS_MONITOR_FIELD_CANDIDATE 15
-#define SEPAHRS_MONITOR_CANDIDATE_TIME 17
-#define SEPAHRS_MONITOR_DISTURBED_TIME 18
-#define SEPAHRS_TUNING_SIZE 20
+#define SEPAHRS_MONITOR_INTERVAL_SUMS 6
+#define SEPAHRS_MONITOR_GYR_LP 13
+#define SEPAHRS_MONITOR_ACC_LP 16
+#define SEPAHRS_MONITOR_REST_TIME 19
+#define SEPAHRS_MONITOR_FIELD_REFERENCE 20
+#define SEPAHRS_MONITOR_FIELD_CANDIDATE 22
+#define SEPAHRS_MONITOR_CANDIDATE_TIME 24
+#define SEPAHRS_MONITOR_DISTURBED_TIME 25
+#define SEPAHRS_TUNING_SIZE 21
 #define SEPAHRS_TUNING_K_ACC 0
 #define SEPAHRS_TUNING_K_MAG 1
 #define SEPAHRS_TUNING_GRAVITY 2
 #define SEPAHRS_TUNING_ACC_LOWPASS 3
-#define SEPAHRS_TUNING_K_REST 6
-#define SEPAHRS_TUNING_REST_GYR_TH 7
-#define SEPAHRS_TUNING_REST_ACC_TH 8
-#define SEPAHRS_TUNING_REST_MIN_TIME 9
-#define SEPAHRS_TUNING_K_REST_BIAS 10
-#define SEPAHRS_TUNING_K_BIAS 11
-#define SEPAHRS_TUNING_BIAS_CLIP 12
-#define SEPAHRS_TUNING_ACC_REJECTION 13
-#define SEPAHRS_TUNING_K_FIELD_REFERENCE 14
-#define SEPAHRS_TUNING_MAG_NORM_TH 15
-#define SEPAHRS_TUNING_MAG_SIN_DIP_TH 16
-#define SEPAHRS_TUNING_NEW_FIELD_TIME 17
-#define SEPAHRS_TUNING_MAX_REJECTION_TIME 18
-#define SEPAHRS_TUNING_LONG_REJECTION_WEIGHT 19
+#define SEPAHRS_TUNING_K_REST 7
+#define SEPAHRS_TUNING_REST_GYR_TH 8
+#define SEPAHRS_TUNING_REST_ACC_TH 9
+#define SEPAHRS_TUNING_REST_MIN_TIME 10
+#define SEPAHRS_TUNING_K_REST_BIAS 11
+#define SEPAHRS_TUNING_K_BIAS 12
+#define SEPAHRS_TUNING_BIAS_CLIP 13
+#define SEPAHRS_TUNING_ACC_REJECTION 14
+#define SEPAHRS_TUNING_K_FIELD_REFERENCE 15
+#define SEPAHRS_TUNING_MAG_NORM_TH 16
+#define SEPAHRS_TUNING_MAG_SIN_DIP_TH 17
+#define SEPAHRS_TUNING_NEW_FIELD_TIME 18
+#define SEPAHRS_TUNING_MAX_REJECTION_TIME 19
+#define SEPAHRS_TUNING_LONG_REJECTION_WEIGHT 20
 #define SEPAHRS_FLAGS_SIZE 4
 #define SEPAHRS_FLAGS_AT_REST 0
 #define SEPAHRS_FLAGS_ACC_WEIGHT 1

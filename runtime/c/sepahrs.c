@@ -5,14 +5,17 @@
  */
 #include "sepahrs.h"
 
+#include <float.h>
 #include <math.h>
 #include <string.h>
 
 #ifdef SEPAHRS_FLOAT
+#define REAL_MAX FLT_MAX
 #define REAL_EXP expf
 #define REAL_SQRT sqrtf
 #define REAL_FABS fabsf
 #else
+#define REAL_MAX DBL_MAX
 #define REAL_EXP exp
 #define REAL_SQRT sqrt
 #define REAL_FABS fabs
@@ -34,19 +37,22 @@ typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casad
 #define LOWPASS_MIN_TAU_PER_DT ((sepahrs_real)2)
 /* Largest step angle |rate - bias| dt [rad]: the kernels' series (SERIES_MAX_ANGLE in derive/numerics.py). */
 #define MAX_STEP_ANGLE ((sepahrs_real)1)
+/* Below 1 by far more than the rounding of a step angle's bound. */
+#define STEP_MARGIN ((sepahrs_real)0.99)
+#define SQRT3 ((sepahrs_real)1.7320508075688772)
 #define HALF_PI ((sepahrs_real)1.5707963267948966)
 #define DEG ((sepahrs_real)0.017453292519943295) /* rad per degree */
-#define LOWPASS_SIZE 3
+#define LOWPASS_SIZE 4
 
 #define SCHEME_COUNT 3
 #define ATTITUDE_COUNT 2
 #define MAG_UNUSABLE (SEPAHRS_MAG_MISSING | SEPAHRS_MAG_REJECTED)
 
 /* The inputs and outputs of the filter kernels, in their argument order: prediction, correction. */
-enum { PREDICT_ATTITUDE, PREDICT_BIAS, PREDICT_LOWPASS, PREDICT_GYR, PREDICT_ACC, PREDICT_ACC_VALID, PREDICT_DT,
+enum { PREDICT_ATTITUDE, PREDICT_BIAS, PREDICT_MEMORY, PREDICT_GYR, PREDICT_ACC, PREDICT_ACC_VALID, PREDICT_DT,
        PREDICT_TUNING, PREDICT_MAG, PREDICT_IN_COUNT };
-enum { PREDICTED_ATTITUDE, PREDICTED_LOWPASS, PREDICTED_MAG, PREDICT_OUT_COUNT };
-enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_GYR, IN_ACC, IN_MAG, IN_VALID, IN_DT, IN_TUNING, IN_COUNT };
+enum { PREDICTED_ATTITUDE, PREDICTED_MEMORY, PREDICTED_MAG, PREDICT_OUT_COUNT };
+enum { IN_ATTITUDE, IN_BIAS, IN_MONITOR, IN_MAG, IN_MAG_VALID, IN_DT, IN_TUNING, IN_COUNT };
 enum { OUT_ATTITUDE, OUT_BIAS, OUT_MONITOR, OUT_FLAGS, OUT_COUNT };
 
 /* The forms and schemes built in (SEPAHRS_ONLY_ATTITUDE, SEPAHRS_ONLY_SCHEME: see sepahrs.h). */
@@ -87,14 +93,25 @@ static const kernel_function CONVERSIONS[ATTITUDE_COUNT] = {sepahrs_quaternion_f
 /* Stored entries of each attitude form. */
 static const size_t ATTITUDE_SIZE[ATTITUDE_COUNT] = {9, 4};
 
+/* dst = src, an attitude of the form (constant sizes: gcc inlines the copies, which run on every sample). */
+static void copy_attitude(sepahrs_real *dst, const sepahrs_real *src, sepahrs_attitude form)
+{
+    if (form == SEPAHRS_ATTITUDE_DCM) {
+        memcpy(dst, src, 9 * sizeof *dst);
+    } else {
+        memcpy(dst, src, 4 * sizeof *dst);
+    }
+}
+
 /* Passed for an invalid accelerometer or magnetometer (the kernels need finite inputs). */
 static const sepahrs_real ZERO_VECTOR[3] = {0, 0, 0};
 
 /* The per-sample checks below are written out for 3-vectors: gcc -O2 keeps short loops as loops, and they
  * run on every sample (bench/speed.py). */
+/* x - x is 0 for a finite x, NaN for inf or NaN: one comparison for the three. */
 static int is_finite3(const sepahrs_real v[3])
 {
-    return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+    return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0;
 }
 
 /* The sum of v is finite: no NaN or inf in v, and no overflow of the sum (a cheap check of a kernel result). */
@@ -232,7 +249,7 @@ void sepahrs_default_params(sepahrs_params *params)
     params->mag_min_horizontal = (sepahrs_real)0.1;
     params->gyr_saturation = (sepahrs_real)34.9;
     params->dt_max = (sepahrs_real)1.0;
-    params->correction_period = 0;
+    params->correction_period = (sepahrs_real)0.1;
 }
 
 /* The identity attitude in the state's form. */
@@ -279,14 +296,15 @@ static sepahrs_real gain_for(sepahrs_real dt, sepahrs_real tau)
     return 1 - REAL_EXP(-dt / tau);
 }
 
-/* [c_y c_x c_v] of the accelerometer low-pass: the generated one, or [1 1 1] (the sample passed through)
- * when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt. */
+/* [c_y c_x c_v c_rate] of the accelerometer low-pass: the generated one, or [1 1 1 0] (the sample passed
+ * through, no rate) when tau_acc = 0 or tau_acc <= LOWPASS_MIN_TAU_PER_DT dt. */
 static void set_accel_lowpass_coefficients(sepahrs_real tau, sepahrs_real dt, sepahrs_real coefficients[LOWPASS_SIZE])
 {
     const sepahrs_real *args[2];
     sepahrs_real *res[1];
     if (!(tau > LOWPASS_MIN_TAU_PER_DT * dt)) {
         coefficients[0] = coefficients[1] = coefficients[2] = 1;
+        coefficients[3] = 0;
         return;
     }
     args[0] = &tau;
@@ -309,13 +327,17 @@ static sepahrs_real dip_sine(sepahrs_real threshold)
     return sine;
 }
 
-/* The low-pass coefficients of the tuning for a sample of dt, recomputed only when dt changes. */
+/* The low-pass coefficients of the tuning for a sample of dt, and whether a step of dt can exceed
+ * MAX_STEP_ANGLE (|rate - bias| <= sqrt(3) (gyr_saturation + bias_clip), with a margin for rounding);
+ * recomputed only when dt changes. */
 static void refresh_sample_tuning(sepahrs_state *state, sepahrs_real dt)
 {
+    const sepahrs_params *p = &state->params;
     if (dt == state->tuning_dt) {
         return;
     }
-    set_accel_lowpass_coefficients(state->params.tau_acc, dt, state->tuning + SEPAHRS_TUNING_ACC_LOWPASS);
+    set_accel_lowpass_coefficients(p->tau_acc, dt, state->tuning + SEPAHRS_TUNING_ACC_LOWPASS);
+    state->step_may_exceed = !(SQRT3 * (p->gyr_saturation + p->bias_clip) * dt <= STEP_MARGIN * MAX_STEP_ANGLE);
     state->tuning_dt = dt;
 }
 
@@ -353,31 +375,46 @@ static sepahrs_status initialisation_flag(const sepahrs_state *state)
     return state->initialised ? SEPAHRS_OK : SEPAHRS_NOT_INITIALISED;
 }
 
-static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
+/* x, or the largest finite value for x = +inf: a bound that neither inf nor NaN passes. */
+static sepahrs_real finite_bound(sepahrs_real x)
 {
-    return dt > 0 && dt <= dt_max && isfinite(dt);
+    return x < REAL_MAX ? x : REAL_MAX;
 }
 
-/* gyr clipped to +-limit, then, if the step angle |rate - bias| dt of the kernel exceeds MAX_STEP_ANGLE (a
- * longer step cannot be integrated from one sample), rate - bias scaled down to it (the kernels' series stay
- * exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
+static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
+{
+    return dt > 0 && dt <= finite_bound(dt_max);
+}
+
 /* x limited to [-limit, limit]. */
 static sepahrs_real clipped(sepahrs_real x, sepahrs_real limit)
 {
     return x > limit ? limit : (x < -limit ? -limit : x);
 }
 
-static sepahrs_status clipped_rate(const sepahrs_real gyr[3], sepahrs_real limit, const sepahrs_real bias[3],
-                                   sepahrs_real dt, sepahrs_real rate[3])
+/* SEPAHRS_SAMPLE_REJECTED for a gyr that is not finite; else gyr clipped to +-gyr_saturation, then, if the step angle |rate - bias| dt of the kernel exceeds
+ * MAX_STEP_ANGLE (a longer step cannot be integrated from one sample; checked only where it can, see
+ * refresh_sample_tuning), rate - bias scaled down to it (the kernels' series stay exact to 1e-12 up to 2 rad);
+ * SEPAHRS_GYR_SATURATED if either changed it. */
+static sepahrs_status clipped_rate(const sepahrs_state *state, const sepahrs_real gyr[3], sepahrs_real dt,
+                                   sepahrs_real rate[3])
 {
+    const sepahrs_real limit = state->params.gyr_saturation, *bias = state->bias;
     sepahrs_status status = SEPAHRS_OK;
     sepahrs_real step[3], step_sq;
     size_t i;
-    rate[0] = clipped(gyr[0], limit);
-    rate[1] = clipped(gyr[1], limit);
-    rate[2] = clipped(gyr[2], limit);
-    if (rate[0] != gyr[0] || rate[1] != gyr[1] || rate[2] != gyr[2]) {
+    memcpy(rate, gyr, 3 * sizeof *rate);
+    if (!is_bounded3(gyr, finite_bound(limit))) {
+        if (!is_finite3(gyr)) {
+            return SEPAHRS_SAMPLE_REJECTED;
+        }
+        rate[0] = clipped(gyr[0], limit);
+        rate[1] = clipped(gyr[1], limit);
+        rate[2] = clipped(gyr[2], limit);
         status = SEPAHRS_GYR_SATURATED;
+    }
+    if (!state->step_may_exceed) {
+        return status;
     }
     step[0] = (rate[0] - bias[0]) * dt;
     step[1] = (rate[1] - bias[1]) * dt;
@@ -425,8 +462,9 @@ static const sepahrs_real *estimated_up(const sepahrs_state *state, sepahrs_real
     return buffer + 6;
 }
 
-/* Missing, or checked against the up vector: the estimated one, or before the alignment the
- * accelerometer (if accepted; otherwise the magnetometer is unused). */
+/* Missing, or for an alignment checked against the up vector: before the first one the accelerometer (if
+ * accepted; otherwise the magnetometer is unused), while the heading is pending the estimated one. Once the
+ * heading is aligned the corrections check the interval's latest sample (corrected). */
 static sepahrs_status mag_assessment(const sepahrs_state *state, sepahrs_status acc_status, const sepahrs_real acc[3],
                                      const sepahrs_real *mag)
 {
@@ -434,6 +472,9 @@ static sepahrs_status mag_assessment(const sepahrs_state *state, sepahrs_status 
     const sepahrs_real *up;
     if (mag == NULL || !is_finite3(mag)) {
         return SEPAHRS_MAG_MISSING;
+    }
+    if (state->heading_aligned) {
+        return SEPAHRS_OK;
     }
     up = state->initialised ? estimated_up(state, buffer) : (acc_status ? NULL : acc);
     return up != NULL && !is_mag_informative(&state->params, up, mag) ? SEPAHRS_MAG_REJECTED : SEPAHRS_OK;
@@ -475,7 +516,7 @@ static sepahrs_status set_attitude(sepahrs_state *state, const sepahrs_real dcm[
     if (!is_valid_attitude(attitude, form)) {
         return SEPAHRS_SAMPLE_REJECTED;
     }
-    memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
+    copy_attitude(state->attitude, attitude, form);
     return SEPAHRS_OK;
 }
 
@@ -488,12 +529,14 @@ static void set_heading_aligned(sepahrs_state *state, const sepahrs_real field[2
     state->heading_aligned = 1;
 }
 
-/* The filter at rest on the first sample: low-pass output = acc and its rate 0, rest detector on (rate, acc);
- * the bias is 0 from sepahrs_init. */
+/* The filter at rest on the first sample: low-pass output = acc and its rate 0, an empty interval, rest
+ * detector on (rate, acc); the bias is 0 from sepahrs_init. */
 static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3])
 {
     memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS, acc, 3 * sizeof *acc);
     memset(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS + 3, 0, 3 * sizeof *acc);
+    memset(state->monitor + SEPAHRS_MONITOR_INTERVAL_SUMS, 0,
+           (SEPAHRS_SAMPLE_MEMORY_SIZE - SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS) * sizeof *acc);
     memcpy(state->monitor + SEPAHRS_MONITOR_GYR_LP, rate, 3 * sizeof *rate);
     memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LP, acc, 3 * sizeof *acc);
     state->monitor[SEPAHRS_MONITOR_REST_TIME] = 0;
@@ -551,8 +594,8 @@ static sepahrs_status kernel_status(const sepahrs_real flags[SEPAHRS_FLAGS_SIZE]
 /* The prediction of one sample with acc (NULL: invalid, passed as zeros); the latest magnetometer sample is
  * mag if given, else the one carried into this sample's frame. 0 (state unchanged) if the low-pass is not
  * finite (extreme inputs and tau_acc can overflow it). The other results are finite by construction: a
- * rotation (a series of a step angle <= 1 rad) of a valid attitude, and of a magnetometer sample with a finite
- * |m|^2 (mag_assessment). */
+ * rotation (a series of a step angle <= 1 rad) of a valid attitude and of a magnetometer sample with a finite
+ * |m|^2 (mag_assessment), and sums of bounded inputs over a finite interval. */
 static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
                      const sepahrs_real *mag, sepahrs_real dt)
 {
@@ -560,11 +603,11 @@ static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sep
     int carrying = mag == NULL && state->has_mag_latest;
     const sepahrs_real acc_valid = acc != NULL;
     const sepahrs_real *args[PREDICT_IN_COUNT];
-    sepahrs_real attitude[9], lowpass[2 * LOWPASS_SIZE], mag_next[3];
+    sepahrs_real attitude[9], memory[SEPAHRS_SAMPLE_MEMORY_SIZE], mag_next[3];
     sepahrs_real *res[PREDICT_OUT_COUNT];
     args[PREDICT_ATTITUDE] = state->attitude;
     args[PREDICT_BIAS] = state->bias;
-    args[PREDICT_LOWPASS] = state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    args[PREDICT_MEMORY] = state->monitor;
     args[PREDICT_GYR] = rate;
     args[PREDICT_ACC] = acc != NULL ? acc : ZERO_VECTOR;
     args[PREDICT_ACC_VALID] = &acc_valid;
@@ -572,26 +615,33 @@ static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sep
     args[PREDICT_TUNING] = state->tuning;
     args[PREDICT_MAG] = state->mag_latest;
     res[PREDICTED_ATTITUDE] = attitude;
-    res[PREDICTED_LOWPASS] = lowpass;
+    res[PREDICTED_MEMORY] = memory;
     res[PREDICTED_MAG] = mag_next;
-    if (!evaluated(PREDICTION_KERNELS[form][carrying], args, res) || !is_finite_sum(lowpass, 2 * LOWPASS_SIZE)) {
+    if (!evaluated(PREDICTION_KERNELS[form][carrying], args, res) || !is_finite3(memory + SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS)
+        || !is_finite3(memory + SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS + 3)) {
         return 0;
     }
-    memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
-    memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS, lowpass, sizeof lowpass);
-    if (mag != NULL || carrying) {
-        memcpy(state->mag_latest, mag != NULL ? mag : mag_next, sizeof mag_next);
+    copy_attitude(state->attitude, attitude, form);
+    memcpy(state->monitor, memory, sizeof memory);
+    if (mag != NULL) {
+        memcpy(state->mag_latest, mag, sizeof mag_next);
         state->has_mag_latest = 1;
+    } else if (carrying) {
+        memcpy(state->mag_latest, mag_next, sizeof mag_next);
     }
     return 1;
 }
 
-/* The corrections of the interval that ends with this sample (acc NULL: invalid); the attitude is kept predicted
- * if the result is not a valid state. Starts the next interval. */
-static sepahrs_status corrected(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc)
+/* The corrections of the interval that ends with this sample, with its latest magnetometer sample if informative
+ * against the predicted up (else SEPAHRS_MAG_REJECTED); the attitude is kept predicted if the result is not a
+ * valid state. Starts the next interval. */
+static sepahrs_status corrected(sepahrs_state *state)
 {
     sepahrs_attitude form = state->params.attitude;
-    const sepahrs_real valid[2] = {acc != NULL, (sepahrs_real)state->has_mag_latest};
+    sepahrs_real buffer[9];
+    int mag_rejected = state->has_mag_latest
+                       && !is_mag_informative(&state->params, estimated_up(state, buffer), state->mag_latest);
+    const sepahrs_real mag_valid = state->has_mag_latest && !mag_rejected;
     const sepahrs_real *args[IN_COUNT];
     sepahrs_real attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
     sepahrs_real *res[OUT_COUNT], interval = state->interval_time;
@@ -599,10 +649,8 @@ static sepahrs_status corrected(sepahrs_state *state, const sepahrs_real rate[3]
     args[IN_ATTITUDE] = state->attitude;
     args[IN_BIAS] = state->bias;
     args[IN_MONITOR] = state->monitor;
-    args[IN_GYR] = rate;
-    args[IN_ACC] = acc != NULL ? acc : ZERO_VECTOR;
-    args[IN_MAG] = state->has_mag_latest ? state->mag_latest : ZERO_VECTOR;
-    args[IN_VALID] = valid;
+    args[IN_MAG] = mag_valid ? state->mag_latest : ZERO_VECTOR;
+    args[IN_MAG_VALID] = &mag_valid;
     args[IN_DT] = &interval;
     args[IN_TUNING] = state->tuning;
     res[OUT_ATTITUDE] = attitude;
@@ -613,12 +661,14 @@ static sepahrs_status corrected(sepahrs_state *state, const sepahrs_real rate[3]
     state->has_mag_latest = 0;
     if (!evaluated(CORRECTION_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
         || !is_finite_sum(bias, 3) || !is_finite_sum(monitor, SEPAHRS_MONITOR_SIZE)) {
+        memset(state->monitor + SEPAHRS_MONITOR_INTERVAL_SUMS, 0,
+               (SEPAHRS_SAMPLE_MEMORY_SIZE - SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS) * sizeof *monitor);
         return SEPAHRS_SAMPLE_REJECTED;
     }
-    memcpy(state->attitude, attitude, ATTITUDE_SIZE[form] * sizeof *attitude);
+    copy_attitude(state->attitude, attitude, form);
     memcpy(state->bias, bias, sizeof bias);
     memcpy(state->monitor, monitor, sizeof monitor);
-    state->correction_status = kernel_status(flags);
+    state->correction_status = kernel_status(flags) | (mag_rejected ? SEPAHRS_MAG_REJECTED : SEPAHRS_OK);
     return state->correction_status;
 }
 
@@ -630,8 +680,7 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_real rate[3],
         return SEPAHRS_SAMPLE_REJECTED;
     }
     state->interval_time += dt;
-    return state->interval_time < state->params.correction_period ? state->correction_status
-                                                                   : corrected(state, rate, acc);
+    return state->interval_time < state->params.correction_period ? state->correction_status : corrected(state);
 }
 
 sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], const sepahrs_real acc[3],
@@ -643,11 +692,15 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     if (!state->configured) {
         return SEPAHRS_ERROR_PARAMS;
     }
-    if (!is_timing_valid(dt, state->params.dt_max) || !is_finite3(gyr)) {
+    if (!is_timing_valid(dt, state->params.dt_max)) {
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
     refresh_sample_tuning(state, dt);
-    status = clipped_rate(gyr, state->params.gyr_saturation, state->bias, dt, rate) | acc_assessment(&state->params, acc);
+    status = clipped_rate(state, gyr, dt, rate);
+    if (status & SEPAHRS_SAMPLE_REJECTED) {
+        return status | initialisation_flag(state);
+    }
+    status |= acc_assessment(&state->params, acc);
     status |= mag_assessment(state, status & SEPAHRS_ACC_REJECTED, acc, mag);
     acc_used = (status & SEPAHRS_ACC_REJECTED) ? NULL : acc;
     mag_used = (status & MAG_UNUSABLE) ? NULL : mag;
@@ -655,13 +708,12 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
         if (acc_used != NULL) {
             status |= started(state, rate, acc, mag_used);
         }
-    } else if (is_heading_pending(state, status)) {
-        status |= filtered(state, rate, acc_used, NULL, dt);
-        if (!(status & SEPAHRS_SAMPLE_REJECTED)) {
+    } else {
+        int heading_pending = is_heading_pending(state, status);
+        status |= filtered(state, rate, acc_used, heading_pending ? NULL : mag_used, dt);
+        if (heading_pending && !(status & SEPAHRS_SAMPLE_REJECTED)) {
             status |= heading_aligned_about_up(state, mag);
         }
-    } else {
-        status |= filtered(state, rate, acc_used, mag_used, dt);
     }
     return status | initialisation_flag(state);
 }

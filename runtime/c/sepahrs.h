@@ -26,17 +26,18 @@
  *   magnetometer any unit (the field reference H, Z in the same unit), dt s.
  *
  * The filter is multi-rate (beyond the paper, derive/extended.py). Every sample,
- * sepahrs_update calls sepahrs_filter_predict_<attitude> (the gyroscope step and the
- * accelerometer low-pass; its _carrying_mag variant on a sample without a magnetometer
- * carries the latest magnetometer sample into the body frame of this one). Once the
- * time since the last correction reaches correction_period, that sample also runs
+ * sepahrs_update calls sepahrs_filter_predict_<attitude> (the gyroscope step, the
+ * accelerometer low-pass and the interval's sums of gyroscope steps and accelerometer
+ * samples; its _carrying_mag variant on a sample without a magnetometer carries the latest
+ * magnetometer sample into the body frame of this one). Once the time since the last
+ * correction reaches correction_period (default 0.1 s), that sample also runs
  * sepahrs_filter_correct_<attitude>_<scheme> (rest detection, bias, the accelerometer
  * and magnetometer stages, the field monitor) with the gains for that interval T
- * (k = 1 - exp(-T / tau)), the interval's low-passed accelerometer, the sample's gyroscope
- * and accelerometer, and the interval's latest magnetometer sample. correction_period = 0
- * corrects on every sample. In order:
- *   - rest detection: the gyroscope and accelerometer stay within rest_gyr_th and
- *     rest_acc_th of their low-passed values (time constant tau_rest) for
+ * (k = 1 - exp(-T / tau)), the interval's mean rate and mean accelerometer (rest detection,
+ * gating), the low-passed accelerometer and the interval's latest magnetometer sample.
+ * correction_period = 0 corrects on every sample. In order:
+ *   - rest detection: the interval's mean gyroscope and accelerometer stay within
+ *     rest_gyr_th and rest_acc_th of their low-passed values (time constant tau_rest) for
  *     rest_min_time;
  *   - gyroscope bias: at rest the bias follows the low-passed rate (tau_rest_bias);
  *     in motion it integrates the accelerometer's rotation error (tau_bias); it
@@ -46,8 +47,10 @@
  *     (no library call per sample);
  *   - accelerometer: a 2nd-order low-pass with Butterworth damping (tau_acc) run in the
  *     gyro-propagated frame, so linear acceleration averages out, then the
- *     paper's accelerometer stage (14) with K_a = k_a I (tau_acc_stage), skipped when
- *     | |a| / g - 1 | > acc_rejection;
+ *     paper's accelerometer stage (14) with K_a = k_a I (tau_acc_stage) toward the low-pass
+ *     output extrapolated T / 2 along its rate (y + (T / 2) dy/dt: the correction holds for
+ *     the next interval, aimed at its middle), skipped when the interval's mean accelerometer
+ *     has | |a| / g - 1 | > acc_rejection;
  *   - magnetometer: a field monitor compares the field [H, Z] seen in the
  *     accelerometer-corrected frame with the reference it learns online
  *     (tau_field_reference); a departure by mag_norm_th (relative norm) or
@@ -83,12 +86,13 @@
  *     no magnetometer stage, the field monitor holds.
  *   - magnetometer zero (|m|^2 <= 1e-24), nearly parallel to the up vector (the
  *     sine of the angle between them <= mag_min_horizontal: no heading
- *     information; the up vector is the estimated one before the sample's step
- *     once initialised, the accelerometer at the aligning sample, and again the
- *     estimated one after the step for a late heading alignment), or so large
- *     that |u|^2 |m|^2 overflows: SEPAHRS_MAG_REJECTED, handled as a missing one. This pre-check sees one
- *     sample; disturbances of the field (a magnet, iron) are the field
- *     monitor's: SEPAHRS_MAG_DISTURBED.
+ *     information), or so large that |u|^2 |m|^2 overflows: SEPAHRS_MAG_REJECTED, no magnetometer
+ *     stage. Checked for the interval's latest sample at each correction, against the predicted up
+ *     (the flag is then held with the correction's others until the next one); before the heading is
+ *     aligned, on every sample: against the accelerometer at the aligning sample, against the estimated
+ *     up before the sample's step and again after it for a late heading alignment. This check sees one
+ *     sample; disturbances of the field (a magnet, iron) are the field monitor's:
+ *     SEPAHRS_MAG_DISTURBED.
  *   - a kernel result that is not a valid state (an attitude that is not orthonormal to rounding: each
  *     entry of C^T C - I, or |q|^2 - 1, within 1e-12 in double and 1e-5 in float, NaN and inf failing;
  *     or a bias or monitor whose sum is not finite: a NaN or inf entry, or an overflow), as extreme
@@ -118,9 +122,9 @@
  *
  * Sizes (x86-64, gcc; runtime/c/example.c prints them, tests/test_runtime.py checks them):
  *   sizeof(sepahrs_params) = 248 bytes in double, 128 in float;
- *   sizeof(sepahrs_state) = 728 bytes in double, 376 in float (the parameters, attitude, bias,
+ *   sizeof(sepahrs_state) = 800 bytes in double, 412 in float (the parameters, attitude, bias,
  *   monitor, tuning, the cached dt and interval, the correction interval's time, latest
- *   magnetometer sample and status, and four int flags).
+ *   magnetometer sample and status, and five int flags).
  */
 #ifndef SEPAHRS_H
 #define SEPAHRS_H
@@ -181,7 +185,7 @@ typedef struct {
     sepahrs_real tau_acc;           /* s, time constant of the accelerometer's 2nd-order low-pass (Butterworth
                                        damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), finite, >= 0; 0 (or
                                        tau_acc <= 2 dt) disables it; default 3.0 */
-    sepahrs_real tau_acc_stage;     /* s, the accelerometer stage: K_a = (1 - exp(-dt / tau_acc_stage)) I,
+    sepahrs_real tau_acc_stage;     /* s, the accelerometer stage: K_a = (1 - exp(-T / tau_acc_stage)) I,
                                        > 0 (INFINITY: no correction); default 0.01 (the low-pass sets the
                                        bandwidth; with tau_acc = 0 use ~3) */
     sepahrs_real acc_rejection;     /* | |a| / g - 1 | beyond which the accelerometer stage is skipped, > 0;
@@ -193,7 +197,7 @@ typedef struct {
                                        off); default 160 (16 g and a little): beyond, the sample is invalid,
                                        so that a garbage reading cannot swamp the low-pass for minutes */
     /* magnetometer */
-    sepahrs_real tau_mag;           /* s, K_m = (1 - exp(-dt / tau_mag)) I, > 0 (INFINITY: no correction);
+    sepahrs_real tau_mag;           /* s, K_m = (1 - exp(-T / tau_mag)) I, > 0 (INFINITY: no correction);
                                        default 20.0 */
     int use_raw_gains;              /* 0: K_a, K_m from tau_acc_stage, tau_mag (default); 1: gain_acc, gain_mag */
     sepahrs_real gain_acc;          /* k_a of K_a = k_a I per correction, in [0, 1], used if use_raw_gains; default 0 */
@@ -244,10 +248,10 @@ typedef struct {
     sepahrs_real dt_max;            /* s, largest accepted dt, > 0 (INFINITY: off); default 1.0 */
     /* multi-rate */
     sepahrs_real correction_period; /* s, the corrections run on the first sample at which the time since the
-                                       last correction reaches this, finite, >= 0; default 0 (every sample).
-                                       A longer period trades accuracy for time: at 0.05 s (20 Hz) an update
-                                       costs half the instructions, and BROAD's inclination RMSE rises by
-                                       0.002 deg (README, "Multi-rate") */
+                                       last correction reaches this, finite, >= 0 (0: every sample); default
+                                       0.1 (10 Hz): on BROAD as accurate as every sample (the interval means
+                                       and the aimed accelerometer stage), at a third of the instructions per
+                                       update (README, "Multi-rate") */
 } sepahrs_params;
 
 /* State; read it through the getters, change it only through sepahrs_init and the updates. */
@@ -261,6 +265,7 @@ typedef struct {
                                        coefficients for tuning_dt, the gains, g and thresholds for
                                        tuning_interval */
     sepahrs_real tuning_dt;         /* s, the sample dt of the low-pass coefficients (0: not yet) */
+    int step_may_exceed;            /* 1 if a step of tuning_dt can exceed the kernels' largest step angle */
     sepahrs_real tuning_interval;   /* s, the correction interval of the gains (0: not yet) */
     sepahrs_real interval_time;     /* s, time since the last correction */
     sepahrs_real mag_latest[3];     /* the interval's latest magnetometer sample, in the body frame of the last

@@ -43,16 +43,21 @@ static int orthonormal_throughout(const watch *w)
 
 #ifndef SEPAHRS_FLOAT
 /* Kernel-level inputs found with an earlier layout (a Butterworth low-pass in direct form, 3x3 gains and g
- * as separate inputs), ported to the current one: the old monitor's first 3 entries (z1, about the filtered
- * accelerometer) become the low-pass output y, its rate v is 0, the rest is unchanged; the old tuning's
- * entries after its 5 Butterworth coefficients are those from SEPAHRS_TUNING_K_REST on, in order. */
+ * as separate inputs, no interval sums), ported to the current one: the old monitor's first 3 entries (z1,
+ * about the filtered accelerometer) become the low-pass output y, its rate v is 0, the interval is empty
+ * (the prediction adds the sample), the rest follows unchanged; the old tuning's entries after its 5
+ * Butterworth coefficients are those from SEPAHRS_TUNING_K_REST on, in order. */
+#define OLD_MONITOR_SIZE 19
+#define OLD_MONITOR_REST 6 /* the old monitor's entries from gyr_lp on */
 #define OLD_TUNING_SIZE 19
 #define OLD_BUTTERWORTH_SIZE 5
 
-static void ported_monitor(const double old[SEPAHRS_MONITOR_SIZE], double monitor[SEPAHRS_MONITOR_SIZE])
+static void ported_monitor(const double old[OLD_MONITOR_SIZE], double monitor[SEPAHRS_MONITOR_SIZE])
 {
-    memcpy(monitor, old, SEPAHRS_MONITOR_SIZE * sizeof *monitor);
-    memset(monitor + SEPAHRS_MONITOR_ACC_LOWPASS + 3, 0, 3 * sizeof *monitor);
+    memset(monitor, 0, SEPAHRS_MONITOR_SIZE * sizeof *monitor);
+    memcpy(monitor + SEPAHRS_MONITOR_ACC_LOWPASS, old, 3 * sizeof *monitor);
+    memcpy(monitor + SEPAHRS_MONITOR_GYR_LP, old + OLD_MONITOR_REST,
+           (OLD_MONITOR_SIZE - OLD_MONITOR_REST) * sizeof *monitor);
 }
 
 static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, double k_mag, double g, double tau,
@@ -80,24 +85,21 @@ static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, doubl
 typedef int (*kernel_function)(const double **arg, double **res, casadi_int *iw, double *w, int mem);
 
 /* One sample through the filter kernels as sepahrs_update runs them with correction_period = 0: the
- * prediction on the attitude and the monitor's low-pass, then `correct` on the predicted state. The
+ * prediction on the attitude and the monitor's sample memory, then `correct` on the predicted state. The
  * arguments in the old fused kernel's order: C, bias, monitor, gyr, acc, mag, valid, dt, tuning. */
 static void filter_step(kernel_function correct, const double *const args[9], double *const res[4])
 {
     double C_hat[9], monitor[SEPAHRS_MONITOR_SIZE];
-    const double *predict_args[8];
+    const double *predict_args[8], *correct_args[7];
     double *predict_res[2];
-    const double *correct_args[9];
     memcpy(monitor, args[2], sizeof monitor);
-    predict_args[0] = args[0]; predict_args[1] = args[1]; predict_args[2] = args[2] + SEPAHRS_MONITOR_ACC_LOWPASS;
-    predict_args[3] = args[3]; predict_args[4] = args[4]; predict_args[5] = args[6]; predict_args[6] = args[7];
-    predict_args[7] = args[8];
+    predict_args[0] = args[0]; predict_args[1] = args[1]; predict_args[2] = args[2]; predict_args[3] = args[3];
+    predict_args[4] = args[4]; predict_args[5] = &args[6][0]; predict_args[6] = args[7]; predict_args[7] = args[8];
     predict_res[0] = C_hat;
-    predict_res[1] = monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    predict_res[1] = monitor;
     sepahrs_filter_predict_dcm(predict_args, predict_res, NULL, NULL, 0);
-    memcpy(correct_args, args, sizeof correct_args);
-    correct_args[0] = C_hat;
-    correct_args[2] = monitor;
+    correct_args[0] = C_hat; correct_args[1] = args[1]; correct_args[2] = monitor; correct_args[3] = args[5];
+    correct_args[4] = &args[6][1]; correct_args[5] = args[7]; correct_args[6] = args[8];
     correct(correct_args, (double **)res, NULL, NULL, 0);
 }
 #endif
@@ -209,7 +211,7 @@ static int gram_schmidt_huge(void)
                                 -0x1.5a772a1a27acp-8, 0x1.f74fab62b8b7dp-1, 0x1.778ad322b224cp-3,
                                 -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8};
     static const double bias[3] = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5};
-    static const double old_monitor[SEPAHRS_MONITOR_SIZE] = {
+    static const double old_monitor[OLD_MONITOR_SIZE] = {
         -0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112, 0x1.e697cdeb85aa3p+118,
         0x1.a3f2c17a31961p+111, -0x1.c7a1094ecd474p+111, -0x1.88feb9b73d8f4p+2, 0x1.3a1244a38acdep-4,
         0x1.deeb0302a5dbap+0, -0x1.433a083133dc4p+125, -0x1.0f28dc8b9de09p-1, 0x1.975c794746dfbp+2, 0x0p+0,
@@ -251,7 +253,7 @@ static int gram_schmidt_fallback(void)
 #else
     static const double C[9] = {-0x1.b2780ec585c84p-1, -0x1.0e276c6406e74p-5, 0x1.0e5cacfac08p-1, 0x1.d3c3da115caafp-2, -0x1.1933c4780ddb2p-1, 0x1.664902567f1ebp-1, 0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2};
     static const double bias[3] = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5};
-    static const double old_monitor[SEPAHRS_MONITOR_SIZE] = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2, -0x1.46be66c6574c9p-3, -0x1.05fd0bec1ee17p-1, -0x1.2b53c38eab9dap-2, 0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3, 0x1p-1, 0x1p-1, 0x1p-1, 0x0p+0, 0x1p-1, 0x1p-1, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
+    static const double old_monitor[OLD_MONITOR_SIZE] = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2, -0x1.46be66c6574c9p-3, -0x1.05fd0bec1ee17p-1, -0x1.2b53c38eab9dap-2, 0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3, 0x1p-1, 0x1p-1, 0x1p-1, 0x0p+0, 0x1p-1, 0x1p-1, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
     static const double gyr[3] = {0x1p-1, 0x1p-1, 0x1p-1}, acc[3] = {0x1p-1, 0x1p-1, 0x1p-1}, mag[3] = {0x1p-1, 0x1p-1, 0x1p-1}, valid[2] = {0x1p+0, 0x1p+0};
     static const double dt = 0x1p-1, g = 0x1.e2e2e2e2e2e2ep-285;
     static const double old_tuning[OLD_TUNING_SIZE] = {0x1.84ce31e73c06fp-7, 0x1.84ce31e73c06fp-6, 0x1.84ce31e73c06fp-7, -0x1.ab49604d126dap+0, 0x1.6edfa3b8989bap-1, 0x1.43a54e4e98864p-1, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1p-1, 0x1.43a54e4e98864p-1, 0x1.5555555555555p-3, 0x1.1df46a2529d39p-5, INFINITY, 0x1.43a54e4e98864p-1, INFINITY, INFINITY, 0x1.4p+4, 0x1p-1, 0x1p-1};
