@@ -85,7 +85,8 @@ def assert_valid(estimator, status, where):
     assert isinstance(status, (int, np.integer)), f"{where}: status {status!r} is not an int"
     assert status & ~DEFINED_FLAGS == 0, f"{where}: undefined flag bits in {status:#x}"
     assert not status & Status.ERROR_PARAMS, f"{where}: ERROR_PARAMS after a successful construction"
-    assert not (status & Status.MAG_MISSING and status & Status.MAG_REJECTED), f"{where}: {Status(status)!r}"
+    if status & Status.MAG_MISSING and status & Status.MAG_REJECTED:  # the last correction's flag, held
+        assert estimator.params.correction_period > 0, f"{where}: {Status(status)!r}"
     q, C = np.asarray(estimator.quaternion), np.asarray(estimator.dcm)
     assert np.all(np.isfinite(q)) and abs(np.linalg.norm(q) - 1) <= NORM_TOLERANCE, f"{where}: q = {q}"
     assert np.all(np.isfinite(C)) and np.max(np.abs(C.T @ C - np.eye(3))) <= NORM_TOLERANCE, f"{where}: C = {C}"

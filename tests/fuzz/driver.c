@@ -107,7 +107,8 @@ static void checked_batch(sepahrs_state *state, sepahrs_status init_status, int 
     check_after_call(state, returned, init_status, 0);
     if (outputs) {
         for (k = 0; k < BATCH; ++k) {
-            check_status(statuses[k], init_status == SEPAHRS_OK, 1);
+            check_status(statuses[k], init_status == SEPAHRS_OK,
+                         are_mag_flags_exclusive(state, init_status == SEPAHRS_OK, 1));
             any |= statuses[k];
         }
         CHECK(any == returned, "batch returned 0x%x, OR of its statuses 0x%x", (unsigned)returned, (unsigned)any);

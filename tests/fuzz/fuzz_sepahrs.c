@@ -243,7 +243,8 @@ static void batch_checked(sepahrs_state *state, reader *r, size_t n, int mag_nul
     }
     returned = sepahrs_update_batch(state, n, gyr, acc, mag_null ? NULL : mag, dt, q_out, statuses);
     for (k = 0; k < n; ++k) {
-        check_status(statuses[k], init_status == SEPAHRS_OK, 1);
+        check_status(statuses[k], init_status == SEPAHRS_OK,
+                     are_mag_flags_exclusive(state, init_status == SEPAHRS_OK, 1));
         if (init_status == SEPAHRS_OK) {
             CHECK(all_finite(q_out + 4 * k, 4) && quaternion_norm_error(q_out + 4 * k) <= NORM_TOLERANCE,
                   "batch quaternion row %u not a unit quaternion", (unsigned)k);

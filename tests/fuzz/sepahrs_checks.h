@@ -42,8 +42,15 @@
         }                                                                       \
     } while (0)
 
-/* one_sample: 1 for the status of one sample; 0 for a batch's OR of statuses (the exclusions do not apply). */
-static inline void check_status(sepahrs_status status, int configured, int one_sample)
+/* mag_exclusive: 1 where MAG_MISSING and MAG_REJECTED cannot come together: the status of one sample with the
+ * corrections on every sample (with multi-rate corrections MAG_REJECTED is the last correction's, held; a batch
+ * returns the OR of its statuses). */
+static inline int are_mag_flags_exclusive(const sepahrs_state *state, int configured, int one_sample)
+{
+    return one_sample && configured && state->params.correction_period == 0;
+}
+
+static inline void check_status(sepahrs_status status, int configured, int mag_exclusive)
 {
     CHECK((status & ~STATUS_DEFINED_MASK) == 0, "undefined flag bits in status 0x%x", (unsigned)status);
     if (!configured) {
@@ -51,7 +58,7 @@ static inline void check_status(sepahrs_status status, int configured, int one_s
         return;
     }
     CHECK(!(status & STATUS_ERROR_PARAMS), "ERROR_PARAMS 0x%x after a successful init", (unsigned)status);
-    if (!one_sample) {
+    if (!mag_exclusive) {
         return;
     }
     CHECK(!((status & SEPAHRS_MAG_MISSING) && (status & SEPAHRS_MAG_REJECTED)),
@@ -113,12 +120,13 @@ static inline void check_attitude(const sepahrs_state *state)
     CHECK(all_finite(bias, 3), "bias [%g %g %g]", (double)bias[0], (double)bias[1], (double)bias[2]);
 }
 
-/* Status and attitude after one call on a state whose sepahrs_init returned init_status (one_sample: as check_status). */
+/* Status and attitude after one call on a state whose sepahrs_init returned init_status (one_sample: 1 for one
+ * sample's status, 0 for a batch's). */
 static inline void check_after_call(const sepahrs_state *state, sepahrs_status status, sepahrs_status init_status,
                              int one_sample)
 {
     int configured = init_status == SEPAHRS_OK;
-    check_status(status, configured, one_sample);
+    check_status(status, configured, are_mag_flags_exclusive(state, configured, one_sample));
     if (configured) {
         check_attitude(state);
     }
