@@ -12,10 +12,11 @@ Prints a markdown table, one row per sepahrs scheme/form and one for VQF:
   the generated kernels) and bench/vqf_driver.cpp (VQF's C++ from the installed `vqf`
   package's sources) run N and 2N updates on the synthetic samples of bench/speed_samples.h;
   the difference of the two counts over N cancels start-up. Columns: the full sepahrs_update
-  with the defaults and a constant dt, with a dt that changes every sample (the tuning is
-  recomputed), with multi-rate corrections (correction_period = 0.05 s: every 5th sample at the
-  samples' 100 Hz), the prediction kernel alone, the correction kernel alone (its tuning for
-  0.05 s), and the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
+  with the defaults and a constant dt at the samples' 100 Hz (corrections every 0.1 s: every 10th
+  sample) and at BROAD's 285.7 Hz (the same samples with dt = 0.0035 s: every 29th sample), with
+  a dt that changes every sample (the tuning is recomputed), with corrections on every sample
+  (correction_period = 0), the prediction kernel alone, the correction kernel alone (its tuning
+  for 0.1 s), and the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
 Data for the timings: a BROAD trial (default 32_disturbed_attached_magnet_1cm in
 ../shared/data/broad beside the repo), else a simulated 10 min recording (runtime/simulate.py).
 Reference (measured by the project earlier, x86-64): x-io Fusion ~360 instructions per update.
@@ -39,7 +40,8 @@ SCHEMES = ("unseparated", "columns", "orthogonal")
 ATTITUDES = ("dcm", "quaternion")
 COUNTED_UPDATES = 20_000  # N of the callgrind runs (N and 2N)
 PYTHON_SAMPLES = 2000
-MODES = ("update", "jitter", "multirate", "predict", "correct", "paper")  # bench/speed_driver.c
+MODES = ("update", "jitter", "every_sample", "predict", "correct", "paper")  # bench/speed_driver.c
+BROAD_DT = 0.0035  # s, the sample interval of the BROAD recordings (285.7 Hz)
 
 
 def recording(trial):
@@ -101,14 +103,19 @@ def compiled(build, name, command):
     return executable
 
 
-def sepahrs_driver(build):
+def sample_flags(dt):
+    """The compiler flag setting bench/speed_samples.h's dt, or none for its default (0.01 s)."""
+    return [] if dt is None else [f"-DSPEED_DT={dt}"]
+
+
+def sepahrs_driver(build, dt=None):
     generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
-    return compiled(build, "speed_driver", [
-        "cc", "-O2", "-std=c99", f"-I{runtime}", f"-I{generated}", f"-I{BENCH}", str(BENCH / "speed_driver.c"),
-        str(runtime / "sepahrs.c"), str(generated / "sepahrs_kernels_double.c"), "-lm"])
+    return compiled(build, f"speed_driver_{dt}", [
+        "cc", "-O2", "-std=c99", *sample_flags(dt), f"-I{runtime}", f"-I{generated}", f"-I{BENCH}",
+        str(BENCH / "speed_driver.c"), str(runtime / "sepahrs.c"), str(generated / "sepahrs_kernels_double.c"), "-lm"])
 
 
-def vqf_driver(build):
+def vqf_driver(build, dt=None):
     """VQF's C++ from the installed vqf package's sources, or None (with a note) if unavailable."""
     try:
         import vqf
@@ -120,8 +127,8 @@ def vqf_driver(build):
     if not (sources / "vqf.cpp").is_file() or compiler is None:
         print(f"speed: no VQF C++ sources in {sources} or no C++ compiler: no VQF C++ count", file=sys.stderr)
         return None
-    return compiled(build, "vqf_driver", [compiler, "-O2", f"-I{sources}", f"-I{BENCH}", str(BENCH / "vqf_driver.cpp"),
-                                          str(sources / "vqf.cpp")])
+    return compiled(build, f"vqf_driver_{dt}", [compiler, "-O2", *sample_flags(dt), f"-I{sources}", f"-I{BENCH}",
+                                                str(BENCH / "vqf_driver.cpp"), str(sources / "vqf.cpp")])
 
 
 def instructions(command, n):
@@ -146,15 +153,16 @@ def counts(build):
         print("speed: valgrind not found: no instruction counts", file=sys.stderr)
         return {}
     result = {}
-    driver = sepahrs_driver(build)
-    if driver is not None:
+    driver, broad_rate = sepahrs_driver(build), sepahrs_driver(build, BROAD_DT)
+    if driver is not None and broad_rate is not None:
         for attitude, scheme in RUNS:
             args = [str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))]
-            result[(attitude, scheme)] = {mode: per_update([str(driver)] + args + [mode])
-                                          for mode in MODES}
-    vqf = vqf_driver(build)
-    if vqf is not None:
-        result["vqf"] = {"update": per_update([str(vqf)])}
+            print(f"speed: counting sepahrs {attitude}/{scheme}", file=sys.stderr)
+            result[(attitude, scheme)] = {mode: per_update([str(driver)] + args + [mode]) for mode in MODES}
+            result[(attitude, scheme)]["broad_rate"] = per_update([str(broad_rate)] + args + ["update"])
+    vqf, vqf_broad_rate = vqf_driver(build), vqf_driver(build, BROAD_DT)
+    if vqf is not None and vqf_broad_rate is not None:
+        result["vqf"] = {"update": per_update([str(vqf)]), "broad_rate": per_update([str(vqf_broad_rate)])}
     return result
 
 
@@ -163,17 +171,20 @@ def cell(value, fmt):
 
 
 def table(timings, python_us, vqf_ns, counted):
-    lines = ["| estimator | C batch ns/sample | Python update us/sample | instructions/update (defaults, constant dt) "
-             "| instructions/update (dt changing) | instructions/update (corrections at 20 Hz) "
+    columns = ("update", "broad_rate") + MODES[1:]
+    lines = ["| estimator | C batch ns/sample | Python update us/sample | instructions/update (defaults, 100 Hz) "
+             "| instructions/update (defaults, 285.7 Hz as BROAD) | instructions/update (dt changing) "
+             "| instructions/update (corrections on every sample) "
              "| prediction kernel alone | correction kernel alone | paper's fused update alone |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for run in RUNS:
         c = counted.get(run, {})
         lines.append(f"| sepahrs {run[0]}/{run[1]} | {timings[run]:.0f} | {python_us[run]:.0f} | "
-                     + " | ".join(cell(c.get(mode), ',.0f') for mode in MODES) + " |")
+                     + " | ".join(cell(c.get(column), ',.0f') for column in columns) + " |")
+    vqf = counted.get("vqf", {})
     lines.append(f"| VQF 2.1 (full, C++) | {vqf_ns:.0f} (updateBatch) | - "
-                 f"| {cell(counted.get('vqf', {}).get('update'), ',.0f')} | - | - | - | - | - |")
-    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - | - | - |")
+                 f"| {cell(vqf.get('update'), ',.0f')} | {cell(vqf.get('broad_rate'), ',.0f')} | - | - | - | - | - |")
+    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - | - | - | - |")
     return "\n".join(lines)
 
 

@@ -5,10 +5,10 @@
  * Usage: speed_driver N SCHEME ATTITUDE MODE
  *   MODE update: sepahrs_update with the default parameters and a constant dt (the tuning is computed once);
  *        jitter: sepahrs_update with dt alternating between two values (the tuning every sample and correction);
- *        multirate: sepahrs_update with correction_period = MULTIRATE_PERIOD (the corrections at 20 Hz);
+ *        every_sample: sepahrs_update with correction_period = 0 (the corrections on every sample);
  *        predict: the prediction kernel sepahrs_filter_predict_<attitude> alone, fed back its own outputs;
  *        correct: the correction kernel sepahrs_filter_correct_<attitude>_<scheme> alone, fed back its own
- *        outputs, with the tuning of the multirate interval;
+ *        outputs, with the tuning of the default correction interval;
  *        paper: the paper's fused update sepahrs_update_<attitude>_<scheme> alone (K = k I with the
  *        runtime's gains), fed back its own attitude.
  */
@@ -20,11 +20,6 @@
 #include "speed_samples.h"
 
 typedef int (*kernel_function)(const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem);
-
-/* s, the correction period of the multirate mode (-DMULTIRATE_PERIOD=... for another). */
-#ifndef MULTIRATE_PERIOD
-#define MULTIRATE_PERIOD 0.05
-#endif
 
 static const kernel_function PREDICTIONS[2] = {sepahrs_filter_predict_dcm, sepahrs_filter_predict_quaternion};
 
@@ -45,34 +40,32 @@ static double gyr[3 * SPEED_SAMPLES], acc[3 * SPEED_SAMPLES], mag[3 * SPEED_SAMP
 static void prediction_only(sepahrs_state *state, long n, kernel_function kernel)
 {
     const double acc_valid = 1.0, dt = SPEED_DT;
-    double attitude[9], lowpass[6];
+    double attitude[9], memory[SEPAHRS_SAMPLE_MEMORY_SIZE];
     const double *args[8];
-    double *res[2] = {attitude, lowpass};
-    double *state_lowpass = state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS;
+    double *res[2] = {attitude, memory};
     long k;
     for (k = 0; k < n; ++k) {
         int s = (int)(k % SPEED_SAMPLES);
-        args[0] = state->attitude; args[1] = state->bias; args[2] = state_lowpass; args[3] = gyr + 3 * s;
+        args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = gyr + 3 * s;
         args[4] = acc + 3 * s; args[5] = &acc_valid; args[6] = &dt; args[7] = state->tuning;
         kernel(args, res, NULL, NULL, 0);
         memcpy(state->attitude, attitude, sizeof attitude);
-        memcpy(state_lowpass, lowpass, sizeof lowpass);
+        memcpy(state->monitor, memory, sizeof memory);
     }
 }
 
 /* The correction kernel alone, n times, on the state of an initialised runtime. */
 static void correction_only(sepahrs_state *state, long n, kernel_function kernel)
 {
-    const double valid[2] = {1.0, 1.0}, interval = state->tuning_interval;
+    const double mag_valid = 1.0, interval = state->tuning_interval;
     double attitude[9], bias[3], monitor[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[9];
+    const double *args[7];
     double *res[4] = {attitude, bias, monitor, flags};
     long k;
     for (k = 0; k < n; ++k) {
         int s = (int)(k % SPEED_SAMPLES);
-        args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = gyr + 3 * s;
-        args[4] = acc + 3 * s; args[5] = mag + 3 * s; args[6] = valid; args[7] = &interval;
-        args[8] = state->tuning;
+        args[0] = state->attitude; args[1] = state->bias; args[2] = state->monitor; args[3] = mag + 3 * s;
+        args[4] = &mag_valid; args[5] = &interval; args[6] = state->tuning;
         kernel(args, res, NULL, NULL, 0);
         memcpy(state->attitude, attitude, sizeof attitude);
         memcpy(state->bias, bias, sizeof bias);
@@ -108,7 +101,7 @@ int main(int argc, char **argv)
     double q[4];
     long n, k;
     if (argc != 5) {
-        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|multirate|predict|correct|paper\n", argv[0]);
+        fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|every_sample|predict|correct|paper\n", argv[0]);
         return 2;
     }
     n = atol(argv[1]);
@@ -116,8 +109,11 @@ int main(int argc, char **argv)
     sepahrs_default_params(&params);
     params.scheme = (sepahrs_scheme)atoi(argv[2]);
     params.attitude = (sepahrs_attitude)atoi(argv[3]);
-    if (strcmp(argv[4], "multirate") == 0 || strcmp(argv[4], "correct") == 0) {
-        params.correction_period = MULTIRATE_PERIOD;
+#ifdef CORRECTION_PERIOD
+    params.correction_period = CORRECTION_PERIOD; /* -DCORRECTION_PERIOD=... for another default */
+#endif
+    if (strcmp(argv[4], "every_sample") == 0) {
+        params.correction_period = 0;
     }
     if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
         return 2;

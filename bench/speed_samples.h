@@ -1,7 +1,8 @@
 /*
  * Synthetic samples for the instruction-count drivers of bench/speed.py (C and C++):
  * a DCM C_{n->b} turned by a smooth body rate with the exact (Rodrigues) step,
- * acc = g c3 + a small wobble, mag = C [0 H Z] + a small wobble, dt = 0.01 s.
+ * acc = g c3 + a small wobble, mag = C [0 H Z] + a small wobble, dt = SPEED_DT (0.01 s unless
+ * -DSPEED_DT=... : bench/speed.py also counts at the BROAD recordings' rate).
  * Computed once into buffers before the counted loop, which cycles over them.
  */
 #ifndef SPEED_SAMPLES_H
@@ -10,7 +11,9 @@
 #include <math.h>
 
 #define SPEED_SAMPLES 1000
+#ifndef SPEED_DT
 #define SPEED_DT 0.01
+#endif
 
 /* C <- exp(-[phi x]) C for the rotation vector phi = w dt (column-major C). */
 static void speed_rotate(double C[9], const double w[3], double dt)

@@ -1,0 +1,72 @@
+"""The correction_period trade-off: BROAD accuracy and C instructions per update for each period.
+
+    python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [PATH...]
+
+For each correction_period P (s), every other parameter at its default:
+- the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
+  C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
+- instructions per sepahrs_update (dcm/orthogonal) under callgrind, as bench/speed.py counts them:
+  bench/speed_driver.c built with -DCORRECTION_PERIOD=P, on its 100 Hz samples and on the same
+  samples at BROAD's 285.7 Hz (dt = 0.0035 s).
+Prints a markdown table; progress on stderr. Needs valgrind for the instruction columns.
+"""
+import argparse
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from sepahrs.runtime.broad import load_trials
+from sepahrs.runtime.evaluate import mean_figures, sepahrs_estimate, trial_figures
+
+from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
+from speed import BROAD_DT, compiled, per_update, sample_flags, BENCH, ROOT  # bench/speed.py
+
+PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
+DCM_ORTHOGONAL = ["2", "0"]  # bench/speed_driver.c: SCHEME ATTITUDE
+
+
+def broad_means(trials, period):
+    """{"total", "heading", "inclination"}: the mean RMSE over the trials with this correction_period."""
+    estimate = sepahrs_estimate("orthogonal", "dcm", {"correction_period": period})
+    return mean_figures([trial_figures(estimate(trial), trial) for trial in trials])
+
+
+def instructions_per_update(build, period, dt):
+    """Instructions per sepahrs_update of the defaults with this correction_period, samples of dt (None: 0.01 s)."""
+    generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
+    driver = compiled(build, f"multirate_{period}_{dt}", [
+        "cc", "-O2", "-std=c99", f"-DCORRECTION_PERIOD={period!r}", *sample_flags(dt), f"-I{runtime}",
+        f"-I{generated}", f"-I{BENCH}", str(BENCH / "speed_driver.c"), str(runtime / "sepahrs.c"),
+        str(generated / "sepahrs_kernels_double.c"), "-lm"])
+    return None if driver is None else per_update([str(driver)] + DCM_ORTHOGONAL + ["update"])
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA], help="BROAD recordings or folders")
+    parser.add_argument("--periods", nargs="+", type=float, default=PERIODS, help="correction periods, s")
+    args = parser.parse_args(argv)
+    trials = load_trials(args.paths)
+    counting = shutil.which("valgrind") is not None
+    if not counting:
+        print("multirate: valgrind not found: no instruction counts", file=sys.stderr)
+    rows = []
+    with tempfile.TemporaryDirectory() as build:
+        for period in args.periods:
+            print(f"multirate: correction_period {period} s", file=sys.stderr)
+            figures = broad_means(trials, period)
+            counts = [instructions_per_update(Path(build), period, dt) if counting else None for dt in (None, BROAD_DT)]
+            rows.append((period, figures, counts))
+    print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update (dcm/orthogonal, callgrind, "
+          "double, -O2)\n")
+    print("| correction_period (s) | total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz |")
+    print("|---:|---:|---:|---:|---:|---:|")
+    for period, f, counts in rows:
+        cells = " | ".join("n/a" if c is None else f"{c:,.0f}" for c in counts)
+        print(f"| {period:g} | {f['total']:.4f} | {f['heading']:.4f} | {f['inclination']:.4f} | {cells} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
