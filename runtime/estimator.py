@@ -101,7 +101,8 @@ class Estimator:
     accelerometer:
     tau_acc         s, time constant of the accelerometer's 2nd-order low-pass (Butterworth damping), run in
                     the gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or
-                    tau_acc <= 2 dt) disables it; finite
+                    tau_acc <= 2 dt) disables it (then each correction sees only the interval's last sample: use
+                    correction_period=0); finite
     tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-T / tau_acc_stage)) I (default 0.01; inf: no
                     correction); with tau_acc=0 use ~3
     acc_rejection   | |a| / g - 1 | beyond which the accelerometer stage is skipped (default inf: off). Off

@@ -184,7 +184,8 @@ typedef struct {
     /* accelerometer */
     sepahrs_real tau_acc;           /* s, time constant of the accelerometer's 2nd-order low-pass (Butterworth
                                        damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), finite, >= 0; 0 (or
-                                       tau_acc <= 2 dt) disables it; default 3.0 */
+                                       tau_acc <= 2 dt) disables it: then each correction sees only the
+                                       interval's last sample, so use correction_period = 0; default 3.0 */
     sepahrs_real tau_acc_stage;     /* s, the accelerometer stage: K_a = (1 - exp(-T / tau_acc_stage)) I,
                                        > 0 (INFINITY: no correction); default 0.01 (the low-pass sets the
                                        bandwidth; with tau_acc = 0 use ~3) */
