@@ -20,7 +20,7 @@ from sepahrs.runtime.broad import load_trials
 from sepahrs.runtime.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
 from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
-from speed import BROAD_DT, compiled, per_update, sample_flags, BENCH, ROOT  # bench/speed.py
+from speed import BROAD_DT, per_update, sepahrs_driver  # bench/speed.py
 
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
 DCM_ORTHOGONAL = ["2", "0"]  # bench/speed_driver.c: SCHEME ATTITUDE
@@ -34,11 +34,7 @@ def broad_means(trials, period):
 
 def instructions_per_update(build, period, dt):
     """Instructions per sepahrs_update of the defaults with this correction_period, samples of dt (None: 0.01 s)."""
-    generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
-    driver = compiled(build, f"multirate_{period}_{dt}", [
-        "cc", "-O2", "-std=c99", f"-DCORRECTION_PERIOD={period!r}", *sample_flags(dt), f"-I{runtime}",
-        f"-I{generated}", f"-I{BENCH}", str(BENCH / "speed_driver.c"), str(runtime / "sepahrs.c"),
-        str(generated / "sepahrs_kernels_double.c"), "-lm"])
+    driver = sepahrs_driver(build, dt, period)
     return None if driver is None else per_update([str(driver)] + DCM_ORTHOGONAL + ["update"])
 
 

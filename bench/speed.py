@@ -108,10 +108,13 @@ def sample_flags(dt):
     return [] if dt is None else [f"-DSPEED_DT={dt}"]
 
 
-def sepahrs_driver(build, dt=None):
+def sepahrs_driver(build, dt=None, correction_period=None):
+    """bench/speed_driver.c built for samples of dt (None: 0.01 s) and a default correction_period (None: the
+    library's), or None (with a note) if the build fails."""
     generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
-    return compiled(build, f"speed_driver_{dt}", [
-        "cc", "-O2", "-std=c99", *sample_flags(dt), f"-I{runtime}", f"-I{generated}", f"-I{BENCH}",
+    period_flags = [] if correction_period is None else [f"-DCORRECTION_PERIOD={correction_period!r}"]
+    return compiled(build, f"speed_driver_{dt}_{correction_period}", [
+        "cc", "-O2", "-std=c99", *sample_flags(dt), *period_flags, f"-I{runtime}", f"-I{generated}", f"-I{BENCH}",
         str(BENCH / "speed_driver.c"), str(runtime / "sepahrs.c"), str(generated / "sepahrs_kernels_double.c"), "-lm"])
 
 

@@ -238,15 +238,15 @@ def corrected(form, scheme, attitude_hat, bias, monitor, mag, mag_valid, dt, tun
     reset, flags)."""
     m, t = split(monitor, MONITOR_LAYOUT), split(tuning, TUNING_LAYOUT)
     K_a, K_m, g = t["k_acc"] * ca.SX.eye(3), t["k_mag"] * ca.SX.eye(3), t["gravity"]
-    gyr, acc, acc_valid = interval_means(m["interval_sums"], bias, dt)
+    gyr_mean, acc_mean, acc_valid = interval_means(m["interval_sums"], bias, dt)
 
-    gyr_lp, acc_lp, rest_time = rest_detector(m["gyr_lp"], m["acc_lp"], m["rest_time"], gyr, acc, dt,
+    gyr_lp, acc_lp, rest_time = rest_detector(m["gyr_lp"], m["acc_lp"], m["rest_time"], gyr_mean, acc_mean, dt,
                                               t["k_rest"], t["rest_gyr_th"], t["rest_acc_th"], t["bias_clip"])
     gyr_lp, acc_lp = ca.if_else(acc_valid, gyr_lp, m["gyr_lp"]), ca.if_else(acc_valid, acc_lp, m["acc_lp"])
     rest_time = acc_valid * rest_time
     at_rest = rest_time >= t["rest_min_time"]
 
-    acc_weight = accel_accepted(acc, g, acc_valid, t["acc_rejection"])
+    acc_weight = accel_accepted(acc_mean, g, acc_valid, t["acc_rejection"])
     acc = accel_lowpass_ahead(m["acc_lowpass"], t["acc_lowpass"][3], dt / 2)
     accel_error = accel_rotation_error(_up(form, attitude_hat), acc, g)
     bias = bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, t["k_bias"], t["k_rest_bias"],

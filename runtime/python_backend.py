@@ -341,11 +341,15 @@ class PythonBackend:
         self.set_field_reference(field if self.params.field is None else list(self.params.field))
         self.heading_aligned = True
 
+    def clear_interval_sums(self):
+        """An empty correction interval: its sums 0."""
+        put(self.monitor, MONITOR, "interval_sums", [0.0] * INTERVAL_SUMS[1])
+
     def start_filter(self, rate, acc):
         """The filter at rest on the first sample: low-pass output = acc and its rate 0, an empty interval, rest
         detector on (rate, acc); the bias is 0 from __init__."""
         put(self.monitor, MONITOR, "acc_lowpass", list(acc) + [0.0, 0.0, 0.0])
-        put(self.monitor, MONITOR, "interval_sums", [0.0] * INTERVAL_SUMS[1])
+        self.clear_interval_sums()
         put(self.monitor, MONITOR, "gyr_lp", rate)
         put(self.monitor, MONITOR, "acc_lp", acc)
         put(self.monitor, MONITOR, "rest_time", [0.0])
@@ -420,7 +424,7 @@ class PythonBackend:
             attitude, bias, monitor, flags = (flat(r) for r in result)
         if result is None or not (is_valid_attitude(attitude, form) and is_finite_sum(bias)
                                   and is_finite_sum(monitor)):
-            put(self.monitor, MONITOR, "interval_sums", [0.0] * INTERVAL_SUMS[1])
+            self.clear_interval_sums()
             return SAMPLE_REJECTED
         self.attitude, self.bias, self.monitor = attitude, bias, monitor
         self.correction_status = kernel_status(flags) | (MAG_REJECTED if mag_rejected else OK)

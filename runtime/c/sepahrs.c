@@ -392,10 +392,10 @@ static sepahrs_real clipped(sepahrs_real x, sepahrs_real limit)
     return x > limit ? limit : (x < -limit ? -limit : x);
 }
 
-/* SEPAHRS_SAMPLE_REJECTED for a gyr that is not finite; else gyr clipped to +-gyr_saturation, then, if the step angle |rate - bias| dt of the kernel exceeds
- * MAX_STEP_ANGLE (a longer step cannot be integrated from one sample; checked only where it can, see
- * refresh_sample_tuning), rate - bias scaled down to it (the kernels' series stay exact to 1e-12 up to 2 rad);
- * SEPAHRS_GYR_SATURATED if either changed it. */
+/* SEPAHRS_SAMPLE_REJECTED for a gyr that is not finite; else gyr clipped to +-gyr_saturation, then, if the
+ * step angle |rate - bias| dt of the kernel exceeds MAX_STEP_ANGLE (a longer step cannot be integrated from one
+ * sample; checked only where it can, see refresh_sample_tuning), rate - bias scaled down to it (the kernels'
+ * series stay exact to 1e-12 up to 2 rad); SEPAHRS_GYR_SATURATED if either changed it. */
 static sepahrs_status clipped_rate(const sepahrs_state *state, const sepahrs_real gyr[3], sepahrs_real dt,
                                    sepahrs_real rate[3])
 {
@@ -529,14 +529,20 @@ static void set_heading_aligned(sepahrs_state *state, const sepahrs_real field[2
     state->heading_aligned = 1;
 }
 
+/* An empty correction interval: its sums 0. */
+static void clear_interval_sums(sepahrs_state *state)
+{
+    memset(state->monitor + SEPAHRS_MONITOR_INTERVAL_SUMS, 0,
+           (SEPAHRS_SAMPLE_MEMORY_SIZE - SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS) * sizeof *state->monitor);
+}
+
 /* The filter at rest on the first sample: low-pass output = acc and its rate 0, an empty interval, rest
  * detector on (rate, acc); the bias is 0 from sepahrs_init. */
 static void start_filter(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real acc[3])
 {
     memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS, acc, 3 * sizeof *acc);
     memset(state->monitor + SEPAHRS_MONITOR_ACC_LOWPASS + 3, 0, 3 * sizeof *acc);
-    memset(state->monitor + SEPAHRS_MONITOR_INTERVAL_SUMS, 0,
-           (SEPAHRS_SAMPLE_MEMORY_SIZE - SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS) * sizeof *acc);
+    clear_interval_sums(state);
     memcpy(state->monitor + SEPAHRS_MONITOR_GYR_LP, rate, 3 * sizeof *rate);
     memcpy(state->monitor + SEPAHRS_MONITOR_ACC_LP, acc, 3 * sizeof *acc);
     state->monitor[SEPAHRS_MONITOR_REST_TIME] = 0;
@@ -593,9 +599,10 @@ static sepahrs_status kernel_status(const sepahrs_real flags[SEPAHRS_FLAGS_SIZE]
 
 /* The prediction of one sample with acc (NULL: invalid, passed as zeros); the latest magnetometer sample is
  * mag if given, else the one carried into this sample's frame. 0 (state unchanged) if the low-pass is not
- * finite (extreme inputs and tau_acc can overflow it). The other results are finite by construction: a
- * rotation (a series of a step angle <= 1 rad) of a valid attitude and of a magnetometer sample with a finite
- * |m|^2 (mag_assessment), and sums of bounded inputs over a finite interval. */
+ * finite (extreme inputs and tau_acc can overflow it). The attitude and the sums are finite by construction:
+ * a rotation (a series of a step angle <= 1 rad) of a valid attitude, sums of bounded inputs over a finite
+ * interval. The carried magnetometer sample is a rotation of a finite one; if it overflows (components near
+ * the largest finite value) the correction finds it not informative and rejects it. */
 static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sepahrs_real *acc,
                      const sepahrs_real *mag, sepahrs_real dt)
 {
@@ -617,7 +624,8 @@ static int predicted(sepahrs_state *state, const sepahrs_real rate[3], const sep
     res[PREDICTED_ATTITUDE] = attitude;
     res[PREDICTED_MEMORY] = memory;
     res[PREDICTED_MAG] = mag_next;
-    if (!evaluated(PREDICTION_KERNELS[form][carrying], args, res) || !is_finite3(memory + SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS)
+    if (!evaluated(PREDICTION_KERNELS[form][carrying], args, res)
+        || !is_finite3(memory + SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS)
         || !is_finite3(memory + SEPAHRS_SAMPLE_MEMORY_ACC_LOWPASS + 3)) {
         return 0;
     }
@@ -661,8 +669,7 @@ static sepahrs_status corrected(sepahrs_state *state)
     state->has_mag_latest = 0;
     if (!evaluated(CORRECTION_KERNELS[form][state->params.scheme], args, res) || !is_valid_attitude(attitude, form)
         || !is_finite_sum(bias, 3) || !is_finite_sum(monitor, SEPAHRS_MONITOR_SIZE)) {
-        memset(state->monitor + SEPAHRS_MONITOR_INTERVAL_SUMS, 0,
-               (SEPAHRS_SAMPLE_MEMORY_SIZE - SEPAHRS_SAMPLE_MEMORY_INTERVAL_SUMS) * sizeof *monitor);
+        clear_interval_sums(state);
         return SEPAHRS_SAMPLE_REJECTED;
     }
     copy_attitude(state->attitude, attitude, form);
