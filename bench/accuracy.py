@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.broad import load_trial, recording_files
-from sepahrs.runtime.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
+from sepahrs.tools.broad import load_trial, recording_files
+from sepahrs.tools.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
                                       trial_figures)
-from sepahrs.runtime.metrics import quaternion_product
+from sepahrs.tools.metrics import quaternion_product
 from sepahrs.runtime.params import PAPER_MODE
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "broad"

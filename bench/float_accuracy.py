@@ -10,7 +10,7 @@ tau_acc_stage = 3 s) or --mode paper (sepahrs.h's paper mode) to locate a differ
 Prints
 1. per BROAD trial: the RMS of the angle between the float and the double quaternion over the trial's movement
    samples (required <= 0.01 deg), and the BROAD total RMSE of each precision against the reference;
-2. over UPDATES simulated updates (one 10^6-sample recording of sepahrs.runtime.simulate replayed end to end,
+2. over UPDATES simulated updates (one 10^6-sample recording of sepahrs.tools.simulate replayed end to end,
    the estimator running on): max |C^T C - I| of the DCM and max | |q| - 1 | after every update, per precision,
    and the float-double angle.
 Exits 1 if a trial exceeds 0.01 deg.
@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.broad import load_trials
-from sepahrs.runtime.metrics import error_angles, rmse_degrees
+from sepahrs.tools.broad import load_trials
+from sepahrs.tools.metrics import error_angles, rmse_degrees
 from sepahrs.runtime.params import ATTITUDES, SCHEMES
-from sepahrs.runtime.simulate import SimulationSettings, simulate
+from sepahrs.tools.simulate import SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = (ROOT / "runtime/c/sepahrs.c", ROOT / "runtime/c/targets/accuracy_shim.c")

@@ -16,8 +16,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sepahrs.runtime.broad import load_trials
-from sepahrs.runtime.evaluate import mean_figures, sepahrs_estimate, trial_figures
+from sepahrs.tools.broad import load_trials
+from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
 from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
 from speed import BROAD_DT, per_update, sepahrs_driver  # bench/speed.py

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.broad import recording_files
+from sepahrs.tools.broad import recording_files
 from sepahrs.runtime.estimator import dcms_from_quaternions
-from sepahrs.runtime.evaluate import sepahrs_estimate, trial_figures
+from sepahrs.tools.evaluate import sepahrs_estimate, trial_figures
 from sepahrs.runtime.params import PAPER_MODE
 
 from accuracy import DEFAULT_DATA, SEPAHRS, cached_trial  # bench/accuracy.py, beside this script

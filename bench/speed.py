@@ -47,10 +47,10 @@ BROAD_DT = 0.0035  # s, the sample interval of the BROAD recordings (285.7 Hz)
 def recording(trial):
     """(gyr, acc, mag, dt, description) of the BROAD trial if present, else of a simulated recording."""
     if trial.is_file():
-        from sepahrs.runtime.broad import load_trial
+        from sepahrs.tools.broad import load_trial
         t = load_trial(trial)
         return t.gyr, t.acc, t.mag, t.dt, f"BROAD {t.name} ({len(t.gyr)} samples at {t.rate:.1f} Hz)"
-    from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+    from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
     r = simulate(SimulationSettings(duration=600.0, magnets=(MagnetPass(),)))
     return r.gyr, r.acc, r.mag, 1.0 / r.rate, f"simulated ({len(r.gyr)} samples at {r.rate:g} Hz; {trial} not found)"
 

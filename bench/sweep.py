@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.broad import recording_files
-from sepahrs.runtime.evaluate import METRICS, parsed_params, progress, sepahrs_estimate, trial_figures
+from sepahrs.tools.broad import recording_files
+from sepahrs.tools.evaluate import METRICS, parsed_params, progress, sepahrs_estimate, trial_figures
 from sepahrs.runtime.params import Params
 
 from accuracy import DEFAULT_DATA, SEPAHRS, cached_trial  # bench/accuracy.py, beside this script

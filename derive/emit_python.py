@@ -1,34 +1,73 @@
-"""Python backend: each CasADi Function as a straight-line NumPy function.
+"""Python backend: each kernel as a straight-line function over Python floats.
 
-The SX algorithm is walked instruction by instruction, as CasADi's own C
-generator does, and written out with the same names and argument order as the
-C. Scalars are Python floats (fast per sample); arrays in and out are NumPy,
-matrices column-major like CasADi.
+The SX algorithm is walked instruction by instruction, as CasADi's own C generator does,
+and written out with the same names and argument order as the C entry points: `params`
+(read by attribute name), layouts as sequences of floats (returned as lists), plain arrays
+as NumPy (column-major, as CasADi). The arithmetic is C's: where Python raises (x / 0,
+sqrt(-1), exp(1000), sin(inf)) the helpers return the IEEE result, so the two backends take
+the same decisions on any input.
 """
 import casadi as ca
 
 from .banner import banner
+from .kernels import layout_of
+from .numerics import PRECISION_CONSTANTS
+from .parameters import BY_NAME
 
 _BINARY = {
     ca.OP_ADD: "({0} + {1})", ca.OP_SUB: "({0} - {1})", ca.OP_MUL: "({0} * {1})",
-    ca.OP_DIV: "({0} / {1})", ca.OP_POW: "({0} ** {1})", ca.OP_CONSTPOW: "({0} ** {1})",
+    ca.OP_DIV: "_div({0}, {1})", ca.OP_POW: "_pow({0}, {1})", ca.OP_CONSTPOW: "_pow({0}, {1})",
     ca.OP_ATAN2: "atan2({0}, {1})", ca.OP_FMAX: "_fmax({0}, {1})", ca.OP_FMIN: "_fmin({0}, {1})",
     ca.OP_LT: "float({0} < {1})", ca.OP_LE: "float({0} <= {1})", ca.OP_EQ: "float({0} == {1})",
     ca.OP_NE: "float({0} != {1})", ca.OP_AND: "float(bool({0}) and bool({1}))",
     ca.OP_OR: "float(bool({0}) or bool({1}))", ca.OP_IF_ELSE_ZERO: "({1} if {0} else 0.0)",
-    ca.OP_COPYSIGN: "copysign({0}, {1})", ca.OP_FMOD: "fmod({0}, {1})", ca.OP_HYPOT: "hypot({0}, {1})",
+    ca.OP_COPYSIGN: "copysign({0}, {1})", ca.OP_HYPOT: "hypot({0}, {1})",
 }
 _UNARY = {
-    ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {0})", ca.OP_INV: "(1.0 / {0})",
-    ca.OP_SQRT: "sqrt({0})", ca.OP_SIN: "sin({0})", ca.OP_COS: "cos({0})", ca.OP_TAN: "tan({0})",
-    ca.OP_ASIN: "asin({0})", ca.OP_ACOS: "acos({0})", ca.OP_ATAN: "atan({0})", ca.OP_EXP: "exp({0})",
-    ca.OP_LOG: "log({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})", ca.OP_ASSIGN: "{0}",
+    ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {0})", ca.OP_INV: "_div(1.0, {0})",
+    ca.OP_SQRT: "_sqrt({0})", ca.OP_SIN: "_sin({0})", ca.OP_COS: "_cos({0})", ca.OP_TAN: "_tan({0})",
+    ca.OP_EXP: "_exp({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})", ca.OP_ASSIGN: "{0}",
     ca.OP_FLOOR: "floor({0})", ca.OP_CEIL: "ceil({0})", ca.OP_SIGN: "_sign({0})",
-    ca.OP_TANH: "tanh({0})", ca.OP_SINH: "sinh({0})", ca.OP_COSH: "cosh({0})",
 }
 
 _PRELUDE = '''import numpy as np
-from math import acos, asin, atan, atan2, ceil, copysign, cos, cosh, exp, fabs, floor, fmod, hypot, log, sin, sinh, sqrt, tan, tanh
+from math import atan2, ceil, copysign, cos, exp, fabs, floor, hypot, inf, nan, sin, sqrt, tan
+
+
+def _div(x, y):
+    """x / y, and C's inf or NaN for y = 0."""
+    if y:
+        return x / y
+    return nan if x != x or x == 0.0 else copysign(inf, x) * copysign(1.0, y)
+
+
+def _sqrt(x):
+    return sqrt(x) if x >= 0.0 else nan
+
+
+def _exp(x):
+    return exp(x) if x < 709.0 else (inf if x == x else nan)
+
+
+def _pow(x, y):
+    try:
+        return x ** y
+    except OverflowError:
+        return inf
+    except ZeroDivisionError:
+        return inf
+
+
+def _sin(x):
+    return sin(x) if fabs(x) < inf else nan
+
+
+def _cos(x):
+    return cos(x) if fabs(x) < inf else nan
+
+
+def _tan(x):
+    return tan(x) if fabs(x) < inf else nan
 
 
 def _fmax(x, y):
@@ -42,11 +81,19 @@ def _fmin(x, y):
 
 
 def _sign(x):
-    return (x > 0) - (x < 0) if x == x else x
+    return float((x > 0) - (x < 0)) if x == x else x
+
+
+def _values(x, n, name):
+    """A layout as n Python floats."""
+    values = [float(v) for v in x]
+    if len(values) != n:
+        raise ValueError(f"{name}: expected {n} values, got {len(values)}")
+    return values
 
 
 def _nonzeros(x, n, name):
-    """x flattened column-major, as n Python floats."""
+    """An array flattened column-major, as n Python floats."""
     flat = np.asarray(x, dtype=float).reshape(-1, order="F")
     if flat.size != n:
         raise ValueError(f"{name}: expected {n} values, got {flat.size}")
@@ -59,28 +106,53 @@ def _dense(values, shape):
 
 
 def _literal(value):
-    return repr(float(value))
+    value = float(value)
+    if value != value:
+        return "nan"
+    return ("inf" if value > 0 else "(-inf)") if abs(value) == float("inf") else repr(value)
 
 
-def _signature_doc(f):
-    ins = ", ".join(f"{f.name_in(i)}[{f.size1_in(i)}x{f.size2_in(i)}]" for i in range(f.n_in()))
-    outs = ", ".join(f"{f.name_out(i)}[{f.size1_out(i)}x{f.size2_out(i)}]" for i in range(f.n_out()))
-    return f"({ins}) -> ({outs})"
+def _signature_doc(kernel):
+    f = kernel.function
+    def sized(name, rows, cols):
+        return name if layout_of(name) or rows * cols == 1 else f"{name}[{rows}x{cols}]"
+    first = len(kernel.parameters)
+    ins = ", ".join(sized(f.name_in(i), f.size1_in(i), f.size2_in(i)) for i in range(first, f.n_in()))
+    outs = ", ".join(sized(f.name_out(i), f.size1_out(i), f.size2_out(i)) for i in range(f.n_out()))
+    reads = f"; reads params.{', '.join(n for n in kernel.parameters if n in BY_NAME)}" if any(
+        n in BY_NAME for n in kernel.parameters) else ""
+    return f"{kernel.doc}: ({ins}) -> ({outs}){reads}."
 
 
-def python_function(f):
-    """Source of one Function as a Python function."""
-    names_in = [f.name_in(i) for i in range(f.n_in())]
-    lines = [f"def {f.name()}({', '.join(names_in)}):", f'    """{_signature_doc(f)}"""']
-    for i, name in enumerate(names_in):
-        lines.append(f"    {name} = _nonzeros({name}, {f.nnz_in(i)}, {name!r})")
-    for i in range(f.n_out()):
-        lines.append(f"    out{i} = [0.0] * {f.nnz_out(i)}")
+def _input_value(kernel, f, index, nonzero):
+    """The expression of one input entry."""
+    name = f.name_in(index)
+    if index < len(kernel.parameters):
+        if name in PRECISION_CONSTANTS:
+            return _literal(PRECISION_CONSTANTS[name]["double"])
+        if BY_NAME[name].kind == "bool":
+            return f"(1.0 if params.{name} else 0.0)"
+        return f"float(params.{name})"
+    return f"{name}[{nonzero}]"
+
+
+def python_function(kernel):
+    """Source of one kernel as a Python function."""
+    f = kernel.function
+    first = len(kernel.parameters)
+    names_in = ["params"] * bool(first) + [f.name_in(i) for i in range(first, f.n_in())]
+    lines = [f"def {kernel.full_name}({', '.join(names_in)}):", f'    """{_signature_doc(kernel)}"""']
+    for i in range(first, f.n_in()):
+        name = f.name_in(i)
+        convert = "_values" if layout_of(name) else "_nonzeros"
+        lines.append(f"    {name} = {convert}({name}, {f.nnz_in(i)}, {name!r})")
+    for j in range(f.n_out()):
+        lines.append(f"    out{j} = [0.0] * {f.nnz_out(j)}")
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
         inputs, outputs = f.instruction_input(k), f.instruction_output(k)
         if op == ca.OP_INPUT:
-            lines.append(f"    w{outputs[0]} = {names_in[inputs[0]]}[{inputs[1]}]")
+            lines.append(f"    w{outputs[0]} = {_input_value(kernel, f, inputs[0], inputs[1])}")
         elif op == ca.OP_OUTPUT:
             lines.append(f"    out{outputs[0]}[{outputs[1]}] = w{inputs[0]}")
         elif op == ca.OP_CONST:
@@ -91,21 +163,15 @@ def python_function(f):
             lines.append(f"    w{outputs[0]} = " + _UNARY[op].format(f"w{inputs[0]}"))
         else:
             raise NotImplementedError(f"{f.name()}: CasADi operation {op} has no Python form")
-    results = [f"_dense(out{i}, ({f.size1_out(i)}, {f.size2_out(i)}))" for i in range(f.n_out())]
+    results = [f"out{j}" if layout_of(f.name_out(j)) else f"_dense(out{j}, ({f.size1_out(j)}, {f.size2_out(j)}))"
+               for j in range(f.n_out())]
     lines.append(f"    return {', '.join(results)}")
     return "\n".join(lines) + "\n"
 
 
-def layout_constants(layouts):
-    """LAYOUTS = {vector: {part: (offset, size)}}, as the C header's SEPAHRS_<VECTOR>_<PART>."""
-    entries = ",\n".join(f"    {vector!r}: {{{', '.join(f'{p!r}: ({o}, {n})' for p, o, n in rows)}}}"
-                          for vector, rows in layouts.items())
-    return f"# Vector layouts of the filter kernels: {{vector: {{part: (offset, size)}}}}.\nLAYOUTS = {{\n{entries},\n}}\n"
-
-
-def generate_python(functions, layouts):
-    """The text of one module holding every Function and the vector layouts."""
-    head = banner("#", "", "NumPy kernels, the same names and argument order as the C")
-    names = ", ".join(repr(f.name()) for f in functions)
-    body = "\n\n".join(python_function(f) for f in functions)
-    return f"{head}{_PRELUDE}\n__all__ = [{names}]\n\n{layout_constants(layouts)}\n\n{body}"
+def python_module(title, kernels):
+    """The text of one module holding a group's kernels."""
+    head = banner("#", "", title)
+    names = ", ".join(repr(k.full_name) for k in kernels)
+    body = "\n\n".join(python_function(k) for k in kernels)
+    return f"{head}{_PRELUDE}\n__all__ = [{names}]\n\n\n{body}"

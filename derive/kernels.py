@@ -1,43 +1,88 @@
-"""The flat list of what `sepahrs generate` emits: named CasADi Functions.
+"""The flat list of what `sepahrs generate` emits: named, typed kernels in three groups.
 
-Every kernel has named inputs and outputs; the generated C and Python keep
-those names and this order. Matrices are 3x3, stored column-major as CasADi
-does (C[:, j] is contiguous).
+- `filter`: what the estimator (and a firmware) runs: the filter's kernels over whole layouts
+  (derive/estimator.py), its tunings and the attitude conversions of the getters;
+- `paper`: the paper's equations as functions: frames (2), kinematics (3), the position-sensor
+  estimates (5)-(9), the stages (14), (15) and the fused per-sample updates of each scheme;
+- `analysis`: the error propagation (16)-(17): closed forms and the Jacobians by AD.
+
+Every input and output has a name. An input is a layout (derive/estimator.py LAYOUTS; C: a
+pointer to its struct), the parameters (`params`: the kernel reads those it uses from
+`sepahrs_params`), or a plain array by SHAPES. Matrices are 3x3, column-major as in CasADi.
 """
+from dataclasses import dataclass
+from functools import cached_property
+
 import casadi as ca
 
-from . import canonical, errors, extended, frames, kinematics, numerics, position_sensors, schemes
+from . import canonical, errors, estimator, frames, kinematics, position_sensors, schemes
+from .correction import accel_stage, mag_stage
+from .parameters import ParameterSymbols
 
 PREFIX = "sepahrs_"
+GROUPS = ("filter", "paper", "analysis")
+PARAMS = "params"
+LAYOUTS = {layout.name: layout for layout in estimator.LAYOUTS}
 
-# Input shapes by name: one convention for every kernel.
+# Plain inputs and outputs by name: one convention for every kernel.
 SHAPES = {
-    "C": (3, 3), "C_hat": (3, 3), "q": (4, 1), "q_hat": (4, 1),
+    "C": (3, 3), "C_hat": (3, 3), "C_next": (3, 3), "q": (4, 1), "q_hat": (4, 1), "q_next": (4, 1),
     "gyr": (3, 1), "acc": (3, 1), "mag": (3, 1), "dt": (1, 1),
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "bias": (3, 1), "acc_valid": (1, 1), "mag_valid": (1, 1), "tau": (1, 1), "angle": (1, 1),
-    "sample_memory": (sum(n for _, n in extended.SAMPLE_MEMORY_LAYOUT), 1),
-    "monitor": (sum(n for _, n in extended.MONITOR_LAYOUT), 1),
-    "tuning": (sum(n for _, n in extended.TUNING_LAYOUT), 1),
+    "interval": (1, 1), "C_0": (3, 3), "angles": (3, 1), "field": (2, 1), "C_a": (3, 3), "C_m": (3, 3), "dC_cor": (3, 3),
+    "up_per_acc": (3, 3), "up_per_mag": (3, 3), "heading_per_acc": (1, 3), "heading_per_mag": (1, 3),
+    "c2_per_acc": (3, 3), "c3_per_acc": (3, 3), "c2_per_mag": (3, 3), "c3_per_mag": (3, 3),
 }
 
-UPDATE_INPUTS = ["gyr", "acc", "mag", "dt", "K_a", "K_m", "g", "H", "Z"]
-UPDATE_6D_INPUTS = ["gyr", "acc", "dt", "K_a", "g"]
-CORRECTION_INPUTS = ["acc", "mag", "K_a", "K_m", "g", "H", "Z"]
-SENSITIVITY_OUTPUTS = ["up_per_acc", "up_per_mag", "heading_per_acc", "heading_per_mag"]
+
+def layout_of(name):
+    """The layout an input or output name stands for (`filter_next` is a filter), or None."""
+    return LAYOUTS.get(name[:-len("_next")] if name.endswith("_next") else name)
 
 
-def _kernel(name, input_names, output_names, build):
-    """A named Function: `build(**symbols)` returns the outputs in order."""
-    symbols = {n: ca.SX.sym(n, *SHAPES[n]) for n in input_names}
-    outputs = build(*(symbols[n] for n in input_names))
-    if not isinstance(outputs, (tuple, list)):
-        outputs = [outputs]
-    # Dense outputs (every entry written, structural zeros included), common subexpressions shared.
-    outputs = ca.cse([ca.densify(o) for o in outputs])
-    return ca.Function(PREFIX + name, [symbols[n] for n in input_names], outputs, input_names, output_names)
+@dataclass
+class Kernel:
+    """One generated function: `build(*inputs)` returns the outputs in order; the input `params` is a
+    ParameterSymbols, whose used parameters become the CasADi function's leading inputs."""
+    name: str
+    inputs: tuple
+    outputs: tuple
+    build: object
+    doc: str
+    group: str
+
+    @property
+    def full_name(self):
+        return PREFIX + self.name
+
+    @cached_property
+    def function(self):
+        """The CasADi Function: parameter inputs (by parameter name) first, then the other inputs in order."""
+        p = ParameterSymbols()
+        symbols = {name: p if name == PARAMS else ca.SX.sym(name, *self.shape(name)) for name in self.inputs}
+        results = self.build(*(symbols[name] for name in self.inputs))
+        results = list(results) if isinstance(results, (tuple, list)) else [results]
+        assert len(results) == len(self.outputs), f"{self.name}: {len(results)} results for {self.outputs}"
+        for name, result in zip(self.outputs, results):
+            assert ca.SX(result).shape == self.shape(name), f"{self.name}.{name}: {ca.SX(result).shape}"
+        # Dense outputs (every entry written, structural zeros included), common subexpressions shared.
+        results = ca.cse([ca.densify(ca.SX(r)) for r in results])
+        plain = [name for name in self.inputs if name != PARAMS]
+        return ca.Function(self.full_name, p.symbols() + [symbols[n] for n in plain], results,
+                           p.used() + plain, list(self.outputs))
+
+    @cached_property
+    def parameters(self):
+        """The parameters (and precision constants) the kernel reads: its leading inputs, by name."""
+        n = self.function.n_in() - sum(name != PARAMS for name in self.inputs)
+        return [self.function.name_in(i) for i in range(n)]
+
+    @staticmethod
+    def shape(name):
+        layout = layout_of(name)
+        return (layout.size, 1) if layout is not None else SHAPES[name]
 
 
 def _euler_to_dcm(euler):
@@ -45,139 +90,136 @@ def _euler_to_dcm(euler):
 
 
 def frame_kernels():
+    """The attitude conversions: the getters' (filter group)."""
     return [
-        _kernel("dcm_from_euler", ["euler"], ["C"], _euler_to_dcm),
-        _kernel("euler_from_dcm", ["C"], ["euler"], frames.euler_from_dcm),
-        _kernel("dcm_from_quaternion", ["q"], ["C"], frames.dcm_from_quaternion),
-        _kernel("quaternion_from_dcm", ["C"], ["q"], frames.quaternion_from_dcm),
+        Kernel("dcm_from_euler", ("euler",), ("C",), _euler_to_dcm, "(2) the DCM of [heading, pitch, roll] (rad)",
+               "filter"),
+        Kernel("euler_from_dcm", ("C",), ("euler",), frames.euler_from_dcm, "(2) inverted: [heading, pitch, roll] "
+               "(rad), heading in (-pi, pi]", "filter"),
+        Kernel("dcm_from_quaternion", ("q",), ("C",), frames.dcm_from_quaternion, "C = R(q)^T", "filter"),
+        Kernel("quaternion_from_dcm", ("C",), ("q",), frames.quaternion_from_dcm, "the unit quaternion of R = C^T, "
+               "w >= 0", "filter"),
     ]
 
 
-def kinematics_kernels():
-    return [
-        _kernel("dcm_step_first_order", ["C", "gyr", "dt"], ["C_next"], kinematics.dcm_step_first_order),
-        _kernel("dcm_step_exact", ["C", "gyr", "dt"], ["C_next"], kinematics.dcm_step_exact),
-        _kernel("quaternion_step_exact", ["q", "gyr", "dt"], ["q_next"], kinematics.quaternion_step_exact),
-    ]
+# The filter kernels of one attitude form and scheme by role (the runtimes pick them once, at init).
+FILTER_ROLES = {"reset": "filter_reset_{form}", "start": "filter_start_{form}", "predict": "filter_predict_{form}",
+                "predict_carrying_mag": "filter_predict_{form}_carrying_mag",
+                "align_heading": "filter_align_heading_{form}", "correct": "filter_correct_{form}_{scheme}"}
 
 
-def position_sensor_kernels():
-    return [
-        _kernel("canonical_transform", ["r", "p"], ["C_0", "angles"],
-                lambda r, p: (canonical.canonical_transform(r, p), canonical.canonical_angles(r, p))),
-        _kernel("dcm_from_vector_pair", ["r_b", "p_b", "r_n", "p_n"], ["C"], position_sensors.dcm_from_vector_pair),
-        _kernel("dcm_from_accel_mag", ["acc", "mag"], ["C", "field"],
-                lambda acc, mag: (position_sensors.dcm_from_accel_mag(acc, mag),
-                                  position_sensors.field_reference_from_sample(acc, mag))),
-    ]
-
-
-def correction_kernels():
-    from .correction import accel_stage, mag_stage
-
-    return [
-        _kernel("accel_stage", ["C_hat", "acc", "K_a", "g"], ["C_a"], accel_stage),
-        _kernel("mag_stage", ["C_hat", "mag", "K_m", "H", "Z"], ["C_m"], mag_stage),
-        _kernel("corrected_dcm_error_first_order", ["K_a", "K_m", "acc_error", "mag_error", "g", "H", "Z"],
-                ["dC_cor"], errors.corrected_dcm_error_first_order),
-        _kernel("two_stage_error_jacobians", ["C_hat"] + CORRECTION_INPUTS,
-                ["c2_per_acc", "c3_per_acc", "c2_per_mag", "c3_per_mag"], errors.two_stage_error_jacobians),
-        _kernel("two_stage_error_jacobians_closed_form", ["K_a", "K_m", "g", "H", "Z"],
-                ["c2_per_acc", "c3_per_acc", "c2_per_mag", "c3_per_mag"],
-                errors.two_stage_error_jacobians_closed_form),
-        _kernel("dcm_up_per_mag_closed_form", ["C", "K_m", "Z"], ["up_per_mag"], errors.dcm_up_per_mag_closed_form),
-        _kernel("quaternion_up_per_mag_closed_form", ["q", "K_m", "H", "Z"], ["up_per_mag"],
-                errors.quaternion_up_per_mag_closed_form),
-    ]
-
-
-def _dcm_update(correction):
-    return lambda C, gyr, acc, mag, dt, K_a, K_m, g, H, Z: correction(
-        kinematics.dcm_step_series(C, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
-
-
-def _quaternion_update(correction):
-    return lambda q, gyr, acc, mag, dt, K_a, K_m, g, H, Z: correction(
-        kinematics.quaternion_step_series(q, gyr, dt), acc, mag, K_a, K_m, g, H, Z)
-
-
-def update_kernels():
-    """Fused per-sample updates: predict, correct, re-orthonormalise. The prediction is the
-    exact step with its trigonometry as series (no library call for the DCM): step angles
-    |gyr| dt up to SERIES_MAX_ANGLE = 1 rad."""
-    dcm = [_kernel(f"update_dcm_{s}", ["C"] + UPDATE_INPUTS, ["C_next"], _dcm_update(schemes.DCM_CORRECTIONS[s]))
-           for s in schemes.DCM_SCHEMES]
-    quaternion = [_kernel(f"update_quaternion_{s}", ["q"] + UPDATE_INPUTS, ["q_next"],
-                          _quaternion_update(schemes.QUATERNION_CORRECTIONS[s]))
-                  for s in schemes.QUATERNION_SCHEMES]
-    return dcm + quaternion + [
-        _kernel("update_dcm_6d", ["C"] + UPDATE_6D_INPUTS, ["C_next"],
-                lambda C, gyr, acc, dt, K_a, g: schemes.dcm_corrected_6d(kinematics.dcm_step_series(C, gyr, dt), acc, K_a, g)),
-        _kernel("update_quaternion_6d", ["q"] + UPDATE_6D_INPUTS, ["q_next"],
-                lambda q, gyr, acc, dt, K_a, g: schemes.quaternion_corrected_6d(
-                    kinematics.quaternion_step_series(q, gyr, dt), acc, K_a, g)),
-        _kernel("predict_dcm", ["C", "gyr", "dt"], ["C_next"],
-                lambda C, gyr, dt: frames.orthonormalized_keeping_up(kinematics.dcm_step_series(C, gyr, dt), C)),
-        _kernel("predict_quaternion", ["q", "gyr", "dt"], ["q_next"],
-                lambda q, gyr, dt: schemes.normalized_quaternion(kinematics.quaternion_step_series(q, gyr, dt))),
-    ]
+def filter_combinations():
+    """[(form, scheme)] of every filter built."""
+    return [(form, scheme) for form in estimator.FORMS for scheme in schemes.SCHEMES_OF_FORM[form]]
 
 
 def filter_kernels():
-    """The full estimator (beyond the paper: bias, rest, gating, field monitor), multi-rate:
-    filter_predict_<form> on every sample (its _carrying_mag variant on a sample without a
-    magnetometer, carrying the latest one), filter_correct_<form>_<scheme> once per
-    correction interval."""
-    helpers = [_kernel("accel_lowpass_coefficients", ["tau", "dt"], ["coefficients"],
-                       extended.accel_lowpass_coefficients),
-               _kernel("sine", ["angle"], ["sine"], numerics.sine)]
-    predict_inputs = ["bias", "sample_memory", "gyr", "acc", "acc_valid", "dt", "tuning"]
-    correct_inputs = ["bias", "monitor", "mag", "mag_valid", "dt", "tuning"]
-    forms = {"dcm": "C", "quaternion": "q"}
-    predict = []
-    for form, attitude in forms.items():
-        predict.append(_kernel(f"filter_predict_{form}", [attitude] + predict_inputs,
-                               [attitude + "_next", "sample_memory_next"],
-                               lambda *args, form=form: extended.predicted(form, *args)))
-        predict.append(_kernel(f"filter_predict_{form}_carrying_mag", [attitude] + predict_inputs + ["mag"],
-                               [attitude + "_next", "sample_memory_next", "mag_next"],
-                               lambda *args, form=form: extended.predicted(form, *args)))
-    schemes_of = {"dcm": schemes.DCM_SCHEMES, "quaternion": schemes.QUATERNION_SCHEMES}
-    correct = [_kernel(f"filter_correct_{form}_{scheme}", [forms[form] + "_hat"] + correct_inputs,
-                       [forms[form] + "_next", "bias_next", "monitor_next", "flags"],
-                       lambda *args, form=form, scheme=scheme: extended.corrected(form, scheme, *args))
-               for form in forms for scheme in schemes_of[form]]
-    return helpers + predict + correct
+    """The estimator, multi-rate (derive/estimator.py): per form, reset, start, predict (its _carrying_mag
+    variant on a sample without a usable magnetometer), the heading alignment, and per scheme the corrections."""
+    kernels = [
+        Kernel("filter_sample_tuning", (PARAMS, "dt"), ("sample_tuning",), estimator.sample_tuning,
+               "the prediction's tuning for samples of dt", "filter"),
+        Kernel("filter_correction_tuning", (PARAMS, "interval"), ("correction_tuning",), estimator.correction_tuning,
+               "the corrections' tuning for a correction interval", "filter"),
+        Kernel("filter_interval_restarted", ("filter",), ("filter_next",), estimator.interval_restarted,
+               "the state with an empty correction interval", "filter"),
+    ]
+    for form in estimator.FORMS:
+        kernels += [
+            Kernel(f"filter_reset_{form}", (PARAMS,), ("filter",), lambda p, form=form: estimator.reset(form, p),
+                   "the state before the first sample", "filter"),
+            Kernel(f"filter_start_{form}", (PARAMS, "sample"), ("filter", "outcome"),
+                   lambda p, s, form=form: estimator.started(form, p, s), "the state at the first sample", "filter"),
+            Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample", "filter"), ("filter_next", "outcome"),
+                   lambda p, t, s, f, form=form: estimator.predicted(form, p, t, s, f, carrying_mag=False),
+                   "one sample's prediction, keeping its magnetometer reading", "filter"),
+            Kernel(f"filter_predict_{form}_carrying_mag", (PARAMS, "sample_tuning", "sample", "filter"),
+                   ("filter_next", "outcome"),
+                   lambda p, t, s, f, form=form: estimator.predicted(form, p, t, s, f, carrying_mag=True),
+                   "one sample's prediction, carrying the latest magnetometer sample", "filter"),
+            Kernel(f"filter_align_heading_{form}", (PARAMS, "sample", "filter"), ("filter_next", "outcome"),
+                   lambda p, s, f, form=form: estimator.heading_aligned(form, p, s, f),
+                   "the heading aligned about the estimated up", "filter"),
+        ]
+        kernels += [Kernel(f"filter_correct_{form}_{scheme}", (PARAMS, "sample_tuning", "correction_tuning", "filter"),
+                           ("filter_next", "outcome"),
+                           lambda p, st, ct, f, form=form, scheme=scheme: estimator.corrected(form, scheme, p, st, ct, f),
+                           f"the corrections of an interval, scheme {scheme}", "filter")
+                    for scheme in schemes.SCHEMES_OF_FORM[form]]
+    return kernels
 
 
-def sensitivity_kernels():
-    """(17) as numbers: Jacobians of one correction step of each scheme."""
-    dcm = [_kernel(f"sensitivity_dcm_{s}", ["C_hat"] + CORRECTION_INPUTS, SENSITIVITY_OUTPUTS,
-                   lambda C_hat, acc, mag, K_a, K_m, g, H, Z, s=s: errors.dcm_step_sensitivities(
-                       schemes.DCM_CORRECTIONS[s], C_hat, acc, mag, K_a, K_m, g, H, Z))
-           for s in schemes.DCM_SCHEMES]
-    quaternion = [_kernel(f"sensitivity_quaternion_{s}", ["q_hat"] + CORRECTION_INPUTS, SENSITIVITY_OUTPUTS,
-                          lambda q_hat, acc, mag, K_a, K_m, g, H, Z, s=s: errors.quaternion_step_sensitivities(
-                              schemes.QUATERNION_CORRECTIONS[s], q_hat, acc, mag, K_a, K_m, g, H, Z))
-                  for s in schemes.QUATERNION_SCHEMES]
-    return dcm + quaternion
+def paper_kernels():
+    """The paper's equations as functions, and its filter as one fused update per scheme (predict with the
+    exact step, correct, re-orthonormalise; step angles |gyr| dt up to SERIES_MAX_ANGLE = 1 rad)."""
+    update_inputs = ("gyr", "acc", "mag", "dt", "K_a", "K_m", "g", "H", "Z")
+    kernels = [
+        Kernel("dcm_step_first_order", ("C", "gyr", "dt"), ("C_next",), kinematics.dcm_step_first_order,
+               "the paper's step (I + Omega_b dt) C; not orthonormal", "paper"),
+        Kernel("dcm_step_exact", ("C", "gyr", "dt"), ("C_next",), kinematics.dcm_step_exact,
+               "(3) integrated exactly for a constant rate", "paper"),
+        Kernel("quaternion_step_exact", ("q", "gyr", "dt"), ("q_next",), kinematics.quaternion_step_exact,
+               "(3) for the quaternion, exactly", "paper"),
+        Kernel("canonical_transform", ("r", "p"), ("C_0", "angles"),
+               lambda r, p: (canonical.canonical_transform(r, p), canonical.canonical_angles(r, p)),
+               "(5) the canonical transform of a pair of reference vectors and its angles", "paper"),
+        Kernel("dcm_from_vector_pair", ("r_b", "p_b", "r_n", "p_n"), ("C",), position_sensors.dcm_from_vector_pair,
+               "(5)-(9) the DCM from two vectors measured and known", "paper"),
+        Kernel("dcm_from_accel_mag", ("acc", "mag"), ("C", "field"),
+               lambda acc, mag: (position_sensors.dcm_from_accel_mag(acc, mag),
+                                 position_sensors.field_reference_from_sample(acc, mag)),
+               "(8)-(9) the initial alignment and the field [H, Z] it measures", "paper"),
+        Kernel("accel_stage", ("C_hat", "acc", "K_a", "g"), ("C_a",), accel_stage, "(14)", "paper"),
+        Kernel("mag_stage", ("C_hat", "mag", "K_m", "H", "Z"), ("C_m",), mag_stage, "(15)", "paper"),
+    ]
+    for form, attitude in (("dcm", "C"), ("quaternion", "q")):
+        step = kinematics.dcm_step_series if form == "dcm" else kinematics.quaternion_step_series
+        kernels += [Kernel(f"update_{form}_{scheme}", (attitude,) + update_inputs, (attitude + "_next",),
+                           lambda x, gyr, acc, mag, dt, K_a, K_m, g, H, Z, form=form, scheme=scheme, step=step:
+                           schemes.CORRECTIONS[form](scheme, step(x, gyr, dt), acc, mag, K_a, K_m, g, H, Z),
+                           f"the paper's filter, scheme {scheme}: one sample", "paper")
+                    for scheme in schemes.SCHEMES_OF_FORM[form]]
+        kernels += [
+            Kernel(f"update_{form}_6d", (attitude, "gyr", "acc", "dt", "K_a", "g"), (attitude + "_next",),
+                   lambda x, gyr, acc, dt, K_a, g, form=form, step=step:
+                   schemes.CORRECTIONS_6D[form](step(x, gyr, dt), acc, K_a, g),
+                   "the paper's filter without magnetometer: one sample", "paper"),
+            Kernel(f"predict_{form}", (attitude, "gyr", "dt"), (attitude + "_next",),
+                   (lambda C, gyr, dt: frames.orthonormalized_keeping_up(kinematics.dcm_step_series(C, gyr, dt), C))
+                   if form == "dcm" else
+                   (lambda q, gyr, dt: schemes.normalized_quaternion(kinematics.quaternion_step_series(q, gyr, dt))),
+                   "the paper's filter's prediction alone", "paper"),
+        ]
+    return kernels
 
 
-def layouts():
-    """{name: [(part, offset, size)]}: the vector layouts the filter kernels use,
-    emitted as constants into the generated C header and Python module."""
-    def offsets(layout):
-        rows, start = [], 0
-        for part, size in layout:
-            rows.append((part, start, size))
-            start += size
-        return rows
-    return {"sample_memory": offsets(extended.SAMPLE_MEMORY_LAYOUT), "monitor": offsets(extended.MONITOR_LAYOUT),
-            "tuning": offsets(extended.TUNING_LAYOUT),
-            "flags": offsets((name, 1) for name in extended.FLAG_NAMES)}
+def analysis_kernels():
+    """(16)-(17): the closed forms and the Jacobians of one correction step of each scheme, by AD."""
+    correction_inputs = ("acc", "mag", "K_a", "K_m", "g", "H", "Z")
+    jacobians = ("c2_per_acc", "c3_per_acc", "c2_per_mag", "c3_per_mag")
+    sensitivities = ("up_per_acc", "up_per_mag", "heading_per_acc", "heading_per_mag")
+    kernels = [
+        Kernel("corrected_dcm_error_first_order", ("K_a", "K_m", "acc_error", "mag_error", "g", "H", "Z"),
+               ("dC_cor",), errors.corrected_dcm_error_first_order, "(17) to first order", "analysis"),
+        Kernel("two_stage_error_jacobians", ("C_hat",) + correction_inputs, jacobians,
+               errors.two_stage_error_jacobians, "the Jacobians of (14)-(15) by AD", "analysis"),
+        Kernel("two_stage_error_jacobians_closed_form", ("K_a", "K_m", "g", "H", "Z"), jacobians,
+               errors.two_stage_error_jacobians_closed_form, "the same in closed form", "analysis"),
+        Kernel("dcm_up_per_mag_closed_form", ("C", "K_m", "Z"), ("up_per_mag",), errors.dcm_up_per_mag_closed_form,
+               "(17) after re-orthonormalisation, unseparated DCM", "analysis"),
+        Kernel("quaternion_up_per_mag_closed_form", ("q", "K_m", "H", "Z"), ("up_per_mag",),
+               errors.quaternion_up_per_mag_closed_form, "the quaternion counterpart", "analysis"),
+    ]
+    for form, attitude in (("dcm", "C_hat"), ("quaternion", "q_hat")):
+        sensitivity = errors.dcm_step_sensitivities if form == "dcm" else errors.quaternion_step_sensitivities
+        kernels += [Kernel(f"sensitivity_{form}_{scheme}", (attitude,) + correction_inputs, sensitivities,
+                           lambda x, acc, mag, K_a, K_m, g, H, Z, scheme=scheme, form=form, sensitivity=sensitivity:
+                           sensitivity(lambda *a: schemes.CORRECTIONS[form](scheme, *a), x, acc, mag, K_a, K_m, g, H, Z),
+                           f"(17) as numbers: tilt and heading per sensor error, scheme {scheme}", "analysis")
+                    for scheme in schemes.SCHEMES_OF_FORM[form]]
+    return kernels
 
 
 def all_kernels():
     """Everything `sepahrs generate` emits, in a stable order."""
-    return (frame_kernels() + kinematics_kernels() + position_sensor_kernels() + correction_kernels()
-            + update_kernels() + filter_kernels() + sensitivity_kernels())
+    return frame_kernels() + filter_kernels() + paper_kernels() + analysis_kernels()

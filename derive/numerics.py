@@ -15,6 +15,13 @@ import casadi as ca
 TINY_SQUARED_NORM = 1e-24
 # Added to a squared quantity under a division: 1e-12 of the smallest usable one.
 TINY_SQUARE = 1e-36
+# Constants that depend on the precision of the generated code, by name: each kernel that
+# reads one gets the value of its own precision.
+PRECISION_CONSTANTS = {
+    # Largest deviation of a result from orthonormality (|q.q - 1|, or each entry of C^T C - I) that is
+    # still a valid attitude; rounding gives ~1e-16 in double, ~1e-7 in float.
+    "orthonormality_tolerance": {"double": 1e-12, "float": 1e-5},
+}
 
 
 def safe_sqrt(x):
@@ -43,6 +50,11 @@ def normalized_or(v, fallback):
     the runtime sees a blown-up result instead of a silent fallback."""
     n2 = ca.dot(v, v)
     return ca.if_else(n2 <= TINY_SQUARED_NORM, fallback, v * (1 / ca.sqrt(n2 + TINY_SQUARE)))
+
+
+def clipped(v, limit):
+    """v with each component limited to [-limit, limit] (selects, not library calls)."""
+    return ca.if_else(v > limit, limit, ca.if_else(v < -limit, -limit, v))
 
 
 # Largest rotation angle [rad] of one step evaluated by the series below: their first

@@ -1,4 +1,4 @@
-"""The three correction schemes, for the DCM and for the quaternion.
+"""The three correction schemes, for the DCM and for the quaternion, each as two stages.
 
 - `unseparated`: the paper's baseline, (14) then (15).
 - `columns` (method 1, DCM only): column 3 from the accelerometer stage,
@@ -6,37 +6,38 @@
 - `orthogonal` (method 2): the magnetometer stage uses the horizontal field
   against the reference [0 H 0], which projects on eta only.
 
-Every DCM scheme ends with a re-orthonormalisation that keeps column 3
-(`frames.orthonormalized_keeping_up`), so the magnetometer cannot reach the
-tilt through it.
+Every scheme is the accelerometer stage (14) followed by the scheme's magnetometer
+stage, which sees the predicted and the accelerometer-corrected attitude but never
+the accelerometer; the filter (derive/estimator.py) calls the two halves from its two
+channels. Every DCM scheme ends with a re-orthonormalisation that keeps column 3
+(`frames.orthonormalized_keeping_up`), so a separated magnetometer stage cannot
+reach the tilt through it.
 """
 import casadi as ca
 
-from .correction import accel_stage, corrected, correction_signal, mag_stage, two_stage_correction
+from .correction import accel_stage, corrected, correction_signal, mag_stage
 from .frames import dcm_from_quaternion, orthonormalized_keeping_up, quaternion_from_rotation_vector, quaternion_product
 from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
 DCM_SCHEMES = ("unseparated", "columns", "orthogonal")
 QUATERNION_SCHEMES = ("unseparated", "orthogonal")
+SCHEMES_OF_FORM = {"dcm": DCM_SCHEMES, "quaternion": QUATERNION_SCHEMES}
 
 
-def dcm_corrected_unseparated(C_hat, acc, mag, K_a, K_m, g, H, Z):
-    """(14), (15): column 3 corrected by both sensors."""
-    return orthonormalized_keeping_up(two_stage_correction(C_hat, acc, mag, K_a, K_m, g, H, Z), C_hat)
+def dcm_mag_stage_unseparated(C_hat, C_a, mag, K_m, H, Z):
+    """(15) after (14): column 3 corrected again, by the magnetometer."""
+    return orthonormalized_keeping_up(mag_stage(C_a, mag, K_m, H, Z), C_hat)
 
 
-def dcm_corrected_columns(C_hat, acc, mag, K_a, K_m, g, H, Z):
-    """Method 1: column 3 of the accelerometer stage (14), column 2 of the
-    magnetometer stage (15) applied after it."""
-    C_a = accel_stage(C_hat, acc, K_a, g)
+def dcm_mag_stage_columns(C_hat, C_a, mag, K_m, H, Z):
+    """Method 1: column 2 of the magnetometer stage (15), column 3 of the accelerometer stage."""
     C_m = mag_stage(C_a, mag, K_m, H, Z)
-    return orthonormalized_keeping_up(ca.horzcat(C_hat[:, 0], C_m[:, 1], C_a[:, 2]), C_hat)
+    return orthonormalized_keeping_up(ca.horzcat(C_a[:, 0], C_m[:, 1], C_a[:, 2]), C_hat)
 
 
-def dcm_corrected_orthogonal(C_hat, acc, mag, K_a, K_m, g, H, Z):
-    """Method 2: after (14), column 2 against m_perp / H, reference [0 H 0] (17)."""
-    C_a = accel_stage(C_hat, acc, K_a, g)
+def dcm_mag_stage_orthogonal(C_hat, C_a, mag, K_m, H, Z):
+    """Method 2: column 2 against m_perp / H, reference [0 H 0] (17); Z is not used."""
     up = normalized_or(C_a[:, 2], C_hat[:, 2])
     north_ps = horizontal_field(mag, up) * reciprocal_or_zero(H)
     c2 = corrected(C_a[:, 1], K_m, correction_signal(C_a[:, 1], north_ps))
@@ -48,11 +49,16 @@ def dcm_corrected_6d(C_hat, acc, K_a, g):
     return orthonormalized_keeping_up(accel_stage(C_hat, acc, K_a, g), C_hat)
 
 
-DCM_CORRECTIONS = {
-    "unseparated": dcm_corrected_unseparated,
-    "columns": dcm_corrected_columns,
-    "orthogonal": dcm_corrected_orthogonal,
+DCM_MAG_STAGES = {
+    "unseparated": dcm_mag_stage_unseparated,
+    "columns": dcm_mag_stage_columns,
+    "orthogonal": dcm_mag_stage_orthogonal,
 }
+
+
+def dcm_corrected(scheme, C_hat, acc, mag, K_a, K_m, g, H, Z):
+    """One correction of the DCM by `scheme`: (14), then the scheme's magnetometer stage."""
+    return DCM_MAG_STAGES[scheme](C_hat, accel_stage(C_hat, acc, K_a, g), mag, K_m, H, Z)
 
 
 # Quaternion schemes. A correction is a small rotation delta in body axes,
@@ -104,15 +110,13 @@ def quaternion_accel_stage(q_hat, acc, K_a, g):
     return rotated(q_hat, quaternion_accel_rotation(q_hat, acc, K_a, g))
 
 
-def quaternion_corrected_unseparated(q_hat, acc, mag, K_a, K_m, g, H, Z):
-    """(14) then (15) for the quaternion: the full field corrects tilt too."""
-    q_a = quaternion_accel_stage(q_hat, acc, K_a, g)
+def quaternion_mag_stage_unseparated(q_hat, q_a, mag, K_m, H, Z):
+    """(15) for the quaternion, after (14): the full field corrects tilt too."""
     return normalized_quaternion(rotated(q_a, quaternion_mag_rotation_unseparated(q_a, mag, K_m, H, Z)))
 
 
-def quaternion_corrected_orthogonal(q_hat, acc, mag, K_a, K_m, g, H, Z):
+def quaternion_mag_stage_orthogonal(q_hat, q_a, mag, K_m, H, Z):
     """Method 2 for the quaternion: the magnetometer turns about up only."""
-    q_a = quaternion_accel_stage(q_hat, acc, K_a, g)
     return normalized_quaternion(rotated(q_a, quaternion_mag_rotation_orthogonal(q_a, mag, K_m, H)))
 
 
@@ -121,7 +125,19 @@ def quaternion_corrected_6d(q_hat, acc, K_a, g):
     return normalized_quaternion(quaternion_accel_stage(q_hat, acc, K_a, g))
 
 
-QUATERNION_CORRECTIONS = {
-    "unseparated": quaternion_corrected_unseparated,
-    "orthogonal": quaternion_corrected_orthogonal,
+QUATERNION_MAG_STAGES = {
+    "unseparated": quaternion_mag_stage_unseparated,
+    "orthogonal": quaternion_mag_stage_orthogonal,
 }
+
+
+def quaternion_corrected(scheme, q_hat, acc, mag, K_a, K_m, g, H, Z):
+    """One correction of the quaternion by `scheme`: (14), then the scheme's magnetometer stage."""
+    return QUATERNION_MAG_STAGES[scheme](q_hat, quaternion_accel_stage(q_hat, acc, K_a, g), mag, K_m, H, Z)
+
+
+# By attitude form: (accelerometer stage, {scheme: magnetometer stage}, full correction, 6D correction).
+ACCEL_STAGES = {"dcm": accel_stage, "quaternion": quaternion_accel_stage}
+MAG_STAGES = {"dcm": DCM_MAG_STAGES, "quaternion": QUATERNION_MAG_STAGES}
+CORRECTIONS = {"dcm": dcm_corrected, "quaternion": quaternion_corrected}
+CORRECTIONS_6D = {"dcm": dcm_corrected_6d, "quaternion": quaternion_corrected_6d}

@@ -1,5 +1,7 @@
-"""The runtime estimator over the generated kernels (never imports derive/ or CasADi)."""
+"""The estimator over the generated kernels: the C runtime (runtime/c) and its Python twin, behind one
+`Estimator`. Never imports derive/ or CasADi."""
 
 from .estimator import Estimator, Result, Status
+from .params import PRESETS, Params
 
-__all__ = ["Estimator", "Result", "Status"]
+__all__ = ["Estimator", "PRESETS", "Params", "Result", "Status"]

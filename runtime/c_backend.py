@@ -1,84 +1,114 @@
-"""Backend "c": the compiled C runtime (runtime/c/sepahrs.c, double precision) through ctypes.
+"""Backend "c": the compiled C runtime (runtime/c/sepahrs.c with the generated filter kernels, double
+precision) through ctypes.
 
-`pip install` builds runtime/c/sepahrs.c and generated/c/sepahrs_kernels_double.c into
-the plain shared library `_sepahrs_c<EXTENSION_SUFFIX>` next to this file (see the
-ext-modules entry in pyproject.toml); it is loaded here by path, not imported.
-The ctypes structures mirror sepahrs_params and sepahrs_state of runtime/c/sepahrs.h.
+`pip install` builds the library next to this file (pyproject.toml's ext-modules). It must come
+from the generated sources installed beside it: on load its sepahrs_model_hash() is compared with
+the generated Python's MODEL_HASH. After a model change (`sepahrs generate`) the installed library
+is older than the sources; it is then rebuilt from them into a cache folder keyed by the hash
+($SEPAHRS_CACHE_DIR, default ~/.cache/sepahrs), with $CC or cc, or refused with the command that
+fixes it. The state is opaque here: the C getters read it.
 """
 import ctypes
 import functools
 import importlib.machinery
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from sepahrs.generated.python.sepahrs_kernels import LAYOUTS
-
-from .params import ATTITUDES, NAMES, SCHEMES
+from sepahrs import generated
+from sepahrs.generated.python.model import CHOICES, MODEL_HASH, PARAMETERS, SIZES, CParams
 
 LIBRARY_NAME = "_sepahrs_c"
+RUNTIME_C = Path(__file__).resolve().parent / "c"
+GENERATED_C = Path(generated.__file__).resolve().parent / "c"
+SOURCES = (RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c")
+BUILD_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 real = ctypes.c_double
 real_pointer = ctypes.POINTER(real)
 status_type = ctypes.c_uint32
 
 
-MONITOR_SIZE = sum(size for _, size in LAYOUTS["monitor"].values())
-TUNING_SIZE = sum(size for _, size in LAYOUTS["tuning"].values())
-FIELD_REFERENCE = LAYOUTS["monitor"]["field_reference"][0]
+class StaleLibraryError(ImportError):
+    """The compiled library does not match the installed generated sources and cannot be rebuilt here."""
 
 
-class CParams(ctypes.Structure):
-    """sepahrs_params."""
-    _fields_ = [
-        ("scheme", ctypes.c_int), ("attitude", ctypes.c_int),
-        ("tau_acc", real), ("tau_acc_stage", real), ("acc_rejection", real), ("acc_max", real),
-        ("tau_mag", real), ("use_raw_gains", ctypes.c_int), ("gain_acc", real), ("gain_mag", real),
-        ("tau_bias", real), ("bias_clip", real),
-        ("tau_rest", real), ("rest_gyr_th", real), ("rest_acc_th", real), ("rest_min_time", real),
-        ("tau_rest_bias", real),
-        ("mag_rejection", ctypes.c_int), ("mag_norm_th", real), ("mag_dip_th", real), ("tau_field_reference", real),
-        ("new_field_time", real), ("max_rejection_time", real), ("long_rejection_weight", real),
-        ("estimate_field", ctypes.c_int), ("field_horizontal", real), ("field_up", real),
-        ("gravity", real), ("mag_min_horizontal", real), ("gyr_saturation", real), ("dt_max", real),
-        ("correction_period", real),
-    ]
+def installed_library():
+    """The library `pip install` built next to this file, or None."""
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = Path(__file__).resolve().parent / (LIBRARY_NAME + suffix)
+        if path.is_file():
+            return path
+    return None
 
 
-# Params numbers copied to sepahrs_params under the same name (the others are converted in c_params).
-CONVERTED = ("scheme", "attitude", "gain_acc", "gain_mag")
-SAME_NAMES = tuple(name for name, _ in CParams._fields_ if name in NAMES and name not in CONVERTED)
+def cache_folder():
+    base = os.environ.get("SEPAHRS_CACHE_DIR") or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"),
+                                                        "sepahrs")
+    return Path(base) / MODEL_HASH
 
 
-class CState(ctypes.Structure):
-    """sepahrs_state."""
-    _fields_ = [
-        ("params", CParams), ("attitude", real * 9), ("bias", real * 3), ("monitor", real * MONITOR_SIZE),
-        ("tuning", real * TUNING_SIZE), ("tuning_dt", real), ("step_may_exceed", ctypes.c_int),
-        ("tuning_interval", real), ("interval_time", real),
-        ("mag_latest", real * 3), ("has_mag_latest", ctypes.c_int), ("correction_status", ctypes.c_uint32),
-        ("configured", ctypes.c_int), ("initialised", ctypes.c_int), ("heading_aligned", ctypes.c_int),
-    ]
+def model_hash_of(path):
+    """The SEPAHRS_MODEL_HASH a library was built with."""
+    function = ctypes.CDLL(str(path)).sepahrs_model_hash
+    function.restype = ctypes.c_char_p
+    return function().decode()
+
+
+def compiler():
+    for candidate in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if candidate and shutil.which(candidate):
+            return shutil.which(candidate)
+    return None
+
+
+def built_library():
+    """The library for MODEL_HASH in the cache, built from the installed sources if it is not there yet."""
+    target = cache_folder() / "libsepahrs.so"
+    if target.is_file():
+        return target
+    cc = compiler()
+    missing = [str(s) for s in SOURCES if not s.is_file()]
+    if cc is None or missing:
+        found = installed_library()
+        raise StaleLibraryError(
+            f"backend 'c': the compiled library ({found or 'none installed'}) does not match the generated sources "
+            f"(model {MODEL_HASH}), and it cannot be rebuilt here ("
+            + (f"sources missing: {', '.join(missing)}" if missing else "no C compiler: set CC") + "). "
+            "Run `pip install -e .` in the source tree (or `pip install .` again), or use backend='python'.")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=target.parent) as tmp:
+        built = Path(tmp) / target.name
+        command = [cc, *BUILD_FLAGS, f"-I{RUNTIME_C}", f"-I{GENERATED_C}", *map(str, SOURCES), "-lm", "-o", str(built)]
+        result = subprocess.run(command, capture_output=True, text=True)
+        if result.returncode != 0:
+            raise StaleLibraryError(f"backend 'c': rebuilding the library failed:\n{' '.join(command)}\n{result.stderr}")
+        os.replace(built, target)
+    print(f"sepahrs: built the C backend for model {MODEL_HASH} into {target.parent}", file=sys.stderr)
+    return target
 
 
 def library_path():
-    """The built library next to this file; ImportError if `pip install` has not built it."""
-    here = Path(__file__).resolve().parent
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        path = here / (LIBRARY_NAME + suffix)
-        if path.is_file():
-            return path
-    raise ImportError(f"{LIBRARY_NAME}*.so not found in {here}: the C backend is built by `pip install` "
-                      f"(or `pip install -e`) of the sepahrs project; backend='python' needs no build")
+    """The installed library if it matches the generated sources, else the cache's."""
+    installed = installed_library()
+    if installed is not None and model_hash_of(installed) == MODEL_HASH:
+        return installed
+    return built_library()
 
 
 @functools.cache
 def library():
     """The C runtime with its function signatures declared."""
     lib = ctypes.CDLL(str(library_path()))
-    state = ctypes.POINTER(CState)
+    state, params = ctypes.c_void_p, ctypes.POINTER(CParams)
     signatures = {
-        "sepahrs_default_params": (None, [ctypes.POINTER(CParams)]),
-        "sepahrs_init": (status_type, [state, ctypes.POINTER(CParams)]),
+        "sepahrs_default_params": (None, [params]),
+        "sepahrs_params_problem": (ctypes.c_char_p, [params]),
+        "sepahrs_init": (status_type, [state, params]),
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
         "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, real_pointer, real_pointer, real_pointer,
                                                real_pointer, real_pointer, ctypes.POINTER(status_type)]),
@@ -86,6 +116,11 @@ def library():
         "sepahrs_get_dcm": (None, [state, real_pointer]),
         "sepahrs_get_euler": (None, [state, real_pointer]),
         "sepahrs_get_bias": (None, [state, real_pointer]),
+        "sepahrs_get_field": (ctypes.c_int, [state, real_pointer]),
+        "sepahrs_get_filter": (real_pointer, [state]),
+        "sepahrs_is_initialised": (ctypes.c_int, [state]),
+        "sepahrs_state_size": (ctypes.c_size_t, []),
+        "sepahrs_model_hash": (ctypes.c_char_p, []),
     }
     for name, (restype, argtypes) in signatures.items():
         function = getattr(lib, name)
@@ -94,22 +129,12 @@ def library():
 
 
 def c_params(params):
-    """A Params (validated or not) as sepahrs_params."""
-    c = CParams()
-    library().sepahrs_default_params(ctypes.byref(c))
-    c.scheme = SCHEMES.index(params.scheme) if params.scheme in SCHEMES else -1
-    c.attitude = ATTITUDES.index(params.attitude) if params.attitude in ATTITUDES else -1
-    for name in SAME_NAMES:
-        setattr(c, name, getattr(params, name))
-    c.use_raw_gains = params.use_raw_gains
-    if params.use_raw_gains:
-        c.gain_acc = params.gain_acc
-        c.gain_mag = params.gain_mag
-    c.estimate_field = params.field is None
-    if params.field is not None:
-        c.field_horizontal, c.field_up = params.field
-    c.gravity = params.g
-    return c
+    """A Params (validated or not) as sepahrs_params: choices by index (-1 if unknown), booleans as 0/1."""
+    values = {}
+    for name, (kind, *_) in PARAMETERS.items():
+        value = getattr(params, name)
+        values[name] = (CHOICES[kind].index(value) if value in CHOICES[kind] else -1) if kind in CHOICES else value
+    return CParams(**values)
 
 
 def default_c_params():
@@ -119,9 +144,14 @@ def default_c_params():
     return c
 
 
+def new_state():
+    """Zeroed storage for one sepahrs_state (8-byte aligned)."""
+    return (ctypes.c_double * (library().sepahrs_state_size() // 8 + 1))()
+
+
 def init_status(params):
     """The status sepahrs_init returns for `params` (SEPAHRS_ERROR_PARAMS = 64 if invalid)."""
-    return library().sepahrs_init(ctypes.byref(CState()), ctypes.byref(c_params(params)))
+    return library().sepahrs_init(new_state(), ctypes.byref(c_params(params)))
 
 
 def _pointer(array):
@@ -138,27 +168,26 @@ class CBackend:
 
     def __init__(self, params):
         self.params = params
-        self.state = CState()
-        if library().sepahrs_init(ctypes.byref(self.state), ctypes.byref(c_params(params))) != 0:
-            raise ValueError(f"the C runtime rejected the parameters {params}")
+        self.state = new_state()
+        if library().sepahrs_init(self.state, ctypes.byref(c_params(params))) != 0:
+            raise ValueError(f"the C runtime rejected the parameters: {library().sepahrs_params_problem(c_params(params))}")
 
     def update(self, gyr, acc, mag, dt):
         """One sample (3 floats each, mag None if missing, dt float s) -> int status."""
-        return library().sepahrs_update(ctypes.byref(self.state), _vector(gyr), _vector(acc), _vector(mag), dt)
+        return library().sepahrs_update(self.state, _vector(gyr), _vector(acc), _vector(mag), dt)
 
     def run(self, gyr, acc, mag, dt):
         """N samples through sepahrs_update_batch -> (quaternions (N, 4), status (N,))."""
         n = len(gyr)
         quaternions = np.empty((n, 4))
         status = np.empty(n, dtype=np.uint32)
-        library().sepahrs_update_batch(ctypes.byref(self.state), n, _pointer(gyr), _pointer(acc), _pointer(mag),
-                                       _pointer(dt), _pointer(quaternions),
-                                       status.ctypes.data_as(ctypes.POINTER(status_type)))
+        library().sepahrs_update_batch(self.state, n, _pointer(gyr), _pointer(acc), _pointer(mag), _pointer(dt),
+                                       _pointer(quaternions), status.ctypes.data_as(ctypes.POINTER(status_type)))
         return quaternions, status.astype(np.int64)
 
     def _got(self, getter, size):
         out = (real * size)()
-        getter(ctypes.byref(self.state), out)
+        getter(self.state, out)
         return np.array(out[:])
 
     def quaternion(self):
@@ -173,21 +202,21 @@ class CBackend:
     def estimated_bias(self):
         return self._got(library().sepahrs_get_bias, 3)
 
-    def monitor_vector(self):
-        return np.array(self.state.monitor[:])
+    def filter_vector(self):
+        return np.ctypeslib.as_array(library().sepahrs_get_filter(self.state), (SIZES["filter"],)).copy()
 
     @property
     def initialised(self):
-        return bool(self.state.initialised)
+        return bool(library().sepahrs_is_initialised(self.state))
 
     @property
     def field(self):
         """(H, Z), the field monitor's reference, or None until known."""
-        known = self.state.heading_aligned or not self.state.params.estimate_field
-        return tuple(self.state.monitor[FIELD_REFERENCE:FIELD_REFERENCE + 2]) if known else None
+        field = (real * 2)()
+        return tuple(field) if library().sepahrs_get_field(self.state, field) else None
 
     def snapshot(self):
         return bytes(self.state)
 
     def restore(self, snapshot):
-        ctypes.memmove(ctypes.byref(self.state), snapshot, ctypes.sizeof(self.state))
+        ctypes.memmove(self.state, snapshot, len(snapshot))

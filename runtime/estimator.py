@@ -15,12 +15,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sepahrs.generated.python.model import LAYOUTS, REJECTIONS, Status
+
 from .params import checked_params
-from .status import REJECTIONS, Status, rejection_reasons
 
 __all__ = ["Estimator", "Result", "Status"]
 
 REJECTED = Status(sum(REJECTIONS))
+
+
+def rejection_reasons(status):
+    """The reasons of every rejection flag in `status`, '; '-joined ('' if none)."""
+    return "; ".join(reason for flag, reason in REJECTIONS.items() if status & flag)
 
 
 def _backend_class(name):
@@ -86,76 +92,21 @@ def _vector(values, name):
 class Estimator:
     """Attitude from gyroscope, accelerometer and optionally magnetometer samples.
 
-    The filter (runtime/c/sepahrs.h has the full description): rest detection and gyro bias
-    estimation, prediction with gyr - bias, the accelerometer low-passed in the gyro-propagated
-    frame then the paper's accelerometer stage (14), and the scheme's magnetometer stage behind
-    a field monitor that rejects magnetic disturbances. Multi-rate: the prediction, the low-pass and the
-    interval's sums run on every sample, the corrections once per correction_period on the interval's means,
-    with the accelerometer stage aimed at the middle of the next interval. A time constant tau [s] gives the
-    factor 1 - exp(-T / tau) per correction interval T. Paper mode (the
-    paper's plain filter): tau_acc=0, tau_acc_stage=3, tau_bias=inf, rest_min_time=inf,
-    mag_rejection=False, tau_field_reference=inf, correction_period=0.
+    The filter (runtime/c/sepahrs.h describes it, derive/estimator.py models it): rest detection and gyro
+    bias estimation, the prediction with gyr - bias, the accelerometer low-passed in the gyro-propagated
+    frame then the paper's accelerometer stage (14), and the scheme's magnetometer stage behind a field
+    monitor that rejects magnetic disturbances; multi-rate (the corrections once per correction_period).
 
-    scheme          "orthogonal" (default), "columns" (DCM only) or "unseparated" (the paper's baseline)
-    attitude        "dcm" (default) or "quaternion": the form the state is integrated in
-    accelerometer:
-    tau_acc         s, time constant of the accelerometer's 2nd-order low-pass (Butterworth damping), run in
-                    the gyro-propagated frame (cutoff sqrt(2) / (2 pi tau_acc) Hz); default 3.0; 0 (or
-                    tau_acc <= 2 dt) disables it (then each correction sees only the interval's last sample: use
-                    correction_period=0); finite
-    tau_acc_stage   s, the accelerometer stage K_a = (1 - exp(-T / tau_acc_stage)) I (default 0.01; inf: no
-                    correction); with tau_acc=0 use ~3
-    acc_rejection   | |a| / g - 1 | beyond which the accelerometer stage is skipped (default inf: off). Off
-                    because with the low-pass, gating removes samples selectively, so linear acceleration no
-                    longer averages out and the tilt is biased (BROAD trials 15 and 30: inclination ~0.5 and
-                    1.2 deg without, 13 and 12 deg with gating)
-    acc_max         m/s^2, an accelerometer with a component beyond +-acc_max is invalid (default 160, 16 g and a
-                    little; inf: off), so that a garbage reading cannot swamp the low-pass for minutes
-    magnetometer:
-    tau_mag         s, K_m = (1 - exp(-T / tau_mag)) I (default 20.0; inf: no correction)
-    gain_acc, gain_mag  raw per-correction gains k_a, k_m in [0, 1] (K = k I) instead of tau_acc_stage, tau_mag
-                        (both or neither; default None)
-    gyroscope bias:
-    tau_bias        s, bias integral in motion, k_bias = k_a / tau_bias rad/s per rad of accelerometer error
-                    (the accelerometer stage's correction over tau_bias, for any interval; default 300; inf: no
-                    bias estimation in motion)
-    bias_clip       rad/s, largest |bias component| (default radians(2); 0: no bias estimation)
-    rest detection:
-    tau_rest        s, low-pass of the rest detector's gyroscope and accelerometer (default 0.5)
-    rest_gyr_th     rad/s, largest deviation of the rate from its low-pass at rest (default radians(2))
-    rest_acc_th     m/s^2, largest deviation of acc from its low-pass at rest (default 0.5)
-    rest_min_time   s, stillness needed before the bias follows the rate (default 1.5; inf: no rest detection)
-    tau_rest_bias   s, at rest the bias is low-passed toward the low-passed rate (default 10)
-    magnetic disturbance rejection:
-    mag_rejection   True (default): the field monitor rejects disturbances; False: off (as infinite thresholds)
-    mag_norm_th     relative deviation of |[H, Z]| from the reference's that is a disturbance (default 0.1; inf: off)
-    mag_dip_th      rad, deviation of the dip angle that is a disturbance (default radians(10); >= pi/2: off)
-    tau_field_reference  s, low-pass of the field reference toward undisturbed fields (default 10; inf: the
-                    reference stays the initial field)
-    new_field_time  s, a disturbed field consistent with itself this long becomes the reference (default 20;
-                    inf: never)
-    max_rejection_time  s, longest full stop of the heading correction while disturbed (default 60; inf: no limit)
-    long_rejection_weight  factor on K_m while disturbed beyond max_rejection_time, [0, 1] (default 0.5)
-    field, gravity, input checks:
-    field           (H, Z), the Earth field's horizontal and up components in mag units; default None:
-                    estimated from the sample that aligns the heading; the field monitor's initial reference
-    g               m/s^2, gravity (default 9.81)
-    mag_min_horizontal  min sine of the angle between magnetometer and up vector (default 0.1, 5.7 deg): a
-                    magnetometer closer to the up vector is rejected (no heading information)
-    gyr_saturation  rad/s, gyroscope components beyond are clipped and flagged (default 34.9; inf: off)
-    dt_max          s, samples with a larger dt are rejected (default 1.0; inf: off)
-    multi-rate:
-    correction_period  s, the corrections run on the first sample at which the time since the last one
-                    reaches this (default 0.1; 0: every sample; finite). At 0.1 s BROAD's figures equal those of
-                    corrections on every sample, at a third of the C update's instructions (README, "Multi-rate")
+    Parameters by keyword, as the C sepahrs_params: see `sepahrs.Params` (help(sepahrs.Params)) or
+    docs/parameters.md for each one's unit, range and default; PRESETS["paper_mode"] is the paper's plain
+    filter. An unknown name raises TypeError, a value of the wrong type or out of its range ValueError.
 
-    backend         "c" (default, the compiled C runtime in double precision) or "python" (NumPy kernels)
+    backend         "c" (default, the compiled C runtime in double precision) or "python" (the generated
+                    Python kernels; the same results to rounding)
     strict          False (default): bad samples are flagged in the status; True: a sample with
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
                     reason, and the estimator is left as before the call (MAG_REJECTED: at a correction, for
                     the interval's latest magnetometer sample)
-
-    An unknown parameter name raises TypeError, a value out of its range ValueError.
     """
 
     def __init__(self, backend="c", strict=False, **params):
@@ -242,10 +193,11 @@ class Estimator:
         return self._state.estimated_bias()
 
     @property
-    def monitor(self):
-        """The filter's memory vector, layout sepahrs_kernels.LAYOUTS["monitor"] (low-pass, rest detector,
-        field reference and candidate [H, Z] in mag units, timers in s)."""
-        return self._state.monitor_vector()
+    def filter(self):
+        """The filter's whole state by part, {name: (size,) array} (docs: generated/c/sepahrs_model.h,
+        sepahrs_filter): attitude, bias, low-pass, the interval's sums, rest detector, field monitor."""
+        vector = self._state.filter_vector()
+        return {name: vector[offset:offset + size] for name, (offset, size) in LAYOUTS["filter"].items()}
 
     @property
     def field(self):

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from sepahrs import cli
-from sepahrs.runtime.csv_io import OUTPUT_HEADER, CsvFormatError, read_sensor_csv, write_sensor_csv
+from sepahrs.tools.csv_io import OUTPUT_HEADER, CsvFormatError, read_sensor_csv, write_sensor_csv
 from sepahrs.runtime.estimator import Estimator, Status
-from sepahrs.runtime.metrics import error_angles
-from sepahrs.runtime.simulate import SimulationSettings, simulate
+from sepahrs.tools.metrics import error_angles
+from sepahrs.tools.simulate import SimulationSettings, simulate
 
 HEADER = "t,gx,gy,gz,ax,ay,az,mx,my,mz"
 ROW = "0.00,0.01,0.02,0.03,0.1,0.2,9.8,1.0,18.0,-46.0"

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from sepahrs import cli
-from sepahrs.runtime.csv_io import read_sensor_csv
-from sepahrs.runtime.demo import RUNS, demo_settings, largest_tilt_change, run_errors
-from sepahrs.runtime.metrics import rmse
-from sepahrs.runtime.simulate import simulate, without_disturbance
+from sepahrs.tools.csv_io import read_sensor_csv
+from sepahrs.tools.demo import RUNS, demo_settings, largest_tilt_change, run_errors
+from sepahrs.tools.metrics import rmse
+from sepahrs.tools.simulate import simulate, without_disturbance
 
 DURATION = 20.0  # s; the magnet passes during 6.7-11.7 s
 SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal")  # the paper's filter

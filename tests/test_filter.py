@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from sepahrs.runtime import Estimator, Status
-from sepahrs.runtime.metrics import error_angles
+from sepahrs.tools.metrics import error_angles
 from sepahrs.runtime.params import PAPER_MODE
-from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
 DT = 0.01
 BIAS = np.radians([0.5, -0.3, 0.4])  # rad/s

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import sepahrs
 from sepahrs.runtime.params import NAMES, Params
-from sepahrs.runtime.status import Status
+from sepahrs.runtime import Status
 
 BACKENDS = ("c", "python")
 NORM_TOLERANCE = 1e-6  # double precision, both backends

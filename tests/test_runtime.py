@@ -16,11 +16,11 @@ import pytest
 
 from sepahrs.generated.python import sepahrs_kernels as K
 from sepahrs.runtime import Estimator, Status, c_backend
-from sepahrs.runtime.broad import load_trial
+from sepahrs.tools.broad import load_trial
 from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
-from sepahrs.runtime.metrics import error_angles
+from sepahrs.tools.metrics import error_angles
 from sepahrs.runtime.params import ATTITUDES, NAMES, PAPER_MODE, Params, SCHEMES
-from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME_C = ROOT / "runtime" / "c"

@@ -6,7 +6,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sepahrs.generated.python import sepahrs_kernels as kernels
-from sepahrs.runtime.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions, simulate,
+from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions, simulate,
                                       without_disturbance)
 
 ROUNDING = 1e-12

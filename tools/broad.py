@@ -180,7 +180,7 @@ def checked_rate(path, field, value):
 def read_csv(path):
     """Trial fields from a CSV recording: the `sepahrs run` input format (runtime/csv_io.py) plus
     optional reference columns ref_w,ref_x,ref_y,ref_z and movement (see the module docstring)."""
-    from sepahrs.runtime.csv_io import read_sensor_csv
+    from sepahrs.tools.csv_io import read_sensor_csv
     samples = read_sensor_csv(path)
     extra = csv_extra_columns(path, CSV_REFERENCE + ("movement",))
     n = len(samples.t)

@@ -43,7 +43,7 @@ import numpy as np
 
 from sepahrs.runtime.estimator import Estimator
 from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params
-from sepahrs.runtime.status import Status
+from sepahrs.runtime import Status
 
 TIME = "t"
 GYR = ("gx", "gy", "gz")

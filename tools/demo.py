@@ -18,15 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.csv_io import write_sensor_csv
+from sepahrs.tools.csv_io import write_sensor_csv
 from sepahrs.runtime.estimator import Estimator
-from sepahrs.runtime.metrics import error_angles, rmse
-from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_ATTITUDE
-from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
+from sepahrs.tools.metrics import error_angles, rmse
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
 
 # name -> Estimator arguments: the paper's filter for every scheme, then the default estimator.
 RUNS = {**{f"{attitude}/{scheme}": dict(PAPER_MODE, attitude=attitude, scheme=scheme)
-           for attitude in ATTITUDES for scheme in SCHEMES_OF_ATTITUDE[attitude]},
+           for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude]},
         "default:dcm/orthogonal": {}}
 CASES = ("with", "without")  # the recording with the magnet, and the same recording with the magnet removed
 ERRORS = ("tilt", "heading")

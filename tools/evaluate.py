@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.broad import load_trials
-from sepahrs.runtime.metrics import error_angles, rmse, rmse_degrees
+from sepahrs.tools.broad import load_trials
+from sepahrs.tools.metrics import error_angles, rmse, rmse_degrees
 from sepahrs.runtime.params import ATTITUDES, SCHEMES
 
 METRICS = ("total", "heading", "inclination")
@@ -30,7 +30,7 @@ def add_arguments(parser):
                         help="correction scheme (default orthogonal; columns needs --attitude dcm)")
     parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
-                        help="Estimator keyword argument, V as JSON or text, e.g. tau_acc=3 or field=[18.9,-46.9];"
+                        help="Estimator keyword argument, V as JSON or text, e.g. tau_acc=3 or estimate_field=false;"
                              " repeatable")
     parser.add_argument("--no-mag", action="store_true", help="ignore the magnetometer (6D estimation)")
     parser.add_argument("--json", action="store_true",

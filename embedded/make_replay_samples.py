@@ -1,4 +1,4 @@
-"""Writes replay_samples.h for replay.c: a simulated recording (sepahrs.runtime.simulate) as float literals.
+"""Writes replay_samples.h for replay.c: a simulated recording (sepahrs.tools.simulate) as float literals.
 
 Usage: python3 make_replay_samples.py FOLDER [--duration S] [--seed N]
 The recording has a magnet pass (10-20 s: magnetic disturbance) and a gap of missing magnetometer
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime.simulate import MagnetPass, SimulationSettings, simulate
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
 MISSING_MAG = slice(500, 520)  # samples whose magnetometer row is NaN (missing)
 

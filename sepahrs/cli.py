@@ -8,17 +8,20 @@ import importlib
 import sys
 
 COMMANDS = {
-    "generate": ("sepahrs.derive.generate", "write generated/ and docs/derivation.md from derive/"),
-    "analyze": ("sepahrs.runtime.analyze", "sensitivity of tilt and heading to sensor errors, per scheme (17)"),
-    "demo": ("sepahrs.runtime.demo", "simulate a recording with a magnetic disturbance and compare the schemes"),
-    "run": ("sepahrs.runtime.csv_io", "run the estimator on a CSV recording"),
-    "evaluate": ("sepahrs.runtime.evaluate", "evaluate on BROAD trials with the dataset's metric"),
+    "generate": ("sepahrs.derive.generate", "write generated/ and the generated docs from the model in derive/"),
+    "analyze": ("sepahrs.tools.analyze", "sensitivity of tilt and heading to sensor errors, per scheme (17)"),
+    "demo": ("sepahrs.tools.demo", "simulate a recording with a magnetic disturbance and compare the schemes"),
+    "run": ("sepahrs.tools.csv_io", "run the estimator on a CSV recording"),
+    "evaluate": ("sepahrs.tools.evaluate", "evaluate on BROAD trials with the dataset's metric"),
 }
 
 
 def build_parser(chosen=None):
     """The parser; only `chosen`'s module is imported to add its arguments."""
+    from sepahrs import __version__
+
     parser = argparse.ArgumentParser(prog="sepahrs", description="Separated-channel AHRS.")
+    parser.add_argument("--version", action="version", version=f"sepahrs {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, (module, help_text) in COMMANDS.items():
         command = sub.add_parser(name, help=help_text, description=help_text)
@@ -30,5 +33,11 @@ def build_parser(chosen=None):
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     chosen = next((a for a in argv if not a.startswith("-")), None)
-    args = build_parser(chosen).parse_args(argv)
+    try:
+        parser = build_parser(chosen)
+    except ModuleNotFoundError as error:
+        if error.name not in ("casadi", "sympy"):
+            raise
+        sys.exit(f"sepahrs {chosen}: needs {error.name}, the model's: pip install 'sepahrs[derive]'")
+    args = parser.parse_args(argv)
     sys.exit(importlib.import_module(COMMANDS[args.command][0]).main(args))

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from sepahrs.runtime.metrics import quaternion_product
+from sepahrs.tools.metrics import quaternion_product
 
 MU0_OVER_4PI = 1e-7          # T·m/A, magnetic constant over 4π
 MICROTESLA_PER_TESLA = 1e6   # the simulated magnetometer reads µT

@@ -1,0 +1,97 @@
+"""The accelerometer channel (beyond the paper): validity, the low-pass in the gyro frame, the
+interval's means, rest detection, the gyro bias and the target of the accelerometer stage (14).
+
+Nothing here takes a magnetometer input: whatever the magnetometer sees cannot reach the
+tilt, the bias or the rest detector through this channel.
+"""
+import casadi as ca
+
+from .numerics import TINY_SQUARED_NORM, clipped
+from .position_sensors import up_column_from_accel
+
+# A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt.
+LOWPASS_MIN_TAU_PER_DT = 2.0
+
+
+def accel_valid(acc, acc_max):
+    """1 where every |a_i| <= acc_max and |a|^2 is neither zero (<= TINY_SQUARED_NORM) nor overflowing
+    (NaN and inf fail)."""
+    n2 = ca.dot(acc, acc)
+    bounded = (ca.fabs(acc[0]) <= acc_max) * (ca.fabs(acc[1]) <= acc_max) * (ca.fabs(acc[2]) <= acc_max)
+    return bounded * (n2 > TINY_SQUARED_NORM) * (n2 < ca.inf)
+
+
+def low_passed(previous, sample, k):
+    """First-order low-pass step: previous + k (sample - previous)."""
+    return previous + k * (sample - previous)
+
+
+def lowpass_coefficients(tau, dt):
+    """[c_y, c_x, c_v, c_rate] of the accelerometer low-pass: 2nd order, Butterworth damping
+    1/sqrt(2) and natural frequency sqrt(2) / tau (cutoff sqrt(2) / (2 pi tau) Hz, as VQF's),
+    discretised by semi-implicit Euler (stable for tau > 1.4 dt):
+    v' = v + c_x (a - y) - c_v v, y' = y + c_y v' with c_y = dt, c_x = 2 dt / tau^2,
+    c_v = 2 dt / tau; the output's rate is c_rate v with c_rate = 1. Each step adds a small
+    increment to the output y, so the state stays accurate in single precision (a direct
+    form with poles near 1 does not). tau <= LOWPASS_MIN_TAU_PER_DT dt (tau = 0 included) gives
+    [1, 1, 1, 0]: the sample passed through, no rate."""
+    on = tau > LOWPASS_MIN_TAU_PER_DT * dt
+    return ca.if_else(on, ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau, 1), ca.DM([1, 1, 1, 0]))
+
+
+def lowpass_step(y, v, acc, weight, rotation, coefficients):
+    """(y, v) after one sample: the accelerometer low-passed in the gyro-propagated frame.
+
+    The state (output y and its rate v) is carried with the body by the step's rotation
+    (x_b' = R x_b), so the filter runs in an inertial frame, where linear acceleration
+    averages out (velocity stays bounded). weight 0 (no valid sample) takes the sample as
+    the filter's own output: no new information, no select."""
+    c_y, c_x, c_v = coefficients[0], coefficients[1], coefficients[2]
+    y, v = rotation @ y, rotation @ v
+    v_next = v + (weight * c_x) * (acc - y) - c_v * v
+    return y + c_y * v_next, v_next
+
+
+def lowpass_ahead(y, v, c_rate, lead):
+    """The low-passed acc extrapolated lead [s] ahead along its rate: y + lead c_rate v. The
+    corrections hold for an interval T; aimed at its middle (lead T / 2) they do not lag the
+    low-pass by T / 2 on average."""
+    return y + (lead * c_rate) * v
+
+
+def interval_means(rotation_sum, acc_sum, acc_count, bias, interval):
+    """(rate, acc, acc_valid): the means over a correction interval of `interval` s of the
+    step rotation vectors (plus the bias, constant over the interval) and of the valid accelerometer
+    samples; acc_valid 0 (and acc 0) if the interval had none."""
+    return rotation_sum / interval + bias, acc_sum / ca.fmax(acc_count, 1), acc_count > 0
+
+
+def rest_detector(gyr_lp, acc_lp, rest_time, gyr, acc, interval, k_rest, rest_gyr_th, rest_acc_th, bias_clip):
+    """(gyr_lp, acc_lp, rest_time): the sensor is still when gyro and accelerometer stay within
+    rest_gyr_th [rad/s] and rest_acc_th [m/s^2] of their low-passed values and the low-passed
+    rate is within the bias clip; rest_time counts how long it has been still."""
+    gyr_lp = low_passed(gyr_lp, gyr, k_rest)
+    acc_lp = low_passed(acc_lp, acc, k_rest)
+    gyr_dev, acc_dev = gyr - gyr_lp, acc - acc_lp
+    still = ((ca.dot(gyr_dev, gyr_dev) < rest_gyr_th**2) * (ca.dot(acc_dev, acc_dev) < rest_acc_th**2)
+             * (ca.dot(gyr_lp, gyr_lp) < (bias_clip + rest_gyr_th) ** 2))
+    return gyr_lp, acc_lp, still * (rest_time + interval)
+
+
+def accel_accepted(acc, g, acc_valid, acc_rejection):
+    """1 where the sample is valid and | |a| - g | < acc_rejection g (no square root), else 0."""
+    n2 = ca.dot(acc, acc)
+    return acc_valid * (n2 > (ca.fmax(1 - acc_rejection, 0) * g) ** 2) * (n2 < ((1 + acc_rejection) * g) ** 2)
+
+
+def accel_rotation_error(up_hat, acc, g):
+    """(12) as a rotation vector in body axes: a/g x c3, the turn that would bring c3 onto a/g."""
+    return ca.cross(up_column_from_accel(acc, g), up_hat)
+
+
+def bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, k_bias, k_rest_bias, bias_clip):
+    """Gyro bias [rad/s]: the integral of the accelerometer's rotation error (k_bias per rad),
+    and at rest the low-passed rate itself (k_rest_bias); clipped to bias_clip."""
+    from_motion = bias - acc_weight * k_bias * accel_error
+    return clipped(ca.if_else(at_rest, low_passed(bias, gyr_lp, k_rest_bias), from_motion), bias_clip)
+

@@ -1,0 +1,328 @@
+"""The estimator (beyond the paper), as the data flow of its three channels.
+
+Every sample the gyroscope channel steps the attitude and carries the body-frame memory
+(`predicted`); once per correction interval T the accelerometer channel corrects the tilt
+and the bias, then the magnetometer channel corrects the heading (`corrected`). The
+accelerometer channel takes no magnetometer input and runs first, and the separated
+schemes' magnetometer stage keeps column 3: nothing the magnetometer sees reaches the tilt,
+so with those schemes the tilt of a 9D run equals the 6D run's, over whole recordings.
+
+Each function here is one kernel: it takes whole layouts (the filter's state, the sample,
+the tunings) and returns the next state and an OUTCOME, the status flags it decided and
+whether its result is a valid state. The runtimes keep the state, call the kernels and
+replace the state by a valid result: they hold no arithmetic of their own.
+"""
+import casadi as ca
+
+from . import status
+from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
+                            lowpass_ahead, lowpass_coefficients, lowpass_step, rest_detector)
+from .frames import dcm_from_quaternion, quaternion_from_dcm
+from .gyroscope import attitude_stepped, bounded_rate, step_rotation
+from .layout import Layout, Part
+from .magnetometer import field_components, magnetic_disturbance, mag_informative
+from .numerics import normalized_or, sine
+from .position_sensors import dcm_from_accel_mag, field_reference_from_sample
+from .schemes import ACCEL_STAGES, MAG_STAGES
+
+FORMS = ("dcm", "quaternion")
+
+FILTER = Layout("filter", "the estimator's state: everything its kernels read and write", (
+    Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
+    Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
+    Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output, in the body frame of the last sample"),
+    Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate"),
+    Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
+    Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction"),
+    Part("interval_acc_count", 1, "-", "their count"),
+    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction, carried into "
+         "the body frame of the last sample"),
+    Part("mag_latest_valid", 1, "-", "1 if there is one"),
+    Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
+    Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
+    Part("rest_time", 1, "s", "how long the sensor has been still"),
+    Part("field_reference", 2, "mag units", "the field monitor's reference [H, Z]"),
+    Part("field_candidate", 2, "mag units", "a disturbed field that may become the reference"),
+    Part("candidate_time", 1, "s", "how long the candidate has been consistent with itself"),
+    Part("disturbed_time", 1, "s", "how long the field has been disturbed"),
+    Part("heading_aligned", 1, "-", "1 once the heading is aligned by (8)-(9) with a magnetometer"),
+))
+SAMPLE = Layout("sample", "one sample's readings", (
+    Part("gyr", 3, "rad/s", "gyroscope"),
+    Part("acc", 3, "m/s^2", "accelerometer (reads +g along up at rest)"),
+    Part("mag", 3, "mag units", "magnetometer (zeros if missing)"),
+    Part("mag_valid", 1, "-", "1 if the sample has a finite magnetometer reading"),
+    Part("dt", 1, "s", "time since the previous sample"),
+))
+SAMPLE_TUNING = Layout("sample_tuning", "what the prediction needs for samples of dt", (
+    Part("dt", 1, "s", "the sample interval these are for (0: none yet)"),
+    Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass"),
+))
+CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a correction interval T", (
+    Part("interval", 1, "s", "the correction interval T these are for (0: none yet)"),
+    Part("k_acc", 1, "-", "accelerometer stage gain, K_a = k_acc I (14)"),
+    Part("k_mag", 1, "-", "magnetometer stage gain, K_m = k_mag I (15)"),
+    Part("k_rest", 1, "-", "low-pass factor of the rest detector's signals"),
+    Part("k_rest_bias", 1, "-", "bias low-pass factor toward the rate at rest"),
+    Part("k_bias", 1, "rad/s per rad", "bias integral of the accelerometer's rotation error"),
+    Part("k_field_reference", 1, "-", "low-pass factor of the field reference and candidate"),
+    Part("mag_norm_th", 1, "-", "the field monitor's norm threshold (inf: off)"),
+    Part("mag_sin_dip_th", 1, "-", "the sine of its dip threshold (inf: off)"),
+))
+OUTCOME = Layout("outcome", "a kernel's verdict on its result", (
+    Part("status", 1, "-", "the status flags the kernel decided (the sum of their bits)"),
+    Part("valid", 1, "-", "1 if the result is a valid state, to replace the old one"),
+))
+LAYOUTS = (FILTER, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
+
+
+# ---------------------------------------------------------------- the attitude in either form
+
+def attitude_of(form, vector):
+    """The attitude stored in FILTER's `attitude`: the 3x3 DCM, or the quaternion."""
+    return ca.reshape(vector, 3, 3) if form == "dcm" else vector[0:4]
+
+
+def attitude_entries(form, attitude):
+    """FILTER's `attitude` of an attitude (a quaternion in entries 0-3, the rest 0)."""
+    return ca.reshape(attitude, 9, 1) if form == "dcm" else ca.vertcat(attitude, ca.SX.zeros(5))
+
+
+def dcm_of(form, attitude):
+    return attitude if form == "dcm" else dcm_from_quaternion(attitude)
+
+
+def in_form(form, C):
+    """A DCM written in the attitude form."""
+    return C if form == "dcm" else quaternion_from_dcm(C)
+
+
+def up_of(form, attitude):
+    """Column 3 of the DCM: the up axis in body axes."""
+    return dcm_of(form, attitude)[:, 2]
+
+
+def identity(form):
+    return ca.SX.eye(3) if form == "dcm" else ca.SX(ca.DM([1, 0, 0, 0]))
+
+
+# ---------------------------------------------------------------- validity of a result
+
+def all_of(flags):
+    """1 if every entry of a list of 0/1 expressions is 1."""
+    result = flags[0]
+    for flag in flags[1:]:
+        result = result * flag
+    return result
+
+
+def finite(v):
+    """1 where every entry of v is finite (NaN and inf fail)."""
+    return all_of([ca.fabs(v[k]) < ca.inf for k in range(v.numel())])
+
+
+def finite_sum(parts):
+    """1 where the sum of every entry of the parts is finite: no NaN or inf, and no overflow of the sum."""
+    total = 0
+    for part in parts:
+        for k in range(part.numel()):
+            total = total + part[k]
+    return ca.fabs(total) < ca.inf
+
+
+def orthonormal(form, attitude, tolerance):
+    """1 where the attitude is orthonormal to rounding: |q.q - 1| <= tolerance, or each entry of C^T C - I."""
+    if form == "quaternion":
+        return ca.fabs(ca.dot(attitude, attitude) - 1) <= tolerance
+    columns = [attitude[:, j] for j in range(3)]
+    return all_of([ca.fabs(ca.dot(columns[i], columns[j]) - (i == j)) <= tolerance
+                   for i in range(3) for j in range(i, 3)])
+
+
+def outcome(valid, **flags):
+    return OUTCOME.join(status=status.bits(**flags), valid=valid)
+
+
+# ---------------------------------------------------------------- tunings
+
+def gain_for(interval, tau):
+    """The factor per interval T [s] of a time constant tau [s]: 1 - exp(-T / tau) (0 for tau = inf)."""
+    return 1 - ca.exp(-interval / tau)
+
+
+def sample_tuning(p, dt):
+    """The prediction's tuning for samples of dt [s]: the low-pass coefficients."""
+    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt))
+
+
+def correction_tuning(p, interval):
+    """The corrections' tuning for an interval of T s: gains from the time constants (or the raw gains),
+    the field monitor's thresholds (inf when rejection is off; the dip's sine, inf from pi/2 on)."""
+    k_acc = ca.if_else(p.use_raw_gains, p.gain_acc, gain_for(interval, p.tau_acc_stage))
+    dip_on = p.mag_rejection * (p.mag_dip_th < ca.pi / 2)
+    return CORRECTION_TUNING.join(
+        interval=interval, k_acc=k_acc, k_mag=ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag)),
+        k_rest=gain_for(interval, p.tau_rest), k_rest_bias=gain_for(interval, p.tau_rest_bias),
+        k_bias=k_acc / p.tau_bias, k_field_reference=gain_for(interval, p.tau_field_reference),
+        mag_norm_th=ca.if_else(p.mag_rejection, p.mag_norm_th, ca.inf),
+        mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf))
+
+
+# ---------------------------------------------------------------- the state before and at the first sample
+
+def given_field(p):
+    return ca.vertcat(p.field_horizontal, p.field_up)
+
+
+def reset(form, p):
+    """The state before the first sample: identity attitude, everything else zero, the field monitor's
+    reference the given field unless it is estimated."""
+    reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
+    zero = {part.name: ca.SX.zeros(part.size) for part in FILTER.parts}
+    return FILTER.join(**dict(zero, attitude=attitude_entries(form, identity(form)), field_reference=reference,
+                              field_candidate=reference))
+
+
+def perpendicular_axis(acc):
+    """The body axis most perpendicular to acc (the first of equals): a stand-in for north."""
+    a = ca.fabs(acc)
+    y_closer, z_closer_than_x, z_closer_than_y = a[1] < a[0], a[2] < a[0], a[2] < a[1]
+    x = (1 - y_closer) * (1 - z_closer_than_x)
+    y = y_closer * (1 - z_closer_than_y)
+    return ca.vertcat(x, y, 1 - x - y)
+
+
+def started(form, p, sample):
+    """(filter, outcome) at the first sample with a valid accelerometer: the attitude by (8)-(9) from acc
+    and mag (checked against acc; without one the tilt and an arbitrary heading, the body axis most
+    perpendicular to acc taken as north), without integrating the gyroscope; the filter at rest on the
+    sample: low-pass output acc, rest detector on (rate, acc), the field monitor on the sample's field
+    (or the given one)."""
+    s = SAMPLE.split(sample)
+    acc_valid = accel_valid(s["acc"], p.acc_max)
+    with_mag = s["mag_valid"] * mag_informative(s["acc"], s["mag"], p.mag_min_horizontal)
+    across = ca.if_else(with_mag, s["mag"], perpendicular_axis(s["acc"]))
+    attitude = in_form(form, dcm_from_accel_mag(s["acc"], across))
+    field = field_reference_from_sample(s["acc"], across)
+    aligned = orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
+    rate, saturated = bounded_rate(s["gyr"], ca.SX.zeros(3), s["dt"], p.gyr_saturation)
+    reference = ca.if_else(p.estimate_field, ca.if_else(with_mag, field, ca.SX.zeros(2)), given_field(p))
+    zero = {part.name: ca.SX.zeros(part.size) for part in FILTER.parts}
+    state = FILTER.join(**dict(zero, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"], gyr_lp=rate,
+                               acc_lp=s["acc"], field_reference=reference, field_candidate=reference,
+                               heading_aligned=with_mag))
+    return state, outcome(acc_valid * aligned, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=saturated,
+                          MAG_REJECTED=acc_valid * s["mag_valid"] * (1 - with_mag),
+                          SAMPLE_REJECTED=acc_valid * (1 - aligned))
+
+
+def heading_aligned(form, p, sample, filter):
+    """(filter, outcome): the heading by (8)-(9) from the sample's magnetometer about the estimated up, whose
+    column is kept bit for bit (the tilt is kept); the field monitor restarted on the sample's field (or the
+    given one). Invalid (MAG_REJECTED) if the magnetometer has no heading information against that up."""
+    s, f = SAMPLE.split(sample), FILTER.split(filter)
+    up = up_of(form, attitude_of(form, f["attitude"]))
+    informative = mag_informative(up, s["mag"], p.mag_min_horizontal)
+    C = dcm_from_accel_mag(up, s["mag"])
+    attitude = in_form(form, ca.horzcat(C[:, 0], C[:, 1], up))
+    field = field_reference_from_sample(up, s["mag"])
+    valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
+    reference = ca.if_else(p.estimate_field, field, given_field(p))
+    state = FILTER.updated(filter, attitude=attitude_entries(form, attitude), field_reference=reference,
+                           field_candidate=reference, candidate_time=0, disturbed_time=0, heading_aligned=1)
+    return state, outcome(valid, MAG_REJECTED=1 - valid)
+
+
+# ---------------------------------------------------------------- every sample: the gyroscope channel
+
+def predicted(form, p, tuning, sample, filter, carrying_mag):
+    """(filter, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
+    clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
+    interval's sums, and the magnetometer sample kept (or, carrying_mag, the latest one carried into this
+    sample's frame). Gyroscope and accelerometer only. Invalid (SAMPLE_REJECTED) if the low-pass overflows."""
+    s, f, t = SAMPLE.split(sample), FILTER.split(filter), SAMPLE_TUNING.split(tuning)
+    rate, saturated = bounded_rate(s["gyr"], f["bias"], s["dt"], p.gyr_saturation)
+    phi = rate * s["dt"]
+    rotation = step_rotation(phi)
+    acc_valid = accel_valid(s["acc"], p.acc_max)
+    acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
+    y, v = lowpass_step(f["acc_lowpass"], f["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
+    mag = ((rotation @ f["mag_latest"], f["mag_latest_valid"]) if carrying_mag else (s["mag"], 1))
+    state = FILTER.updated(
+        filter, attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, f["attitude"]), phi, rotation)),
+        acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=f["interval_rotation"] + phi,
+        interval_acc=f["interval_acc"] + acc, interval_acc_count=f["interval_acc_count"] + acc_valid,
+        mag_latest=mag[0], mag_latest_valid=mag[1])
+    valid = finite(ca.vertcat(y, v))
+    return state, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
+
+
+# ---------------------------------------------------------------- once per interval: the two correction channels
+
+def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias, lowpass, rest, means):
+    """(tilted attitude, bias, rest detector state, at_rest, acc_weight): rest detection and gating on the
+    interval's mean rate and acc, the bias, and the accelerometer stage (14) toward the low-passed acc aimed at
+    the middle of the next interval. Takes no magnetometer input."""
+    interval, (rate_mean, acc_mean, acc_valid) = tuning["interval"], means
+    gyr_lp, acc_lp, rest_time = rest_detector(*rest, rate_mean, acc_mean, interval, tuning["k_rest"],
+                                              p.rest_gyr_th, p.rest_acc_th, p.bias_clip)
+    gyr_lp, acc_lp = ca.if_else(acc_valid, gyr_lp, rest[0]), ca.if_else(acc_valid, acc_lp, rest[1])
+    rest_time = acc_valid * rest_time
+    at_rest = rest_time >= p.rest_min_time
+    acc_weight = accel_accepted(acc_mean, p.gravity, acc_valid, p.acc_rejection)
+    target = lowpass_ahead(*lowpass, SAMPLE_TUNING.split(sample_tuning)["acc_lowpass"][3], interval / 2)
+    accel_error = accel_rotation_error(up_of(form, attitude_hat), target, p.gravity)
+    bias = bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, tuning["k_bias"], tuning["k_rest_bias"],
+                          p.bias_clip)
+    K_a = tuning["k_acc"] * ca.SX.eye(3)
+    tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
+    return tilted, bias, (gyr_lp, acc_lp, rest_time), at_rest, acc_weight
+
+
+def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, mag_latest, mag_latest_valid, monitor):
+    """(attitude, field monitor state, disturbed, mag_rejected): the interval's latest magnetometer sample checked
+    against the predicted up, the field monitor on the field seen in the tilted frame, and the scheme's
+    magnetometer stage (15) weighted by the monitor. Takes no accelerometer input."""
+    informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
+    mag_valid = mag_latest_valid * informative
+    mag = ca.if_else(mag_valid, mag_latest, ca.SX.zeros(3))
+    up = normalized_or(up_of(form, tilted), up_of(form, attitude_hat))
+    reference, candidate, candidate_time, disturbed_time, weight, disturbed = magnetic_disturbance(
+        *monitor, field_components(mag, up), mag_valid, tuning["interval"], tuning["k_field_reference"],
+        tuning["mag_norm_th"], tuning["mag_sin_dip_th"], p.new_field_time, p.max_rejection_time,
+        p.long_rejection_weight)
+    K_m = tuning["k_mag"] * ca.SX.eye(3)
+    attitude = MAG_STAGES[form][scheme](attitude_hat, tilted, mag, weight * K_m, reference[0], reference[1])
+    return (attitude, (reference, candidate, candidate_time, disturbed_time), disturbed,
+            mag_latest_valid * (1 - informative))
+
+
+def corrected(form, scheme, p, sample_tuning, tuning, filter):
+    """(filter, outcome): the corrections of the interval that ends now, on the predicted state: the accelerometer
+    channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED, MAG_REJECTED), and
+    the next interval started. Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
+    f, t = FILTER.split(filter), CORRECTION_TUNING.split(tuning)
+    attitude_hat = attitude_of(form, f["attitude"])
+    means = interval_means(f["interval_rotation"], f["interval_acc"], f["interval_acc_count"], f["bias"],
+                           t["interval"])
+    tilted, bias, rest, at_rest, acc_weight = accelerometer_channel(
+        form, p, sample_tuning, t, attitude_hat, f["bias"], (f["acc_lowpass"], f["acc_lowpass_rate"]),
+        (f["gyr_lp"], f["acc_lp"], f["rest_time"]), means)
+    attitude, monitor, disturbed, mag_rejected = magnetometer_channel(
+        form, scheme, p, t, attitude_hat, tilted, f["mag_latest"], f["mag_latest_valid"],
+        (f["field_reference"], f["field_candidate"], f["candidate_time"], f["disturbed_time"]))
+    state = interval_restarted(FILTER.updated(
+        filter, attitude=attitude_entries(form, attitude), bias=bias, gyr_lp=rest[0], acc_lp=rest[1],
+        rest_time=rest[2], field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
+        disturbed_time=monitor[3]))
+    valid = (orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias])
+             * finite_sum([f["acc_lowpass"], f["acc_lowpass_rate"], *rest, *monitor]))
+    flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
+                        AT_REST=at_rest)
+    return state, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]), valid=valid)
+
+
+def interval_restarted(filter):
+    """The state with an empty correction interval: its sums zero, no magnetometer sample."""
+    return FILTER.updated(filter, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
+                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0)

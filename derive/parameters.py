@@ -1,0 +1,172 @@
+"""The estimator's parameters, once: name, type, unit, default, valid range, doc, paper symbol.
+
+`sepahrs generate` writes from this table the C struct `sepahrs_params`, its defaults
+and range checks, the Python dataclass `Params` and its checks, the ctypes mirror of
+the struct and docs/parameters.md. The kernels read parameters by name
+(`ParameterSymbols`), so adding one means a row here and the model code that uses it.
+
+A range is an interval in the parameter's unit, "(0, inf]" say; NaN is never valid. A
+row with `applies_if` is checked only when that boolean parameter is true (or false,
+written "!name").
+"""
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+
+from .numerics import PRECISION_CONSTANTS
+from .schemes import SCHEMES_OF_FORM
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Choice:
+    """An enumeration parameter's type: its values in order (the C enum's)."""
+    name: str
+    values: tuple
+    docs: tuple
+
+
+SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal"), (
+    "the paper's baseline, (14) then (15): the magnetometer also tilts",
+    "method 1: column 3 from (14), column 2 from (15); DCM only",
+    "method 2: the horizontal field corrects the heading only"))
+ATTITUDE = Choice("attitude", ("dcm", "quaternion"), (
+    "the direction-cosine matrix C_{n->b}", "the quaternion [w x y z], body -> ENU"))
+CHOICES = (SCHEME, ATTITUDE)
+assert all(set(schemes) <= set(SCHEME.values) for schemes in SCHEMES_OF_FORM.values())
+
+
+@dataclass(frozen=True)
+class Parameter:
+    name: str
+    kind: str           # "real", "bool", or a Choice's name
+    default: object
+    unit: str           # "-" for a pure number
+    valid: str          # for "real": an interval such as "(0, inf]"
+    doc: str
+    group: str
+    symbol: str = ""    # the paper's symbol, where there is one
+    applies_if: str = ""  # "name" or "!name" of a bool parameter
+
+    def interval(self):
+        """(low, high, low_open, high_open) of `valid`."""
+        text = self.valid.replace(" ", "")
+        low, high = text[1:-1].split(",")
+        return float(low), float(high), text[0] == "(", text[-1] == ")"
+
+
+def _real(name, default, unit, valid, doc, group, **kw):
+    return Parameter(name, "real", float(default), unit, valid, doc, group, **kw)
+
+
+def _bool(name, default, doc, group):
+    return Parameter(name, "bool", bool(default), "-", "", doc, group)
+
+
+ACC, MAG, BIAS, REST, DISTURBANCE, FIELD, CHECKS, RATE = (
+    "accelerometer", "magnetometer", "gyroscope bias", "rest detection", "magnetic disturbance rejection",
+    "field and gravity", "input checks", "multi-rate")
+
+PARAMETERS = (
+    Parameter("scheme", SCHEME.name, "orthogonal", "-", "", "correction scheme of the 9D update", "form and scheme"),
+    Parameter("attitude", ATTITUDE.name, "dcm", "-", "", "form the state is kept and integrated in; columns needs "
+              "the DCM", "form and scheme"),
+    _real("tau_acc", 3.0, "s", "[0, inf)", "time constant of the accelerometer's 2nd-order low-pass (Butterworth "
+          "damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) "
+          "disables it: then each correction sees only the interval's last sample, so use correction_period = 0",
+          ACC),
+    _real("tau_acc_stage", 0.01, "s", "(0, inf]", "accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I "
+          "per correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3",
+          ACC, symbol="K_a"),
+    _real("acc_rejection", INF, "-", "(0, inf]", "| |a| / g - 1 | of the interval's mean accelerometer beyond which "
+          "the accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so "
+          "linear acceleration no longer averages out and the tilt is biased)", ACC),
+    _real("acc_max", 160.0, "m/s^2", "(0, inf]", "largest |accelerometer component| of a valid sample (16 g and a "
+          "little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)", ACC),
+    _real("tau_mag", 20.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
+          "correction)", MAG, symbol="K_m"),
+    _bool("use_raw_gains", False, "true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time "
+          "constants", MAG),
+    _real("gain_acc", 0.0, "-", "[0, 1]", "k_a of K_a = k_a I per correction, if use_raw_gains", MAG, symbol="K_a",
+          applies_if="use_raw_gains"),
+    _real("gain_mag", 0.0, "-", "[0, 1]", "k_m of K_m = k_m I per correction, if use_raw_gains", MAG, symbol="K_m",
+          applies_if="use_raw_gains"),
+    _real("tau_bias", 300.0, "s", "(0, inf]", "bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of "
+          "accelerometer error, for any correction interval (inf: no bias estimation in motion)", BIAS),
+    _real("bias_clip", math.radians(2), "rad/s", "[0, inf]", "largest |bias component| estimated (0: no bias "
+          "estimation)", BIAS),
+    _real("tau_rest", 0.5, "s", "(0, inf]", "low-pass of the rest detector's gyroscope and accelerometer", REST),
+    _real("rest_gyr_th", math.radians(2), "rad/s", "[0, inf]", "largest deviation of the rate from its low-pass at "
+          "rest", REST),
+    _real("rest_acc_th", 0.5, "m/s^2", "[0, inf]", "largest deviation of acc from its low-pass at rest", REST),
+    _real("rest_min_time", 1.5, "s", "(0, inf]", "stillness needed before the bias follows the rate (inf: no rest "
+          "detection)", REST),
+    _real("tau_rest_bias", 10.0, "s", "(0, inf]", "at rest the bias is low-passed toward the low-passed rate", REST),
+    _bool("mag_rejection", True, "true: the field monitor rejects disturbances; false: off (as infinite thresholds; "
+          "the reference is still learned, see tau_field_reference)", DISTURBANCE),
+    _real("mag_norm_th", 0.1, "-", "(0, inf]", "relative deviation of |[H, Z]| from the reference's that is a "
+          "disturbance (inf: off)", DISTURBANCE),
+    _real("mag_dip_th", math.radians(10), "rad", "(0, inf]", "deviation of the dip angle that is a disturbance "
+          "(pi/2 or more: off)", DISTURBANCE),
+    _real("tau_field_reference", 10.0, "s", "(0, inf]", "low-pass of the field reference toward undisturbed fields "
+          "and of a candidate new field (inf: the reference stays the initial field)", DISTURBANCE),
+    _real("new_field_time", 20.0, "s", "(0, inf]", "a disturbed field consistent with itself this long becomes the "
+          "reference (inf: never)", DISTURBANCE),
+    _real("max_rejection_time", 60.0, "s", "[0, inf]", "longest full stop of the heading correction while "
+          "disturbed (inf: until the field is undisturbed or adopted)", DISTURBANCE),
+    _real("long_rejection_weight", 0.5, "-", "[0, 1]", "factor on K_m while disturbed beyond max_rejection_time",
+          DISTURBANCE),
+    _bool("estimate_field", True, "true: H, Z from the sample that aligns the heading; false: field_horizontal, "
+          "field_up; either way the field monitor's initial reference", FIELD),
+    _real("field_horizontal", 0.0, "mag units", "(0, inf)", "horizontal Earth field, if not estimate_field", FIELD,
+          symbol="H", applies_if="!estimate_field"),
+    _real("field_up", 0.0, "mag units", "(-inf, inf)", "up component of the Earth field (< 0 in the north), if not "
+          "estimate_field", FIELD, symbol="Z", applies_if="!estimate_field"),
+    _real("gravity", 9.81, "m/s^2", "(0, inf)", "gravity", FIELD, symbol="g"),
+    _real("mag_min_horizontal", 0.1, "-", "[0, 1)", "smallest sine of the angle between magnetometer and up vector "
+          "(5.7 deg): a magnetometer closer to up has no heading information and is rejected", CHECKS),
+    _real("gyr_saturation", 34.9, "rad/s", "(0, inf]", "gyroscope components beyond are clipped and flagged; just "
+          "below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)", CHECKS),
+    _real("dt_max", 1.0, "s", "(0, inf]", "largest accepted dt (inf: off)", CHECKS),
+    _real("correction_period", 0.1, "s", "[0, inf)", "the corrections run on the first sample at which the time "
+          "since the last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD "
+          "at a third of the instructions", RATE),
+)
+BY_NAME = {p.name: p for p in PARAMETERS}
+GROUPS = tuple(dict.fromkeys(p.group for p in PARAMETERS))
+
+# Presets: parameters that differ from the defaults.
+PRESETS = {
+    # The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
+    # and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
+    "paper_mode": dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, tau_bias=INF, rest_min_time=INF,
+                       mag_rejection=False, tau_field_reference=INF, correction_period=0.0),
+}
+assert all(name in BY_NAME for preset in PRESETS.values() for name in preset)
+
+
+class ParameterSymbols:
+    """The parameters a kernel reads, as SX symbols created on first use (`p.tau_mag`); booleans are 0 or 1.
+    The precision constants of derive/numerics.py are read the same way (`p.orthonormality_tolerance`).
+    `used()` lists them in first-use order: the kernel's parameter inputs."""
+
+    def __init__(self):
+        self._symbols = {}
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+        parameter = BY_NAME.get(name)
+        if name not in PRECISION_CONSTANTS and (parameter is None or parameter.kind not in ("real", "bool")):
+            raise AttributeError(f"no real or boolean parameter {name!r} in derive/parameters.py")
+        if name not in self._symbols:
+            self._symbols[name] = ca.SX.sym(name)
+        return self._symbols[name]
+
+    def used(self):
+        return list(self._symbols)
+
+    def symbols(self):
+        return [self._symbols[name] for name in self._symbols]
