@@ -34,13 +34,14 @@ _HELPER = re.compile(r"^#define casadi_(\w+) CASADI_PREFIX\(\w+\)$", re.M)
 _OPTIONAL_INPUT = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
 _OPTIONAL_OUTPUT = re.compile(r"if \(res\[(\d+)\]!=0\) ")
 
-# CasADi's helpers, as static functions (inlined; fmax and fmin with C99's NaN rule, a NaN loses, but
-# without the library call).
+# CasADi's helpers, as static functions (inlined). fmax and fmin are comparisons, one instruction each
+# (maxsd, minsd, vmaxnm...), not C99's library calls: the model gives them no NaN where the result is used
+# (inputs are checked first), and the Python backend makes the same comparisons.
 HELPERS = {
     "sq": "static casadi_real casadi_sq(casadi_real x) { return x * x; }",
     "fabs": "static casadi_real casadi_fabs(casadi_real x) { return fabs(x); }",
-    "fmax": "static casadi_real casadi_fmax(casadi_real x, casadi_real y) { return x >= y || y != y ? x : y; }",
-    "fmin": "static casadi_real casadi_fmin(casadi_real x, casadi_real y) { return x <= y || y != y ? x : y; }",
+    "fmax": "static casadi_real casadi_fmax(casadi_real x, casadi_real y) { return x > y ? x : y; }",
+    "fmin": "static casadi_real casadi_fmin(casadi_real x, casadi_real y) { return x < y ? x : y; }",
     "sign": "static casadi_real casadi_sign(casadi_real x) { return x < 0 ? -1 : x > 0 ? 1 : x; }",
     "inf": "#define casadi_inf INFINITY",
 }

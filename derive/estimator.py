@@ -7,9 +7,10 @@ accelerometer channel takes no magnetometer input and runs first, and the separa
 schemes' magnetometer stage keeps column 3: nothing the magnetometer sees reaches the tilt,
 so with those schemes the tilt of a 9D run equals the 6D run's, over whole recordings.
 
-Each function here is one kernel: it takes whole layouts (the filter's state, the sample,
-the tunings) and returns the next state and an OUTCOME, the status flags it decided and
-whether its result is a valid state. The runtimes keep the state, call the kernels and
+Each function here is one kernel: it takes whole layouts (the state's MOTION, what every
+sample changes, and MEMORY, what the corrections learn; the sample; the tunings) and returns
+the next state and an OUTCOME, the status flags it decided and whether its result is a
+valid state. The runtimes keep the state, call the kernels and
 replace the state by a valid result: they hold no arithmetic of their own.
 """
 import casadi as ca
@@ -18,7 +19,7 @@ from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, rest_detector)
 from .frames import dcm_from_quaternion, quaternion_from_dcm
-from .gyroscope import attitude_stepped, bounded_rate, step_rotation
+from .gyroscope import attitude_stepped, bounded_step, step_rotation
 from .layout import Layout, Part
 from .magnetometer import field_components, magnetic_disturbance, mag_informative
 from .numerics import normalized_or, sine
@@ -27,9 +28,8 @@ from .schemes import ACCEL_STAGES, MAG_STAGES
 
 FORMS = ("dcm", "quaternion")
 
-FILTER = Layout("filter", "the estimator's state: everything its kernels read and write", (
+MOTION = Layout("motion", "the part of the estimator's state that every sample changes: what the step carries", (
     Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
-    Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
     Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output, in the body frame of the last sample"),
     Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate"),
     Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
@@ -38,6 +38,9 @@ FILTER = Layout("filter", "the estimator's state: everything its kernels read an
     Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction, carried into "
          "the body frame of the last sample"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
+))
+MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
+    Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
     Part("rest_time", 1, "s", "how long the sensor has been still"),
@@ -73,18 +76,18 @@ OUTCOME = Layout("outcome", "a kernel's verdict on its result", (
     Part("status", 1, "-", "the status flags the kernel decided (the sum of their bits)"),
     Part("valid", 1, "-", "1 if the result is a valid state, to replace the old one"),
 ))
-LAYOUTS = (FILTER, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
+LAYOUTS = (MOTION, MEMORY, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
 
 
 # ---------------------------------------------------------------- the attitude in either form
 
 def attitude_of(form, vector):
-    """The attitude stored in FILTER's `attitude`: the 3x3 DCM, or the quaternion."""
+    """The attitude stored in MOTION's `attitude`: the 3x3 DCM, or the quaternion."""
     return ca.reshape(vector, 3, 3) if form == "dcm" else vector[0:4]
 
 
 def attitude_entries(form, attitude):
-    """FILTER's `attitude` of an attitude (a quaternion in entries 0-3, the rest 0)."""
+    """MOTION's `attitude` of an attitude (a quaternion in entries 0-3, the rest 0)."""
     return ca.reshape(attitude, 9, 1) if form == "dcm" else ca.vertcat(attitude, ca.SX.zeros(5))
 
 
@@ -174,13 +177,17 @@ def given_field(p):
     return ca.vertcat(p.field_horizontal, p.field_up)
 
 
+def zeros(layout, **parts):
+    """A layout's vector: the given parts, zeros elsewhere."""
+    return layout.join(**dict({part.name: ca.SX.zeros(part.size) for part in layout.parts}, **parts))
+
+
 def reset(form, p):
-    """The state before the first sample: identity attitude, everything else zero, the field monitor's
+    """(motion, memory) before the first sample: identity attitude, everything else zero, the field monitor's
     reference the given field unless it is estimated."""
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
-    zero = {part.name: ca.SX.zeros(part.size) for part in FILTER.parts}
-    return FILTER.join(**dict(zero, attitude=attitude_entries(form, identity(form)), field_reference=reference,
-                              field_candidate=reference))
+    return (zeros(MOTION, attitude=attitude_entries(form, identity(form))),
+            zeros(MEMORY, field_reference=reference, field_candidate=reference))
 
 
 def perpendicular_axis(acc):
@@ -193,8 +200,8 @@ def perpendicular_axis(acc):
 
 
 def started(form, p, sample):
-    """(filter, outcome) at the first sample with a valid accelerometer: the attitude by (8)-(9) from acc
-    and mag (checked against acc; without one the tilt and an arbitrary heading, the body axis most
+    """(motion, memory, outcome) at the first sample with a valid accelerometer: the attitude by (8)-(9) from
+    acc and mag (checked against acc; without one the tilt and an arbitrary heading, the body axis most
     perpendicular to acc taken as north), without integrating the gyroscope; the filter at rest on the
     sample: low-pass output acc, rest detector on (rate, acc), the field monitor on the sample's field
     (or the given one)."""
@@ -205,56 +212,55 @@ def started(form, p, sample):
     attitude = in_form(form, dcm_from_accel_mag(s["acc"], across))
     field = field_reference_from_sample(s["acc"], across)
     aligned = orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
-    rate, saturated = bounded_rate(s["gyr"], ca.SX.zeros(3), s["dt"], p.gyr_saturation)
+    _, _, rate, saturated = bounded_step(s["gyr"], ca.SX.zeros(3), s["dt"], p.gyr_saturation)
     reference = ca.if_else(p.estimate_field, ca.if_else(with_mag, field, ca.SX.zeros(2)), given_field(p))
-    zero = {part.name: ca.SX.zeros(part.size) for part in FILTER.parts}
-    state = FILTER.join(**dict(zero, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"], gyr_lp=rate,
-                               acc_lp=s["acc"], field_reference=reference, field_candidate=reference,
-                               heading_aligned=with_mag))
-    return state, outcome(acc_valid * aligned, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=saturated,
-                          MAG_REJECTED=acc_valid * s["mag_valid"] * (1 - with_mag),
-                          SAMPLE_REJECTED=acc_valid * (1 - aligned))
+    motion = zeros(MOTION, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"])
+    memory = zeros(MEMORY, gyr_lp=rate, acc_lp=s["acc"], field_reference=reference, field_candidate=reference,
+                   heading_aligned=with_mag)
+    return motion, memory, outcome(acc_valid * aligned, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=saturated,
+                                   MAG_REJECTED=acc_valid * s["mag_valid"] * (1 - with_mag),
+                                   SAMPLE_REJECTED=acc_valid * (1 - aligned))
 
 
-def heading_aligned(form, p, sample, filter):
-    """(filter, outcome): the heading by (8)-(9) from the sample's magnetometer about the estimated up, whose
-    column is kept bit for bit (the tilt is kept); the field monitor restarted on the sample's field (or the
-    given one). Invalid (MAG_REJECTED) if the magnetometer has no heading information against that up."""
-    s, f = SAMPLE.split(sample), FILTER.split(filter)
-    up = up_of(form, attitude_of(form, f["attitude"]))
+def heading_aligned(form, p, sample, motion, memory):
+    """(motion, memory, outcome): the heading by (8)-(9) from the sample's magnetometer about the estimated up,
+    whose column is kept bit for bit (the tilt is kept); the field monitor restarted on the sample's field (or
+    the given one). Invalid (MAG_REJECTED) if the magnetometer has no heading information against that up."""
+    s = SAMPLE.split(sample)
+    up = up_of(form, attitude_of(form, MOTION.split(motion)["attitude"]))
     informative = mag_informative(up, s["mag"], p.mag_min_horizontal)
     C = dcm_from_accel_mag(up, s["mag"])
     attitude = in_form(form, ca.horzcat(C[:, 0], C[:, 1], up))
     field = field_reference_from_sample(up, s["mag"])
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
     reference = ca.if_else(p.estimate_field, field, given_field(p))
-    state = FILTER.updated(filter, attitude=attitude_entries(form, attitude), field_reference=reference,
-                           field_candidate=reference, candidate_time=0, disturbed_time=0, heading_aligned=1)
-    return state, outcome(valid, MAG_REJECTED=1 - valid)
+    return (MOTION.updated(motion, attitude=attitude_entries(form, attitude)),
+            MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
+                           disturbed_time=0, heading_aligned=1),
+            outcome(valid, MAG_REJECTED=1 - valid))
 
 
 # ---------------------------------------------------------------- every sample: the gyroscope channel
 
-def predicted(form, p, tuning, sample, filter, carrying_mag):
-    """(filter, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
+def predicted(form, p, tuning, sample, motion, memory, carrying_mag):
+    """(motion, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
     clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
     interval's sums, and the magnetometer sample kept (or, carrying_mag, the latest one carried into this
     sample's frame). Gyroscope and accelerometer only. Invalid (SAMPLE_REJECTED) if the low-pass overflows."""
-    s, f, t = SAMPLE.split(sample), FILTER.split(filter), SAMPLE_TUNING.split(tuning)
-    rate, saturated = bounded_rate(s["gyr"], f["bias"], s["dt"], p.gyr_saturation)
-    phi = rate * s["dt"]
-    rotation = step_rotation(phi)
+    s, m, t = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning)
+    phi, angle_sq, _, saturated = bounded_step(s["gyr"], MEMORY.split(memory)["bias"], s["dt"], p.gyr_saturation)
+    rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
-    y, v = lowpass_step(f["acc_lowpass"], f["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
-    mag = ((rotation @ f["mag_latest"], f["mag_latest_valid"]) if carrying_mag else (s["mag"], 1))
-    state = FILTER.updated(
-        filter, attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, f["attitude"]), phi, rotation)),
-        acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=f["interval_rotation"] + phi,
-        interval_acc=f["interval_acc"] + acc, interval_acc_count=f["interval_acc_count"] + acc_valid,
+    y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
+    mag = (rotation @ m["mag_latest"], m["mag_latest_valid"]) if carrying_mag else (s["mag"], 1)
+    motion = MOTION.join(
+        attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)),
+        acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
+        interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
         mag_latest=mag[0], mag_latest_valid=mag[1])
-    valid = finite(ca.vertcat(y, v))
-    return state, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
+    valid = finite_sum([y, v])
+    return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
@@ -297,32 +303,34 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, mag_late
             mag_latest_valid * (1 - informative))
 
 
-def corrected(form, scheme, p, sample_tuning, tuning, filter):
-    """(filter, outcome): the corrections of the interval that ends now, on the predicted state: the accelerometer
-    channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED, MAG_REJECTED), and
-    the next interval started. Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
-    f, t = FILTER.split(filter), CORRECTION_TUNING.split(tuning)
-    attitude_hat = attitude_of(form, f["attitude"])
-    means = interval_means(f["interval_rotation"], f["interval_acc"], f["interval_acc_count"], f["bias"],
+def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
+    """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
+    accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
+    MAG_REJECTED), and the next interval started. Invalid (SAMPLE_REJECTED) if the result is not orthonormal or
+    not finite."""
+    m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
+    attitude_hat = attitude_of(form, m["attitude"])
+    means = interval_means(m["interval_rotation"], m["interval_acc"], m["interval_acc_count"], r["bias"],
                            t["interval"])
     tilted, bias, rest, at_rest, acc_weight = accelerometer_channel(
-        form, p, sample_tuning, t, attitude_hat, f["bias"], (f["acc_lowpass"], f["acc_lowpass_rate"]),
-        (f["gyr_lp"], f["acc_lp"], f["rest_time"]), means)
+        form, p, sample_tuning, t, attitude_hat, r["bias"], (m["acc_lowpass"], m["acc_lowpass_rate"]),
+        (r["gyr_lp"], r["acc_lp"], r["rest_time"]), means)
     attitude, monitor, disturbed, mag_rejected = magnetometer_channel(
-        form, scheme, p, t, attitude_hat, tilted, f["mag_latest"], f["mag_latest_valid"],
-        (f["field_reference"], f["field_candidate"], f["candidate_time"], f["disturbed_time"]))
-    state = interval_restarted(FILTER.updated(
-        filter, attitude=attitude_entries(form, attitude), bias=bias, gyr_lp=rest[0], acc_lp=rest[1],
-        rest_time=rest[2], field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
-        disturbed_time=monitor[3]))
+        form, scheme, p, t, attitude_hat, tilted, m["mag_latest"], m["mag_latest_valid"],
+        (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]))
+    motion = interval_restarted(MOTION.updated(motion, attitude=attitude_entries(form, attitude)))
+    memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], rest_time=rest[2],
+                            field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
+                            disturbed_time=monitor[3])
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias])
-             * finite_sum([f["acc_lowpass"], f["acc_lowpass_rate"], *rest, *monitor]))
+             * finite_sum([m["acc_lowpass"], m["acc_lowpass_rate"], *rest, *monitor]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
-    return state, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]), valid=valid)
+    return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),
+                                        valid=valid)
 
 
-def interval_restarted(filter):
-    """The state with an empty correction interval: its sums zero, no magnetometer sample."""
-    return FILTER.updated(filter, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
+def interval_restarted(motion):
+    """The motion state with an empty correction interval: its sums zero, no magnetometer sample."""
+    return MOTION.updated(motion, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
                           interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0)

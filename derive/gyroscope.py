@@ -6,7 +6,7 @@ The step's rotation turns the attitude and carries everything kept in the body f
 import casadi as ca
 
 from . import kinematics
-from .numerics import SERIES_MAX_ANGLE, TINY_SQUARE, clipped
+from .numerics import SERIES_MAX_ANGLE
 
 
 def any_of(flags):
@@ -17,26 +17,28 @@ def any_of(flags):
     return result
 
 
-def bounded_rate(gyr, bias, dt, gyr_saturation):
-    """(rate, saturated): the bias-corrected rate gyr - bias [rad/s] with gyr clipped to +-gyr_saturation,
-    scaled down where the step angle |rate| dt exceeds SERIES_MAX_ANGLE (a gap while turning: the kernels'
-    series hold up to there); saturated is 1 if the clip or the scaling changed it."""
-    rate = clipped(gyr, gyr_saturation) - bias
-    step = rate * dt
-    angle_sq = ca.dot(step, step)
-    too_long = angle_sq > SERIES_MAX_ANGLE**2
-    rate = ca.if_else(too_long, rate * (SERIES_MAX_ANGLE / ca.sqrt(angle_sq + TINY_SQUARE)), rate)
-    return rate, ca.logic_or(any_of(ca.fabs(gyr) > gyr_saturation), too_long)
+def bounded_step(gyr, bias, dt, gyr_saturation):
+    """(phi, angle_sq, rate, saturated) of a step: the rotation vector phi = (gyr - bias) dt with gyr clipped to
+    +-gyr_saturation [rad/s], scaled down where its angle exceeds SERIES_MAX_ANGLE (a gap while turning: the
+    kernels' series hold up to there); angle_sq = |phi|^2; rate = phi / dt [rad/s]; saturated is 1 if the
+    clip or the scaling changed it."""
+    rate = ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)) - bias
+    phi = rate * dt
+    angle_sq = ca.dot(phi, phi)
+    # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
+    scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))
+    saturated = ca.logic_or(any_of(ca.fabs(gyr) > gyr_saturation), angle_sq > SERIES_MAX_ANGLE**2)
+    return phi * scale, angle_sq * (scale * scale), rate * scale, saturated
 
 
-def step_rotation(phi):
+def step_rotation(phi, angle_sq):
     """(3) over one step: the rotation exp(-[phi x]) that carries body-frame vectors to the next sample."""
-    return kinematics.rotation_of_vector_series(phi)
+    return kinematics.rotation_of_vector_series(phi, angle_sq)
 
 
-def attitude_stepped(form, attitude, phi, rotation):
+def attitude_stepped(form, attitude, phi, angle_sq, rotation):
     """The attitude after the step: C' = R C for the DCM (the same rotation), q' = q (x) Exp(phi)."""
     if form == "dcm":
         return rotation @ attitude
-    return kinematics.quaternion_turned_series(attitude, phi)
+    return kinematics.quaternion_turned_series(attitude, phi, angle_sq)
 

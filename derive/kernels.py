@@ -38,7 +38,7 @@ SHAPES = {
 
 
 def layout_of(name):
-    """The layout an input or output name stands for (`filter_next` is a filter), or None."""
+    """The layout an input or output name stands for (`motion_next` is a motion), or None."""
     return LAYOUTS.get(name[:-len("_next")] if name.endswith("_next") else name)
 
 
@@ -121,29 +121,31 @@ def filter_kernels():
                "the prediction's tuning for samples of dt", "filter"),
         Kernel("filter_correction_tuning", (PARAMS, "interval"), ("correction_tuning",), estimator.correction_tuning,
                "the corrections' tuning for a correction interval", "filter"),
-        Kernel("filter_interval_restarted", ("filter",), ("filter_next",), estimator.interval_restarted,
-               "the state with an empty correction interval", "filter"),
+        Kernel("filter_interval_restarted", ("motion",), ("motion_next",), estimator.interval_restarted,
+               "the motion state with an empty correction interval", "filter"),
     ]
+    state = ("motion", "memory")
     for form in estimator.FORMS:
         kernels += [
-            Kernel(f"filter_reset_{form}", (PARAMS,), ("filter",), lambda p, form=form: estimator.reset(form, p),
+            Kernel(f"filter_reset_{form}", (PARAMS,), state, lambda p, form=form: estimator.reset(form, p),
                    "the state before the first sample", "filter"),
-            Kernel(f"filter_start_{form}", (PARAMS, "sample"), ("filter", "outcome"),
+            Kernel(f"filter_start_{form}", (PARAMS, "sample"), state + ("outcome",),
                    lambda p, s, form=form: estimator.started(form, p, s), "the state at the first sample", "filter"),
-            Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample", "filter"), ("filter_next", "outcome"),
-                   lambda p, t, s, f, form=form: estimator.predicted(form, p, t, s, f, carrying_mag=False),
+            Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample") + state, ("motion_next", "outcome"),
+                   lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r, carrying_mag=False),
                    "one sample's prediction, keeping its magnetometer reading", "filter"),
-            Kernel(f"filter_predict_{form}_carrying_mag", (PARAMS, "sample_tuning", "sample", "filter"),
-                   ("filter_next", "outcome"),
-                   lambda p, t, s, f, form=form: estimator.predicted(form, p, t, s, f, carrying_mag=True),
+            Kernel(f"filter_predict_{form}_carrying_mag", (PARAMS, "sample_tuning", "sample") + state,
+                   ("motion_next", "outcome"),
+                   lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r, carrying_mag=True),
                    "one sample's prediction, carrying the latest magnetometer sample", "filter"),
-            Kernel(f"filter_align_heading_{form}", (PARAMS, "sample", "filter"), ("filter_next", "outcome"),
-                   lambda p, s, f, form=form: estimator.heading_aligned(form, p, s, f),
+            Kernel(f"filter_align_heading_{form}", (PARAMS, "sample") + state, ("motion_next", "memory_next", "outcome"),
+                   lambda p, s, m, r, form=form: estimator.heading_aligned(form, p, s, m, r),
                    "the heading aligned about the estimated up", "filter"),
         ]
-        kernels += [Kernel(f"filter_correct_{form}_{scheme}", (PARAMS, "sample_tuning", "correction_tuning", "filter"),
-                           ("filter_next", "outcome"),
-                           lambda p, st, ct, f, form=form, scheme=scheme: estimator.corrected(form, scheme, p, st, ct, f),
+        kernels += [Kernel(f"filter_correct_{form}_{scheme}", (PARAMS, "sample_tuning", "correction_tuning") + state,
+                           ("motion_next", "memory_next", "outcome"),
+                           lambda p, st, ct, m, r, form=form, scheme=scheme:
+                           estimator.corrected(form, scheme, p, st, ct, m, r),
                            f"the corrections of an interval, scheme {scheme}", "filter")
                     for scheme in schemes.SCHEMES_OF_FORM[form]]
     return kernels

@@ -35,16 +35,16 @@ def rotation_step(gyr, dt):
     return rodrigues_rotation(phi, 2 * sin_half * cos_half * inverse_angle, 2 * (sin_half * inverse_angle) ** 2)
 
 
-def rotation_of_vector_series(phi):
-    """exp(-[phi x]) with Rodrigues' coefficients as Taylor series in t^2: exact to
-    rounding for t = |phi| <= SERIES_MAX_ANGLE, no square root, no library call."""
-    angle_sq = ca.dot(phi, phi)
+def rotation_of_vector_series(phi, angle_sq):
+    """exp(-[phi x]) with Rodrigues' coefficients as Taylor series in t^2 = angle_sq = |phi|^2: exact to
+    rounding for t <= SERIES_MAX_ANGLE, no square root, no library call."""
     return rodrigues_rotation(phi, series(angle_sq, SIN_OVER_ANGLE), series(angle_sq, ONE_MINUS_COS_OVER_ANGLE_SQ))
 
 
 def rotation_step_series(gyr, dt):
     """exp(Omega_b dt) by rotation_of_vector_series (|gyr| dt <= SERIES_MAX_ANGLE)."""
-    return rotation_of_vector_series(gyr * dt)
+    phi = gyr * dt
+    return rotation_of_vector_series(phi, ca.dot(phi, phi))
 
 
 def dcm_step_exact(C, gyr, dt):
@@ -62,12 +62,13 @@ def dcm_step_series(C, gyr, dt):
     return rotation_step_series(gyr, dt) @ C
 
 
-def quaternion_turned_series(q, phi):
-    """q (x) Exp(phi) with cos(t/2) and sin(t/2) / t as Taylor series (t = |phi| <= SERIES_MAX_ANGLE)."""
-    angle_sq = ca.dot(phi, phi)
+def quaternion_turned_series(q, phi, angle_sq):
+    """q (x) Exp(phi) with cos(t/2) and sin(t/2) / t as Taylor series in t^2 = angle_sq = |phi|^2
+    (t <= SERIES_MAX_ANGLE)."""
     return quaternion_product(q, ca.vertcat(series(angle_sq, COS_HALF), series(angle_sq, SIN_HALF_OVER_ANGLE) * phi))
 
 
 def quaternion_step_series(q, gyr, dt):
     """quaternion_step_exact by quaternion_turned_series (|gyr| dt <= SERIES_MAX_ANGLE)."""
-    return quaternion_turned_series(q, gyr * dt)
+    phi = gyr * dt
+    return quaternion_turned_series(q, phi, ca.dot(phi, phi))

@@ -117,7 +117,8 @@ def library():
         "sepahrs_get_euler": (None, [state, real_pointer]),
         "sepahrs_get_bias": (None, [state, real_pointer]),
         "sepahrs_get_field": (ctypes.c_int, [state, real_pointer]),
-        "sepahrs_get_filter": (real_pointer, [state]),
+        "sepahrs_get_motion": (real_pointer, [state]),
+        "sepahrs_get_memory": (real_pointer, [state]),
         "sepahrs_is_initialised": (ctypes.c_int, [state]),
         "sepahrs_state_size": (ctypes.c_size_t, []),
         "sepahrs_model_hash": (ctypes.c_char_p, []),
@@ -202,8 +203,10 @@ class CBackend:
     def estimated_bias(self):
         return self._got(library().sepahrs_get_bias, 3)
 
-    def filter_vector(self):
-        return np.ctypeslib.as_array(library().sepahrs_get_filter(self.state), (SIZES["filter"],)).copy()
+    def state_vectors(self):
+        """(motion, memory) as arrays."""
+        return tuple(np.ctypeslib.as_array(getattr(library(), f"sepahrs_get_{name}")(self.state), (SIZES[name],)).copy()
+                     for name in ("motion", "memory"))
 
     @property
     def initialised(self):

@@ -193,11 +193,14 @@ class Estimator:
         return self._state.estimated_bias()
 
     @property
-    def filter(self):
-        """The filter's whole state by part, {name: (size,) array} (docs: generated/c/sepahrs_model.h,
-        sepahrs_filter): attitude, bias, low-pass, the interval's sums, rest detector, field monitor."""
-        vector = self._state.filter_vector()
-        return {name: vector[offset:offset + size] for name, (offset, size) in LAYOUTS["filter"].items()}
+    def state(self):
+        """The filter's state by part, {name: (size,) array}: the motion state (attitude, low-pass, the
+        interval's sums and magnetometer sample) and the memory (bias, rest detector, field monitor);
+        generated/c/sepahrs_model.h documents each part."""
+        parts = {}
+        for layout, vector in zip(("motion", "memory"), self._state.state_vectors()):
+            parts.update({name: vector[offset:offset + size] for name, (offset, size) in LAYOUTS[layout].items()})
+        return parts
 
     @property
     def field(self):

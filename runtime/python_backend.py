@@ -9,9 +9,9 @@ from sepahrs.generated.python.model import FILTER_KERNELS, LAYOUTS, SIZES, Statu
 
 OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED = (int(Status[name]) for name in (
     "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED"))
-HEADING_ALIGNED = LAYOUTS["filter"]["heading_aligned"][0]
-ATTITUDE, BIAS, FIELD = (LAYOUTS["filter"][name] for name in ("attitude", "bias", "field_reference"))
-IDENTITY_QUATERNION = [1.0, 0.0, 0.0, 0.0]
+HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
+ATTITUDE = LAYOUTS["motion"]["attitude"]
+BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 
 
 def is_finite_vector(v):
@@ -34,7 +34,7 @@ class PythonBackend:
         self.params = params
         self.kernels = {role: getattr(kernels, name)
                         for role, name in FILTER_KERNELS[(params.attitude, params.scheme)].items()}
-        self.filter = self.kernels["reset"](params)
+        self.motion, self.memory = self.kernels["reset"](params)
         self.sample_tuning = [0.0] * SIZES["sample_tuning"]
         self.correction_tuning = [0.0] * SIZES["correction_tuning"]
         self.interval_time = 0.0
@@ -42,10 +42,12 @@ class PythonBackend:
         self.initialised = False
 
     def adopted(self, result):
-        """The kernel's result becomes the estimate if it is a valid state; (its status flags, valid)."""
-        state, (status, valid) = result
+        """The kernel's result, (motion, [memory,] outcome), becomes the estimate if it is a valid state;
+        (its status flags, valid)."""
+        *state, (status, valid) = result
         if valid:
-            self.filter = state
+            self.motion = state[0]
+            self.memory = state[1] if len(state) > 1 else self.memory
         return int(status), bool(valid)
 
     def initialisation_flag(self):
@@ -59,9 +61,9 @@ class PythonBackend:
             self.correction_tuning = kernels.sepahrs_filter_correction_tuning(p, self.interval_time)
         self.interval_time = 0.0
         status, valid = self.adopted(self.kernels["correct"](p, self.sample_tuning, self.correction_tuning,
-                                                             self.filter))
+                                                             self.motion, self.memory))
         if not valid:
-            self.filter = kernels.sepahrs_filter_interval_restarted(self.filter)
+            self.motion = kernels.sepahrs_filter_interval_restarted(self.motion)
             return status
         self.correction_status = status
         return status
@@ -70,17 +72,17 @@ class PythonBackend:
         """A sample after the first: the prediction, the corrections if the interval is complete, and the
         heading's alignment while it is pending."""
         p, dt, mag_valid = self.params, sample[-1], sample[-2]
-        heading_pending = self.filter[HEADING_ALIGNED] == 0
+        heading_pending = self.memory[HEADING_ALIGNED] == 0
         if self.sample_tuning[0] != dt:
             self.sample_tuning = kernels.sepahrs_filter_sample_tuning(p, dt)
         predict = self.kernels["predict" if mag_valid and not heading_pending else "predict_carrying_mag"]
-        status, valid = self.adopted(predict(p, self.sample_tuning, sample, self.filter))
+        status, valid = self.adopted(predict(p, self.sample_tuning, sample, self.motion, self.memory))
         if not valid:
             return status
         self.interval_time += dt
         status |= self.correction_status if self.interval_time < p.correction_period else self.corrected()
         if heading_pending and mag_valid and not status & SAMPLE_REJECTED:
-            status |= self.adopted(self.kernels["align_heading"](p, sample, self.filter))[0]
+            status |= self.adopted(self.kernels["align_heading"](p, sample, self.motion, self.memory))[0]
         return status
 
     def update(self, gyr, acc, mag, dt):
@@ -108,13 +110,13 @@ class PythonBackend:
         return quaternions, status
 
     def quaternion(self):
-        attitude = part(self.filter, ATTITUDE)
+        attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":
             return np.ravel(kernels.sepahrs_quaternion_from_dcm(attitude))
         return np.array(attitude[0:4])
 
     def dcm(self):
-        attitude = part(self.filter, ATTITUDE)
+        attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":
             return np.array(attitude).reshape(3, 3, order="F")
         return np.asarray(kernels.sepahrs_dcm_from_quaternion(attitude[0:4]))
@@ -123,16 +125,17 @@ class PythonBackend:
         return np.ravel(kernels.sepahrs_euler_from_dcm(self.dcm()))
 
     def estimated_bias(self):
-        return np.array(part(self.filter, BIAS))
+        return np.array(part(self.memory, BIAS))
 
-    def filter_vector(self):
-        return np.array(self.filter)
+    def state_vectors(self):
+        """(motion, memory) as arrays."""
+        return np.array(self.motion), np.array(self.memory)
 
     @property
     def field(self):
         """(H, Z), the field monitor's reference, or None until known."""
-        known = self.filter[HEADING_ALIGNED] != 0 or not self.params.estimate_field
-        return tuple(part(self.filter, FIELD)) if known else None
+        known = self.memory[HEADING_ALIGNED] != 0 or not self.params.estimate_field
+        return tuple(part(self.memory, FIELD)) if known else None
 
     def snapshot(self):
         return {name: list(value) if isinstance(value, list) else value for name, value in vars(self).items()}

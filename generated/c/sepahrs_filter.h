@@ -40,93 +40,93 @@ void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt,
  * reads params->use_raw_gains, gain_acc, tau_acc_stage, mag_rejection, mag_dip_th, gain_mag, tau_mag, tau_rest, tau_rest_bias, tau_bias, tau_field_reference, mag_norm_th */
 void sepahrs_filter_correction_tuning(const sepahrs_params *params, sepahrs_real interval, sepahrs_correction_tuning *correction_tuning);
 
-/* filter_interval_restarted: the state with an empty correction interval.
- * (filter) -> (filter_next) */
-void sepahrs_filter_interval_restarted(const sepahrs_filter *filter, sepahrs_filter *filter_next);
+/* filter_interval_restarted: the motion state with an empty correction interval.
+ * (motion) -> (motion_next) */
+void sepahrs_filter_interval_restarted(const sepahrs_motion *motion, sepahrs_motion *motion_next);
 
 /* filter_reset_dcm: the state before the first sample.
- * () -> (filter)
+ * () -> (motion, memory)
  * reads params->estimate_field, field_horizontal, field_up */
-void sepahrs_filter_reset_dcm(const sepahrs_params *params, sepahrs_filter *filter);
+void sepahrs_filter_reset_dcm(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
 /* filter_start_dcm: the state at the first sample.
- * (sample) -> (filter, outcome)
+ * (sample) -> (motion, memory, outcome)
  * reads params->acc_max, mag_min_horizontal, gyr_saturation, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_filter *filter, sepahrs_outcome *outcome);
+void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
 
 /* filter_predict_dcm: one sample's prediction, keeping its magnetometer reading.
- * (sample_tuning, sample, filter) -> (filter_next, outcome)
+ * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_predict_dcm_carrying_mag: one sample's prediction, carrying the latest magnetometer sample.
- * (sample_tuning, sample, filter) -> (filter_next, outcome)
+ * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_dcm_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_predict_dcm_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_align_heading_dcm: the heading aligned about the estimated up.
- * (sample, filter) -> (filter_next, outcome)
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->mag_min_horizontal, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_unseparated: the corrections of an interval, scheme unseparated.
- * (sample_tuning, correction_tuning, filter) -> (filter_next, outcome)
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
-void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_columns: the corrections of an interval, scheme columns.
- * (sample_tuning, correction_tuning, filter) -> (filter_next, outcome)
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
-void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_orthogonal: the corrections of an interval, scheme orthogonal.
- * (sample_tuning, correction_tuning, filter) -> (filter_next, outcome)
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
-void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_quaternion: the state before the first sample.
- * () -> (filter)
+ * () -> (motion, memory)
  * reads params->estimate_field, field_horizontal, field_up */
-void sepahrs_filter_reset_quaternion(const sepahrs_params *params, sepahrs_filter *filter);
+void sepahrs_filter_reset_quaternion(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
 /* filter_start_quaternion: the state at the first sample.
- * (sample) -> (filter, outcome)
+ * (sample) -> (motion, memory, outcome)
  * reads params->acc_max, mag_min_horizontal, gyr_saturation, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_filter *filter, sepahrs_outcome *outcome);
+void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
 
 /* filter_predict_quaternion: one sample's prediction, keeping its magnetometer reading.
- * (sample_tuning, sample, filter) -> (filter_next, outcome)
+ * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_predict_quaternion_carrying_mag: one sample's prediction, carrying the latest magnetometer sample.
- * (sample_tuning, sample, filter) -> (filter_next, outcome)
+ * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_quaternion_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_predict_quaternion_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_align_heading_quaternion: the heading aligned about the estimated up.
- * (sample, filter) -> (filter_next, outcome)
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->mag_min_horizontal, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_unseparated: the corrections of an interval, scheme unseparated.
- * (sample_tuning, correction_tuning, filter) -> (filter_next, outcome)
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
-void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_orthogonal: the corrections of an interval, scheme orthogonal.
- * (sample_tuning, correction_tuning, filter) -> (filter_next, outcome)
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
-void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* The filter kernels of one attitude form and scheme, by role. */
 typedef struct {
-    void (*reset)(const sepahrs_params *params, sepahrs_filter *filter);
-    void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_filter *filter, sepahrs_outcome *outcome);
-    void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
-    void (*predict_carrying_mag)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
-    void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
-    void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_filter *filter, sepahrs_filter *filter_next, sepahrs_outcome *outcome);
+    void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
+    void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
+    void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
+    void (*predict_carrying_mag)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
+    void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+    void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 } sepahrs_filter_kernels;
 
 /* The kernels of `attitude` with `scheme`; NULL where the scheme does not exist for the form, or is not

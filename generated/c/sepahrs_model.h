@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "a93e4ea79696f185"
+#define SEPAHRS_MODEL_HASH "0f171d0e8482d118"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -52,10 +52,9 @@ typedef enum {
 
 /* The filter's vectors (derive/estimator.py): the kernels take and return them whole. Each is a
  * struct of sepahrs_real arrays, laid out exactly as the vector (no padding: checked below). */
-/* sepahrs_filter: the estimator's state: everything its kernels read and write. */
+/* sepahrs_motion: the part of the estimator's state that every sample changes: what the step carries. */
 typedef struct {
     sepahrs_real attitude[9];           /* the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 */
-    sepahrs_real bias[3];               /* rad/s, the estimated gyroscope bias, subtracted before the prediction */
     sepahrs_real acc_lowpass[3];        /* m/s^2, the accelerometer low-pass output, in the body frame of the last sample */
     sepahrs_real acc_lowpass_rate[3];   /* m/s^3, the low-pass output's rate */
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
@@ -63,6 +62,13 @@ typedef struct {
     sepahrs_real interval_acc_count[1]; /* their count */
     sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction, carried into the body frame of the last sample */
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
+} sepahrs_motion;
+#define SEPAHRS_MOTION_SIZE 26
+typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
+
+/* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
+typedef struct {
+    sepahrs_real bias[3];               /* rad/s, the estimated gyroscope bias, subtracted before the prediction */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
     sepahrs_real rest_time[1];          /* s, how long the sensor has been still */
@@ -71,9 +77,9 @@ typedef struct {
     sepahrs_real candidate_time[1];     /* s, how long the candidate has been consistent with itself */
     sepahrs_real disturbed_time[1];     /* s, how long the field has been disturbed */
     sepahrs_real heading_aligned[1];    /* 1 once the heading is aligned by (8)-(9) with a magnetometer */
-} sepahrs_filter;
-#define SEPAHRS_FILTER_SIZE 43
-typedef char sepahrs_filter_is_packed[sizeof(sepahrs_filter) == SEPAHRS_FILTER_SIZE * sizeof(sepahrs_real) ? 1 : -1];
+} sepahrs_memory;
+#define SEPAHRS_MEMORY_SIZE 17
+typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
 typedef struct {

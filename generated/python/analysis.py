@@ -42,13 +42,13 @@ def _tan(x):
 
 
 def _fmax(x, y):
-    """C fmax: the number wins over a NaN."""
-    return x if (x >= y or y != y) else y
+    """The C backend's fmax: a comparison."""
+    return x if x > y else y
 
 
 def _fmin(x, y):
-    """C fmin: the number wins over a NaN."""
-    return x if (x <= y or y != y) else y
+    """The C backend's fmin: a comparison."""
+    return x if x < y else y
 
 
 def _sign(x):

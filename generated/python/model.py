@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "a93e4ea79696f185"
+MODEL_HASH = "0f171d0e8482d118"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -20,99 +20,109 @@ SCHEMES_OF_FORM = {'dcm': ('unseparated', 'columns', 'orthogonal'), 'quaternion'
 
 @dataclass(frozen=True)
 class Params:
-    """The estimator's parameters (docs/parameters.md): the fields of the C sepahrs_params."""
-    # form and scheme
-    # correction scheme of the 9D update; default orthogonal
+    """The estimator's parameters, the fields of the C sepahrs_params (docs/parameters.md).
+
+    form and scheme:
+      scheme: correction scheme of the 9D update; default orthogonal
+      attitude: form the state is kept and integrated in; columns needs the DCM; default dcm
+    accelerometer:
+      tau_acc: s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping,
+          cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt)
+          disables it: then each correction sees only the interval's last sample, so use correction_period =
+          0; default 3
+      tau_acc_stage: s, (0, inf]; accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per
+          correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3
+          (paper: K_a); default 0.01
+      acc_rejection: (0, inf]; | |a| / g - 1 | of the interval's mean accelerometer beyond which the
+          accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so
+          linear acceleration no longer averages out and the tilt is biased); default inf
+      acc_max: m/s^2, (0, inf]; largest |accelerometer component| of a valid sample (16 g and a little):
+          beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off); default
+          160
+    magnetometer:
+      tau_mag: s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)
+          (paper: K_m); default 20
+      use_raw_gains: true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time
+          constants; default false
+      gain_acc: [0, 1]; k_a of K_a = k_a I per correction, if use_raw_gains (paper: K_a); default 0
+      gain_mag: [0, 1]; k_m of K_m = k_m I per correction, if use_raw_gains (paper: K_m); default 0
+    gyroscope bias:
+      tau_bias: s, (0, inf]; bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of
+          accelerometer error, for any correction interval (inf: no bias estimation in motion); default 300
+      bias_clip: rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default
+          0.0349066
+    rest detection:
+      tau_rest: s, (0, inf]; low-pass of the rest detector's gyroscope and accelerometer; default 0.5
+      rest_gyr_th: rad/s, [0, inf]; largest deviation of the rate from its low-pass at rest; default
+          0.0349066
+      rest_acc_th: m/s^2, [0, inf]; largest deviation of acc from its low-pass at rest; default 0.5
+      rest_min_time: s, (0, inf]; stillness needed before the bias follows the rate (inf: no rest
+          detection); default 1.5
+      tau_rest_bias: s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10
+    magnetic disturbance rejection:
+      mag_rejection: true: the field monitor rejects disturbances; false: off (as infinite thresholds; the
+          reference is still learned, see tau_field_reference); default true
+      mag_norm_th: (0, inf]; relative deviation of |[H, Z]| from the reference's that is a disturbance
+          (inf: off); default 0.1
+      mag_dip_th: rad, (0, inf]; deviation of the dip angle that is a disturbance (pi/2 or more: off);
+          default 0.174533
+      tau_field_reference: s, (0, inf]; low-pass of the field reference toward undisturbed fields and of a
+          candidate new field (inf: the reference stays the initial field); default 10
+      new_field_time: s, (0, inf]; a disturbed field consistent with itself this long becomes the
+          reference (inf: never); default 20
+      max_rejection_time: s, [0, inf]; longest full stop of the heading correction while disturbed (inf:
+          until the field is undisturbed or adopted); default 60
+      long_rejection_weight: [0, 1]; factor on K_m while disturbed beyond max_rejection_time; default 0.5
+    field and gravity:
+      estimate_field: true: H, Z from the sample that aligns the heading; false: field_horizontal,
+          field_up; either way the field monitor's initial reference; default true
+      field_horizontal: mag units, (0, inf); horizontal Earth field, if not estimate_field (paper: H);
+          default 0
+      field_up: mag units, (-inf, inf); up component of the Earth field (< 0 in the north), if not
+          estimate_field (paper: Z); default 0
+      gravity: m/s^2, (0, inf); gravity (paper: g); default 9.81
+    input checks:
+      mag_min_horizontal: [0, 1); smallest sine of the angle between magnetometer and up vector (5.7 deg):
+          a magnetometer closer to up has no heading information and is rejected; default 0.1
+      gyr_saturation: rad/s, (0, inf]; gyroscope components beyond are clipped and flagged; just below
+          2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off); default 34.9
+      dt_max: s, (0, inf]; largest accepted dt (inf: off); default 1
+    multi-rate:
+      correction_period: s, [0, inf); the corrections run on the first sample at which the time since the
+          last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a
+          third of the instructions; default 0.1
+    """
     scheme: str = 'orthogonal'
-    # form the state is kept and integrated in; columns needs the DCM; default dcm
     attitude: str = 'dcm'
-    # accelerometer
-    # s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff
-    # sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it: then
-    # each correction sees only the interval's last sample, so use correction_period = 0; default 3
     tau_acc: float = 3.0
-    # s, (0, inf]; accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per correction interval T
-    # (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3 (paper: K_a); default
-    # 0.01
     tau_acc_stage: float = 0.01
-    # (0, inf]; | |a| / g - 1 | of the interval's mean accelerometer beyond which the accelerometer stage is
-    # skipped (inf: off; with the low-pass, gating removes samples selectively, so linear acceleration no
-    # longer averages out and the tilt is biased); default inf
     acc_rejection: float = math.inf
-    # m/s^2, (0, inf]; largest |accelerometer component| of a valid sample (16 g and a little): beyond, the
-    # sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off); default 160
     acc_max: float = 160.0
-    # magnetometer
-    # s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction) (paper: K_m);
-    # default 20
     tau_mag: float = 20.0
-    # true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants; default false
     use_raw_gains: bool = False
-    # [0, 1]; k_a of K_a = k_a I per correction, if use_raw_gains (paper: K_a); default 0
     gain_acc: float = 0.0
-    # [0, 1]; k_m of K_m = k_m I per correction, if use_raw_gains (paper: K_m); default 0
     gain_mag: float = 0.0
-    # gyroscope bias
-    # s, (0, inf]; bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of accelerometer error, for
-    # any correction interval (inf: no bias estimation in motion); default 300
     tau_bias: float = 300.0
-    # rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default 0.0349066
     bias_clip: float = 0.03490658503988659
-    # rest detection
-    # s, (0, inf]; low-pass of the rest detector's gyroscope and accelerometer; default 0.5
     tau_rest: float = 0.5
-    # rad/s, [0, inf]; largest deviation of the rate from its low-pass at rest; default 0.0349066
     rest_gyr_th: float = 0.03490658503988659
-    # m/s^2, [0, inf]; largest deviation of acc from its low-pass at rest; default 0.5
     rest_acc_th: float = 0.5
-    # s, (0, inf]; stillness needed before the bias follows the rate (inf: no rest detection); default 1.5
     rest_min_time: float = 1.5
-    # s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10
     tau_rest_bias: float = 10.0
-    # magnetic disturbance rejection
-    # true: the field monitor rejects disturbances; false: off (as infinite thresholds; the reference is still
-    # learned, see tau_field_reference); default true
     mag_rejection: bool = True
-    # (0, inf]; relative deviation of |[H, Z]| from the reference's that is a disturbance (inf: off); default
-    # 0.1
     mag_norm_th: float = 0.1
-    # rad, (0, inf]; deviation of the dip angle that is a disturbance (pi/2 or more: off); default 0.174533
     mag_dip_th: float = 0.17453292519943295
-    # s, (0, inf]; low-pass of the field reference toward undisturbed fields and of a candidate new field
-    # (inf: the reference stays the initial field); default 10
     tau_field_reference: float = 10.0
-    # s, (0, inf]; a disturbed field consistent with itself this long becomes the reference (inf: never);
-    # default 20
     new_field_time: float = 20.0
-    # s, [0, inf]; longest full stop of the heading correction while disturbed (inf: until the field is
-    # undisturbed or adopted); default 60
     max_rejection_time: float = 60.0
-    # [0, 1]; factor on K_m while disturbed beyond max_rejection_time; default 0.5
     long_rejection_weight: float = 0.5
-    # field and gravity
-    # true: H, Z from the sample that aligns the heading; false: field_horizontal, field_up; either way the
-    # field monitor's initial reference; default true
     estimate_field: bool = True
-    # mag units, (0, inf); horizontal Earth field, if not estimate_field (paper: H); default 0
     field_horizontal: float = 0.0
-    # mag units, (-inf, inf); up component of the Earth field (< 0 in the north), if not estimate_field
-    # (paper: Z); default 0
     field_up: float = 0.0
-    # m/s^2, (0, inf); gravity (paper: g); default 9.81
     gravity: float = 9.81
-    # input checks
-    # [0, 1); smallest sine of the angle between magnetometer and up vector (5.7 deg): a magnetometer closer
-    # to up has no heading information and is rejected; default 0.1
     mag_min_horizontal: float = 0.1
-    # rad/s, (0, inf]; gyroscope components beyond are clipped and flagged; just below 2000 deg/s, so a 2000
-    # deg/s gyroscope's pinned readings are flagged (inf: off); default 34.9
     gyr_saturation: float = 34.9
-    # s, (0, inf]; largest accepted dt (inf: off); default 1
     dt_max: float = 1.0
-    # multi-rate
-    # s, [0, inf); the corrections run on the first sample at which the time since the last correction reaches
-    # this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the instructions;
-    # default 0.1
     correction_period: float = 0.1
 
 
@@ -246,7 +256,8 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'filter': {'attitude': (0, 9), 'bias': (9, 3), 'acc_lowpass': (12, 3), 'acc_lowpass_rate': (15, 3), 'interval_rotation': (18, 3), 'interval_acc': (21, 3), 'interval_acc_count': (24, 1), 'mag_latest': (25, 3), 'mag_latest_valid': (28, 1), 'gyr_lp': (29, 3), 'acc_lp': (32, 3), 'rest_time': (35, 1), 'field_reference': (36, 2), 'field_candidate': (38, 2), 'candidate_time': (40, 1), 'disturbed_time': (41, 1), 'heading_aligned': (42, 1)},
+    'motion': {'attitude': (0, 9), 'acc_lowpass': (9, 3), 'acc_lowpass_rate': (12, 3), 'interval_rotation': (15, 3), 'interval_acc': (18, 3), 'interval_acc_count': (21, 1), 'mag_latest': (22, 3), 'mag_latest_valid': (25, 1)},
+    'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'rest_time': (9, 1), 'field_reference': (10, 2), 'field_candidate': (12, 2), 'candidate_time': (14, 1), 'disturbed_time': (15, 1), 'heading_aligned': (16, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4)},
     'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_rest': (3, 1), 'k_rest_bias': (4, 1), 'k_bias': (5, 1), 'k_field_reference': (6, 1), 'mag_norm_th': (7, 1), 'mag_sin_dip_th': (8, 1)},

@@ -16,21 +16,34 @@
 static const sepahrs_real IDENTITY_QUATERNION[4] = {1, 0, 0, 0};
 static const sepahrs_real IDENTITY_DCM[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
 
-static const sepahrs_filter *estimate(const sepahrs_state *state)
+/* The estimate's halves, and the spare ones a kernel writes into. */
+static const sepahrs_motion *motion(const sepahrs_state *state)
 {
-    return &state->filter[state->current];
+    return &state->motion[state->current_motion];
 }
 
-static sepahrs_filter *spare(sepahrs_state *state)
+static const sepahrs_memory *memory(const sepahrs_state *state)
 {
-    return &state->filter[!state->current];
+    return &state->memory[state->current_memory];
 }
 
-/* The kernel's result (in the spare filter) becomes the estimate if it is a valid state; its status flags. */
-static sepahrs_status adopted(sepahrs_state *state, const sepahrs_outcome *outcome)
+static sepahrs_motion *spare_motion(sepahrs_state *state)
+{
+    return &state->motion[!state->current_motion];
+}
+
+static sepahrs_memory *spare_memory(sepahrs_state *state)
+{
+    return &state->memory[!state->current_memory];
+}
+
+/* A kernel's result, written into the spare motion (and memory, if it wrote one), becomes the estimate if it
+ * is a valid state; its status flags. */
+static sepahrs_status adopted(sepahrs_state *state, const sepahrs_outcome *outcome, int wrote_memory)
 {
     if (outcome->valid[0] != 0) {
-        state->current = !state->current;
+        state->current_motion = !state->current_motion;
+        state->current_memory ^= wrote_memory;
     }
     return (sepahrs_status)outcome->status[0];
 }
@@ -62,7 +75,7 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
     if (state->kernels == NULL) {
         return SEPAHRS_ERROR_PARAMS;
     }
-    state->kernels->reset(params, &state->filter[0]);
+    state->kernels->reset(params, &state->motion[0], &state->memory[0]);
     return SEPAHRS_OK;
 }
 
@@ -76,12 +89,12 @@ static sepahrs_status corrected(sepahrs_state *state)
         sepahrs_filter_correction_tuning(&state->params, state->interval_time, &state->correction_tuning);
     }
     state->interval_time = 0;
-    state->kernels->correct(&state->params, &state->sample_tuning, &state->correction_tuning, estimate(state),
-                            spare(state), &outcome);
-    status = adopted(state, &outcome);
+    state->kernels->correct(&state->params, &state->sample_tuning, &state->correction_tuning, motion(state),
+                            memory(state), spare_motion(state), spare_memory(state), &outcome);
+    status = adopted(state, &outcome, 1);
     if (outcome.valid[0] == 0) {
-        sepahrs_filter_interval_restarted(estimate(state), spare(state));
-        state->current = !state->current;
+        sepahrs_filter_interval_restarted(motion(state), spare_motion(state));
+        state->current_motion = !state->current_motion;
         return status;
     }
     state->correction_status = status;
@@ -93,23 +106,24 @@ static sepahrs_status corrected(sepahrs_state *state)
 static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sample)
 {
     const sepahrs_filter_kernels *kernels = state->kernels;
-    int heading_pending = estimate(state)->heading_aligned[0] == 0;
+    int heading_pending = memory(state)->heading_aligned[0] == 0;
     sepahrs_outcome outcome;
     sepahrs_status status;
     if (state->sample_tuning.dt[0] != sample->dt[0]) {
         sepahrs_filter_sample_tuning(&state->params, sample->dt[0], &state->sample_tuning);
     }
     (sample->mag_valid[0] != 0 && !heading_pending ? kernels->predict : kernels->predict_carrying_mag)(
-        &state->params, &state->sample_tuning, sample, estimate(state), spare(state), &outcome);
-    status = adopted(state, &outcome);
+        &state->params, &state->sample_tuning, sample, motion(state), memory(state), spare_motion(state), &outcome);
+    status = adopted(state, &outcome, 0);
     if (outcome.valid[0] == 0) {
         return status;
     }
     state->interval_time += sample->dt[0];
     status |= state->interval_time < state->params.correction_period ? state->correction_status : corrected(state);
     if (heading_pending && sample->mag_valid[0] != 0 && !(status & SEPAHRS_SAMPLE_REJECTED)) {
-        kernels->align_heading(&state->params, sample, estimate(state), spare(state), &outcome);
-        status |= adopted(state, &outcome);
+        kernels->align_heading(&state->params, sample, motion(state), memory(state), spare_motion(state),
+                               spare_memory(state), &outcome);
+        status |= adopted(state, &outcome, 1);
     }
     return status;
 }
@@ -139,8 +153,8 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     if (state->initialised) {
         return status | filtered(state, &sample);
     }
-    state->kernels->start(&state->params, &sample, spare(state), &outcome);
-    status |= adopted(state, &outcome);
+    state->kernels->start(&state->params, &sample, spare_motion(state), spare_memory(state), &outcome);
+    status |= adopted(state, &outcome, 1);
     state->initialised = outcome.valid[0] != 0;
     return status | initialisation_flag(state);
 }
@@ -170,9 +184,9 @@ void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[
     if (state->kernels == NULL) {
         memcpy(quaternion, IDENTITY_QUATERNION, sizeof IDENTITY_QUATERNION);
     } else if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
-        sepahrs_quaternion_from_dcm(estimate(state)->attitude, quaternion);
+        sepahrs_quaternion_from_dcm(motion(state)->attitude, quaternion);
     } else {
-        memcpy(quaternion, estimate(state)->attitude, 4 * sizeof *quaternion);
+        memcpy(quaternion, motion(state)->attitude, 4 * sizeof *quaternion);
     }
 }
 
@@ -181,9 +195,9 @@ void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9])
     if (state->kernels == NULL) {
         memcpy(dcm, IDENTITY_DCM, sizeof IDENTITY_DCM);
     } else if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
-        memcpy(dcm, estimate(state)->attitude, 9 * sizeof *dcm);
+        memcpy(dcm, motion(state)->attitude, 9 * sizeof *dcm);
     } else {
-        sepahrs_dcm_from_quaternion(estimate(state)->attitude, dcm);
+        sepahrs_dcm_from_quaternion(motion(state)->attitude, dcm);
     }
 }
 
@@ -196,22 +210,26 @@ void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3])
 
 void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3])
 {
-    memcpy(bias, estimate(state)->bias, sizeof estimate(state)->bias);
+    memcpy(bias, memory(state)->bias, sizeof memory(state)->bias);
 }
 
 int sepahrs_get_field(const sepahrs_state *state, sepahrs_real field[2])
 {
-    const sepahrs_filter *filter = estimate(state);
-    if (state->kernels == NULL || (state->params.estimate_field && filter->heading_aligned[0] == 0)) {
+    if (state->kernels == NULL || (state->params.estimate_field && memory(state)->heading_aligned[0] == 0)) {
         return 0;
     }
-    memcpy(field, filter->field_reference, sizeof filter->field_reference);
+    memcpy(field, memory(state)->field_reference, sizeof memory(state)->field_reference);
     return 1;
 }
 
-const sepahrs_filter *sepahrs_get_filter(const sepahrs_state *state)
+const sepahrs_motion *sepahrs_get_motion(const sepahrs_state *state)
 {
-    return estimate(state);
+    return motion(state);
+}
+
+const sepahrs_memory *sepahrs_get_memory(const sepahrs_state *state)
+{
+    return memory(state);
 }
 
 int sepahrs_is_initialised(const sepahrs_state *state)

@@ -78,16 +78,18 @@
 extern "C" {
 #endif
 
-/* State; read it through the getters, change it only through sepahrs_init and the updates. */
+/* State; read it through the getters, change it only through sepahrs_init and the updates. A kernel writes
+ * its result into the spare half of a pair (motion[!current_motion], ...); a valid result swaps the halves. */
 typedef struct {
     sepahrs_params params;                       /* copy of the parameters */
     const sepahrs_filter_kernels *kernels;       /* the form's and scheme's kernels; NULL: not configured */
-    sepahrs_filter filter[2];                    /* the estimate, filter[current], and the kernels' next one */
+    sepahrs_motion motion[2];                    /* what every sample changes: attitude, low-pass, the interval */
+    sepahrs_memory memory[2];                    /* what the corrections learn: bias, rest detector, field monitor */
     sepahrs_sample_tuning sample_tuning;         /* the prediction's tuning for the last dt */
     sepahrs_correction_tuning correction_tuning; /* the corrections' tuning for the last interval */
     sepahrs_real interval_time;                  /* s, time since the last correction */
     sepahrs_status correction_status;            /* the last correction's flags, returned until the next */
-    int current;                                 /* 0 or 1 */
+    int current_motion, current_memory;          /* 0 or 1: the halves that hold the estimate */
     int initialised;                             /* 1 once the tilt is aligned */
 } sepahrs_state;
 
@@ -124,8 +126,9 @@ void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3]);
  * estimated once the heading is aligned), 0 otherwise (field unchanged). */
 int sepahrs_get_field(const sepahrs_state *state, sepahrs_real field[2]);
 
-/* The filter's whole state (generated/c/sepahrs_model.h), read-only. */
-const sepahrs_filter *sepahrs_get_filter(const sepahrs_state *state);
+/* The estimate's motion and memory states (generated/c/sepahrs_model.h), read-only. */
+const sepahrs_motion *sepahrs_get_motion(const sepahrs_state *state);
+const sepahrs_memory *sepahrs_get_memory(const sepahrs_state *state);
 
 /* 1 once the attitude is aligned (an accepted accelerometer sample was seen). */
 int sepahrs_is_initialised(const sepahrs_state *state);
