@@ -2,9 +2,10 @@
 and independent reference maths (SciPy rotations, NumPy) to check them against.
 
 Implementations:
-- `casadi_kernels`: the CasADi model Functions (`sepahrs.derive.kernels.all_kernels()`);
-- `py_kernels`: the generated NumPy module;
+- `casadi_kernels`: the model's kernels (`sepahrs.derive.kernels.all_kernels()`, each with its CasADi Function);
+- `py_kernels`: the generated Python kernels of every group;
 - `c_libs`: the generated C, compiled once per session into a temporary folder.
+Each is called as the generated Python kernel is: (params, *inputs) for a kernel that reads parameters.
 """
 import zlib
 
@@ -74,8 +75,9 @@ class Trial:
     acc = g c3 + noise, mag = C_true [0 H Z] + noise, r_b = C_true r_n, ... so every
     kernel sees the kind of input it is built for."""
 
-    def __init__(self, gen):
+    def __init__(self, gen, form="dcm"):
         self.gen = gen
+        self.form = form  # the attitude form of a filter kernel's motion state
         rng = gen.rng
         self.C_true = gen.dcm()
         self.g = rng.uniform(9.7, 9.9)
@@ -114,22 +116,39 @@ class Trial:
             "p_b": lambda: C @ self["p_n"] + rng.normal(0.0, 0.01, 3),
             "acc_error": lambda: rng.normal(0.0, 0.5, 3),
             "mag_error": lambda: rng.normal(0.0, 0.05, 3),
-            "bias": lambda: rng.normal(0.0, 0.01, 3),
             "tau": lambda: rng.uniform(0.5, 5.0),
-            "angle": lambda: rng.uniform(-np.pi / 2, np.pi / 2),
-            "coefficients": self._lowpass,
-            "acc_lowpass": lambda: np.concatenate([self["acc"], rng.normal(0.0, 0.05, 3)]),
-            "interval_sums": self._interval_sums,
-            "sample_memory": self._sample_memory,
-            "acc_valid": lambda: rng.integers(0, 2, 1).astype(float),
             "mag_valid": lambda: rng.integers(0, 2, 1).astype(float),
-            "monitor": self._monitor,
-            "tuning": self._tuning,
+            "interval": lambda: rng.uniform(0.005, 0.2),
+            "params": self._params,
+            "sample": self._sample,
+            "motion": self._motion,
+            "memory": self._memory,
+            "sample_tuning": self._sample_tuning,
+            "correction_tuning": self._correction_tuning,
         }
         if name not in draws:
             raise KeyError(f"no random generator for kernel input {name!r}: add one to tests/conftest.py Trial")
         return draws[name]()
 
+
+    def _params(self):
+        """Parameters around the defaults: time constants, thresholds and the booleans drawn."""
+        from sepahrs.runtime.params import Params
+
+        rng = self.gen.rng
+        return Params(
+            tau_acc=rng.choice([0.0, rng.uniform(0.5, 5.0)]), tau_acc_stage=rng.uniform(0.01, 3.0),
+            acc_rejection=rng.choice([np.inf, rng.uniform(0.05, 0.5)]), acc_max=rng.uniform(50.0, 200.0),
+            tau_mag=rng.uniform(1.0, 30.0), use_raw_gains=bool(rng.integers(2)), gain_acc=rng.uniform(0.0, 1.0),
+            gain_mag=rng.uniform(0.0, 1.0), tau_bias=rng.uniform(10.0, 500.0), bias_clip=rng.uniform(0.01, 0.1),
+            tau_rest=rng.uniform(0.1, 2.0), rest_gyr_th=rng.uniform(0.01, 0.5), rest_acc_th=rng.uniform(0.1, 1.0),
+            rest_min_time=rng.uniform(0.5, 3.0), tau_rest_bias=rng.uniform(1.0, 20.0),
+            mag_rejection=bool(rng.integers(2)), mag_norm_th=rng.uniform(0.05, 0.3), mag_dip_th=rng.uniform(0.05, 2.0),
+            tau_field_reference=rng.uniform(1.0, 20.0), new_field_time=rng.uniform(1.0, 30.0),
+            max_rejection_time=rng.uniform(1.0, 60.0), long_rejection_weight=rng.uniform(0.0, 1.0),
+            estimate_field=bool(rng.integers(2)), field_horizontal=self.H, field_up=self.Z, gravity=self.g,
+            mag_min_horizontal=rng.uniform(0.0, 0.3), gyr_saturation=rng.uniform(2.0, 40.0),
+            dt_max=1.0, correction_period=rng.uniform(0.0, 0.2))
 
     def _lowpass(self):
         """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
@@ -140,63 +159,58 @@ class Trial:
         _, a = butter(2, 2 * np.pi * fc, analog=True)
         return np.append(self["dt"] * np.array([1.0, a[2], a[1]]), 1.0)
 
-    def _interval_sums(self):
-        """[sum of step rotation vectors, sum of acc samples, their count] of an interval of 0 to 30 samples."""
+    def _layout(self, name, parts):
+        """A layout's vector from generators of its parts (generated/python/model.py LAYOUTS)."""
+        from sepahrs.generated.python.model import LAYOUTS
+
+        layout = LAYOUTS[name]
+        missing = sorted(set(layout) - set(parts))
+        if missing:
+            raise KeyError(f"no random generator for {name} parts {missing}: add them to tests/conftest.py Trial")
+        values = [np.asarray(parts[part](), dtype=float).ravel() for part in layout]
+        for (part, (_, size)), v in zip(layout.items(), values):
+            assert v.size == size, f"{name}.{part}: the layout says {size} values, the generator gives {v.size}"
+        return np.concatenate(values)
+
+    def _sample(self):
+        return self._layout("sample", {"gyr": lambda: self["gyr"], "acc": lambda: self["acc"],
+                                       "mag": lambda: self["mag"], "mag_valid": lambda: self["mag_valid"],
+                                       "dt": lambda: self["dt"]})
+
+    def _motion(self):
+        """An attitude near the truth in the trial's form, a low-pass near g up, an interval of 0 to 30 samples."""
         rng = self.gen.rng
         count = rng.integers(0, 31)
-        steps = rng.normal(0.0, 0.02, 3) * count
-        accs = count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count)
-        return np.concatenate([steps, accs, [float(count)]])
+        attitude = self["C_hat"].reshape(-1, order="F") if self.form == "dcm" else np.concatenate(
+            [self["q_hat"], np.zeros(5)])
+        return self._layout("motion", {
+            "attitude": lambda: attitude,
+            "acc_lowpass": lambda: self["acc"], "acc_lowpass_rate": lambda: rng.normal(0.0, 0.05, 3),
+            "interval_rotation": lambda: rng.normal(0.0, 0.02, 3) * count,
+            "interval_acc": lambda: count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count),
+            "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
+            "mag_latest_valid": lambda: rng.integers(0, 2, 1)})
 
-    def _sample_memory(self):
-        """The monitor's first part, which the prediction updates (layout from derive/extended.py)."""
-        from sepahrs.derive.extended import SAMPLE_MEMORY_LAYOUT
-
-        parts = {"acc_lowpass": lambda: self["acc_lowpass"], "interval_sums": lambda: self["interval_sums"]}
-        return self._by_layout(SAMPLE_MEMORY_LAYOUT, parts, "sample_memory")
-
-    def _monitor(self):
-        """The filter's monitor state, part by part (layout from derive/extended.py)."""
-        from sepahrs.derive.extended import MONITOR_LAYOUT
-
+    def _memory(self):
         rng, field = self.gen.rng, np.array([self.H, self.Z])
-        parts = {
-            "acc_lowpass": lambda: self["acc_lowpass"],
-            "interval_sums": lambda: self["interval_sums"],
-            "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
+        return self._layout("memory", {
+            "bias": lambda: rng.normal(0.0, 0.01, 3), "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
             "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
-            "rest_time": lambda: rng.uniform(0.0, 3.0, 1),
-            "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
-            "field_candidate": lambda: field * rng.uniform(0.5, 1.5, 2),
-            "candidate_time": lambda: rng.uniform(0.0, 5.0, 1),
-            "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1),
-        }
-        return self._by_layout(MONITOR_LAYOUT, parts, "monitor")
+            "rest_time": lambda: rng.uniform(0.0, 3.0, 1), "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
+            "field_candidate": lambda: field * rng.uniform(0.5, 1.5, 2), "candidate_time": lambda: rng.uniform(0.0, 5.0, 1),
+            "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1), "heading_aligned": lambda: rng.integers(0, 2, 1)})
 
-    def _tuning(self):
-        """The filter's tuning vector, entry by entry in its documented units."""
-        from sepahrs.derive.extended import TUNING_LAYOUT
+    def _sample_tuning(self):
+        return self._layout("sample_tuning", {"dt": lambda: self["dt"], "acc_lowpass": lambda: self._lowpass()})
 
-        ranges = {
-            "k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "gravity": (self.g, self.g), "k_rest": (0.01, 0.2), "rest_gyr_th": (0.05, 0.5), "rest_acc_th": (0.1, 1.0),
-            "rest_min_time": (0.5, 2.0), "k_rest_bias": (0.01, 0.1), "k_bias": (0.001, 0.01),
-            "bias_clip": (0.05, 0.2), "acc_rejection": (0.05, 0.3), "k_field_reference": (0.001, 0.05),
-            "mag_norm_th": (0.05, 0.3), "mag_sin_dip_th": (0.05, 0.3), "new_field_time": (1.0, 5.0),
-            "max_rejection_time": (1.0, 10.0), "long_rejection_weight": (0.0, 0.5),
-        }
-        parts = {name: (lambda lo_hi=lo_hi: self.gen.rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
-        parts["acc_lowpass"] = lambda: self["coefficients"]
-        return self._by_layout(TUNING_LAYOUT, parts, "tuning")
-
-    @staticmethod
-    def _by_layout(layout, parts, what):
-        missing = [name for name, _ in layout if name not in parts]
-        if missing:
-            raise KeyError(f"no random generator for {what} entries {missing}: add them to tests/conftest.py Trial")
-        values = [np.asarray(parts[name](), dtype=float).ravel() for name, _ in layout]
-        for (name, size), v in zip(layout, values):
-            assert v.size == size, f"{what}.{name}: layout says {size} values, generator gives {v.size}"
-        return np.concatenate(values)
+    def _correction_tuning(self):
+        """The corrections' tuning, entry by entry in its documented units."""
+        rng = self.gen.rng
+        ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2), "k_rest_bias": (0.01, 0.1),
+                  "k_bias": (0.001, 0.01), "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
+                  "mag_sin_dip_th": (0.05, 0.3)}
+        parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
+        return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"]))
 
 
 class RandomInputs:
@@ -254,12 +268,12 @@ class RandomInputs:
         return np.array([self.rng.uniform(-np.pi, np.pi), self.rng.uniform(-1.4, 1.4),
                          self.rng.uniform(-np.pi, np.pi)])
 
-    def trial(self):
-        return Trial(self)
+    def trial(self, form="dcm"):
+        return Trial(self, form)
 
-    def inputs(self, names):
-        """One consistent random input list for a kernel with these input names."""
-        trial = self.trial()
+    def inputs(self, names, form="dcm"):
+        """One consistent random input list for a kernel with these input names (`form`: of its motion state)."""
+        trial = self.trial(form)
         return [trial[n] for n in names]
 
 
@@ -280,25 +294,47 @@ class Backend:
         return f"Backend({self.label})"
 
 
-def _casadi_callable(f):
-    def run(*inputs):
-        outs = [np.array(o, dtype=float) for o in f.call([np.asarray(x, dtype=float) for x in inputs])]
+def _casadi_callable(kernel):
+    """The CasADi model of a kernel, called as the generated Python kernel is."""
+    from kernel_loader import model_inputs
+
+    def run(*arguments):
+        params, inputs = (arguments[0], arguments[1:]) if kernel.parameters else (None, arguments)
+        values = model_inputs(kernel, params, inputs)
+        outs = [np.array(o, dtype=float) for o in kernel.function.call([np.asarray(x, dtype=float) for x in values])]
         return outs[0] if len(outs) == 1 else tuple(outs)
     return run
 
 
 @pytest.fixture(scope="session")
 def casadi_kernels():
+    """{name: derive.kernels.Kernel} of every kernel."""
     from sepahrs.derive.kernels import all_kernels
 
-    return {f.name(): f for f in all_kernels()}
+    return {k.full_name: k for k in all_kernels()}
+
+
+class GeneratedPython:
+    """The generated Python kernels of every group, by name."""
+
+    def __init__(self):
+        from sepahrs.generated.python import analysis, filter, paper
+
+        self.modules = (filter, paper, analysis)
+
+    def __getattr__(self, name):
+        for module in self.modules:
+            if hasattr(module, name):
+                return getattr(module, name)
+        raise AttributeError(name)
+
+    def names(self):
+        return [name for module in self.modules for name in module.__all__]
 
 
 @pytest.fixture(scope="session")
 def py_kernels():
-    from sepahrs.generated.python import sepahrs_kernels
-
-    return sepahrs_kernels
+    return GeneratedPython()
 
 
 @pytest.fixture(scope="session")

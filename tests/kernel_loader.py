@@ -1,10 +1,11 @@
-"""Compile the generated C kernels with the system compiler and call them via ctypes.
+"""Compile the generated C with the system compiler and call its typed entry points via ctypes.
 
-Every kernel has CasADi's signature
-`int NAME(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem)`
-with casadi_int = int. The shapes of the inputs and outputs are read from the
-library itself (`NAME_n_in`, `NAME_sparsity_in`, ...), not from CasADi, so a
-mismatch between the C and the models shows up as a failing comparison.
+Each group (generated/c/sepahrs_<group>_<precision>.c) is compiled once per precision with the
+strict flags, and the three objects are linked into one shared library. A kernel is called by
+its typed C signature, built here from the model's kernel list (derive/kernels.py): the
+parameters as a `sepahrs_params` struct of the library's precision, layouts and arrays by
+pointer, 1x1 inputs by value, outputs into fresh arrays. A C signature that disagreed with
+the model would read or write the wrong memory and fail the comparisons.
 """
 import ctypes
 import os
@@ -14,13 +15,17 @@ from pathlib import Path
 
 import numpy as np
 
+from sepahrs.derive.kernels import GROUPS, all_kernels, layout_of
+from sepahrs.derive.numerics import PRECISION_CONSTANTS
+from sepahrs.generated.python.model import CHOICES, PARAMETERS
+
 GENERATED_C = Path(__file__).resolve().parent.parent / "generated" / "c"
 PRECISIONS = ("double", "float")
-SHARED_FLAGS = ("-O2", "-shared", "-fPIC")
 STRICT_FLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2")
 FLOAT_STRICT_FLAGS = ("-Wdouble-promotion", "-Wfloat-conversion")
 _CTYPES = {"double": ctypes.c_double, "float": ctypes.c_float}
 _NUMPY = {"double": np.float64, "float": np.float32}
+KERNELS = {k.full_name: k for k in all_kernels()}
 
 
 def find_compiler():
@@ -31,157 +36,125 @@ def find_compiler():
     return None
 
 
-def source_path(precision):
-    """generated/c/sepahrs_kernels_<precision>.c."""
-    return GENERATED_C / f"sepahrs_kernels_{precision}.c"
-
-
-def start_compile(compiler, source, output, flags, libraries=()):
-    """Start `compiler flags source -o output libraries`; returns the Popen (stdout+stderr piped)."""
-    command = [compiler, *flags, str(source), "-o", str(output), *libraries]
-    return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def finish_compile(process):
-    """Wait for a compile started by start_compile; raise with the compiler's output if it failed."""
-    output, _ = process.communicate()
-    if process.returncode != 0:
-        raise RuntimeError(f"compile failed ({' '.join(process.args)}):\n{output}")
-    return output
-
-
-class Build:
-    """One precision's compile: the strict object compile and the shared library made from it."""
-
-    def __init__(self, precision, command, returncode, diagnostics, library):
-        self.precision = precision
-        self.command = command          # the strict compile command line
-        self.returncode = returncode    # its exit status
-        self.diagnostics = diagnostics  # everything the compiler printed
-        self.library = library          # path of the shared library
+def source_path(group, precision):
+    return GENERATED_C / f"sepahrs_{group}_{precision}.c"
 
 
 def strict_flags(precision):
     """C99, pedantic, all warnings as errors, plus no silent double promotion for float."""
-    return STRICT_FLAGS + (FLOAT_STRICT_FLAGS if precision == "float" else ())
+    return STRICT_FLAGS + (FLOAT_STRICT_FLAGS if precision == "float" else ()) + (
+        ("-DSEPAHRS_FLOAT",) if precision == "float" else ())
+
+
+def run(command):
+    return subprocess.run(command, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+class Build:
+    """One precision's compile: the strict compile of each group and the shared library linked from them."""
+
+    def __init__(self, precision, commands, returncode, diagnostics, objects, library):
+        self.precision = precision
+        self.commands = commands        # the strict compile command lines
+        self.returncode = returncode    # 0 if every strict compile succeeded
+        self.diagnostics = diagnostics  # everything the compiler printed
+        self.objects = objects          # {group: object file}
+        self.library = library          # path of the shared library
 
 
 def compile_libraries(compiler, out_dir):
-    """{precision: Build}. Each source is compiled once, with the strict flags and -O2 -fPIC,
-    then linked with -shared: the library is exactly `cc -O2 -shared -fPIC`'s, and the strict
-    result is kept for test_c_strict. Should the strict compile fail, the library is built with
-    SHARED_FLAGS alone so that the numerical tests still run."""
+    """{precision: Build}: every group compiled with the strict flags and -fPIC, linked with -shared."""
     out_dir = Path(out_dir)
-    jobs = {p: start_compile(compiler, source_path(p), out_dir / f"sepahrs_{p}.o", strict_flags(p) + ("-fPIC", "-c"))
-            for p in PRECISIONS}
     builds = {}
-    for precision, process in jobs.items():
-        diagnostics, _ = process.communicate()
+    for precision in PRECISIONS:
+        objects, commands, diagnostics, returncode = {}, [], "", 0
+        for group in GROUPS:
+            obj = out_dir / f"sepahrs_{group}_{precision}.o"
+            command = [compiler, *strict_flags(precision), f"-I{GENERATED_C}", "-fPIC", "-c",
+                       str(source_path(group, precision)), "-o", str(obj)]
+            result = run(command)
+            commands.append(" ".join(command))
+            diagnostics += result.stdout
+            returncode |= result.returncode
+            objects[group] = obj
+        if returncode != 0:
+            raise RuntimeError(f"the generated C does not compile strictly:\n{diagnostics}")
         library = out_dir / f"libsepahrs_{precision}.so"
-        if process.returncode == 0:
-            finish_compile(start_compile(compiler, out_dir / f"sepahrs_{precision}.o", library, ("-shared",), ("-lm",)))
-        else:
-            finish_compile(start_compile(compiler, source_path(precision), library, SHARED_FLAGS, ("-lm",)))
-        builds[precision] = Build(precision, " ".join(process.args), process.returncode, diagnostics, library)
+        linked = run([compiler, "-shared", *map(str, objects.values()), "-lm", "-o", str(library)])
+        if linked.returncode != 0:
+            raise RuntimeError(f"linking {library} failed:\n{linked.stdout}")
+        builds[precision] = Build(precision, commands, returncode, diagnostics, objects, library)
     return builds
 
 
-def object_path(build):
-    """The strict object file of a successful Build."""
-    return build.library.parent / f"sepahrs_{build.precision}.o"
+def params_structure(precision):
+    """sepahrs_params in the given precision (enums and booleans are C ints)."""
+    real = _CTYPES[precision]
+    return type(f"Params_{precision}", (ctypes.Structure,), {
+        "_fields_": [(name, real if kind == "real" else ctypes.c_int) for name, (kind, *_) in PARAMETERS.items()]})
 
 
-def _dense_shape(pattern):
-    """(rows, cols) of a CasADi compressed sparsity pattern that must be dense."""
-    rows, cols = pattern[0], pattern[1]
-    if pattern[2] != 1:
-        colind = [pattern[2 + j] for j in range(cols + 1)]
-        if colind[-1] != rows * cols:
-            raise ValueError("kernel has a sparse input/output; the loader handles dense ones only")
-    return rows, cols
+def c_params(params, precision):
+    """A Params as the C struct of the precision."""
+    values = {name: (CHOICES[kind].index(getattr(params, name)) if kind in CHOICES else getattr(params, name))
+              for name, (kind, *_) in PARAMETERS.items()}
+    return params_structure(precision)(**values)
+
+
+def model_inputs(kernel, params, inputs, precision="double"):
+    """The CasADi Function's inputs of a kernel called as (params, *inputs) or (*inputs): each parameter it
+    reads by value (the precision constants of `precision`), then the inputs."""
+    if not kernel.parameters:
+        return list(inputs)
+    values = [PRECISION_CONSTANTS[n][precision] if n in PRECISION_CONSTANTS else float(getattr(params, n))
+              for n in kernel.parameters]
+    return values + list(inputs)
 
 
 class KernelLibrary:
-    """A compiled sepahrs_kernels_<precision> shared library."""
+    """A compiled library of every generated kernel, in one precision."""
 
     def __init__(self, path, precision):
         self.precision = precision
         self.real = _CTYPES[precision]
         self.dtype = _NUMPY[precision]
         self.lib = ctypes.CDLL(str(path))
-        self._signatures = {}
 
     def has(self, name):
         return hasattr(self.lib, name)
 
-    def _meta(self, name, suffix, restype, argtypes=()):
-        fn = getattr(self.lib, f"{name}_{suffix}")
-        fn.restype, fn.argtypes = restype, list(argtypes)
-        return fn
-
-    def n_in(self, name):
-        return self._meta(name, "n_in", ctypes.c_int)()
-
-    def n_out(self, name):
-        return self._meta(name, "n_out", ctypes.c_int)()
-
-    def name_in(self, name, i):
-        return self._meta(name, "name_in", ctypes.c_char_p, [ctypes.c_int])(i).decode()
-
-    def name_out(self, name, i):
-        return self._meta(name, "name_out", ctypes.c_char_p, [ctypes.c_int])(i).decode()
-
-    def shape_in(self, name, i):
-        return _dense_shape(self._meta(name, "sparsity_in", ctypes.POINTER(ctypes.c_int), [ctypes.c_int])(i))
-
-    def shape_out(self, name, i):
-        return _dense_shape(self._meta(name, "sparsity_out", ctypes.POINTER(ctypes.c_int), [ctypes.c_int])(i))
-
-    def work_sizes(self, name):
-        """(sz_arg, sz_res, sz_iw, sz_w) reported by NAME_work."""
-        sizes = [ctypes.c_int() for _ in range(4)]
-        fn = self._meta(name, "work", ctypes.c_int, [ctypes.POINTER(ctypes.c_int)] * 4)
-        if fn(*[ctypes.byref(s) for s in sizes]) != 0:
-            raise RuntimeError(f"{name}_work returned an error")
-        return tuple(s.value for s in sizes)
-
-    def _signature(self, name):
-        """(input shapes, output shapes, entry point) of a kernel, cached."""
-        if name not in self._signatures:
-            fn = getattr(self.lib, name)
-            fn.restype = ctypes.c_int
-            fn.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int]
-            self._signatures[name] = ([self.shape_in(name, i) for i in range(self.n_in(name))],
-                                      [self.shape_out(name, j) for j in range(self.n_out(name))], fn)
-        return self._signatures[name]
-
-    def call(self, name, *inputs):
-        """Outputs of kernel `name` as a list of float64 arrays shaped (rows, cols).
-
-        Inputs are numpy-convertible, matrices given as 3x3 arrays (passed column-major);
-        iw and w are NULL and mem is 0, as the header's SZ_IW = SZ_W = 0 allow."""
-        shapes_in, shapes_out, fn = self._signature(name)
-        if len(inputs) != len(shapes_in):
-            raise TypeError(f"{name}: expected {len(shapes_in)} inputs, got {len(inputs)}")
-        args = []
-        for i, (x, (rows, cols)) in enumerate(zip(inputs, shapes_in)):
-            flat = np.asarray(x, dtype=np.float64).reshape(-1, order="F")
-            if flat.size != rows * cols:
-                raise ValueError(f"{name}: input {i} needs {rows * cols} values, got {flat.size}")
-            args.append(np.ascontiguousarray(flat, dtype=self.dtype))
-        outs = [np.full(r * c, np.nan, dtype=self.dtype) for r, c in shapes_out]
-        pointer = ctypes.POINTER(self.real)
-        arg_array = (pointer * max(len(args), 1))(*[a.ctypes.data_as(pointer) for a in args])
-        res_array = (pointer * max(len(outs), 1))(*[o.ctypes.data_as(pointer) for o in outs])
-        status = fn(arg_array, res_array, None, None, 0)
-        if status != 0:
-            raise RuntimeError(f"{name} returned {status}")
-        return [o.astype(np.float64).reshape(shape, order="F") for o, shape in zip(outs, shapes_out)]
+    def call(self, name, *arguments):
+        """Outputs of kernel `name` as float64 arrays shaped as the model's; called as the generated Python
+        kernel is: (params, *inputs) if it reads parameters, else (*inputs)."""
+        kernel = KERNELS[name]
+        f = kernel.function
+        first = len(kernel.parameters)
+        c_arguments = []
+        if first:
+            params, arguments = arguments[0], arguments[1:]
+            c_arguments.append(ctypes.byref(c_params(params, self.precision)))
+        if len(arguments) != f.n_in() - first:
+            raise TypeError(f"{name}: expected {f.n_in() - first} inputs, got {len(arguments)}")
+        keep = []
+        for i, x in zip(range(first, f.n_in()), arguments):
+            flat = np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(-1, order="F"), dtype=self.dtype)
+            if flat.size != f.nnz_in(i):
+                raise ValueError(f"{name}: input {f.name_in(i)} needs {f.nnz_in(i)} values, got {flat.size}")
+            keep.append(flat)
+            by_value = f.nnz_in(i) == 1 and layout_of(f.name_in(i)) is None
+            c_arguments.append(self.real(flat[0]) if by_value else flat.ctypes.data_as(ctypes.POINTER(self.real)))
+        outs = [np.full(f.nnz_out(j), np.nan, dtype=self.dtype) for j in range(f.n_out())]
+        c_arguments += [o.ctypes.data_as(ctypes.POINTER(self.real)) for o in outs]
+        entry = getattr(self.lib, name)
+        entry.restype = None
+        entry(*c_arguments)
+        return [o.astype(np.float64).reshape(f.size_out(j), order="F") for j, o in enumerate(outs)]
 
     def kernel(self, name):
         """A callable like the generated Python kernel: one output -> array, several -> tuple."""
-        def run(*inputs):
-            outs = self.call(name, *inputs)
+        def run_kernel(*arguments):
+            outs = self.call(name, *arguments)
             return outs[0] if len(outs) == 1 else tuple(outs)
-        run.__name__ = name
-        return run
+        run_kernel.__name__ = name
+        return run_kernel
+

@@ -1,23 +1,21 @@
-"""The generated C (double, float), the generated NumPy and the CasADi models agree on
-random valid inputs, kernel by kernel, and expose the same interface."""
+"""The generated C (double, float), the generated Python and the CasADi models agree on random valid
+inputs, kernel by kernel, and expose the model's interface: the same names, order and types."""
 import inspect
+import re
 
 import numpy as np
 import pytest
 
 from conftest import relative_error
-from sepahrs.derive.kernels import all_kernels
+from kernel_loader import GENERATED_C, model_inputs
+from sepahrs.derive.kernels import GROUPS, all_kernels, layout_of
 
-KERNEL_NAMES = [f.name() for f in all_kernels()]
+KERNELS = {k.full_name: k for k in all_kernels()}
 TRIALS = 20
 DOUBLE_TOL = 1e-12
 FLOAT_TOL = 1e-5
 # Outputs that are angles: compared modulo 2 pi (heading at the +-pi cut).
 ANGLE_OUTPUTS = {"euler", "angles"}
-
-
-def casadi_outputs(f, inputs):
-    return [np.array(o, dtype=float) for o in f.call([np.asarray(x, dtype=float) for x in inputs])]
 
 
 def as_list(outputs):
@@ -31,73 +29,98 @@ def wrapped(actual, expected, output_name):
     return expected + np.remainder(actual - expected + np.pi, 2 * np.pi) - np.pi
 
 
-def worst_disagreement(f, evaluate, gen, reference_inputs=lambda x: x):
-    """max over TRIALS random inputs and over outputs of the relative error of `evaluate`
-    against the CasADi model; the model sees reference_inputs(inputs)."""
-    names = [f.name_in(i) for i in range(f.n_in())]
+def call_names(kernel):
+    """The arguments of the generated Python kernel: `params` if it reads parameters, then the inputs."""
+    return ["params"] * bool(kernel.parameters) + [n for n in kernel.inputs if n != "params"]
+
+
+def worst_disagreement(kernel, evaluate, gen, precision="double"):
+    """max over TRIALS random inputs and over outputs of the relative error of `evaluate` against the CasADi
+    model (float: the model sees the inputs rounded to float, and the float precision constants)."""
+    f, names = kernel.function, call_names(kernel)
+    form = "quaternion" if "quaternion" in kernel.name else "dcm"
     worst = (0.0, None)
     for _ in range(TRIALS):
-        inputs = gen.inputs(names)
-        expected = casadi_outputs(f, reference_inputs(inputs))
-        actual = as_list(evaluate(*inputs))
-        assert len(actual) == len(expected), f"{f.name()}: {len(actual)} outputs, model has {len(expected)}"
+        arguments = gen.inputs(names, form)
+        params, inputs = (arguments[0], arguments[1:]) if kernel.parameters else (None, arguments)
+        if precision == "float":
+            inputs = [np.asarray(x, dtype=np.float32).astype(float) for x in inputs]
+        expected = [np.array(o, dtype=float) for o in f.call(
+            [np.asarray(x, dtype=float) for x in model_inputs(kernel, params, inputs, precision)])]
+        actual = as_list(evaluate(*([params] if kernel.parameters else []), *inputs))
+        assert len(actual) == len(expected), f"{kernel.name}: {len(actual)} outputs, the model has {len(expected)}"
         for j, (a, b) in enumerate(zip(actual, expected)):
             a = np.asarray(a, dtype=float)
-            assert a.shape == b.shape, f"{f.name()} output {f.name_out(j)}: shape {a.shape}, model {b.shape}"
-            assert np.all(np.isfinite(a)), f"{f.name()} output {f.name_out(j)} not finite: {a}"
-            err = relative_error(wrapped(a, b, f.name_out(j)), b)
+            assert a.size == b.size, f"{kernel.name} output {f.name_out(j)}: {a.size} values, the model {b.size}"
+            a = a.reshape(b.shape, order="F") if layout_of(f.name_out(j)) else a
+            assert a.shape == b.shape, f"{kernel.name} output {f.name_out(j)}: shape {a.shape}, model {b.shape}"
+            finite = np.isfinite(b)  # inf where the model says so (a threshold that is off), never NaN
+            assert np.array_equal(a[~finite], b[~finite]) and np.all(np.isfinite(a[finite])), (
+                f"{kernel.name} output {f.name_out(j)}: {a.ravel()}, the model {b.ravel()}")
+            err = relative_error(wrapped(a[finite], b[finite], f.name_out(j)), b[finite]) if finite.any() else 0.0
             if err > worst[0]:
-                worst = (err, f"output {f.name_out(j)} at inputs {dict(zip(names, inputs))}")
+                worst = (err, f"output {f.name_out(j)} at inputs {dict(zip(names, arguments))}")
     return worst
 
 
-@pytest.mark.parametrize("name", KERNEL_NAMES)
-def test_python_kernel_matches_model(name, casadi_kernels, py_kernels, gen):
-    f = casadi_kernels[name]
-    assert hasattr(py_kernels, name), f"generated Python lacks {name}: run `sepahrs generate`"
-    err, where = worst_disagreement(f, getattr(py_kernels, name), gen)
+@pytest.mark.parametrize("name", KERNELS)
+def test_python_kernel_matches_model(name, py_kernels, gen):
+    err, where = worst_disagreement(KERNELS[name], getattr(py_kernels, name), gen)
     assert err <= DOUBLE_TOL, f"{name}: generated Python vs CasADi relative error {err:.2e} > {DOUBLE_TOL}, {where}"
 
 
-@pytest.mark.parametrize("name", KERNEL_NAMES)
-def test_c_double_kernel_matches_model(name, casadi_kernels, c_libs, gen):
-    f, lib = casadi_kernels[name], c_libs["double"]
-    assert lib.has(name), f"generated C lacks {name}: run `sepahrs generate`"
-    err, where = worst_disagreement(f, lib.kernel(name), gen)
+@pytest.mark.parametrize("name", KERNELS)
+def test_c_double_kernel_matches_model(name, c_libs, gen):
+    err, where = worst_disagreement(KERNELS[name], c_libs["double"].kernel(name), gen)
     assert err <= DOUBLE_TOL, f"{name}: C double vs CasADi relative error {err:.2e} > {DOUBLE_TOL}, {where}"
 
 
-def rounded_to_float(inputs):
-    """What the float kernel actually receives: every input rounded to float32."""
-    return [np.asarray(x, dtype=np.float32).astype(float) for x in inputs]
-
-
-@pytest.mark.parametrize("name", KERNEL_NAMES)
-def test_c_float_kernel_matches_model(name, casadi_kernels, c_libs, gen):
-    f, lib = casadi_kernels[name], c_libs["float"]
-    assert lib.has(name), f"generated C (float) lacks {name}: run `sepahrs generate`"
-    err, where = worst_disagreement(f, lib.kernel(name), gen, rounded_to_float)
+@pytest.mark.parametrize("name", KERNELS)
+def test_c_float_kernel_matches_model(name, c_libs, gen):
+    err, where = worst_disagreement(KERNELS[name], c_libs["float"].kernel(name), gen, "float")
     assert err <= FLOAT_TOL, f"{name}: C float vs CasADi relative error {err:.2e} > {FLOAT_TOL}, {where}"
 
 
 def test_generated_python_has_exactly_the_model_kernels(py_kernels):
-    assert sorted(py_kernels.__all__) == sorted(KERNEL_NAMES), (
-        f"generated Python kernels differ from the models: extra {set(py_kernels.__all__) - set(KERNEL_NAMES)}, "
-        f"missing {set(KERNEL_NAMES) - set(py_kernels.__all__)}")
+    assert sorted(py_kernels.names()) == sorted(KERNELS), (
+        f"generated Python kernels differ from the models: extra {set(py_kernels.names()) - set(KERNELS)}, "
+        f"missing {set(KERNELS) - set(py_kernels.names())}")
 
 
-@pytest.mark.parametrize("name", KERNEL_NAMES)
-def test_interfaces_match(name, casadi_kernels, py_kernels, c_libs):
-    """Same input names and order, same output names and shapes, no work arrays, in C, Python and CasADi."""
-    f = casadi_kernels[name]
-    names_in = [f.name_in(i) for i in range(f.n_in())]
-    names_out = [f.name_out(j) for j in range(f.n_out())]
-    assert list(inspect.signature(getattr(py_kernels, name)).parameters) == names_in, f"{name}: Python arguments"
-    for precision, lib in c_libs.items():
-        assert [lib.name_in(name, i) for i in range(lib.n_in(name))] == names_in, f"{name} ({precision}): C inputs"
-        assert [lib.name_out(name, j) for j in range(lib.n_out(name))] == names_out, f"{name} ({precision}): C outputs"
-        assert [lib.shape_in(name, i) for i in range(f.n_in())] == [f.size_in(i) for i in range(f.n_in())], name
-        assert [lib.shape_out(name, j) for j in range(f.n_out())] == [f.size_out(j) for j in range(f.n_out())], name
-        sz_arg, sz_res, sz_iw, sz_w = lib.work_sizes(name)
-        assert (sz_iw, sz_w) == (0, 0), f"{name} ({precision}) needs work arrays iw={sz_iw}, w={sz_w}; callers pass NULL"
-        assert (sz_arg, sz_res) == (f.n_in(), f.n_out()), f"{name} ({precision}): sz_arg/sz_res"
+def expected_c_parameters(kernel):
+    """The C parameters the model's interface asks for, as (type, name): `const sepahrs_params *params` if
+    the kernel reads parameters, a layout by pointer to its struct, a 1x1 input by value, an array with its
+    size; outputs likewise without const."""
+    f = kernel.function
+    out = [("const sepahrs_params *", "params")] if kernel.parameters else []
+    first = len(kernel.parameters)
+    for i in range(first, f.n_in()):
+        name, layout = f.name_in(i), layout_of(f.name_in(i))
+        out.append((f"const sepahrs_{layout.name} *", name) if layout else
+                   ("sepahrs_real ", name) if f.nnz_in(i) == 1 else ("const sepahrs_real ", f"{name}[{f.nnz_in(i)}]"))
+    for j in range(f.n_out()):
+        name, layout = f.name_out(j), layout_of(f.name_out(j))
+        out.append((f"sepahrs_{layout.name} *", name) if layout else
+                   ("sepahrs_real *", name) if f.nnz_out(j) == 1 else ("sepahrs_real ", f"{name}[{f.nnz_out(j)}]"))
+    return out
+
+
+@pytest.fixture(scope="module")
+def prototypes():
+    """{kernel: [(type, name)]} of every entry point declared in generated/c/sepahrs_<group>.h."""
+    found = {}
+    for group in GROUPS:
+        text = (GENERATED_C / f"sepahrs_{group}.h").read_text()
+        for name, params in re.findall(r"^void (sepahrs_\w+)\(([^)]*)\);", text, re.M):
+            found[name] = [(re.match(r"(.*?[ *])(\w+(?:\[\d+\])?)$", p.strip()).group(1), p.strip().split()[-1]
+                            .lstrip("*")) for p in params.split(",")]
+    return found
+
+
+@pytest.mark.parametrize("name", KERNELS)
+def test_interfaces_match(name, py_kernels, prototypes):
+    """The Python arguments and the C prototype are the model's, in its order, with its types and sizes."""
+    kernel = KERNELS[name]
+    assert list(inspect.signature(getattr(py_kernels, name)).parameters) == call_names(kernel), f"{name}: Python"
+    assert name in prototypes, f"{name} is not declared in generated/c/sepahrs_{kernel.group}.h"
+    assert prototypes[name] == expected_c_parameters(kernel), f"{name}: C prototype"
