@@ -3,17 +3,20 @@
 For each scheme and attitude form, the sensitivity of the corrected tilt and
 heading to a unit magnetometer error (degrees per uT) and a unit accelerometer
 error (degrees per m/s^2) over one correction step, at a given attitude with
-perfect sensors, from the generated Jacobian kernels. A sensitivity is the
-largest singular value of the Jacobian: the worst direction of a unit error.
+perfect sensors, from the generated Jacobian kernels (generated/python/analysis.py).
+A sensitivity is the largest singular value of the Jacobian: the worst direction
+of a unit error.
 """
 import json
 
 import numpy as np
 
-from sepahrs.generated.python import sepahrs_kernels as kernels
+from sepahrs.generated.python import analysis
+from sepahrs.generated.python.filter import sepahrs_dcm_from_euler, sepahrs_quaternion_from_dcm
+from sepahrs.runtime.params import SCHEMES_OF_FORM
 
-SCHEMES = (("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
-           ("unseparated", "quaternion"), ("orthogonal", "quaternion"))
+# (scheme, form) of every scheme each attitude form has.
+SCHEMES = tuple((scheme, form) for form, schemes in SCHEMES_OF_FORM.items() for scheme in schemes)
 
 
 def add_arguments(parser):
@@ -35,8 +38,8 @@ def _spectral_norm_deg(jacobian):
 def sensitivities(scheme, form, C, K_a, K_m, g, H, Z):
     """{tilt_per_mag, heading_per_mag, tilt_per_acc, heading_per_acc} in degrees per unit."""
     acc, mag = g * C[:, 2], C @ np.array([0.0, H, Z])
-    attitude = C if form == "dcm" else kernels.sepahrs_quaternion_from_dcm(C)
-    sensitivity = getattr(kernels, f"sepahrs_sensitivity_{form}_{scheme}")
+    attitude = C if form == "dcm" else sepahrs_quaternion_from_dcm(C)
+    sensitivity = getattr(analysis, f"sepahrs_sensitivity_{form}_{scheme}")
     up_per_acc, up_per_mag, heading_per_acc, heading_per_mag = sensitivity(attitude, acc, mag, K_a, K_m, g, H, Z)
     return {
         "tilt_per_mag": _spectral_norm_deg(up_per_mag),
@@ -51,13 +54,13 @@ def closed_form_tilt_per_mag(scheme, form, C, K_m, H, Z):
     if scheme != "unseparated":
         return 0.0
     if form == "dcm":
-        return _spectral_norm_deg(kernels.sepahrs_dcm_up_per_mag_closed_form(C, K_m, Z))
-    q = kernels.sepahrs_quaternion_from_dcm(C)
-    return _spectral_norm_deg(kernels.sepahrs_quaternion_up_per_mag_closed_form(q, K_m, H, Z))
+        return _spectral_norm_deg(analysis.sepahrs_dcm_up_per_mag_closed_form(C, K_m, Z))
+    q = sepahrs_quaternion_from_dcm(C)
+    return _spectral_norm_deg(analysis.sepahrs_quaternion_up_per_mag_closed_form(q, K_m, H, Z))
 
 
 def main(args):
-    C = kernels.sepahrs_dcm_from_euler(np.radians([args.heading, args.pitch, args.roll]))
+    C = sepahrs_dcm_from_euler(np.radians([args.heading, args.pitch, args.roll]))
     K_a, K_m = args.gain_acc * np.eye(3), args.gain_mag * np.eye(3)
     table = {f"{s}/{f}": sensitivities(s, f, C, K_a, K_m, args.g, args.H, args.Z) for s, f in SCHEMES}
     if args.json:
