@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from sepahrs import cli
+from sepahrs.runtime import Estimator, Status
 from sepahrs.tools.csv_io import OUTPUT_HEADER, CsvFormatError, read_sensor_csv, write_sensor_csv
-from sepahrs.runtime.estimator import Estimator, Status
 from sepahrs.tools.metrics import error_angles
 from sepahrs.tools.simulate import SimulationSettings, simulate
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from sepahrs.generated.python import sepahrs_kernels as kernels
+from sepahrs.generated.python import paper
 from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions, simulate,
                                       without_disturbance)
 
@@ -32,7 +32,7 @@ def test_noise_free_gyro_integrates_back_to_the_true_quaternion():
     recording = simulate(noise_free(short(SimulationSettings(initial_quaternion=(0.9, 0.1, -0.3, 0.2)))))
     q = [recording.quaternion_true[0]]
     for gyr in recording.gyr[1:]:
-        q.append(np.ravel(kernels.sepahrs_quaternion_step_exact(q[-1], gyr, 1.0 / recording.rate)))
+        q.append(np.ravel(paper.sepahrs_quaternion_step_exact(q[-1], gyr, 1.0 / recording.rate)))
     assert same_rotation(np.array(q), recording.quaternion_true) < 1e-11
     assert np.degrees(np.max(np.abs(recording.gyr))) > 10.0  # it did rotate
 
@@ -41,7 +41,7 @@ def test_noise_free_gyro_integrates_back_to_the_true_dcm():
     recording = simulate(noise_free(short()))
     C = recording.dcm_true[0]
     for gyr, C_true in zip(recording.gyr[1:], recording.dcm_true[1:]):
-        C = kernels.sepahrs_dcm_step_exact(C, gyr, 1.0 / recording.rate)
+        C = paper.sepahrs_dcm_step_exact(C, gyr, 1.0 / recording.rate)
         assert np.max(np.abs(C - C_true)) < 1e-11
 
 

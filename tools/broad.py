@@ -7,7 +7,7 @@ sensor relative to ENU, NaN where tracking was lost), `movement` N×1 bool (the 
 errors are computed over), `sampling_rate` 1×1 Hz. The `.hdf5` files hold the same names
 as datasets in the file's root. A `trials.json` beside the files lists each trial's groups.
 
-CSV is the input format of `sepahrs run`, read by runtime/csv_io.read_sensor_csv: a
+CSV is the input format of `sepahrs run`, read by tools/csv_io.read_sensor_csv: a
 header naming `t,gx,gy,gz,ax,ay,az,mx,my,mz` (s, rad/s, m/s², any magnetic unit; empty
 mag fields = missing sample; mx,my,mz may be left out). Optional extra columns
 `ref_w,ref_x,ref_y,ref_z` (reference quaternion, body -> ENU) and `movement` (0/1;
@@ -178,7 +178,7 @@ def checked_rate(path, field, value):
 
 
 def read_csv(path):
-    """Trial fields from a CSV recording: the `sepahrs run` input format (runtime/csv_io.py) plus
+    """Trial fields from a CSV recording: the `sepahrs run` input format (tools/csv_io.py) plus
     optional reference columns ref_w,ref_x,ref_y,ref_z and movement (see the module docstring)."""
     from sepahrs.tools.csv_io import read_sensor_csv
     samples = read_sensor_csv(path)

@@ -31,7 +31,8 @@ Output (to -o OUT.csv, or standard output), one line per input sample:
 q = [qw qx qy qz] rotates body -> ENU (scalar first); heading (clockwise from magnetic
 north), pitch (about body X) and roll (about body Y) in degrees, the paper's eq. (2);
 status = the estimator's flags (sepahrs.runtime.Status: 1 acc rejected, 2 mag rejected,
-4 mag missing, 8 gyro saturated, 16 sample rejected, 32 not initialised).
+4 mag missing, 8 gyro saturated, 16 sample rejected, 32 not initialised, 128 mag
+disturbed, 256 at rest).
 """
 import argparse
 import contextlib
@@ -41,9 +42,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sepahrs.runtime.estimator import Estimator
-from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params
-from sepahrs.runtime import Status
+from sepahrs.runtime import Estimator, Params, Status
+from sepahrs.runtime.params import ATTITUDES, SCHEMES
 
 TIME = "t"
 GYR = ("gx", "gy", "gz")

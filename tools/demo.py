@@ -1,12 +1,12 @@
 """`sepahrs demo`: a magnet passes a simulated IMU; separation keeps it out of the tilt.
 
-One recording is simulated (runtime/simulate.py; default 60 s at 100 Hz) in which a
+One recording is simulated (tools/simulate.py; default 60 s at 100 Hz) in which a
 magnet is carried past the sensor, 20 cm away, during the middle of the run. Every
 scheme runs as the paper's plain filter (params.PAPER_MODE), and the default estimator
 (orthogonal DCM with low-pass, bias and disturbance rejection) runs beside them. Each
 runs on the recording twice: as recorded, and with the magnet removed (the same seed, so the
 same motion and the same noise). The table gives the tilt (inclination) and heading RMSE
-in degrees with BROAD's metric (runtime/metrics.py) over the disturbed samples and over
+in degrees with BROAD's metric (tools/metrics.py) over the disturbed samples and over
 the rest, and the tilt change: the largest angle between the up vectors estimated with
 and without the magnet, zero (to rounding) for the separated schemes and degrees for
 `unseparated`. A PNG of the errors against time and the recording as CSV (the input of
@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.tools.csv_io import write_sensor_csv
-from sepahrs.runtime.estimator import Estimator
-from sepahrs.tools.metrics import error_angles, rmse
+from sepahrs.runtime import Estimator
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
+from sepahrs.tools.csv_io import write_sensor_csv
+from sepahrs.tools.metrics import error_angles, rmse
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
 
 # name -> Estimator arguments: the paper's filter for every scheme, then the default estimator.
