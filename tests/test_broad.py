@@ -15,7 +15,7 @@ import pytest
 from scipy.io import loadmat, savemat
 from scipy.spatial.transform import Rotation
 
-from sepahrs.runtime import broad, evaluate, metrics
+from sepahrs.tools import broad, evaluate, metrics
 
 REPO = Path(__file__).resolve().parents[1]
 BROAD_DATA = REPO / ".." / "shared" / "data" / "broad"
@@ -268,11 +268,28 @@ def test_rmse_degrees_uses_only_the_mask():
 
 # ---------------------------------------------------------------- evaluate: parameters and summary
 
-def test_parsed_params():
-    assert evaluate.parsed_params(["tau_acc=3", "field=[18.9, -46.9]", "note=x"]) == {
-        "tau_acc": 3, "field": [18.9, -46.9], "note": "x"}
-    with pytest.raises(ValueError, match="expected K=V"):
-        evaluate.parsed_params(["tau_acc"])
+def test_parsed_params_converts_each_value_to_its_parameters_type():
+    params = evaluate.parsed_params(["tau_acc=3", "estimate_field=false", "field_horizontal=18.9",
+                                     " field_up = -46.9 ", "mag_rejection=on", "tau_mag=inf", "scheme=columns"])
+    assert params == {"tau_acc": 3.0, "estimate_field": False, "field_horizontal": 18.9, "field_up": -46.9,
+                      "mag_rejection": True, "tau_mag": float("inf"), "scheme": "columns"}
+    assert [type(value) for value in params.values()] == [float, bool, float, float, bool, float, str]
+
+
+@pytest.mark.parametrize("pair, message", [
+    ("tau_acc", "expected K=V"),
+    ("=3", "expected K=V"),
+    ("field=[18.9, -46.9]", "unknown estimator parameter 'field'"),
+    ("g=9.8", "unknown estimator parameter 'g'"),
+    ("estimate_field=maybe", "estimate_field is a boolean"),
+    ("mag_rejection=2", "mag_rejection is a boolean"),
+    ("tau_acc=3s", "tau_acc is a real number"),
+    ("gravity=", "gravity is a real number"),
+    ("scheme=diagonal", "scheme must be one of"),
+])
+def test_parsed_params_refuses_a_bad_pair_naming_it_and_the_parameter(pair, message):
+    with pytest.raises(ValueError, match=re.escape(f"--param {pair!r}: {message}")):
+        evaluate.parsed_params([pair])
 
 
 def fake_trial(name, groups):
@@ -300,7 +317,9 @@ def run_cli(argv, capsys):
     return exit_info.value.code, out, err
 
 
-@pytest.mark.parametrize("extra", [[], ["--no-mag"], ["--attitude", "quaternion", "--scheme", "unseparated"]])
+@pytest.mark.parametrize("extra", [[], ["--no-mag"], ["--attitude", "quaternion", "--scheme", "unseparated"],
+                                   ["--param", "estimate_field=false", "--param", f"field_horizontal={H}",
+                                    "--param", f"field_up={Z}", "--param", f"gravity={G}"]])
 def test_evaluate_json_on_a_stationary_trial_is_exact(tmp_path, capsys, extra):
     """At rest with exact sensors the initial alignment is the truth: all errors ~0, in the exact JSON shape.
 
@@ -325,8 +344,11 @@ def test_evaluate_refuses_bad_parameters_and_paths(tmp_path, capsys):
     code, _, err = run_cli(["evaluate", str(tmp_path / "absent"), "--json"], capsys)
     assert code == 2 and "no such file or folder" in err
     savemat(tmp_path / "rest.mat", stationary_fields(np.array([1.0, 0, 0, 0])))
-    code, _, err = run_cli(["evaluate", str(tmp_path), "--param", "no_such_parameter=1"], capsys)
-    assert code == 2 and "no_such_parameter" in err
+    for pair, named in (("no_such_parameter=1", "no_such_parameter"), ("estimate_field=maybe", "estimate_field"),
+                        ("tau_mag=soon", "tau_mag"), ("tau_mag=-1", "tau_mag"),
+                        ("estimate_field=false", "field_horizontal")):  # without the field it replaces
+        code, _, err = run_cli(["evaluate", str(tmp_path), "--param", pair], capsys)
+        assert code == 2 and named in err and "Traceback" not in err, pair
 
 
 def test_evaluate_plot_writes_pngs(tmp_path, capsys):

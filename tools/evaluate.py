@@ -2,7 +2,7 @@
 
 Runs the estimator (C backend) on each trial with dt = 1 / sampling rate and prints, per
 trial and per group, the total, heading and inclination RMSE in degrees over the
-`movement` samples, NaN reference samples ignored (runtime/metrics.py). A group's figure
+`movement` samples, NaN reference samples ignored (tools/metrics.py). A group's figure
 is the mean over its trials present; "mean" is the mean over all trials. Groups come
 from the trials.json beside the files (BROAD's list). No heading offset is removed.
 
@@ -16,9 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from sepahrs.generated.python.model import PARAMETERS
+from sepahrs.runtime import Estimator
+from sepahrs.runtime.params import ATTITUDES, SCHEMES, coerced
 from sepahrs.tools.broad import load_trials
 from sepahrs.tools.metrics import error_angles, rmse, rmse_degrees
-from sepahrs.runtime.params import ATTITUDES, SCHEMES
 
 METRICS = ("total", "heading", "inclination")
 
@@ -30,8 +32,9 @@ def add_arguments(parser):
                         help="correction scheme (default orthogonal; columns needs --attitude dcm)")
     parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
-                        help="Estimator keyword argument, V as JSON or text, e.g. tau_acc=3 or estimate_field=false;"
-                             " repeatable")
+                        help="an estimator parameter (docs/parameters.md), e.g. tau_acc=3, or estimate_field=false"
+                             " with field_horizontal=18.9 and field_up=-46.9, or use_raw_gains=true with gain_acc=0.01"
+                             " and gain_mag=0.01; booleans true/false, yes/no, on/off or 1/0; repeatable")
     parser.add_argument("--no-mag", action="store_true", help="ignore the magnetometer (6D estimation)")
     parser.add_argument("--json", action="store_true",
                         help='print {"trials": ..., "groups": ..., "mean": ...} as JSON instead of tables')
@@ -62,16 +65,21 @@ def main(args):
 
 
 def parsed_params(pairs):
-    """{"tau_acc": 3.0, ...} from ["tau_acc=3", ...]; a value is parsed as JSON, else kept as text."""
+    """{"tau_acc": 3.0, "estimate_field": False, ...} from ["tau_acc=3", "estimate_field=false", ...]: each value
+    converted to its parameter's type (runtime.params.coerced); ValueError naming the pair and the parameter
+    for a malformed pair, an unknown name or a value not of its parameter's type."""
     params = {}
     for pair in pairs:
-        key, sep, text = pair.partition("=")
-        if not sep or not key.strip():
+        name, sep, text = pair.partition("=")
+        name = name.strip()
+        if not sep or not name:
             raise ValueError(f"--param {pair!r}: expected K=V, e.g. tau_acc=3")
+        if name not in PARAMETERS:
+            raise ValueError(f"--param {pair!r}: unknown estimator parameter {name!r}; known: {', '.join(PARAMETERS)}")
         try:
-            params[key.strip()] = json.loads(text)
-        except json.JSONDecodeError:
-            params[key.strip()] = text
+            params[name] = coerced(name, text.strip())
+        except ValueError as error:
+            raise ValueError(f"--param {pair!r}: {error}") from None
     return params
 
 
@@ -80,8 +88,6 @@ def sepahrs_estimate(scheme, attitude, params, use_mag=True):
 
     An Estimator is built once here, so a bad scheme or parameter fails (ValueError) before any trial runs.
     """
-    from sepahrs.runtime.estimator import Estimator
-
     def new_estimator():
         return Estimator(scheme=scheme, attitude=attitude, backend="c", **params)
 
