@@ -5,8 +5,8 @@
 # Needs arm-none-eabi-gcc with newlib (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi).
 
 HERE := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
-RUNTIME := $(HERE)/..
-GENERATED := $(HERE)/../../../generated/c
+RUNTIME := $(abspath $(HERE)/../runtime/c)
+GENERATED := $(abspath $(HERE)/../generated/c)
 BOARD := $(HERE)/cortex-m4
 BUILD ?= $(HERE)/build
 SAMPLES ?= $(BUILD)
@@ -28,7 +28,10 @@ ARM_LDFLAGS := $(ARCH) -nostartfiles -T $(BOARD)/mps2_an386.ld -Wl,--gc-sections
                --specs=nosys.specs
 HOST_CFLAGS := -O2 -std=c99 -Wall -Wextra -Werror -DSEPAHRS_FLOAT -I$(RUNTIME) -I$(GENERATED)
 
-LIB_OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_kernels_float.o
+# The library: the runtime, the estimator's kernels (sepahrs_filter) and the paper's (sepahrs_paper, for
+# paper_orthogonal.elf; a program that calls none of them links no byte of it).
+RUNTIME_HEADERS := $(RUNTIME)/sepahrs.h $(GENERATED)/sepahrs_filter.h $(GENERATED)/sepahrs_model.h
+LIB_OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_filter_float.o $(BUILD)/sepahrs_paper_float.o
 BOARD_OBJECTS := $(BUILD)/startup.o
 
 .PHONY: all lib report replay clean
@@ -37,36 +40,41 @@ all: lib $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/pap
 
 lib: $(BUILD)/libsepahrs_m4f.a
 
-$(BUILD)/sepahrs.o: $(RUNTIME)/sepahrs.c $(RUNTIME)/sepahrs.h | $(BUILD)
+$(BUILD)/sepahrs.o: $(RUNTIME)/sepahrs.c $(RUNTIME_HEADERS) | $(BUILD)
 	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
 
-$(BUILD)/sepahrs_kernels_float.o: $(GENERATED)/sepahrs_kernels_float.c | $(BUILD)
+$(BUILD)/sepahrs_%_float.o: $(GENERATED)/sepahrs_%_float.c $(GENERATED)/sepahrs_%.h $(GENERATED)/sepahrs_model.h \
+                            | $(BUILD)
 	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
 
 $(BUILD)/startup.o: $(BOARD)/startup.c $(BOARD)/semihosting.h | $(BUILD)
 	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
 
-$(BUILD)/state_size.o: $(HERE)/state_size.c $(RUNTIME)/sepahrs.h | $(BUILD)
+$(BUILD)/state_size.o: $(HERE)/state_size.c $(RUNTIME_HEADERS) | $(BUILD)
 	$(ARM_CC) $(ARM_CFLAGS) -c $< -o $@
 
 $(BUILD)/libsepahrs_m4f.a: $(LIB_OBJECTS)
 	rm -f $@ && $(ARM_AR) rcs $@ $^
 
-# The runtime built with the default estimator's filter kernel only (sepahrs.h: SEPAHRS_ONLY_*), in its own
-# folder (its .su stays out of the report's frames): the minimal firmware's.
+# The estimator's kernels built for the default estimator only (sepahrs_filter.h: SEPAHRS_ONLY_*: its kernel
+# table refers to the DCM's orthogonal kernels alone), in its own folder (its .su stays out of the report's
+# frames): the minimal firmware's.
 ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL
-$(BUILD)/only/sepahrs_dcm_orthogonal.o: $(RUNTIME)/sepahrs.c $(RUNTIME)/sepahrs.h | $(BUILD)
+ONLY_FILTER := $(BUILD)/only/sepahrs_filter_dcm_orthogonal.o
+$(ONLY_FILTER): $(GENERATED)/sepahrs_filter_float.c $(GENERATED)/sepahrs_filter.h $(GENERATED)/sepahrs_model.h \
+                | $(BUILD)
 	mkdir -p $(BUILD)/only
 	$(ARM_CC) $(ARM_CFLAGS) $(ONLY_DEFAULT) -c $< -o $@
 
-$(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/only/sepahrs_dcm_orthogonal.o \
-                                 $(BUILD)/sepahrs_kernels_float.o
-	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(BUILD)/only/sepahrs_dcm_orthogonal.o \
-	  $(BUILD)/sepahrs_kernels_float.o -lm $(ARM_LDFLAGS) -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
+$(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/sepahrs.o $(ONLY_FILTER)
+	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(BUILD)/sepahrs.o $(ONLY_FILTER) -lm $(ARM_LDFLAGS) \
+	  -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
 
-# The same program keeping every public function (-u): the call graph of the stack analysis.
-PUBLIC := sepahrs_default_params sepahrs_init sepahrs_update sepahrs_update_batch sepahrs_get_quaternion \
-          sepahrs_get_dcm sepahrs_get_euler sepahrs_get_bias
+# The same program with the whole library, keeping every public function (-u): the call graph of the stack
+# analysis (report.py PUBLIC).
+PUBLIC := sepahrs_default_params sepahrs_paper_mode_params sepahrs_params_problem sepahrs_init sepahrs_update \
+          sepahrs_update_batch sepahrs_get_quaternion sepahrs_get_dcm sepahrs_get_euler sepahrs_get_bias \
+          sepahrs_get_field sepahrs_get_motion sepahrs_get_memory sepahrs_is_initialised sepahrs_state_size
 $(BUILD)/all_functions.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(addprefix -Wl$(comma)-u$(comma),$(PUBLIC)) -L$(BUILD) \
 	  -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
@@ -76,7 +84,7 @@ $(BUILD)/paper_orthogonal.elf: $(HERE)/paper_orthogonal.c $(BOARD_OBJECTS) $(BUI
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
 
 report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o
-	$(PYTHON) $(HERE)/embedded_report.py --build $(BUILD) --cross $(CROSS)
+	$(PYTHON) $(HERE)/report.py --build $(BUILD) --cross $(CROSS)
 
 # REPLAY_DEFINES: e.g. -DREPLAY_ONLY=0 -DREPLAY_LIMIT=100 -DREPLAY_QUIET; REPLAY_NAME names the outputs.
 REPLAY_DEFINES ?=
@@ -88,9 +96,9 @@ $(BUILD)/$(REPLAY_NAME).elf: $(HERE)/replay.c $(SAMPLES)/replay_samples.h $(BOAR
 	  -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
 
 $(BUILD)/$(REPLAY_NAME)_host: $(HERE)/replay.c $(SAMPLES)/replay_samples.h $(RUNTIME)/sepahrs.c \
-                              $(GENERATED)/sepahrs_kernels_float.c
+                              $(GENERATED)/sepahrs_filter_float.c $(RUNTIME_HEADERS)
 	$(HOST_CC) $(HOST_CFLAGS) $(REPLAY_DEFINES) -I$(SAMPLES) $< $(RUNTIME)/sepahrs.c \
-	  $(GENERATED)/sepahrs_kernels_float.c -lm -o $@
+	  $(GENERATED)/sepahrs_filter_float.c -lm -o $@
 
 $(BUILD):
 	mkdir -p $@

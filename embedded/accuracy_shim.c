@@ -16,23 +16,21 @@ enum { MODE_DEFAULT, MODE_NO_LOWPASS, MODE_PAPER };
 
 /* sepahrs_init with scheme and attitude form as in sepahrs.h and the parameters of `mode`: the defaults;
  * the defaults without the accelerometer low-pass (tau_acc = 0, tau_acc_stage = 3 s as sepahrs.h advises);
- * or the paper's plain filter (sepahrs.h "paper mode"). */
+ * or the paper's plain filter (the model's paper mode preset, sepahrs_paper_mode_params). */
 int shim_init(int scheme, int attitude, int mode)
 {
     sepahrs_params params;
-    sepahrs_default_params(&params);
-    params.scheme = (sepahrs_scheme)scheme;
-    params.attitude = (sepahrs_attitude)attitude;
-    if (mode != MODE_DEFAULT) {
+    if (mode == MODE_PAPER) {
+        sepahrs_paper_mode_params(&params);
+    } else {
+        sepahrs_default_params(&params);
+    }
+    if (mode == MODE_NO_LOWPASS) {
         params.tau_acc = 0;
         params.tau_acc_stage = 3;
     }
-    if (mode == MODE_PAPER) {
-        params.tau_bias = (sepahrs_real)INFINITY;
-        params.rest_min_time = (sepahrs_real)INFINITY;
-        params.mag_rejection = 0;
-        params.tau_field_reference = (sepahrs_real)INFINITY;
-    }
+    params.scheme = (sepahrs_scheme)scheme;
+    params.attitude = (sepahrs_attitude)attitude;
     return (int)sepahrs_init(&state, &params);
 }
 

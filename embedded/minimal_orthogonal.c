@@ -1,8 +1,9 @@
 /*
  * The smallest firmware using the runtime: the default (orthogonal scheme, DCM)
- * estimator fed from volatile "sensor registers", the runtime built with
- * SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME (one filter kernel). Linked with
- * --gc-sections, its .text is what the full estimator costs in flash (see docs/embedding.md).
+ * estimator fed from volatile "sensor registers", the generated filter file built with
+ * SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME (its kernel table refers to the DCM's orthogonal
+ * kernels alone). Linked with --gc-sections, its .text is what the full estimator costs in flash
+ * (see docs/embedding.md).
  */
 #include "sepahrs.h"
 

@@ -1,9 +1,9 @@
 /*
  * Replays a recording (replay_samples.h, written at test time by
- * tests/test_embedded.py from sepahrs.runtime.simulate) through the runtime for
+ * tests/test_embedded.py from sepahrs.tools.simulate) through the runtime for
  * every scheme and attitude form, from the default parameters, and prints each
  * sample's status and quaternion as the hex bits of sepahrs_real:
- *   "<scheme> <attitude> <sample> <status> <q_w> <q_x> <q_y> <q_z>"
+ *   "<combination> <sample> <status> <q_w> <q_x> <q_y> <q_z>"   (combination: the index in COMBINATIONS)
  * The same source runs on the host (stdout) and on the Cortex-M4 under QEMU
  * (-DSEPAHRS_SEMIHOSTING: output by semihosting), so the outputs compare exactly.
  *

@@ -6,3 +6,5 @@
 
 char sepahrs_sizeof_state[sizeof(sepahrs_state)];
 char sepahrs_sizeof_params[sizeof(sepahrs_params)];
+char sepahrs_sizeof_motion[sizeof(sepahrs_motion)];
+char sepahrs_sizeof_memory[sizeof(sepahrs_memory)];

@@ -1,6 +1,6 @@
 """Instructions per sepahrs_update executed on the Cortex-M4F (QEMU), and a cycle estimate.
 
-Usage: python3 qemu_instruction_count.py [--build DIR] [--first 100] [--samples 200]
+Usage: python3 -m embedded.qemu_count [--build DIR] [--first 100] [--samples 200]   (from the repository root)
 Builds replay.c twice for the default estimator (orthogonal scheme, DCM) with -DREPLAY_QUIET (no getter,
 no output): once for the first FIRST samples and once for FIRST + SAMPLES. QEMU runs each one instruction
 per translation block (-singlestep) and logs every block executed (-d exec,nochain), so the log has one
@@ -20,6 +20,8 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+
+from . import replay_samples
 
 HERE = Path(__file__).resolve().parent
 QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
@@ -114,13 +116,10 @@ def main():
     parser.add_argument("--first", type=int, default=100, help="samples before the counted ones (default 100)")
     parser.add_argument("--samples", type=int, default=200, help="samples counted (default 200)")
     args = parser.parse_args()
-    sys.path.insert(0, str(HERE))
-    import make_replay_samples
-
     with tempfile.TemporaryDirectory() as tmp:
         build = args.build or Path(tmp)
         build.mkdir(parents=True, exist_ok=True)
-        make_replay_samples.write(build)
+        replay_samples.write(build)
         instructions, estimate, fpu = per_update(build, build, args.first, args.samples)
     print(f"sepahrs_update, orthogonal scheme, DCM, float, Cortex-M4F (QEMU mps2-an386), samples "
           f"{args.first}..{args.first + args.samples} of the simulated recording:")

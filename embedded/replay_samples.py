@@ -1,6 +1,6 @@
 """Writes replay_samples.h for replay.c: a simulated recording (sepahrs.tools.simulate) as float literals.
 
-Usage: python3 make_replay_samples.py FOLDER [--duration S] [--seed N]
+Usage: python3 embedded/replay_samples.py FOLDER [--duration S] [--seed N]
 The recording has a magnet pass (10-20 s: magnetic disturbance) and a gap of missing magnetometer
 samples (NaN rows, samples 500-519), so the replay runs the 9D, the disturbed and the 6D paths.
 The values are rounded to float once here, so the host and the target read identical inputs.
@@ -35,7 +35,7 @@ def rows(name, values):
 
 
 def header(gyr, acc, mag, dt):
-    return ("/* Written by runtime/c/targets/make_replay_samples.py: a simulated recording, float. */\n"
+    return ("/* Written by embedded/replay_samples.py: a simulated recording, float. */\n"
             "#include <math.h>\n"
             f"#define REPLAY_COUNT {len(dt)}\n"
             + rows("REPLAY_GYR", gyr) + rows("REPLAY_ACC", acc) + rows("REPLAY_MAG", mag)

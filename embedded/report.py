@@ -1,27 +1,30 @@
-"""Size, stack and precision report of the Cortex-M4F build (runtime/c/targets/Makefile `report`).
+"""Size, stack and precision report of the Cortex-M4F build (embedded/Makefile `report`).
 
-Usage: python3 embedded_report.py --build DIR [--cross arm-none-eabi-] [--json FILE]
-Reads DIR/{sepahrs,sepahrs_kernels_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf (sizes; the runtime
-built for the default estimator only, DIR/only/sepahrs_dcm_orthogonal.o),
-DIR/all_functions.elf (the same program keeping every public function: the call graph) and
-DIR/paper_orthogonal.elf (the generated 9D orthogonal update called alone);
-prints the tables and exits 1 if a check fails:
+Usage: python3 -m embedded.report --build DIR [--cross arm-none-eabi-] [--json FILE]   (from the repository root;
+       python3 embedded/report.py ... from anywhere: it needs the standard library and binutils only)
+Reads DIR/{sepahrs,sepahrs_filter_float,sepahrs_paper_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf
+(sizes; the default estimator only: the estimator's kernels built with SEPAHRS_ONLY_*,
+DIR/only/sepahrs_filter_dcm_orthogonal.o), DIR/all_functions.elf (the same program with the whole library,
+keeping every public function: the call graph) and DIR/paper_orthogonal.elf (the generated 9D orthogonal update
+called alone); prints the tables and exits 1 if a check fails:
   - the float objects reference a double-precision maths function or a soft-float/double helper;
   - the worst-case stack of a public function cannot be bounded (recursion, unknown frame);
   - the 9D orthogonal update, sepahrs_update_dcm_orthogonal with everything it calls (library
     included), exceeds the budgets of 4 KiB of .text or 256 B of stack.
-The full estimator's sepahrs_update on the orthogonal DCM path (input checks, bias, low-pass, field
-monitor: issue 5) is reported against the same figures, without failing.
+The full estimator on the orthogonal DCM path (sepahrs_update: input checks, bias, low-pass, field monitor:
+issue 5; and sepahrs_get_quaternion, what the minimal firmware calls per sample) is reported against the same
+figures, without failing.
 
 Worst-case stack method:
   frames: the .su files (-fstack-usage) for our two objects; for library functions (newlib's libm,
   memcpy, ...), which come without .su, the prologue of their disassembly in the linked program
   (push/vpush/sub sp: registers x 4 bytes, d registers x 8, plus the immediate).
   call graph: `objdump -d` of the linked program: bl and b.w/b to another function (tail calls, counted
-  as calls: an upper bound) and blx rN (indirect). An indirect call may reach every function whose
-  address is stored in a table that the calling function refers to (relocations of sepahrs.o: the
-  function's code -> .rodata.TABLE -> functions); for the path of one scheme the kernel table's entries are
-  narrowed to that scheme's kernel (ORTHOGONAL_DCM_TARGETS).
+  as calls: an upper bound) and blx rN (indirect). The runtime calls the kernels through the table of its
+  form and scheme (state->kernels, from sepahrs_filter_kernels_of), so an indirect call of a runtime function
+  may reach every function stored in the tables that sepahrs_filter_kernels_of refers to (relocations of the
+  filter object: its code -> .rodata.TABLE -> functions); on the orthogonal DCM path they are narrowed to the
+  kernels of that table that an update calls (ORTHOGONAL_DCM_KERNELS).
   The worst case of a function is its frame plus the largest worst case of its callees (max over paths).
   -fcallgraph-info=su writes the same graph per object (the .ci files); the objdump graph is used because
   it also covers the library and shows the calls left after inlining.
@@ -33,9 +36,17 @@ import subprocess
 import sys
 from pathlib import Path
 
-PUBLIC = ("sepahrs_default_params", "sepahrs_init", "sepahrs_update", "sepahrs_update_batch",
-          "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler", "sepahrs_get_bias")
-OBJECTS = ("sepahrs.o", "sepahrs_kernels_float.o")
+# The functions a firmware calls (sepahrs.h and the model's parameter functions); Makefile PUBLIC keeps them.
+PUBLIC = ("sepahrs_default_params", "sepahrs_paper_mode_params", "sepahrs_params_problem", "sepahrs_init",
+          "sepahrs_update", "sepahrs_update_batch", "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler",
+          "sepahrs_get_bias", "sepahrs_get_field", "sepahrs_get_motion", "sepahrs_get_memory",
+          "sepahrs_is_initialised", "sepahrs_state_size")
+RUNTIME_OBJECT = "sepahrs.o"
+FILTER_OBJECT = "sepahrs_filter_float.o"
+PAPER_OBJECT = "sepahrs_paper_float.o"
+OBJECTS = (RUNTIME_OBJECT, FILTER_OBJECT, PAPER_OBJECT)  # the library's, checked for double maths
+MINIMAL_FILTER_OBJECT = "only/sepahrs_filter_dcm_orthogonal.o"
+KERNEL_TABLES = "sepahrs_filter_kernels_of"  # the function that refers to the kernel tables
 # Double-precision maths; the float forms end in f (sinf, sqrtf, ...).
 DOUBLE_MATHS = {
     "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
@@ -46,11 +57,15 @@ DOUBLE_MATHS = {
 # ARM EABI double helpers (__aeabi_dadd, __aeabi_f2d, __aeabi_d2f, ...), libgcc's (__adddf3, ...), and the
 # single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
 FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
-# The 9D orthogonal DCM update (issue 6): budgets and the kernels an indirect call may reach on its path.
+# The 9D orthogonal DCM update (issue 6): budgets, and the kernels an indirect call of the full estimator's update
+# may reach on its path: the DCM's orthogonal table (generated/python/model.py FILTER_KERNELS) without reset,
+# which sepahrs_init alone calls.
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-ORTHOGONAL_DCM_TARGETS = re.compile(
-    r"^sepahrs_(filter_correct_dcm_orthogonal|filter_predict_dcm|filter_predict_dcm_carrying_mag|update_dcm_orthogonal)$")
+ORTHOGONAL_DCM_KERNELS = frozenset({
+    "sepahrs_filter_start_dcm", "sepahrs_filter_predict_dcm", "sepahrs_filter_predict_dcm_carrying_mag",
+    "sepahrs_filter_align_heading_dcm", "sepahrs_filter_correct_dcm_orthogonal"})
+PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
 
@@ -87,14 +102,16 @@ def struct_sizes(cross, obj):
 
 
 def su_frames(build):
-    """{function: bytes} from the .su files; ValueError on a dynamic frame."""
+    """{function: bytes} from the .su files (the largest frame of a name that several files define, as a
+    static helper may be); ValueError on a dynamic frame."""
     frames = {}
     for su in sorted(build.glob("*.su")):
         for line in su.read_text().splitlines():
             location, size, kind = line.rsplit("\t", 2)
             if kind != "static":
                 raise ValueError(f"{su}: {location} has a {kind} frame")
-            frames[location.rsplit(":", 1)[-1]] = int(size)
+            name = location.rsplit(":", 1)[-1]
+            frames[name] = max(frames.get(name, 0), int(size))
     return frames
 
 
@@ -149,9 +166,9 @@ def disassembly(cross, elf):
     return functions
 
 
-def indirect_targets(cross, obj):
-    """{function: the functions its indirect calls may reach}: for each function of sepahrs.o, the
-    functions stored in the tables (.rodata/.data sections) that its code refers to."""
+def table_entries(cross, obj):
+    """{function: the functions stored in the tables (.rodata/.data sections) that its code refers to}, for
+    each function of the object."""
     tables, uses, section = {}, {}, None
     for line in run(f"{cross}readelf", "-rW", str(obj)).splitlines():
         if line.startswith("Relocation section"):
@@ -164,6 +181,16 @@ def indirect_targets(cross, obj):
                 tables.setdefault(section[len(".rel"):], set()).add(symbol)
     return {function: set().union(*(tables.get(symbol, set()) for symbol in symbols))
             for function, symbols in uses.items()}
+
+
+def kernel_table_entries(cross, obj):
+    """The functions the kernel tables of a filter object hold."""
+    return table_entries(cross, obj).get(KERNEL_TABLES, set())
+
+
+def indirect_targets(graph, runtime_functions, kernels):
+    """{function: kernels} for each runtime function that calls through a pointer: the kernel table's."""
+    return {f: set(kernels) for f in runtime_functions if graph.get(f, {}).get("indirect")}
 
 
 def callees(function, graph, targets):
@@ -195,13 +222,6 @@ def reachable(function, graph, targets, seen=None):
         for callee in callees(function, graph, targets):
             reachable(callee, graph, targets, seen)
     return seen
-
-
-def narrowed(targets, keep):
-    """The indirect targets with the kernels of other schemes and forms left out: a kernel table entry
-    stays if `keep` matches it or if it is no filter/update kernel (the attitude conversions)."""
-    other_kernel = re.compile(r"^sepahrs_(filter|update)_")
-    return {f: {t for t in ts if keep.match(t) or not other_kernel.match(t)} for f, ts in targets.items()}
 
 
 def symbol_sizes(cross, elf):
@@ -252,6 +272,27 @@ def budget_problems(result):
     return problems
 
 
+def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions):
+    """Stack of sepahrs_update and .text of what PATH_ROOTS may reach, the indirect calls narrowed to
+    ORTHOGONAL_DCM_KERNELS."""
+    narrowed = {f: ts & ORTHOGONAL_DCM_KERNELS for f, ts in targets.items()}
+    depth, path = worst_stack("sepahrs_update", graph, frames, narrowed)
+    path_functions = set().union(*(reachable(root, graph, narrowed) for root in PATH_ROOTS))
+    by_origin = {}
+    for function in path_functions:
+        key = origin(function, runtime_functions, kernel_functions)
+        by_origin[key] = by_origin.get(key, 0) + sizes.get(function, 0)
+    return {
+        "stack": depth, "stack_path": path, "targets": sorted(set().union(*narrowed.values())),
+        "stack_frames": [frames[f] for f in path],
+        "stack_without_library": sum(frames[f] for f in path if origin(f, runtime_functions, kernel_functions)
+                                     != "library"),
+        "text_by_origin": by_origin,
+        "text_runtime_and_kernels": by_origin.get("runtime", 0) + by_origin.get("kernels", 0),
+        "functions": sorted(((sizes.get(f, 0), f) for f in path_functions), reverse=True),
+    }
+
+
 def report(build, cross):
     objects = [build / name for name in OBJECTS]
     result = {"forbidden": forbidden_symbols(cross, objects), "sections": section_sizes(cross, objects),
@@ -261,34 +302,19 @@ def report(build, cross):
     su = su_frames(build)
     frames = {name: node["frame"] for name, node in graph.items()}
     frames.update(su)
-    tables = indirect_targets(cross, build / "sepahrs.o")
-    result["indirect_targets"] = sorted(set().union(*tables.values()))
-    result["minimal_firmware_targets"] = sorted(set().union(*indirect_targets(
-        cross, build / "only" / "sepahrs_dcm_orthogonal.o").values()))
+    runtime_functions = defined_functions(cross, build / RUNTIME_OBJECT)
+    kernel_functions = defined_functions(cross, build / FILTER_OBJECT) | defined_functions(cross, build / PAPER_OBJECT)
+    kernels = kernel_table_entries(cross, build / FILTER_OBJECT)
+    targets = indirect_targets(graph, runtime_functions, kernels)
+    result["indirect_targets"] = sorted(kernels)
+    result["minimal_firmware_targets"] = sorted(kernel_table_entries(cross, build / MINIMAL_FILTER_OBJECT))
     sizes = symbol_sizes(cross, elf)
-    runtime_functions = defined_functions(cross, build / "sepahrs.o")
-    kernel_functions = defined_functions(cross, build / "sepahrs_kernels_float.o")
     result["stack"] = {}
     for function in PUBLIC:
         if function in graph:
-            depth, path = worst_stack(function, graph, frames, tables)
+            depth, path = worst_stack(function, graph, frames, targets)
             result["stack"][function] = {"bytes": depth, "path": path, "frame": frames[function]}
-    orthogonal_targets = narrowed(tables, ORTHOGONAL_DCM_TARGETS)
-    depth, path = worst_stack("sepahrs_update", graph, frames, orthogonal_targets)
-    path_functions = reachable("sepahrs_update", graph, orthogonal_targets)
-    by_origin = {}
-    for function in path_functions:
-        key = origin(function, runtime_functions, kernel_functions)
-        by_origin[key] = by_origin.get(key, 0) + sizes.get(function, 0)
-    result["orthogonal_dcm"] = {
-        "stack": depth, "stack_path": path, "targets": sorted(set().union(*orthogonal_targets.values())),
-        "stack_frames": [frames[f] for f in path],
-        "stack_without_library": sum(frames[f] for f in path if origin(f, runtime_functions, kernel_functions)
-                                     != "library"),
-        "text_by_origin": by_origin,
-        "text_runtime_and_kernels": by_origin.get("runtime", 0) + by_origin.get("kernels", 0),
-        "functions": sorted(((sizes.get(f, 0), f) for f in path_functions), reverse=True),
-    }
+    result["orthogonal_dcm"] = orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions)
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
@@ -313,16 +339,16 @@ def print_report(result):
     print(f"stack {paper['stack']} B (budget {BUDGET_STACK}: {'met' if paper['stack'] <= BUDGET_STACK else 'NOT met'}):"
           f" {' -> '.join(paper['stack_path'])}")
     ortho = result["orthogonal_dcm"]
-    print("\n== the full estimator, orthogonal DCM: sepahrs_update with the indirect call narrowed to "
+    print(f"\n== the full estimator, orthogonal DCM: {' and '.join(PATH_ROOTS)} with the indirect calls narrowed to "
           + ", ".join(ortho["targets"]))
     text = ortho["text_runtime_and_kernels"]
     print(f".text runtime + kernels on the path: {text} B (within {BUDGET_TEXT}: "
           f"{'yes' if text <= BUDGET_TEXT else 'no'}); by origin: {ortho['text_by_origin']}")
-    print(f"stack: {ortho['stack']} B (within {BUDGET_STACK}: {'yes' if ortho['stack'] <= BUDGET_STACK else 'no'});"
+    print(f"stack of sepahrs_update: {ortho['stack']} B (within {BUDGET_STACK}: {'yes' if ortho['stack'] <= BUDGET_STACK else 'no'});"
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
-    print(f"\n== linked minimal firmware (the default estimator, runtime built with SEPAHRS_ONLY_*, --gc-sections):"
+    print(f"\n== linked minimal firmware (the default estimator, kernels built with SEPAHRS_ONLY_*, --gc-sections):"
           f" .text {result['linked_text']} B; its kernel tables hold {', '.join(result['minimal_firmware_targets'])}")
     print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))
     print("\n== double-precision / soft-float symbols referenced by the float objects")
@@ -332,7 +358,7 @@ def print_report(result):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build", type=Path, required=True, help="build folder of runtime/c/targets/Makefile")
+    parser.add_argument("--build", type=Path, required=True, help="build folder of embedded/Makefile")
     parser.add_argument("--cross", default="arm-none-eabi-", help="tool prefix (default arm-none-eabi-)")
     parser.add_argument("--json", type=Path, help="also write the report as JSON here")
     args = parser.parse_args()
