@@ -9,19 +9,23 @@ Prints a markdown table, one row per sepahrs scheme/form and one for VQF:
 - us/sample of the Python backend's per-sample `Estimator.update` (2000 samples);
 - instructions per update from `valgrind --tool=callgrind` (when valgrind is installed): the
   drivers bench/speed_driver.c (sepahrs, double, gcc -O2, linked with runtime/c/sepahrs.c and
-  the generated kernels) and bench/vqf_driver.cpp (VQF's C++ from the installed `vqf`
-  package's sources) run N and 2N updates on the synthetic samples of bench/speed_samples.h;
+  the generated filter and paper kernels) and bench/vqf_driver.cpp (VQF's C++ from the installed
+  `vqf` package's sources) run N and 2N updates on the synthetic samples of bench/speed_samples.h;
   the difference of the two counts over N cancels start-up. Columns: the full sepahrs_update
-  with the defaults and a constant dt at the samples' 100 Hz (corrections every 0.1 s: every 10th
-  sample) and at BROAD's 285.7 Hz (the same samples with dt = 0.0035 s: every 29th sample), with
-  a dt that changes every sample (the tuning is recomputed), with corrections on every sample
-  (correction_period = 0), the prediction kernel alone, the correction kernel alone (its tuning
-  for 0.1 s), and the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
+  with the defaults and a constant dt at the samples' 100 Hz (corrections every 0.1 s: every 11th
+  sample, as ten steps of 0.01 s add up to just under 0.1 s) and at BROAD's 285.7 Hz (the same
+  samples with dt = 0.0035 s: every 29th sample), with a dt that changes every sample (the
+  tunings are recomputed), with corrections on every sample (correction_period = 0), the
+  prediction kernel sepahrs_filter_predict_<form> alone, the correction kernel
+  sepahrs_filter_correct_<form>_<scheme> alone (its tuning for the runtime's 0.1 s interval), and
+  the paper's fused update kernel (sepahrs_update_<form>_<scheme>) alone.
 Data for the timings: a BROAD trial (default 32_disturbed_attached_magnet_1cm in
-../shared/data/broad beside the repo), else a simulated 10 min recording (runtime/simulate.py).
+../shared/data/broad beside the repo), else a simulated 10 min recording (tools/simulate.py).
+Without the `vqf` package the VQF cells read n/a.
 Reference (measured by the project earlier, x86-64): x-io Fusion ~360 instructions per update.
 """
 import argparse
+import functools
 import shutil
 import subprocess
 import sys
@@ -31,13 +35,15 @@ from pathlib import Path
 
 import numpy as np
 
+from sepahrs.runtime.params import ATTITUDES, SCHEMES, SCHEMES_OF_FORM, checked_params
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
+GENERATED_C, RUNTIME_C = ROOT / "generated" / "c", ROOT / "runtime" / "c"
+DRIVER_SOURCES = (BENCH / "speed_driver.c", RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c",
+                  GENERATED_C / "sepahrs_paper_double.c")
 DEFAULT_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
-RUNS = (("dcm", "unseparated"), ("dcm", "columns"), ("dcm", "orthogonal"),
-        ("quaternion", "unseparated"), ("quaternion", "orthogonal"))
-SCHEMES = ("unseparated", "columns", "orthogonal")
-ATTITUDES = ("dcm", "quaternion")
+RUNS = tuple((attitude, scheme) for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude])
 COUNTED_UPDATES = 20_000  # N of the callgrind runs (N and 2N)
 PYTHON_SAMPLES = 2000
 MODES = ("update", "jitter", "every_sample", "predict", "correct", "paper")  # bench/speed_driver.c
@@ -68,7 +74,6 @@ def best_time(function, repeat):
 def sepahrs_batch_ns(attitude, scheme, data, repeat):
     """ns/sample of the C batch loop (sepahrs_update_batch) on the whole recording."""
     from sepahrs.runtime.c_backend import CBackend
-    from sepahrs.runtime.params import checked_params
     gyr, acc, mag, dt = data
     dts = np.full(len(gyr), dt)
     params = checked_params(scheme=scheme, attitude=attitude)
@@ -76,10 +81,24 @@ def sepahrs_batch_ns(attitude, scheme, data, repeat):
     return 1e9 * seconds / len(gyr)
 
 
+@functools.cache
+def installed_vqf():
+    """The vqf package, or None (with a note) if it is not installed."""
+    try:
+        import vqf
+    except ImportError:
+        print("speed: vqf is not installed: no VQF figures", file=sys.stderr)
+        return None
+    return vqf
+
+
 def vqf_batch_ns(data, repeat):
-    from vqf import VQF
+    """ns/sample of VQF's updateBatch on the whole recording, or None without vqf."""
+    vqf = installed_vqf()
+    if vqf is None:
+        return None
     gyr, acc, mag, dt = data
-    return 1e9 * best_time(lambda: VQF(dt).updateBatch(gyr, acc, mag), repeat) / len(gyr)
+    return 1e9 * best_time(lambda: vqf.VQF(dt).updateBatch(gyr, acc, mag), repeat) / len(gyr)
 
 
 def python_update_us(attitude, scheme, data):
@@ -111,19 +130,21 @@ def sample_flags(dt):
 def sepahrs_driver(build, dt=None, correction_period=None):
     """bench/speed_driver.c built for samples of dt (None: 0.01 s) and a default correction_period (None: the
     library's), or None (with a note) if the build fails."""
-    generated, runtime = ROOT / "generated" / "c", ROOT / "runtime" / "c"
     period_flags = [] if correction_period is None else [f"-DCORRECTION_PERIOD={correction_period!r}"]
     return compiled(build, f"speed_driver_{dt}_{correction_period}", [
-        "cc", "-O2", "-std=c99", *sample_flags(dt), *period_flags, f"-I{runtime}", f"-I{generated}", f"-I{BENCH}",
-        str(BENCH / "speed_driver.c"), str(runtime / "sepahrs.c"), str(generated / "sepahrs_kernels_double.c"), "-lm"])
+        "cc", "-O2", "-std=c99", *sample_flags(dt), *period_flags, f"-I{RUNTIME_C}", f"-I{GENERATED_C}",
+        f"-I{BENCH}", *map(str, DRIVER_SOURCES), "-lm"])
+
+
+def driver_arguments(attitude, scheme):
+    """bench/speed_driver.c's SCHEME and ATTITUDE arguments: the C enum values."""
+    return [str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))]
 
 
 def vqf_driver(build, dt=None):
     """VQF's C++ from the installed vqf package's sources, or None (with a note) if unavailable."""
-    try:
-        import vqf
-    except ImportError:
-        print("speed: vqf is not installed: no VQF C++ count", file=sys.stderr)
+    vqf = installed_vqf()
+    if vqf is None:
         return None
     sources = Path(vqf.__file__).parent / "cpp"
     compiler = shutil.which("c++") or shutil.which("g++")
@@ -159,7 +180,7 @@ def counts(build):
     driver, broad_rate = sepahrs_driver(build), sepahrs_driver(build, BROAD_DT)
     if driver is not None and broad_rate is not None:
         for attitude, scheme in RUNS:
-            args = [str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))]
+            args = driver_arguments(attitude, scheme)
             print(f"speed: counting sepahrs {attitude}/{scheme}", file=sys.stderr)
             result[(attitude, scheme)] = {mode: per_update([str(driver)] + args + [mode]) for mode in MODES}
             result[(attitude, scheme)]["broad_rate"] = per_update([str(broad_rate)] + args + ["update"])
@@ -185,7 +206,7 @@ def table(timings, python_us, vqf_ns, counted):
         lines.append(f"| sepahrs {run[0]}/{run[1]} | {timings[run]:.0f} | {python_us[run]:.0f} | "
                      + " | ".join(cell(c.get(column), ',.0f') for column in columns) + " |")
     vqf = counted.get("vqf", {})
-    lines.append(f"| VQF 2.1 (full, C++) | {vqf_ns:.0f} (updateBatch) | - "
+    lines.append(f"| VQF 2.1 (full, C++) | {cell(vqf_ns, '.0f')} (updateBatch) | - "
                  f"| {cell(vqf.get('update'), ',.0f')} | {cell(vqf.get('broad_rate'), ',.0f')} | - | - | - | - | - |")
     lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - | - | - | - |")
     return "\n".join(lines)
