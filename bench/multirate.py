@@ -20,10 +20,9 @@ from sepahrs.tools.broad import load_trials
 from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
 from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
-from speed import BROAD_DT, per_update, sepahrs_driver  # bench/speed.py
+from speed import BROAD_DT, driver_arguments, per_update, sepahrs_driver  # bench/speed.py
 
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
-DCM_ORTHOGONAL = ["2", "0"]  # bench/speed_driver.c: SCHEME ATTITUDE
 
 
 def broad_means(trials, period):
@@ -35,7 +34,7 @@ def broad_means(trials, period):
 def instructions_per_update(build, period, dt):
     """Instructions per sepahrs_update of the defaults with this correction_period, samples of dt (None: 0.01 s)."""
     driver = sepahrs_driver(build, dt, period)
-    return None if driver is None else per_update([str(driver)] + DCM_ORTHOGONAL + ["update"])
+    return None if driver is None else per_update([str(driver)] + driver_arguments("dcm", "orthogonal") + ["update"])
 
 
 def main(argv=None):
