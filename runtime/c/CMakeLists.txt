@@ -1,4 +1,4 @@
-# libsepahrs (runtime + generated kernels) and the example, as the Makefile:
+# libsepahrs (the runtime, the estimator's and the paper's generated kernels) and the example, as the Makefile:
 #   cmake -S runtime/c -B build -DSEPAHRS_PRECISION=float && cmake --build build
 cmake_minimum_required(VERSION 3.13)
 project(sepahrs C)
@@ -10,7 +10,8 @@ if(NOT SEPAHRS_PRECISION MATCHES "^(double|float)$")
 endif()
 set(GENERATED ${CMAKE_CURRENT_SOURCE_DIR}/../../generated/c)
 
-add_library(sepahrs STATIC sepahrs.c ${GENERATED}/sepahrs_kernels_${SEPAHRS_PRECISION}.c)
+add_library(sepahrs STATIC sepahrs.c ${GENERATED}/sepahrs_filter_${SEPAHRS_PRECISION}.c
+            ${GENERATED}/sepahrs_paper_${SEPAHRS_PRECISION}.c)
 target_include_directories(sepahrs PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${GENERATED})
 set_target_properties(sepahrs PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 if(SEPAHRS_PRECISION STREQUAL "float")

@@ -1,4 +1,7 @@
-# Builds libsepahrs.a (runtime + generated kernels) and the example.
+# Builds libsepahrs.a and the example. The library holds the runtime, the estimator's kernels
+# (generated/c/sepahrs_filter_<precision>.c, what sepahrs.h needs) and the paper's
+# (sepahrs_paper_<precision>.c: the example's simulation, a firmware's plain filter); a static link takes
+# only the members a program calls, so the paper's kernels cost a program of the runtime alone nothing.
 #   make                      double precision, into build/double/
 #   make PRECISION=float      single precision (-DSEPAHRS_FLOAT), into build/float/
 #   make BUILD=/tmp/x CC=arm-none-eabi-gcc ...   another folder or compiler
@@ -6,7 +9,7 @@
 
 PRECISION ?= double
 HERE := $(patsubst %/,%,$(dir $(abspath $(lastword $(MAKEFILE_LIST)))))
-GENERATED := $(HERE)/../../generated/c
+GENERATED := $(abspath $(HERE)/../../generated/c)
 BUILD ?= $(HERE)/build/$(PRECISION)
 
 CFLAGS ?= -O2
@@ -20,21 +23,23 @@ else ifneq ($(PRECISION),double)
 endif
 ALL_CFLAGS := $(WARNINGS) $(DEFINES) $(CFLAGS) -ffunction-sections -fdata-sections -I$(HERE) -I$(GENERATED)
 
-OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_kernels_$(PRECISION).o
+OBJECTS := $(BUILD)/sepahrs.o $(BUILD)/sepahrs_filter_$(PRECISION).o $(BUILD)/sepahrs_paper_$(PRECISION).o
 
 .PHONY: all clean
 all: $(BUILD)/libsepahrs.a $(BUILD)/example
 
-$(BUILD)/sepahrs.o: $(HERE)/sepahrs.c $(HERE)/sepahrs.h $(GENERATED)/sepahrs_kernels_$(PRECISION).h | $(BUILD)
+$(BUILD)/sepahrs.o: $(HERE)/sepahrs.c $(HERE)/sepahrs.h $(GENERATED)/sepahrs_filter.h $(GENERATED)/sepahrs_model.h \
+                   | $(BUILD)
 	$(CC) $(ALL_CFLAGS) -c $< -o $@
 
-$(BUILD)/sepahrs_kernels_$(PRECISION).o: $(GENERATED)/sepahrs_kernels_$(PRECISION).c | $(BUILD)
+$(BUILD)/sepahrs_%_$(PRECISION).o: $(GENERATED)/sepahrs_%_$(PRECISION).c $(GENERATED)/sepahrs_%.h \
+                                   $(GENERATED)/sepahrs_model.h | $(BUILD)
 	$(CC) $(ALL_CFLAGS) -c $< -o $@
 
 $(BUILD)/libsepahrs.a: $(OBJECTS)
 	$(AR) rcs $@ $^
 
-$(BUILD)/example: $(HERE)/example.c $(BUILD)/libsepahrs.a
+$(BUILD)/example: $(HERE)/example.c $(HERE)/sepahrs.h $(GENERATED)/sepahrs_paper.h $(BUILD)/libsepahrs.a
 	$(CC) $(ALL_CFLAGS) $< -L$(BUILD) -lsepahrs -lm $(LDFLAGS) -o $@
 
 $(BUILD):

@@ -1,12 +1,13 @@
 /*
  * sepahrs example: a sensor turning at a constant rate, simulated with the
- * generated kernels, estimated with the runtime; prints estimate, truth, the
- * estimated gyroscope bias and the sizes of the runtime's structs.
+ * paper's generated kernels, estimated with the runtime; prints estimate, truth,
+ * the estimated gyroscope bias and the sizes of the runtime's structs.
  */
 #include <stdio.h>
 #include <string.h>
 
-#include "sepahrs.h" /* includes the generated sepahrs_kernels.h */
+#include "sepahrs.h"       /* the runtime; includes the generated sepahrs_filter.h */
+#include "sepahrs_paper.h" /* the paper's kernels: the simulated truth's exact step */
 
 #define SAMPLES 500
 #define DT ((sepahrs_real)0.01)           /* s, 100 Hz */
@@ -35,8 +36,6 @@ int main(void)
     const sepahrs_real gyr[3] = {(sepahrs_real)0.3, (sepahrs_real)-0.2, (sepahrs_real)0.6};        /* rad/s */
     const sepahrs_real dt = DT;
     sepahrs_real truth[9], next[9], acc[3], mag[3], q[4], q_true[4], bias[3];
-    const sepahrs_real *args[3];
-    sepahrs_real *res[1];
     sepahrs_params params;
     sepahrs_state state;
     sepahrs_status any = SEPAHRS_OK;
@@ -46,24 +45,16 @@ int main(void)
     if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
         return 1;
     }
-    args[0] = start_euler;
-    res[0] = truth;
-    sepahrs_dcm_from_euler(args, res, NULL, NULL, 0);
+    sepahrs_dcm_from_euler(start_euler, truth);
     for (k = 0; k < SAMPLES; ++k) {
         if (k > 0) { /* the truth turns exactly by gyr * dt per sample */
-            args[0] = truth;
-            args[1] = gyr;
-            args[2] = &dt;
-            res[0] = next;
-            sepahrs_dcm_step_exact(args, res, NULL, NULL, 0);
+            sepahrs_dcm_step_exact(truth, gyr, dt, next);
             memcpy(truth, next, sizeof truth);
         }
         sensor_readings(truth, acc, mag);
         any |= sepahrs_update(&state, gyr, acc, mag, dt);
     }
-    args[0] = truth;
-    res[0] = q_true;
-    sepahrs_quaternion_from_dcm(args, res, NULL, NULL, 0);
+    sepahrs_quaternion_from_dcm(truth, q_true);
     sepahrs_get_quaternion(&state, q);
     print_quaternion("estimate", q);
     print_quaternion("truth   ", q_true);
