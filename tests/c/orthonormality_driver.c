@@ -3,25 +3,28 @@
  * attitude normality error seen at every 1000th update:
  *   DCM: ||C^T C - I||_F,  quaternion: | |q|^2 - 1 |   (computed in double).
  * Usage: orthonormality_driver N SCHEME ATTITUDE   (sepahrs_scheme and sepahrs_attitude values)
- * Built with the library of either precision; the truth is propagated with
- * sepahrs_predict_dcm, so it stays orthonormal in float too.
+ * Built with the library of either precision (runtime/c/Makefile: it holds the paper's
+ * kernels too); the truth is propagated with sepahrs_predict_dcm, so it stays orthonormal
+ * in float too.
  */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "sepahrs.h" /* includes the generated sepahrs_kernels.h */
+#include "sepahrs.h"
+#include "sepahrs_paper.h" /* sepahrs_predict_dcm */
 
 static double normality_error(const sepahrs_state *state)
 {
-    sepahrs_real C[9];
+    sepahrs_real C[9], q[4];
     double worst = 0.0;
     int i, j, k;
     if (state->params.attitude == SEPAHRS_ATTITUDE_QUATERNION) {
         double n2 = 0.0;
+        sepahrs_get_quaternion(state, q);
         for (i = 0; i < 4; ++i) {
-            n2 += (double)state->attitude[i] * (double)state->attitude[i];
+            n2 += (double)q[i] * (double)q[i];
         }
         return fabs(n2 - 1.0);
     }
@@ -43,8 +46,6 @@ int main(int argc, char **argv)
     const sepahrs_real dt = (sepahrs_real)0.01, g = (sepahrs_real)9.81;
     const sepahrs_real H = (sepahrs_real)19.0, Z = (sepahrs_real)-47.0;
     sepahrs_real truth[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, next[9], gyr[3], acc[3], mag[3];
-    const sepahrs_real *args[3];
-    sepahrs_real *res[1];
     sepahrs_params params;
     sepahrs_state state;
     long n, k;
@@ -66,11 +67,7 @@ int main(int argc, char **argv)
         gyr[0] = (sepahrs_real)(0.7 * sin(0.31 * t) + 0.2 * sin(2.3 * t));
         gyr[1] = (sepahrs_real)(0.5 * sin(0.17 * t + 1.0) + 0.3 * sin(1.7 * t));
         gyr[2] = (sepahrs_real)(0.9 * sin(0.23 * t + 2.0) + 0.1 * sin(3.1 * t));
-        args[0] = truth;
-        args[1] = gyr;
-        args[2] = &dt;
-        res[0] = next;
-        sepahrs_predict_dcm(args, res, NULL, NULL, 0);
+        sepahrs_predict_dcm(truth, gyr, dt, next);
         memcpy(truth, next, sizeof truth);
         for (i = 0; i < 3; ++i) { /* with a deterministic wobble standing in for noise */
             acc[i] = g * truth[6 + i] + (sepahrs_real)(0.05 * sin(1.3 * (double)k + i));
