@@ -2,10 +2,10 @@
 
 Usage: python3 bench/float_accuracy.py [--broad ../shared/data/broad] [--updates 10000000] [--attitude dcm]
                                       [--scheme orthogonal] [--mode default|no-lowpass|paper]
-Compiles runtime/c/sepahrs.c + generated/c/sepahrs_kernels_{float,double}.c + runtime/c/targets/accuracy_shim.c
+Compiles runtime/c/sepahrs.c + generated/c/sepahrs_filter_{float,double}.c + embedded/accuracy_shim.c
 into two shared libraries with the system compiler ($CC, else cc) in a temporary folder, and drives both through
 ctypes from the default parameters (orthogonal scheme, DCM), or with --mode no-lowpass (tau_acc = 0,
-tau_acc_stage = 3 s) or --mode paper (sepahrs.h's paper mode) to locate a difference.
+tau_acc_stage = 3 s) or --mode paper (the model's paper mode preset) to locate a difference.
 
 Prints
 1. per BROAD trial: the RMS of the angle between the float and the double quaternion over the trial's movement
@@ -32,7 +32,7 @@ from sepahrs.runtime.params import ATTITUDES, SCHEMES
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-SOURCES = (ROOT / "runtime/c/sepahrs.c", ROOT / "runtime/c/targets/accuracy_shim.c")
+SOURCES = (ROOT / "runtime/c/sepahrs.c", ROOT / "embedded/accuracy_shim.c")
 REQUIRED_DEG = 0.01            # max RMS float-double angle per BROAD trial
 CHUNK = 100_000                # samples per ctypes call
 RECORDING_SAMPLES = 1_000_000  # the simulated recording replayed for the long run (10^4 s at 100 Hz)
@@ -47,12 +47,12 @@ def compiler():
 
 
 def library(folder, precision):
-    """The shim + runtime + kernels of `precision` as a loaded ctypes library."""
+    """The shim + runtime + filter kernels of `precision` as a loaded ctypes library."""
     output = folder / f"libaccuracy_{precision}.so"
     defines = ["-DSEPAHRS_FLOAT"] if precision == "float" else []
     subprocess.run([compiler(), "-O2", "-std=c99", "-shared", "-fPIC", *defines, f"-I{ROOT / 'runtime/c'}",
                     f"-I{ROOT / 'generated/c'}", f"-I{ROOT / 'tests/fuzz'}", *map(str, SOURCES),
-                    str(ROOT / f"generated/c/sepahrs_kernels_{precision}.c"), "-lm", "-o", str(output)], check=True)
+                    str(ROOT / f"generated/c/sepahrs_filter_{precision}.c"), "-lm", "-o", str(output)], check=True)
     lib = ctypes.CDLL(str(output))
     pointer = ctypes.POINTER(ctypes.c_double)
     lib.shim_init.argtypes, lib.shim_init.restype = [ctypes.c_int, ctypes.c_int, ctypes.c_int], ctypes.c_int
