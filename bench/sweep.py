@@ -5,13 +5,13 @@ correction for each scheme, and one-dimensional sweeps of further parameters at 
                           [--line NAME V V ...] [--param K=V ...] [--jobs 2] [--json FILE]
 
 Grid: tau_acc (s, time constant of the 2nd-order low-pass (Butterworth damping) of the accelerometer in
-the gyro frame) x tau_mag (s, the magnetometer stage K_m = (1 - exp(-dt / tau_mag)) I).
+the gyro frame) x tau_mag (s, the magnetometer stage K_m = (1 - exp(-T / tau_mag)) I per correction interval T).
 Lines (default tau_bias in {100, 300, 1000, inf} s and tau_acc_stage in {0.003, 0.01, 0.03,
 0.1} s): one parameter varied, every other at its default. Every other Estimator argument is
-fixed by --param (as in `sepahrs evaluate`), else at its default (runtime/params.py).
+fixed by --param (as in `sepahrs evaluate`), else at its default (docs/parameters.md).
 
 Each setting runs the C-backend estimator on every trial; a cell is the mean over trials of
-the total / heading / inclination RMSE (deg, BROAD's metric, runtime/metrics.py). Prints
+the total / heading / inclination RMSE (deg, BROAD's metric, tools/metrics.py). Prints
 markdown tables per scheme, the best single parameter set for all trials (lowest mean total
 RMSE, as BROAD's "TAGP"), how flat the grid is around it (how many cells are within 0.05
 and 0.1 deg of the best total), and the best over all schemes. Progress on stderr. The 13
