@@ -6,7 +6,9 @@ PATH: BROAD files or folders (default ../shared/data/broad beside the repo). Pri
 tables (mean over trials of the total/heading/inclination RMSE in degrees, and per group),
 checks the published estimators against the reference figures of the data README, and
 exits 1 if VQF with default parameters misses them by more than 0.05 deg (that check
-proves the metric and the frames). Progress goes to stderr.
+proves the metric and the frames). A published estimator whose package (the bench extra:
+vqf, ahrs, imufusion) is not installed is skipped and named in the output. Progress goes to
+stderr.
 
 Every sepahrs scheme runs twice: with the default parameters (the paper's stages plus the
 accelerometer low-pass, gyro bias estimation and magnetic disturbance rejection) and as
@@ -24,6 +26,7 @@ Data: BROAD, D. Laidig, M. Caruso, A. Cereatti, T. Seel, Data 6(7):72, 2021, CC 
 """
 import argparse
 import functools
+import importlib.util
 import json
 import multiprocessing
 import sys
@@ -35,7 +38,7 @@ from sepahrs.tools.broad import load_trial, recording_files
 from sepahrs.tools.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
                                       trial_figures)
 from sepahrs.tools.metrics import quaternion_product
-from sepahrs.runtime.params import PAPER_MODE
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
 
 DEFAULT_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "broad"
 STANDARD_GRAVITY = 9.81  # m/s^2, to give Fusion its accelerometer in g
@@ -50,9 +53,11 @@ REFERENCE = {
     "Mahony Kp=0.74 Ki=0.0012": (7.75, 6.75, 3.30),
     "Fusion README settings": (12.04, 10.92, 3.73),
 }
+# The package each published estimator needs (pyproject.toml's bench extra).
+PACKAGES = {"VQF default": "vqf", "VQF basic": "vqf", "VQF no mag. rejection": "vqf", "Madgwick beta=0.12": "ahrs",
+            "Mahony Kp=0.74 Ki=0.0012": "ahrs", "Fusion README settings": "imufusion"}
 REPRODUCTION_TOLERANCE = 0.05  # deg, for VQF default
-SEPAHRS = (("dcm", "unseparated"), ("dcm", "columns"), ("dcm", "orthogonal"),
-           ("quaternion", "unseparated"), ("quaternion", "orthogonal"))
+SEPAHRS = tuple((attitude, scheme) for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude])
 
 
 def vqf_default(trial):
@@ -115,6 +120,12 @@ def estimators():
     own = {f"sepahrs {attitude}/{scheme}{label}": functools.partial(sepahrs, attitude, scheme, params)
            for label, params in (("", {}), (" paper's filter", PAPER_MODE)) for attitude, scheme in SEPAHRS}
     return {**published, **own}
+
+
+def missing_packages(names):
+    """{estimator: package} of the estimators among `names` whose package is not installed."""
+    return {name: PACKAGES[name] for name in names
+            if name in PACKAGES and importlib.util.find_spec(PACKAGES[name]) is None}
 
 
 @functools.lru_cache(maxsize=None)
@@ -208,17 +219,25 @@ def main(argv=None):
     unknown = sorted(set(names) - set(estimators()))
     if unknown:
         sys.exit(f"unknown estimator(s) {unknown}; known: {list(estimators())}")
+    missing = missing_packages(names)
+    names = [name for name in names if name not in missing]
+    if not names:
+        sys.exit(f"nothing to run: not installed: {sorted(set(missing.values()))} (pip install -e '.[bench]')")
     paths = [str(f) for p in args.paths for f in recording_files(p)]
     trials = [cached_trial(path) for path in paths]
     figures = all_figures(names, paths, args.jobs)
     summaries = {name: summary(figures[name], trials) for name in names}
     print(f"BROAD, {len(trials)} trials; RMSE in degrees over `movement`, mean over trials.\n")
+    if missing:
+        print("Not run, package not installed (pip install -e '.[bench]'): "
+              + ", ".join(f"{name} ({package})" for name, package in missing.items()) + "\n")
     print(mean_table(summaries), end="\n\n")
     for metric in METRICS:
         print(f"Per group, {metric} RMSE (deg, mean over the group's trials):\n")
         print(group_table(summaries, metric), end="\n\n")
-    print("Published estimators against the data README:\n")
-    print(reference_rows(summaries), end="\n\n")
+    if any(name in summaries for name in REFERENCE):
+        print("Published estimators against the data README:\n")
+        print(reference_rows(summaries), end="\n\n")
     reproduced = vqf_reproduced(summaries)
     if reproduced is not None:
         print(f"VQF default within {REPRODUCTION_TOLERANCE} deg of the README: {'yes' if reproduced else 'NO'}")
