@@ -1,16 +1,17 @@
 """Bad input gets the defined result of runtime/c/sepahrs.h, identically in both backends:
-the right status flags, the right kernel inputs (zeros and valid = 0 for an invalid vector),
-and never a NaN or non-orthonormal state."""
+the right status flags, a state that does not depend on the garbage (an invalid vector counts
+as no measurement), and never a NaN or non-orthonormal state."""
 import ctypes
 import math
 
 import numpy as np
 import pytest
 
-from sepahrs.generated.python import sepahrs_kernels as K
+from sepahrs.generated.python import filter as K
+from sepahrs.generated.python import paper
+from sepahrs.generated.python.model import FILTER_KERNELS, LAYOUTS
 from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.params import PAPER_MODE, Params
-from sepahrs.runtime.python_backend import tuning_for
 
 BACKENDS = ["c", "python"]
 ATTITUDES = ["dcm", "quaternion"]
@@ -44,27 +45,33 @@ def quaternion_of(form, x):
 
 
 def state_of(est):
-    """(quaternion, bias, monitor) of an estimator."""
-    return est.quaternion, est.bias, est.monitor
+    """(quaternion, bias, every part of the state) of an estimator."""
+    return est.quaternion, est.bias, np.concatenate(list(est.state.values()))
 
 
-def filter_step(est, gyr, acc, mag, valid):
-    """(quaternion, bias, monitor) after the filter kernels (prediction, then the corrections:
-    correction_period 0) from est's state with these kernel inputs, valid = [acc_valid, mag_valid]."""
+def layout_vector(est, layout):
+    return np.concatenate([est.state[name] for name in LAYOUTS[layout]])
+
+
+def filter_step(est, gyr, acc, mag):
+    """(quaternion, bias, state) after the sequence the runtime documents, on the generated kernels: the sample's
+    prediction (keeping a finite magnetometer reading), then its corrections (correction_period 0)."""
     p = est.params
-    x = est.dcm if p.attitude == "dcm" else est.quaternion
-    tuning, monitor = tuning_for(p, DT), np.array(est.monitor)
-    size = sum(size for _, size in K.LAYOUTS["sample_memory"].values())
-    predicted = getattr(K, f"sepahrs_filter_predict_{p.attitude}")(
-        x, est.bias, monitor[0:size], gyr, acc, valid[0], DT, tuning)
-    monitor[0:size] = np.ravel(predicted[1])
-    out = getattr(K, f"sepahrs_filter_correct_{p.attitude}_{p.scheme}")(
-        predicted[0], est.bias, monitor, mag, valid[1], DT, tuning)
-    return quaternion_of(p.attitude, out[0]), np.ravel(out[1]), np.ravel(out[2])
+    kernels = {role: getattr(K, name) for role, name in FILTER_KERNELS[(p.attitude, p.scheme)].items()}
+    mag_valid = mag is not None and bool(np.all(np.isfinite(mag)))
+    sample = list(gyr) + list(acc) + (list(mag) if mag_valid else ZERO) + [float(mag_valid), DT]
+    sample_tuning = K.sepahrs_filter_sample_tuning(p, DT)
+    motion, _ = kernels["predict" if mag_valid else "predict_carrying_mag"](
+        p, sample_tuning, sample, layout_vector(est, "motion"), layout_vector(est, "memory"))
+    motion, memory, _ = kernels["correct"](p, sample_tuning, K.sepahrs_filter_correction_tuning(p, DT), motion,
+                                           layout_vector(est, "memory"))
+    attitude = np.array(motion[0:9]).reshape(3, 3, order="F") if p.attitude == "dcm" else np.array(motion[0:4])
+    offset = LAYOUTS["memory"]["bias"][0]
+    return quaternion_of(p.attitude, attitude), np.array(memory[offset:offset + 3]), np.array(motion + memory)
 
 
 def assert_state(est, expected):
-    for got, wanted, name in zip(state_of(est), expected, ("quaternion", "bias", "monitor")):
+    for got, wanted, name in zip(state_of(est), expected, ("quaternion", "bias", "state")):
         assert np.max(np.abs(got - wanted)) <= 1e-12, name
 
 
@@ -112,7 +119,7 @@ def test_dt_max_itself_is_accepted(backend):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_saturated_gyroscope_is_clipped(backend, attitude, sign):
     est = aligned_estimator(backend, attitude, mag_rejection=False)  # a 20 deg step: the field looks disturbed
-    expected = filter_step(est, [sign * 34.9, 0.1, -0.2], ACC0, MAG0, [1, 1])
+    expected = filter_step(est, [sign * 34.9, 0.1, -0.2], ACC0, MAG0)
     assert est.update([sign * 50.0, 0.1, -0.2], ACC0, MAG0, dt=DT) == Status.GYR_SATURATED
     assert_state(est, expected)
 
@@ -126,11 +133,15 @@ INVALID_ACC = {"nan": [NAN, 0.0, G], "inf": [0.0, INF, 0.0], "zero": [0.0, 0.0, 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("case", INVALID_ACC)
-def test_invalid_accelerometer_is_passed_as_zeros_and_the_magnetometer_still_corrects(backend, attitude, case):
-    est = aligned_estimator(backend, attitude)
-    expected = filter_step(est, GYR, ZERO, MAG0, [0, 1])
+def test_an_invalid_accelerometer_counts_as_none_and_the_magnetometer_still_corrects(backend, attitude, case):
+    """Whatever the garbage, the state is the one of a zero accelerometer (no information), and the heading is
+    still corrected (it differs from the state without the magnetometer sample)."""
+    est, zero, no_mag = (aligned_estimator(backend, attitude) for _ in range(3))
     assert est.update(GYR, INVALID_ACC[case], MAG0, dt=DT) == Status.ACC_REJECTED
-    assert_state(est, expected)
+    zero.update(GYR, ZERO, MAG0, dt=DT)
+    no_mag.update(GYR, INVALID_ACC[case], None, dt=DT)
+    assert_unchanged(est, state_of(zero))
+    assert np.max(np.abs(est.quaternion - no_mag.quaternion)) > 1e-9
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -147,7 +158,7 @@ def test_accelerometer_beyond_acc_max_is_invalid(backend):
 @pytest.mark.parametrize("scale", [0.4, 2.0, 3.0])
 def test_accelerometer_far_from_g_is_used_by_default(backend, scale):
     est = aligned_estimator(backend)
-    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
+    expected = filter_step(est, GYR, scale * ACC0, MAG0)
     assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
     assert_state(est, expected)
 
@@ -156,20 +167,24 @@ def test_accelerometer_far_from_g_is_used_by_default(backend, scale):
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("scale", [0.4, 2.0])
 def test_gated_accelerometer_skips_the_stage_but_feeds_the_low_pass(backend, attitude, scale):
+    """Gated (acc_rejection 0.5): the state is exactly that of a filter without an accelerometer stage
+    (tau_acc_stage = inf, which also stops the bias integral), whose low-pass takes the sample; an invalid
+    sample's low-pass differs."""
     est = aligned_estimator(backend, attitude, acc_rejection=0.5)
-    before = est.monitor
-    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
+    without_stage = aligned_estimator(backend, attitude, tau_acc_stage=INF)
+    invalid = aligned_estimator(backend, attitude, acc_rejection=0.5)
     assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.ACC_REJECTED
-    assert_state(est, expected)
-    held = filter_step(aligned_estimator(backend, attitude, acc_rejection=0.5), GYR, ZERO, MAG0, [0, 1])
-    assert np.max(np.abs(est.monitor - before)) > 1e-3 and np.max(np.abs(est.monitor - held[2])) > 1e-3
+    assert without_stage.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
+    invalid.update(GYR, ZERO, MAG0, dt=DT)
+    assert_unchanged(est, state_of(without_stage))
+    assert np.max(np.abs(est.state["acc_lowpass_rate"] - invalid.state["acc_lowpass_rate"])) > 1e-3
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("scale", [0.55, 1.45])
 def test_accelerometer_within_the_rejection_band_is_used(backend, scale):
     est = aligned_estimator(backend, acc_rejection=0.5)
-    expected = filter_step(est, GYR, scale * ACC0, MAG0, [1, 1])
+    expected = filter_step(est, GYR, scale * ACC0, MAG0)
     assert est.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
     assert_state(est, expected)
 
@@ -179,9 +194,9 @@ def test_accelerometer_within_the_rejection_band_is_used(backend, scale):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("mag", [None, [NAN, 0.0, 0.0], [0.0, INF, 0.0], [-INF, NAN, 1.0]], ids=str)
-def test_missing_magnetometer_is_passed_as_zeros(backend, attitude, mag):
+def test_a_missing_magnetometer_is_the_kernels_sample_without_one(backend, attitude, mag):
     est = aligned_estimator(backend, attitude)
-    expected = filter_step(est, GYR, ACC0, ZERO, [1, 0])
+    expected = filter_step(est, GYR, ACC0, None)
     assert est.update(GYR, ACC0, mag, dt=DT) == Status.MAG_MISSING
     assert_state(est, expected)
 
@@ -197,10 +212,11 @@ UNINFORMATIVE_MAG = {
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("case", UNINFORMATIVE_MAG)
 def test_magnetometer_without_heading_information_is_rejected(backend, attitude, case):
-    est = aligned_estimator(backend, attitude)
-    expected = filter_step(est, GYR, ACC0, ZERO, [1, 0])
+    """No magnetometer stage: the state is the one without a magnetometer sample."""
+    est, without = aligned_estimator(backend, attitude), aligned_estimator(backend, attitude)
     assert est.update(GYR, ACC0, UNINFORMATIVE_MAG[case], dt=DT) == Status.MAG_REJECTED
-    assert_state(est, expected)
+    without.update(GYR, ACC0, None, dt=DT)
+    assert_unchanged(est, state_of(without))
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -216,7 +232,7 @@ def test_the_magnetometer_is_checked_against_the_estimated_up(backend):
 def test_magnetometer_beyond_the_minimum_angle_is_used(backend):
     est = aligned_estimator(backend, mag_rejection=False)
     mag = 50.0 * direction_at(math.radians(7.0), [1.0, 0.0, 0.0], ACC0)  # sin 7 deg = 0.12 > 0.1
-    expected = filter_step(est, GYR, ACC0, mag, [1, 1])
+    expected = filter_step(est, GYR, ACC0, mag)
     assert est.update(GYR, ACC0, mag, dt=DT) == Status.OK
     assert_state(est, expected)
 
@@ -259,11 +275,12 @@ def test_huge_field_leaves_an_orthonormal_attitude(backend, scheme):
     """m / H of 1e161 (a 1e150 field against H = 1e-11) with rejection off: the orthonormalisation scales
     column 2 before its cross product, so the result is still a valid attitude; with the monitor on the
     field is a disturbance and never reaches the stage."""
-    est = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z), mag_rejection=False, tau_field_reference=INF)
+    field = dict(estimate_field=False, field_horizontal=1e-11, field_up=Z)
+    est = aligned_estimator(backend, "dcm", scheme, **field, mag_rejection=False, tau_field_reference=INF)
     assert not est.update(GYR, ACC0, 1e150 * MAG0, dt=DT) & Status.SAMPLE_REJECTED
     np.testing.assert_allclose(est.dcm.T @ est.dcm, np.eye(3), atol=1e-12)
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING  # and goes on
-    monitored = aligned_estimator(backend, "dcm", scheme, field=(1e-11, Z))
+    monitored = aligned_estimator(backend, "dcm", scheme, **field)
     assert monitored.update(GYR, ACC0, 1e150 * MAG0, dt=DT) == Status.MAG_DISTURBED
 
 
@@ -282,7 +299,7 @@ def test_paper_mode_is_the_papers_filter(backend, scheme, attitude):
     for acc, mag, name, inputs in cases:
         est = aligned_estimator(backend, attitude, scheme, **PAPER_MODE)
         x = est.dcm if attitude == "dcm" else est.quaternion
-        expected = quaternion_of(attitude, getattr(K, name)(x, GYR, *inputs))
+        expected = quaternion_of(attitude, getattr(paper, name)(x, GYR, *inputs))
         est.update(GYR, acc, mag, dt=DT)
         assert np.max(np.abs(est.quaternion - expected)) <= 1e-12, name
         np.testing.assert_array_equal(est.bias, ZERO)
@@ -300,7 +317,9 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     assert not est.initialised and est.field is None
     np.testing.assert_array_equal(est.quaternion, [1.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(est.dcm, np.eye(3))
-    np.testing.assert_array_equal(est.monitor, np.zeros_like(est.monitor))
+    for name, value in est.state.items():  # the state of reset: identity, the rest zero
+        expected = np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0]
+        np.testing.assert_array_equal(value, expected if name == "attitude" else np.zeros_like(value), name)
     assert est.update(GYR, ACC0, MAG0, dt=DT) == Status.OK
     assert est.initialised and np.max(np.abs(est.dcm - C0)) <= 1e-12
 
@@ -312,7 +331,7 @@ def test_alignment_without_magnetometer_then_with(backend, attitude):
     assert est.update(GYR, ACC0, None, dt=DT) == Status.MAG_MISSING
     assert est.initialised and est.field is None
     assert np.max(np.abs(est.dcm[:, 2] - C0[:, 2])) <= 1e-12  # the tilt, with an arbitrary heading
-    q_filtered = filter_step(est, [0.0, 0.0, 0.0], ACC0, ZERO, [1, 0])[0]
+    q_filtered = filter_step(est, [0.0, 0.0, 0.0], ACC0, None)[0]
     assert est.update([0.0, 0.0, 0.0], ACC0, MAG0, dt=DT) == Status.OK  # filtered without mag, then the heading
     assert np.max(np.abs(est.dcm - C0)) <= 1e-12
     up_filtered = np.asarray(K.sepahrs_dcm_from_quaternion(q_filtered))[:, 2]
@@ -401,9 +420,9 @@ def test_garbage_never_spoils_the_state_and_both_backends_agree(scheme, attitude
             parts.append(est.run(gyr[s], acc[s], mag[s], dt=dt[s]))
             C = est.dcm
             assert np.max(np.abs(C.T @ C - np.eye(3))) <= 1e-12
-            assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(est.monitor))
+            assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(state_of(est)[2]))
         results[backend] = (np.concatenate([p.quaternion for p in parts]), np.concatenate([p.status for p in parts]),
-                            est.bias, est.monitor)
+                            est.bias, state_of(est)[2])
     (q_c, s_c, bias_c, monitor_c), (q_py, s_py, bias_py, monitor_py) = results["c"], results["python"]
     np.testing.assert_array_equal(s_c, s_py)
     assert np.max(np.abs(q_c - q_py)) <= 1e-12
@@ -423,22 +442,23 @@ def test_garbage_keeps_the_dcm_orthonormal_sample_by_sample(backend, scheme):
         est.update(gyr[k], acc[k], mag[k], dt=dt[k])
         C = est.dcm
         assert np.max(np.abs(C.T @ C - np.eye(3))) <= 1e-12, k
-        assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(est.monitor)), k
+        assert np.all(np.isfinite(est.bias)) and np.all(np.isfinite(state_of(est)[2])), k
 
 
 # ---------------------------------------------------------------- C: a state whose init failed stays inert
 
 def test_c_updates_after_a_failed_init_return_the_params_error():
     lib = c_backend.library()
-    state = c_backend.CState()
+    state = c_backend.new_state()
     params = c_backend.c_params(Params(scheme="columns", attitude="quaternion"))
-    assert lib.sepahrs_init(ctypes.byref(state), ctypes.byref(params)) == Status.ERROR_PARAMS
+    assert lib.sepahrs_init(state, ctypes.byref(params)) == Status.ERROR_PARAMS
+    assert lib.sepahrs_params_problem(ctypes.byref(params)).decode().startswith("scheme")
     vector = c_backend.real * 3
-    status = lib.sepahrs_update(ctypes.byref(state), vector(*GYR), vector(*ACC0), vector(*MAG0), DT)
-    assert status == Status.ERROR_PARAMS
-    q = (c_backend.real * 4)()
-    lib.sepahrs_get_quaternion(ctypes.byref(state), q)
-    assert list(q) == [1.0, 0.0, 0.0, 0.0]
+    assert lib.sepahrs_update(state, vector(*GYR), vector(*ACC0), vector(*MAG0), DT) == Status.ERROR_PARAMS
+    q, C = (c_backend.real * 4)(), (c_backend.real * 9)()
+    lib.sepahrs_get_quaternion(state, q)
+    lib.sepahrs_get_dcm(state, C)
+    assert list(q) == [1.0, 0.0, 0.0, 0.0] and list(C) == list(np.eye(3).ravel())
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

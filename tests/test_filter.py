@@ -161,90 +161,92 @@ def test_simulated_still_intervals_hold_the_sensor_still():
 
 # ---------------------------------------------------------------- (e) multi-rate: interval means and the lead
 
-def kernel(name):
-    from sepahrs.generated.python import sepahrs_kernels as K
-    return getattr(K, name)
+def layout(name, **parts):
+    """A layout's vector from its parts by name (zeros where not given)."""
+    from sepahrs.generated.python.model import LAYOUTS
+    vector = np.zeros(sum(size for _, size in LAYOUTS[name].values()))
+    for part, value in parts.items():
+        offset, size = LAYOUTS[name][part]
+        vector[offset:offset + size] = np.ravel(value)
+    return vector
 
 
-def layout_part(vector, layout, name):
-    from sepahrs.generated.python import sepahrs_kernels as K
-    offset, size = K.LAYOUTS[layout][name]
-    return np.asarray(vector, dtype=float).ravel()[offset:offset + size]
+def part_of(vector, name, part):
+    from sepahrs.generated.python.model import LAYOUTS
+    offset, size = LAYOUTS[name][part]
+    return np.asarray(vector, dtype=float)[offset:offset + size]
 
 
-def interval_tuning(params, dt, interval):
-    """The runtime's tuning for samples of dt and corrections every `interval` s."""
-    from sepahrs.generated.python import sepahrs_kernels as K
-    from sepahrs.runtime.python_backend import correction_tuning, sample_tuning
-    tuning = np.zeros(sum(size for _, size in K.LAYOUTS["tuning"].values()))
-    offset, size = K.LAYOUTS["tuning"]["acc_lowpass"]
-    tuning[offset:offset + size] = sample_tuning(params, dt)
-    for name, value in correction_tuning(params, interval).items():
-        offset, size = K.LAYOUTS["tuning"][name]
-        tuning[offset:offset + size] = value
-    return tuning
-
-
-def random_monitor(rng, sums):
-    """A monitor with a low-pass near g up, these interval sums, and a rest detector and field monitor state."""
-    from sepahrs.generated.python import sepahrs_kernels as K
-    parts = {"acc_lowpass": np.concatenate([[0.1, -0.2, 9.8], rng.normal(0, 0.05, 3)]), "interval_sums": sums,
-             "gyr_lp": rng.normal(0, 0.01, 3), "acc_lp": [0.05, 0.1, 9.79], "rest_time": [0.7],
-             "field_reference": [19.0, -47.0], "field_candidate": [19.0, -47.0], "candidate_time": [0.0],
-             "disturbed_time": [0.0]}
-    return np.concatenate([np.asarray(parts[name], dtype=float) for name in K.LAYOUTS["monitor"]])
+def identity_attitude(attitude):
+    return np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0]
 
 
 @pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
-@pytest.mark.parametrize("acc_valid", [1.0, 0.0])
-def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc_valid):
-    """[sum of (gyr - bias) dt, sum of acc, count] grow by the sample (acc zeros when invalid, as the runtime
-    passes it); the attitude and low-pass do not depend on the sums."""
+@pytest.mark.parametrize("acc", [[0.3, -0.1, 9.7], [np.nan, 0.0, 9.7]], ids=["valid", "invalid"])
+def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc):
+    """[sum of (gyr - bias) dt, sum of the valid acc, their count] grow by the sample (an invalid acc adds
+    nothing); the attitude and the low-pass do not depend on the sums."""
+    from sepahrs.generated.python import filter as K
     from sepahrs.runtime.params import checked_params
     rng = np.random.default_rng(3)
     p = checked_params(attitude=attitude)
-    x = np.eye(3) if attitude == "dcm" else np.array([1.0, 0.0, 0.0, 0.0])
     bias, gyr, dt = rng.normal(0, 0.01, 3), rng.normal(0, 1, 3), 0.004
-    acc = np.array([0.3, -0.1, 9.7]) * acc_valid
-    sums = np.concatenate([rng.normal(0, 0.01, 3), [1.0, 2.0, 29.0], [3.0]])
-    memory = np.concatenate([[0.1, -0.2, 9.8, 0.01, 0.02, -0.03], sums])
-    predict = kernel(f"sepahrs_filter_predict_{attitude}")
-    tuning = interval_tuning(p, dt, 0.1)
-    out = np.ravel(predict(x, bias, memory, gyr, acc, acc_valid, dt, tuning)[1])
-    expected = sums + np.concatenate([(gyr - bias) * dt, acc, [acc_valid]])
-    np.testing.assert_allclose(layout_part(out, "sample_memory", "interval_sums"), expected, rtol=0, atol=1e-15)
-    empty = np.ravel(predict(x, bias, np.concatenate([memory[:6], np.zeros(7)]), gyr, acc, acc_valid, dt, tuning)[1])
-    np.testing.assert_array_equal(empty[:6], out[:6])
+    valid = float(np.all(np.isfinite(acc)))
+    sums = dict(interval_rotation=rng.normal(0, 0.01, 3), interval_acc=[1.0, 2.0, 29.0], interval_acc_count=[3.0])
+    lowpass = dict(acc_lowpass=[0.1, -0.2, 9.8], acc_lowpass_rate=[0.01, 0.02, -0.03])
+    motion = layout("motion", attitude=identity_attitude(attitude), **lowpass, **sums)
+    memory = layout("memory", bias=bias, heading_aligned=[1.0])
+    sample = layout("sample", gyr=gyr, acc=acc, dt=[dt])
+    predict = getattr(K, f"sepahrs_filter_predict_{attitude}")
+    out, _ = predict(p, K.sepahrs_filter_sample_tuning(p, dt), sample, motion, memory)
+    expected = {"interval_rotation": sums["interval_rotation"] + (gyr - bias) * dt,
+                "interval_acc": np.add(sums["interval_acc"], np.nan_to_num(acc) * valid),
+                "interval_acc_count": [3.0 + valid]}
+    for name, value in expected.items():
+        np.testing.assert_allclose(part_of(out, "motion", name), value, rtol=0, atol=1e-15, err_msg=name)
+    empty, _ = predict(p, K.sepahrs_filter_sample_tuning(p, dt), sample,
+                       layout("motion", attitude=identity_attitude(attitude), **lowpass), memory)
+    for name in ("attitude", "acc_lowpass", "acc_lowpass_rate"):
+        np.testing.assert_array_equal(part_of(empty, "motion", name), part_of(out, "motion", name), err_msg=name)
+
+
+def random_memory(rng, bias):
+    """A rest detector and field monitor state."""
+    return layout("memory", bias=bias, gyr_lp=rng.normal(0, 0.01, 3), acc_lp=[0.05, 0.1, 9.79], rest_time=[0.7],
+                  field_reference=[19.0, -47.0], field_candidate=[19.0, -47.0], heading_aligned=[1.0])
 
 
 @pytest.mark.parametrize("count", [4, 0])
 def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count):
     """The rest detector's low-passes follow the interval's mean rate (sum / T + bias) and mean acc (sum / count);
     an interval without an accelerometer sample holds them and the rest timer restarts; the sums come back 0."""
+    from sepahrs.generated.python import filter as K
     from sepahrs.runtime.params import checked_params
     rng = np.random.default_rng(4)
     p = checked_params()
     T, bias = 0.1, rng.normal(0, 0.01, 3)
     mean_rate, mean_acc = rng.normal(0, 0.01, 3), np.array([0.02, 0.12, 9.8])
-    sums = np.concatenate([(mean_rate - bias) * T, mean_acc * count, [count]])
-    monitor = random_monitor(rng, sums)
-    tuning = interval_tuning(p, 0.01, T)
-    out = kernel("sepahrs_filter_correct_dcm_orthogonal")(np.eye(3), bias, monitor, [19.0, 0.0, -47.0], 1.0, T,
-                                                         tuning)
-    monitor_next = np.ravel(out[2])
+    motion = layout("motion", attitude=np.eye(3).ravel(), acc_lowpass=[0.1, -0.2, 9.8],
+                    acc_lowpass_rate=rng.normal(0, 0.05, 3), interval_rotation=(mean_rate - bias) * T,
+                    interval_acc=mean_acc * count, interval_acc_count=[count], mag_latest=[19.0, 0.0, -47.0],
+                    mag_latest_valid=[1.0])
+    memory = random_memory(rng, bias)
+    motion_next, memory_next, _ = K.sepahrs_filter_correct_dcm_orthogonal(
+        p, K.sepahrs_filter_sample_tuning(p, 0.01), K.sepahrs_filter_correction_tuning(p, T), motion, memory)
     k_rest = 1 - math.exp(-T / p.tau_rest)
-    gyr_lp, acc_lp = (layout_part(monitor, "monitor", name) for name in ("gyr_lp", "acc_lp"))
+    gyr_lp, acc_lp = (part_of(memory, "memory", name) for name in ("gyr_lp", "acc_lp"))
     if count:
-        np.testing.assert_allclose(layout_part(monitor_next, "monitor", "gyr_lp"),
+        np.testing.assert_allclose(part_of(memory_next, "memory", "gyr_lp"),
                                    gyr_lp + k_rest * (mean_rate - gyr_lp), rtol=0, atol=1e-15)
-        np.testing.assert_allclose(layout_part(monitor_next, "monitor", "acc_lp"),
+        np.testing.assert_allclose(part_of(memory_next, "memory", "acc_lp"),
                                    acc_lp + k_rest * (mean_acc - acc_lp), rtol=0, atol=1e-13)
-        assert layout_part(monitor_next, "monitor", "rest_time")[0] == pytest.approx(0.7 + T, abs=1e-15)
+        assert part_of(memory_next, "memory", "rest_time")[0] == pytest.approx(0.7 + T, abs=1e-15)
     else:
-        np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "gyr_lp"), gyr_lp)
-        np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "acc_lp"), acc_lp)
-        assert layout_part(monitor_next, "monitor", "rest_time")[0] == 0.0
-    np.testing.assert_array_equal(layout_part(monitor_next, "monitor", "interval_sums"), np.zeros(7))
+        np.testing.assert_array_equal(part_of(memory_next, "memory", "gyr_lp"), gyr_lp)
+        np.testing.assert_array_equal(part_of(memory_next, "memory", "acc_lp"), acc_lp)
+        assert part_of(memory_next, "memory", "rest_time")[0] == 0.0
+    for name in ("interval_rotation", "interval_acc", "interval_acc_count", "mag_latest", "mag_latest_valid"):
+        np.testing.assert_array_equal(part_of(motion_next, "motion", name), 0.0, err_msg=name)
 
 
 @pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
@@ -253,16 +255,19 @@ def test_the_accelerometer_stage_aims_at_the_middle_of_the_next_interval(attitud
     """With a full accelerometer stage (tau_acc_stage << T) the corrected up is the low-pass output extrapolated
     T / 2 along its rate, y + (T / 2) v: the hold until the next correction is centred on the low-pass;
     without a low-pass (c_rate = 0) it is y itself."""
+    from sepahrs.generated.python import filter as K
     from sepahrs.runtime.params import checked_params
     rng = np.random.default_rng(5)
     p = checked_params(attitude=attitude, tau_acc=tau_acc, tau_acc_stage=1e-6)
     T = 0.1
-    monitor = random_monitor(rng, [0.0, 0.0, 0.0, 0.5, 1.0, 98.0, 10.0])  # ten accelerometer samples
-    y, v = (layout_part(monitor, "monitor", "acc_lowpass")[i:i + 3] for i in (0, 3))
-    x = np.eye(3) if attitude == "dcm" else np.array([1.0, 0.0, 0.0, 0.0])
-    out = kernel(f"sepahrs_filter_correct_{attitude}_orthogonal")(x, np.zeros(3), monitor, np.zeros(3), 0.0, T,
-                                                                  interval_tuning(p, 0.01, T))
-    C = np.asarray(out[0]) if attitude == "dcm" else np.asarray(kernel("sepahrs_dcm_from_quaternion")(out[0]))
+    y, v = np.array([0.1, -0.2, 9.8]), rng.normal(0, 0.05, 3)
+    motion = layout("motion", attitude=identity_attitude(attitude), acc_lowpass=y, acc_lowpass_rate=v,
+                    interval_acc=[0.5, 1.0, 98.0], interval_acc_count=[10.0])  # ten accelerometer samples
+    correct = getattr(K, f"sepahrs_filter_correct_{attitude}_orthogonal")
+    motion_next, _, _ = correct(p, K.sepahrs_filter_sample_tuning(p, 0.01), K.sepahrs_filter_correction_tuning(p, T),
+                                motion, random_memory(rng, np.zeros(3)))
+    x = part_of(motion_next, "motion", "attitude")
+    C = x.reshape(3, 3, order="F") if attitude == "dcm" else np.asarray(K.sepahrs_dcm_from_quaternion(x[0:4]))
     target = y + (T / 2) * v if tau_acc > 0 else y
     # the DCM stage with K_a = I sets c3 onto a / |a|; the quaternion stage turns by the error's rotation
     # vector, exact to first order (2e-5 here, for a 1.3 deg error; the lead itself moves the target 3e-4)

@@ -1,11 +1,11 @@
-"""generated/ and docs/derivation.md are exactly what `sepahrs generate` writes now,
+"""generated/ and the generated docs are exactly what `sepahrs generate` writes now,
 byte-reproducibly, each with the do-not-edit banner and no timestamp."""
 import difflib
 import re
 
 import pytest
 
-from sepahrs.derive.generate import REPO, generated_files
+from sepahrs.derive.generate import SOURCE_TREE as REPO, generated_files
 
 # Dates (2026-12-13, 13/12/2026, Dec 13 2026, 13 Dec 2026) and clock times (08:15, 08:15:02).
 TIMESTAMP = re.compile(
@@ -22,12 +22,13 @@ def fresh():
     return generated_files()
 
 
-def test_generator_owns_generated_and_the_derivation(fresh):
-    assert "docs/derivation.md" in fresh
-    for required in ("generated/c/sepahrs_kernels_double.c", "generated/c/sepahrs_kernels_float.c",
-                     "generated/c/sepahrs_kernels_double.h", "generated/c/sepahrs_kernels_float.h",
-                     "generated/python/sepahrs_kernels.py"):
-        assert required in fresh, f"generator no longer writes {required}"
+def test_generator_owns_generated_and_the_generated_docs(fresh):
+    required = {"docs/derivation.md", "docs/parameters.md", "generated/c/sepahrs_model.h", "generated/python/model.py"}
+    for group in ("filter", "paper", "analysis"):
+        required |= {f"generated/c/sepahrs_{group}.h", f"generated/c/sepahrs_{group}_double.c",
+                     f"generated/c/sepahrs_{group}_float.c", f"generated/python/{group}.py"}
+    missing = sorted(required - set(fresh))
+    assert not missing, f"the generator no longer writes {missing}"
 
 
 def test_files_on_disk_equal_a_fresh_generation(fresh):

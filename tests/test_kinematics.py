@@ -114,7 +114,16 @@ def test_long_gyro_integration_stays_a_rotation(generated, gen, form):
         assert abs(np.linalg.norm(state) - 1) <= 1e-14, f"{generated.label}: |q| drifted to {np.linalg.norm(state)}"
 
 
-def test_sine_series_is_sin_up_to_half_pi(implementation, gen):
-    """The runtime's dip-threshold sine (no library call): sin x to rounding for |x| <= pi/2."""
-    for x in np.concatenate([[0.0, 1e-300, 1e-8, np.pi / 2, -np.pi / 2], gen.rng.uniform(-np.pi / 2, np.pi / 2, 50)]):
-        assert abs(float(np.ravel(implementation["sine"](x))[0]) - np.sin(x)) <= 2.3e-16 * max(abs(np.sin(x)), 1e-300)
+def test_the_dip_threshold_s_sine_is_sin_to_rounding(implementation, gen):
+    """The corrections' tuning holds sin(mag_dip_th) from a series (no library call in the firmware): sin x to
+    rounding for 0 < x < pi/2; from pi/2 on the dip test is off (inf)."""
+    from sepahrs.generated.python.model import LAYOUTS
+    from sepahrs.runtime.params import Params
+
+    offset = LAYOUTS["correction_tuning"]["mag_sin_dip_th"][0]
+    for x in np.concatenate([[1e-300, 1e-8, np.pi / 2 - 1e-12, np.pi / 2, 2.0], gen.rng.uniform(0, np.pi / 2, 50)]):
+        tuning = np.ravel(implementation["filter_correction_tuning"](Params(mag_dip_th=float(x)), 0.1))
+        if x >= np.pi / 2:
+            assert tuning[offset] == np.inf, x
+        else:
+            assert abs(tuning[offset] - np.sin(x)) <= 2.3e-16 * max(np.sin(x), 1e-300), x

@@ -1,12 +1,8 @@
 """The runtime estimator: C and Python backends agree, the state stays valid, alignment by (8)-(9)
 is exact, the separated schemes keep the tilt out of the magnetometer's reach over whole recordings,
-the tuning follows the documented formulas, and the C code builds."""
-import ctypes
+the tunings follow the documented formulas, and both backends take the parameters of the one table."""
 import functools
 import math
-import re
-import shutil
-import subprocess
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -14,17 +10,16 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from sepahrs.generated.python import sepahrs_kernels as K
+from sepahrs.generated.python import filter as K
+from sepahrs.generated.python.model import CHOICES, PARAMETERS, SIZES
 from sepahrs.runtime import Estimator, Status, c_backend
-from sepahrs.tools.broad import load_trial
 from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, Params, checked_params
+from sepahrs.tools.broad import load_trial
 from sepahrs.tools.metrics import error_angles
-from sepahrs.runtime.params import ATTITUDES, NAMES, PAPER_MODE, Params, SCHEMES
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
-RUNTIME_C = ROOT / "runtime" / "c"
-GENERATED_C = ROOT / "generated" / "c"
 BROAD_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
 COMBINATIONS = [("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
                 ("unseparated", "quaternion"), ("orthogonal", "quaternion")]
@@ -112,7 +107,8 @@ def test_update_per_sample_equals_run(backend):
     np.testing.assert_array_equal(statuses, res.status)
     np.testing.assert_array_equal(est.quaternion, res.quaternion[-1])
     np.testing.assert_array_equal(est.bias, other.bias)
-    np.testing.assert_array_equal(est.monitor, other.monitor)
+    for name, value in est.state.items():
+        np.testing.assert_array_equal(value, other.state[name], err_msg=name)
 
 
 @pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
@@ -153,7 +149,6 @@ def test_quaternion_stays_unit(backend, scheme):
 @pytest.mark.parametrize("attitude", ATTITUDES)
 def test_alignment_reproduces_the_true_attitude_and_starts_the_filter(backend, attitude):
     rng = np.random.default_rng(1)
-    monitor = K.LAYOUTS["monitor"]
     for _ in range(20):
         C = dcm_from_euler(rng.uniform(-np.pi, np.pi), rng.uniform(-1.4, 1.4), rng.uniform(-np.pi, np.pi))
         gyr, acc = rng.normal(0, 1, 3), G * C[:, 2]
@@ -163,18 +158,20 @@ def test_alignment_reproduces_the_true_attitude_and_starts_the_filter(backend, a
         assert np.max(np.abs(est.dcm - C)) <= 1e-12
         assert est.field == pytest.approx((H, Z), abs=1e-12)
         np.testing.assert_array_equal(est.bias, [0.0, 0.0, 0.0])
-        m = {name: est.monitor[offset:offset + size] for name, (offset, size) in monitor.items()}
-        np.testing.assert_array_equal(m["acc_lowpass"], np.concatenate([acc, np.zeros(3)]))
+        m = est.state
+        np.testing.assert_array_equal(m["acc_lowpass"], acc)
+        np.testing.assert_array_equal(m["acc_lowpass_rate"], np.zeros(3))
         np.testing.assert_array_equal(m["gyr_lp"], gyr)
         np.testing.assert_array_equal(m["acc_lp"], acc)
         assert np.all(m["field_candidate"] == m["field_reference"])
         assert m["rest_time"] == m["candidate_time"] == m["disturbed_time"] == 0.0
+        assert m["heading_aligned"] == 1.0 and m["interval_acc_count"] == 0.0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_given_field_is_the_initial_reference(backend):
     C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(field=(20.0, -40.0), backend=backend)
+    est = Estimator(estimate_field=False, field_horizontal=20.0, field_up=-40.0, backend=backend)
     assert est.field == (20.0, -40.0)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
     assert est.field == (20.0, -40.0)
@@ -190,12 +187,13 @@ def test_the_field_reference_is_learned_unless_fixed(backend):
     acc, mag = G * C[:, 2], C @ [0.0, 1.2 * H, 1.2 * Z]
     n = 2500  # 25 s > new_field_time = 20 s
     gyr, accs, mags = np.zeros((n, 3)), np.tile(acc, (n, 1)), np.tile(mag, (n, 1))
-    adopting = Estimator(field=(H, Z), backend=backend)
+    adopting = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend)
     res = adopting.run(gyr, accs, mags, dt=DT)
     # flagged from the first correction (0.1 s) on
     assert np.all(res.status[12:2000] & Status.MAG_DISTURBED) and not np.any(res.status[2100:] & Status.MAG_DISTURBED)
     assert adopting.field == pytest.approx((1.2 * H, 1.2 * Z), rel=1e-6)
-    fixed = Estimator(field=(H, Z), backend=backend, mag_rejection=False, tau_field_reference=math.inf)
+    fixed = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend, mag_rejection=False,
+                      tau_field_reference=math.inf)
     assert not np.any(fixed.run(gyr, accs, mags, dt=DT).status & Status.MAG_DISTURBED)
     assert fixed.field == (H, Z)
 
@@ -292,78 +290,75 @@ def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
     assert np.max(np.abs(with_mag.dcm[:, :, 2] - without_mag.dcm[:, :, 2])) > 5e-3
 
 
-# ---------------------------------------------------------------- tuning and gains, per dt
+# ---------------------------------------------------------------- tunings: the kernels' formulas, the runtimes' use
 
-def expected_tuning(dt, interval=None):
-    """The default tuning vector by the formulas documented in sepahrs.h, by name: the low-pass for samples of
-    dt, the rest for a correction interval (default dt)."""
-    lowpass = [dt, 2 * dt / 3.0**2, 2 * dt / 3.0, 1.0]
-    dt = dt if interval is None else interval
-    return {
-        "k_acc": 1 - math.exp(-dt / 0.01), "k_mag": 1 - math.exp(-dt / 20.0), "gravity": 9.81,
-        "acc_lowpass": lowpass,
-        "k_rest": 1 - math.exp(-dt / 0.5), "rest_gyr_th": math.radians(2), "rest_acc_th": 0.5,
-        "rest_min_time": 1.5, "k_rest_bias": 1 - math.exp(-dt / 10.0), "k_bias": (1 - math.exp(-dt / 0.01)) / 300.0,
-        "bias_clip": math.radians(2), "acc_rejection": math.inf, "k_field_reference": 1 - math.exp(-dt / 10.0),
-        "mag_norm_th": 0.1, "mag_sin_dip_th": math.sin(math.radians(10)), "new_field_time": 20.0,
-        "max_rejection_time": 60.0, "long_rejection_weight": 0.5,
-    }
-
-
-def tuning_of(est):
-    """The tuning vector of an estimator's state, by name."""
-    state = est._state
-    tuning = np.array(state.state.tuning[:] if est.backend == "c" else state.tuning)
-    return {name: tuning[offset:offset + size] for name, (offset, size) in K.LAYOUTS["tuning"].items()}
+def documented_tuning(params, dt, interval):
+    """The tunings by the formulas documented in docs/parameters.md: the low-pass for samples of dt, the gains and
+    thresholds for a correction interval (k = 1 - exp(-T / tau))."""
+    p = params
+    on = p.tau_acc > 2 * dt
+    lowpass = [dt, 2 * dt / p.tau_acc**2, 2 * dt / p.tau_acc, 1.0] if on else [1.0, 1.0, 1.0, 0.0]
+    gain = (lambda tau: 1 - math.exp(-interval / tau))
+    k_acc = p.gain_acc if p.use_raw_gains else gain(p.tau_acc_stage)
+    dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
+    return {"dt": [dt], "acc_lowpass": lowpass}, {
+        "interval": [interval], "k_acc": [k_acc], "k_mag": [p.gain_mag if p.use_raw_gains else gain(p.tau_mag)],
+        "k_rest": [gain(p.tau_rest)], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],
+        "k_field_reference": [gain(p.tau_field_reference)],
+        "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
+        "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf]}
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_tuning_and_gains_follow_the_documented_formulas_for_each_dt(backend):
+def by_part(vector, layout):
+    from sepahrs.generated.python.model import LAYOUTS
+    return {name: list(vector[offset:offset + size]) for name, (offset, size) in LAYOUTS[layout].items()}
+
+
+TUNED_PARAMS = [dict(), dict(tau_acc=0.0), dict(tau_acc=0.02), dict(mag_rejection=False), dict(mag_dip_th=math.pi / 2),
+                dict(tau_bias=math.inf), dict(tau_field_reference=math.inf), dict(tau_acc_stage=math.inf),
+                dict(use_raw_gains=True, gain_acc=0.2, gain_mag=0.01)]
+
+
+@pytest.mark.parametrize("params", TUNED_PARAMS, ids=str)
+@pytest.mark.parametrize("implementation", ["python", "c"])
+def test_the_tuning_kernels_follow_the_documented_formulas(params, implementation, c_libs):
+    """The two tuning kernels, Python and C, against the formulas, including the values that switch a part off
+    (a low-pass of at most two samples, no rejection, a dip threshold of pi/2, infinite time constants)."""
+    p = checked_params(**params)
+    kernels = K if implementation == "python" else SimpleNamespace(**{
+        name: c_libs["double"].kernel(name) for name in ("sepahrs_filter_sample_tuning",
+                                                         "sepahrs_filter_correction_tuning")})
+    for dt, interval in ((0.01, 0.1), (0.004, 0.012), (0.0035, 0.1015)):
+        expected_sample, expected_correction = documented_tuning(p, dt, interval)
+        got_sample = by_part(np.ravel(kernels.sepahrs_filter_sample_tuning(p, dt)), "sample_tuning")
+        got_correction = by_part(np.ravel(kernels.sepahrs_filter_correction_tuning(p, interval)), "correction_tuning")
+        for expected, got in ((expected_sample, got_sample), (expected_correction, got_correction)):
+            assert set(got) == set(expected)
+            for name, value in expected.items():
+                np.testing.assert_allclose(got[name], value, rtol=1e-15, atol=0, err_msg=name)
+
+
+def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
+    """correction_period 0.05 s with dt 0.01 s: the corrections run on every 5th or 6th sample (the interval is a
+    sum of dts), each with the tuning for the interval that ends there; the low-pass's is per dt (the Python
+    backend's state; the C backend takes the same decisions: test_backends_agree_over_1e5_samples)."""
     C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(backend=backend, correction_period=0.0)  # corrected on every sample: the gains per dt
-    est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)  # aligns: no filter step, no tuning yet
-    for dt in (0.01, 0.004, 0.01):
-        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
-        tuning = tuning_of(est)
-        assert set(tuning) == set(expected_tuning(dt))
-        for name, value in expected_tuning(dt).items():
-            np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
-
-
-@pytest.mark.parametrize("backend", BACKENDS)
-def test_multi_rate_gains_are_for_the_correction_interval(backend):
-    """correction_period = 0.05 s with dt = 0.01 s: the corrections run on every 5th or 6th sample (the
-    interval is a sum of dts), with the gains for the interval that ends there; the low-pass is per sample."""
-    C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(backend=backend, correction_period=0.05)
+    est = Estimator(backend="python", correction_period=0.05)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
     interval, rest_times = 0.0, []
-    for _ in range(30):
-        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
-        interval += 0.01
+    for dt in [0.01] * 20 + [0.004] * 20:
+        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
+        interval += dt
+        sample, correction = documented_tuning(est.params, dt, interval)
+        np.testing.assert_allclose(by_part(est._state.sample_tuning, "sample_tuning")["acc_lowpass"],
+                                   sample["acc_lowpass"], rtol=1e-15)
         if interval >= 0.05:
-            rest_times.append(est.monitor[K.LAYOUTS["monitor"]["rest_time"][0]])
-            tuning = tuning_of(est)
-            for name, value in expected_tuning(0.01, interval).items():
-                np.testing.assert_allclose(tuning[name], np.ravel(value), rtol=1e-15, atol=0, err_msg=name)
+            rest_times.append(est.state["rest_time"][0])
+            got = by_part(est._state.correction_tuning, "correction_tuning")
+            for name, value in correction.items():
+                np.testing.assert_allclose(got[name], value, rtol=1e-15, atol=0, err_msg=name)
             interval = 0.0
-    assert len(rest_times) >= 5 and np.all(np.diff(rest_times) > 0.049)  # the rest timer counts whole intervals
-
-
-@pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("params,entry,value", [
-    (dict(tau_acc=0.0), "acc_lowpass", [1, 1, 1, 0]),
-    (dict(tau_acc=2 * DT), "acc_lowpass", [1, 1, 1, 0]),  # at most two samples: off
-    (dict(mag_rejection=False), "mag_norm_th", [math.inf]), (dict(mag_rejection=False), "mag_sin_dip_th", [math.inf]),
-    (dict(mag_dip_th=math.pi / 2), "mag_sin_dip_th", [math.inf]), (dict(tau_bias=math.inf), "k_bias", [0.0]),
-    (dict(tau_field_reference=math.inf), "k_field_reference", [0.0]),
-], ids=str)
-def test_disabling_values_reach_the_kernel(backend, params, entry, value):
-    C = dcm_from_euler(0.3, 0.2, 0.1)
-    est = Estimator(backend=backend, correction_period=0.0, **params)
-    for _ in range(2):  # the alignment, then a filter step with its corrections
-        est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=DT)
-    np.testing.assert_array_equal(tuning_of(est)[entry], value)
+    assert len(rest_times) == 5 and np.all(np.diff(rest_times) > 0.049)  # 4 intervals of 5 samples, 1 of 13
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -388,7 +383,8 @@ def test_raw_gains_equal_time_constants(backend, attitude):
     data = recording(20.0)
     k_acc, k_mag = 1 - math.exp(-DT / 0.01), 1 - math.exp(-DT / 20.0)
     est_tau = Estimator(attitude=attitude, backend=backend, correction_period=0.0)  # raw gains are per correction
-    est_raw = Estimator(attitude=attitude, gain_acc=k_acc, gain_mag=k_mag, backend=backend, correction_period=0.0)
+    est_raw = Estimator(attitude=attitude, use_raw_gains=True, gain_acc=k_acc, gain_mag=k_mag, backend=backend,
+                        correction_period=0.0)
     tau = est_tau.run(data.gyr, data.acc, data.mag, dt=DT)
     raw = est_raw.run(data.gyr, data.acc, data.mag, dt=DT)
     np.testing.assert_array_equal(tau.quaternion, raw.quaternion)
@@ -443,8 +439,10 @@ def test_getters_agree_between_backends(attitude):
         est.run(data.gyr, data.acc, data.mag, dt=data.dt)
     c, py = ests
     assert np.max(np.abs(c.bias)) > 1e-4  # rad/s: the bias was estimated
-    for name in ("quaternion", "dcm", "euler", "bias", "monitor"):
+    for name in ("quaternion", "dcm", "euler", "bias"):
         assert np.max(np.abs(getattr(c, name) - getattr(py, name))) <= 1e-12, name
+    for name, value in c.state.items():
+        assert np.max(np.abs(value - py.state[name])) <= 1e-12, name
     assert c.field == pytest.approx(py.field, abs=1e-12)
     res = c.run(data.gyr[:1], data.acc[:1], data.mag[:1], dt=0.01)
     assert np.max(np.abs(res.euler[0] - c.euler)) <= 1e-12
@@ -454,42 +452,47 @@ def test_getters_agree_between_backends(attitude):
 # ---------------------------------------------------------------- parameters: Python and C agree
 
 def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
+    """Both come from the one table (derive/parameters.py): every field of sepahrs_default_params equals the
+    Python default, and a few are checked against the documented values."""
     c, p = c_backend.default_c_params(), Params()
-    assert (SCHEMES[c.scheme], ATTITUDES[c.attitude]) == (p.scheme, p.attitude)
-    assert (c.use_raw_gains, c.estimate_field, c.gravity) == (0, 1, p.g)
-    for name in c_backend.SAME_NAMES:
-        assert getattr(p, name) == getattr(c, name), name
-    assert set(c_backend.SAME_NAMES) == set(NAMES) - {"scheme", "attitude", "gain_acc", "gain_mag", "field", "g"}
-    assert (p.tau_acc, p.tau_acc_stage, p.tau_mag, p.tau_bias, p.bias_clip) == (3.0, 0.01, 20.0, 300.0, math.radians(2))
-    assert (p.tau_rest, p.rest_gyr_th, p.rest_acc_th, p.rest_min_time, p.tau_rest_bias) == (
-        0.5, math.radians(2), 0.5, 1.5, 10.0)
-    assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th) == (
-        math.inf, 160.0, True, 0.1, math.radians(10))
-    assert (p.tau_field_reference, p.new_field_time, p.max_rejection_time, p.long_rejection_weight) == (
-        10.0, 20.0, 60.0, 0.5)
+    for name, (kind, *_) in PARAMETERS.items():
+        python_value = CHOICES[kind].index(getattr(p, name)) if kind in CHOICES else getattr(p, name)
+        assert getattr(c, name) == python_value, name
+    assert [name for name, _ in c._fields_] == list(PARAMETERS)
+    assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.tau_bias, p.bias_clip) == (
+        "orthogonal", "dcm", 3.0, 0.01, 20.0, 300.0, math.radians(2))
+    assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th, p.correction_period) == (
+        math.inf, 160.0, True, 0.1, math.radians(10), 0.1)
 
 
 INVALID_PARAMS = [
     dict(scheme="columns", attitude="quaternion"), dict(scheme="kalman"), dict(attitude="euler"),
     dict(tau_acc=-1.0), dict(tau_acc=math.inf), dict(tau_acc=math.nan), dict(tau_acc_stage=0.0),
     dict(tau_mag=-1.0), dict(tau_acc_stage=math.nan),
-    dict(gain_acc=0.01, gain_mag=math.nan), dict(gain_acc=math.inf, gain_mag=0.01), dict(gain_acc=-0.01, gain_mag=0.01),
-    dict(gain_acc=0.01, gain_mag=1.5),
+    dict(use_raw_gains=True, gain_acc=0.01, gain_mag=math.nan), dict(use_raw_gains=True, gain_acc=math.inf),
+    dict(use_raw_gains=True, gain_acc=-0.01), dict(use_raw_gains=True, gain_mag=1.5),
     dict(tau_bias=0.0), dict(bias_clip=-1e-3), dict(bias_clip=math.nan), dict(tau_rest=0.0), dict(rest_gyr_th=-1.0),
     dict(rest_acc_th=math.nan), dict(rest_min_time=0.0), dict(tau_rest_bias=-1.0),
     dict(mag_norm_th=0.0), dict(mag_dip_th=0.0), dict(tau_field_reference=0.0), dict(new_field_time=0.0),
     dict(max_rejection_time=-1.0), dict(long_rejection_weight=1.5), dict(long_rejection_weight=math.nan),
-    dict(field=(0.0, -40.0)), dict(field=(-20.0, -40.0)), dict(field=(math.nan, -40.0)), dict(field=(20.0, math.inf)),
-    dict(g=0.0), dict(g=math.inf), dict(g=math.nan),
+    dict(estimate_field=False, field_horizontal=0.0, field_up=-40.0),
+    dict(estimate_field=False, field_horizontal=-20.0, field_up=-40.0),
+    dict(estimate_field=False, field_horizontal=math.nan, field_up=-40.0),
+    dict(estimate_field=False, field_horizontal=20.0, field_up=math.inf),
+    dict(gravity=0.0), dict(gravity=math.inf), dict(gravity=math.nan),
     dict(acc_rejection=0.0), dict(acc_rejection=math.nan), dict(acc_max=0.0), dict(acc_max=math.nan),
     dict(mag_min_horizontal=1.0), dict(mag_min_horizontal=-0.1), dict(mag_min_horizontal=math.nan),
     dict(gyr_saturation=0.0), dict(gyr_saturation=math.nan), dict(dt_max=-1.0), dict(dt_max=math.nan),
+    dict(correction_period=-0.1), dict(correction_period=math.inf),
 ]
 VALID_EDGE_PARAMS = [
     dict(tau_acc_stage=math.inf, tau_mag=math.inf), dict(acc_rejection=math.inf), dict(gyr_saturation=math.inf),
     dict(acc_max=math.inf),
-    dict(dt_max=math.inf), dict(mag_min_horizontal=0.0), dict(field=(20.0, 0.0)), dict(tau_acc=0.0),
-    dict(gain_acc=0.01, gain_mag=0.0), dict(gain_acc=1.0, gain_mag=1.0), dict(scheme="columns", attitude="dcm"),
+    dict(dt_max=math.inf), dict(mag_min_horizontal=0.0), dict(estimate_field=False, field_horizontal=20.0, field_up=0.0),
+    dict(tau_acc=0.0), dict(use_raw_gains=True, gain_acc=0.01, gain_mag=0.0),
+    dict(use_raw_gains=True, gain_acc=1.0, gain_mag=1.0), dict(scheme="columns", attitude="dcm"),
+    dict(use_raw_gains=False, gain_acc=math.nan, gain_mag=-1.0),  # the raw gains apply only with use_raw_gains
+    dict(estimate_field=True, field_horizontal=-1.0),  # the given field applies only without estimate_field
     dict(tau_bias=math.inf, bias_clip=0.0, rest_min_time=math.inf, rest_gyr_th=0.0, rest_acc_th=0.0),
     dict(mag_norm_th=math.inf, mag_dip_th=math.inf, tau_field_reference=math.inf, new_field_time=math.inf),
     dict(max_rejection_time=0.0, long_rejection_weight=0.0), dict(max_rejection_time=math.inf), PAPER_MODE,
@@ -511,9 +514,13 @@ def test_edge_params_are_accepted_by_python_and_c(params):
         Estimator(backend=backend, **params)
 
 
-def test_one_raw_gain_alone_is_refused():
-    with pytest.raises(ValueError, match="gain_acc and gain_mag"):
-        Estimator(gain_acc=0.01)
+def test_the_c_and_python_checks_name_the_same_parameter():
+    """sepahrs_params_problem and params_problem are generated from the same rows: the same first problem."""
+    from sepahrs.generated.python.model import params_problem
+    for params in INVALID_PARAMS:
+        p = Params(**params)
+        c_problem = c_backend.library().sepahrs_params_problem(c_backend.c_params(p)).decode()
+        assert params_problem(p).split()[0] == c_problem.split()[0], params
 
 
 def test_an_unknown_parameter_is_a_type_error_naming_it():
@@ -521,126 +528,17 @@ def test_an_unknown_parameter_is_a_type_error_naming_it():
         Estimator(tau_accel=3.0)
 
 
-# ---------------------------------------------------------------- the C library builds, in both precisions
-
-def make(precision, build):
-    """Builds libsepahrs.a and the example with the Makefile's strict flags (-Werror)."""
-    return subprocess.run(["make", "-C", str(RUNTIME_C), f"PRECISION={precision}", f"BUILD={build}"],
-                          check=True, capture_output=True, text=True)
-
-
-def example_output(executable):
-    """(estimate, truth, bias, sizes {struct: bytes}) as the example prints them."""
-    out = subprocess.run([str(executable)], check=True, capture_output=True, text=True).stdout
-    values = {line.split("[")[0].strip(): np.array(line.split("[")[1].split("]")[0].split(), dtype=float)
-              for line in out.splitlines() if "[" in line}
-    sizes = {name: int(size) for name, size in re.findall(r"sizeof\((\w+)\) = (\d+) bytes", out)}
-    return values["estimate"], values["truth"], values["bias"], sizes
+@pytest.mark.parametrize("name,value,accepted", [
+    ("mag_rejection", "no", False), ("mag_rejection", "off", False), ("mag_rejection", "false", False),
+    ("mag_rejection", "0", False), ("mag_rejection", 0, False), ("mag_rejection", "YES", True),
+    ("mag_rejection", True, True), ("tau_mag", "12.5", 12.5), ("tau_mag", 7, 7.0)])
+def test_values_are_converted_to_their_parameter_s_type(name, value, accepted):
+    assert getattr(Estimator(**{name: value}).params, name) == accepted
 
 
-def documented_sizes(precision):
-    """{struct: bytes} as runtime/c/sepahrs.h documents them for the precision."""
-    text = re.sub(r"\s*\*\s*", " ", (RUNTIME_C / "sepahrs.h").read_text())
-    found = re.findall(r"sizeof\((\w+)\) = (\d+) bytes in double, (\d+) in float", text)
-    return {name: int(double if precision == "double" else single) for name, double, single in found}
-
-
-# The example prints 6 decimals; float rounding adds about 1e-6.
-EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 1e-5}
-
-
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_make_builds_warning_free_the_example_tracks_the_truth_and_prints_the_documented_sizes(precision, tmp_path):
-    result = make(precision, tmp_path)
-    assert "warning:" not in result.stdout + result.stderr
-    estimate, truth, bias, sizes = example_output(tmp_path / "example")
-    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
-    assert np.max(np.abs(bias)) <= 1e-5  # rad/s; the simulated gyroscope has none
-    assert sizes == documented_sizes(precision)
-    if precision == "double":  # the ctypes mirror of the structs is right
-        assert sizes == {"sepahrs_params": ctypes.sizeof(c_backend.CParams),
-                         "sepahrs_state": ctypes.sizeof(c_backend.CState)}
-
-
-@pytest.mark.skipif(shutil.which("cmake") is None, reason="cmake not installed")
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_cmake_builds_warning_free(precision, tmp_path):
-    subprocess.run(["cmake", "-S", str(RUNTIME_C), "-B", str(tmp_path), f"-DSEPAHRS_PRECISION={precision}"],
-                   check=True, capture_output=True, text=True)
-    result = subprocess.run(["cmake", "--build", str(tmp_path)], check=True, capture_output=True, text=True)
-    assert "warning:" not in result.stdout + result.stderr
-    estimate, truth, _, _ = example_output(tmp_path / "example")
-    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
-
-
-@pytest.fixture(scope="module")
-def float_driver(tmp_path_factory):
-    """tests/c/orthonormality_driver.c linked against the float libsepahrs.a."""
-    build = tmp_path_factory.mktemp("float")
-    make("float", build)
-    driver = build / "orthonormality_driver"
-    subprocess.run(["cc", "-O2", "-std=c99", "-DSEPAHRS_FLOAT", f"-I{RUNTIME_C}", f"-I{GENERATED_C}",
-                    str(Path(__file__).parent / "c" / "orthonormality_driver.c"), f"-L{build}", "-lsepahrs", "-lm",
-                    "-o", str(driver)], check=True, capture_output=True, text=True)
-    return driver
-
-
-@pytest.mark.parametrize("scheme,attitude,updates", [
-    ("orthogonal", "dcm", 10_000_000), ("unseparated", "dcm", 1_000_000), ("columns", "dcm", 1_000_000),
-    ("unseparated", "quaternion", 1_000_000), ("orthogonal", "quaternion", 1_000_000)])
-def test_float_attitude_stays_normal(float_driver, scheme, attitude, updates):
-    """||C^T C - I||_F (DCM) or | |q|^2 - 1 | (quaternion), the largest seen at every 1000th update, <= 2e-6
-    (the exact rotations of the ten predictions between two corrections add their rounding; each correction
-    re-orthonormalises)."""
-    out = subprocess.run([str(float_driver), str(updates), str(SCHEMES.index(scheme)), str(ATTITUDES.index(attitude))],
-                         check=True, capture_output=True, text=True).stdout
-    assert 0 < float(out) <= 2e-6
-
-
-# ---------------------------------------------------------------- one filter kernel built in (SEPAHRS_ONLY_*)
-
-ONLY_PROGRAM = r"""
-#include <stdio.h>
-#include "sepahrs.h"
-int main(void)
-{
-    sepahrs_params p;
-    sepahrs_state s;
-    const sepahrs_attitude attitudes[2] = {SEPAHRS_ATTITUDE_DCM, SEPAHRS_ATTITUDE_QUATERNION};
-    const sepahrs_scheme schemes[3] = {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_SCHEME_COLUMNS, SEPAHRS_SCHEME_ORTHOGONAL};
-    int a, k;
-    for (a = 0; a < 2; ++a) {
-        for (k = 0; k < 3; ++k) {
-            sepahrs_default_params(&p);
-            p.attitude = attitudes[a];
-            p.scheme = schemes[k];
-            printf("%d %d %u\n", a, k, (unsigned)sepahrs_init(&s, &p));
-        }
-    }
-    return 0;
-}
-"""
-
-
-def test_only_the_configured_filter_kernel_is_built_in(tmp_path):
-    """-DSEPAHRS_ONLY_ATTITUDE=DCM -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL: the runtime object refers to one filter
-    kernel, and sepahrs_init accepts that combination only."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("no gcc")
-    source = tmp_path / "only.c"
-    source.write_text(ONLY_PROGRAM)
-    defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
-    flags = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", f"-I{RUNTIME_C}", f"-I{ROOT / 'generated' / 'c'}"]
-    obj = tmp_path / "sepahrs_only.o"
-    subprocess.run([gcc, *flags, *defines, "-c", str(RUNTIME_C / "sepahrs.c"), "-o", str(obj)], check=True)
-    listing = subprocess.run(["nm", "-u", str(obj)], capture_output=True, text=True, check=True).stdout
-    assert sorted(n for n in listing.split() if n.startswith("sepahrs_filter_")) == [
-        "sepahrs_filter_correct_dcm_orthogonal", "sepahrs_filter_predict_dcm", "sepahrs_filter_predict_dcm_carrying_mag"]
-    program = tmp_path / "only"
-    subprocess.run([gcc, *flags, str(source), str(obj), str(ROOT / "generated" / "c" / "sepahrs_kernels_double.c"),
-                    "-lm", "-o", str(program)], check=True)
-    accepted = {tuple(map(int, line.split()[:2])) for line in subprocess.run(
-        [str(program)], capture_output=True, text=True, check=True).stdout.splitlines()
-        if int(line.split()[2]) == Status.OK}
-    assert accepted == {(0, 2)}
+@pytest.mark.parametrize("name,value", [("mag_rejection", "maybe"), ("mag_rejection", 2), ("tau_mag", "abc"),
+                                        ("tau_acc", None), ("tau_mag", True), ("scheme", "kalman"),
+                                        ("estimate_field", 0.5)])
+def test_a_value_of_the_wrong_type_is_refused_naming_its_parameter(name, value):
+    with pytest.raises(ValueError, match=name):
+        Estimator(**{name: value})

@@ -96,7 +96,7 @@ def casadi_up_per_mag(f, form):
 
 @pytest.mark.parametrize("form, scheme", SEPARATED, ids=ids(SEPARATED))
 def test_update_step_tilt_jacobian_to_mag_is_zero_by_ad(casadi_kernels, gen, form, scheme):
-    jacobian = casadi_up_per_mag(casadi_kernels[f"sepahrs_update_{form}_{scheme}"], form)
+    jacobian = casadi_up_per_mag(casadi_kernels[f"sepahrs_update_{form}_{scheme}"].function, form)
     worst = max(np.max(np.abs(np.array(jacobian(*step_inputs(form, gen.trial(), gen))))) for _ in range(TRIALS))
     assert worst <= 1e-12, f"{form} {scheme}: AD max |d up / d mag| over a step = {worst:.2e}"
 

@@ -114,7 +114,7 @@ def test_printed_euler_matrix_is_heading_then_pitch_then_roll():
 
 
 def test_dcm_from_euler_model_is_the_printed_matrix_symbolically(casadi_kernels):
-    (C,) = symbolic(casadi_kernels["sepahrs_dcm_from_euler"], sp.Matrix([A, theta, gamma]))
+    (C,) = symbolic(casadi_kernels["sepahrs_dcm_from_euler"].function, sp.Matrix([A, theta, gamma]))
     assert_symbolically_zero(C - DCM_EULER_PRINTED, "sepahrs_dcm_from_euler vs (2)")
 
 
@@ -152,7 +152,7 @@ def rotation_by_conjugation():
 
 
 def test_dcm_from_quaternion_model_is_transposed_conjugation_symbolically(casadi_kernels):
-    (C,) = symbolic(casadi_kernels["sepahrs_dcm_from_quaternion"], sp.Matrix([w, x, y, z]))
+    (C,) = symbolic(casadi_kernels["sepahrs_dcm_from_quaternion"].function, sp.Matrix([w, x, y, z]))
     residual = (C.T - rotation_by_conjugation()).applyfunc(
         lambda e: sp.expand(sp.expand(e).subs(w**2, 1 - x**2 - y**2 - z**2)))
     assert residual == sp.zeros(3, 3), f"R(q) = C^T fails on |q| = 1:\n{residual}"
@@ -392,7 +392,7 @@ def test_derived_signals_are_equations_12_and_13():
 
 
 def test_accel_stage_model_is_equation_14_symbolically(casadi_kernels):
-    (C_a,) = symbolic(casadi_kernels["sepahrs_accel_stage"], C_HAT, ACC, K_A, sp.Matrix([g_s]))
+    (C_a,) = symbolic(casadi_kernels["sepahrs_accel_stage"].function, C_HAT, ACC, K_A, sp.Matrix([g_s]))
     assert_symbolically_zero(C_a - ACCEL_STAGE, "sepahrs_accel_stage vs (14)")
 
 
@@ -441,7 +441,7 @@ def test_equation_17_is_the_first_order_part_of_the_exact_error():
 
 
 def test_first_order_error_model_is_equation_17_symbolically(casadi_kernels):
-    (dC,) = symbolic(casadi_kernels["sepahrs_corrected_dcm_error_first_order"], K_A, K_M, DA, DM,
+    (dC,) = symbolic(casadi_kernels["sepahrs_corrected_dcm_error_first_order"].function, K_A, K_M, DA, DM,
                      sp.Matrix([g_s]), sp.Matrix([H_s]), sp.Matrix([Z_s]))
     assert_symbolically_zero(dC - PRINTED_17, "sepahrs_corrected_dcm_error_first_order vs (17)")
 
@@ -472,7 +472,7 @@ EXACT_JACOBIANS = exact_jacobians()
 def test_two_stage_jacobians_closed_form_symbolically(casadi_kernels):
     for J in EXACT_JACOBIANS:
         assert J.free_symbols.isdisjoint(C_HAT.free_symbols), "two-stage Jacobians depend on the attitude"
-    closed = symbolic(casadi_kernels["sepahrs_two_stage_error_jacobians_closed_form"], K_A, K_M,
+    closed = symbolic(casadi_kernels["sepahrs_two_stage_error_jacobians_closed_form"].function, K_A, K_M,
                       sp.Matrix([g_s]), sp.Matrix([H_s]), sp.Matrix([Z_s]))
     names = ["c2_per_acc", "c3_per_acc", "c2_per_mag", "c3_per_mag"]
     for name, got, J in zip(names, closed, EXACT_JACOBIANS):
