@@ -22,7 +22,7 @@ fi
 python3 -c "import sepahrs, hypothesis" 2>/dev/null || python3 -m pip install -q -e '.[test]'
 
 echo "== Cortex-M4F build and report"
-make -s -C runtime/c/targets BUILD="$WORK/m4f"
+make -s -C embedded BUILD="$WORK/m4f"
 
 echo "== embedded and property tests"
 SEPAHRS_REQUIRE_EMBEDDED=1 python3 -m pytest -q -rs -p no:cacheprovider tests/test_embedded.py \
@@ -39,7 +39,7 @@ for precision in float double; do
   [ "$precision" = float ] && defines="-DSEPAHRS_FLOAT"
   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
     $defines -Iruntime/c -Igenerated/c -Itests/fuzz tests/fuzz/fuzz_sepahrs.c runtime/c/sepahrs.c \
-    "generated/c/sepahrs_kernels_$precision.c" -lm -o "$WORK/fuzz_$precision"
+    "generated/c/sepahrs_filter_$precision.c" -lm -o "$WORK/fuzz_$precision"
   mkdir -p "$WORK/corpus_$precision"
   cp "$WORK"/seeds/* "$WORK/corpus_$precision/"
   "$WORK/fuzz_$precision" -max_total_time="$FUZZ_SECONDS" -max_len=2048 -artifact_prefix="$WORK/crash_$precision-" \

@@ -14,7 +14,7 @@ for precision in float double; do
   defines=""
   [ "$precision" = float ] && defines="-DSEPAHRS_FLOAT"
   flags=(-g -O1 -fno-sanitize-recover=all $defines -Iruntime/c -Igenerated/c -Itests/fuzz tests/fuzz/fuzz_sepahrs.c
-         runtime/c/sepahrs.c "generated/c/sepahrs_kernels_$precision.c" -lm)
+         runtime/c/sepahrs.c "generated/c/sepahrs_filter_$precision.c" -lm)
   clang -fsanitize=fuzzer,address,undefined "${flags[@]}" -o "$OUT/fuzz_$precision"
   clang -fsanitize=address,undefined tests/fuzz/replay_main.c "${flags[@]}" -o "$OUT/replay_$precision"
   mkdir -p "$OUT/corpus_$precision" "$OUT/crashes_$precision"

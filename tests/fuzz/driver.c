@@ -67,7 +67,7 @@ static sepahrs_real bad_value(int which)
 }
 
 /* One sample through sepahrs_update, bad in one way every few samples. */
-static void checked_update(sepahrs_state *state, sepahrs_status init_status, int k)
+static void checked_update(checked_estimator *e, int k)
 {
     sepahrs_real gyr[3], acc[3], mag[3], dt = (sepahrs_real)0.01;
     const sepahrs_real *mag_used = mag;
@@ -85,15 +85,15 @@ static void checked_update(sepahrs_state *state, sepahrs_status init_status, int
     case 8: memset(acc, 0, sizeof acc); break;                   /* free fall */
     default: break;
     }
-    check_after_call(state, sepahrs_update(state, gyr, acc, mag_used, dt), init_status, 1);
+    check_after_call(e, sepahrs_update(&e->state, gyr, acc, mag_used, dt), 1);
     ++calls;
 }
 
 /* A batch with NaN rows (missing magnetometer), a NULL magnetometer every other call, and NULL outputs. */
-static void checked_batch(sepahrs_state *state, sepahrs_status init_status, int k0, int mag_null, int outputs)
+static void checked_batch(checked_estimator *e, int k0, int mag_null, int outputs)
 {
-    sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH], q_now[4];
-    sepahrs_status statuses[BATCH], returned, any = SEPAHRS_OK;
+    sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH];
+    sepahrs_status statuses[BATCH], returned;
     int k;
     for (k = 0; k < BATCH; ++k) {
         good_sample(k0 + k, gyr + 3 * k, acc + 3 * k, mag + 3 * k);
@@ -102,38 +102,25 @@ static void checked_batch(sepahrs_state *state, sepahrs_status init_status, int 
             mag[3 * k + 1] = (sepahrs_real)NAN;
         }
     }
-    returned = sepahrs_update_batch(state, BATCH, gyr, acc, mag_null ? NULL : mag, dt, outputs ? q : NULL,
+    returned = sepahrs_update_batch(&e->state, BATCH, gyr, acc, mag_null ? NULL : mag, dt, outputs ? q : NULL,
                                     outputs ? statuses : NULL);
-    check_after_call(state, returned, init_status, 0);
-    if (outputs) {
-        for (k = 0; k < BATCH; ++k) {
-            check_status(statuses[k], init_status == SEPAHRS_OK,
-                         are_mag_flags_exclusive(state, init_status == SEPAHRS_OK, 1));
-            any |= statuses[k];
-        }
-        CHECK(any == returned, "batch returned 0x%x, OR of its statuses 0x%x", (unsigned)returned, (unsigned)any);
-        sepahrs_get_quaternion(state, q_now);
-        CHECK(memcmp(q_now, q + 4 * (BATCH - 1), sizeof q_now) == 0, "last batch row differs from the getter");
-    }
+    check_batch(e, BATCH, returned, outputs ? q : NULL, outputs ? statuses : NULL);
     ++calls;
 }
 
 static void run_estimator(const sepahrs_params *params)
 {
-    sepahrs_state state;
-    sepahrs_status init_status = sepahrs_init(&state, params);
+    checked_estimator e;
     int k;
-    CHECK(init_status == SEPAHRS_OK || init_status == STATUS_ERROR_PARAMS, "init returned 0x%x", (unsigned)init_status);
-    check_after_call(&state, init_status == SEPAHRS_OK ? SEPAHRS_NOT_INITIALISED : init_status, init_status, 1);
+    checked_init(&e, params);
     for (k = 0; k < SAMPLES; ++k) {
-        checked_update(&state, init_status, k);
+        checked_update(&e, k);
     }
     for (k = 0; k < 8; ++k) {
-        checked_batch(&state, init_status, SAMPLES + BATCH * k, k % 2, k % 4 != 3);
+        checked_batch(&e, SAMPLES + BATCH * k, k % 2, k % 4 != 3);
     }
-    checked_batch(&state, init_status, 0, 0, 1);
-    CHECK(sepahrs_update_batch(&state, 0, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK
-              || init_status != SEPAHRS_OK,
+    checked_batch(&e, 0, 0, 1);
+    CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK || !is_configured(&e),
           "an empty batch changed something");
 }
 

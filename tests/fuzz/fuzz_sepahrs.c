@@ -3,10 +3,10 @@
  * sequence of samples -> sepahrs_init / sepahrs_update / sepahrs_update_batch,
  * with the properties of sepahrs_checks.h checked after every call.
  *
- * Build (either precision; -DSEPAHRS_FLOAT with the float kernels):
+ * Build (either precision; -DSEPAHRS_FLOAT with generated/c/sepahrs_filter_float.c):
  *   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all \
  *     -Iruntime/c -Igenerated/c -Itests/fuzz tests/fuzz/fuzz_sepahrs.c runtime/c/sepahrs.c \
- *     generated/c/sepahrs_kernels_double.c -lm -o fuzz_sepahrs_double
+ *     generated/c/sepahrs_filter_double.c -lm -o fuzz_sepahrs_double
  * Without -fsanitize=fuzzer, tests/fuzz/replay_main.c supplies main() and runs
  * the harness on files (a corpus, a crash); bench/fuzz_long.sh and .ci/embedded.sh build both.
  *
@@ -231,58 +231,43 @@ static void trace_result(sepahrs_status status, const sepahrs_state *state)
     (void)status, (void)q, (void)C;
 }
 
-static void batch_checked(sepahrs_state *state, reader *r, size_t n, int mag_null, sepahrs_status init_status)
+static void batch_checked(checked_estimator *e, reader *r, size_t n, int mag_null)
 {
-    sepahrs_real gyr[3 * MAX_BATCH], acc[3 * MAX_BATCH], mag[3 * MAX_BATCH], dt[MAX_BATCH];
-    sepahrs_real q_out[4 * MAX_BATCH], q_now[4];
-    sepahrs_status statuses[MAX_BATCH], any = SEPAHRS_OK, returned;
+    sepahrs_real gyr[3 * MAX_BATCH], acc[3 * MAX_BATCH], mag[3 * MAX_BATCH], dt[MAX_BATCH], q[4 * MAX_BATCH];
+    sepahrs_status statuses[MAX_BATCH], returned;
     size_t k;
     for (k = 0; k < n; ++k) {
         decoded_sample(r, gyr + 3 * k, acc + 3 * k, mag + 3 * k, dt + k);
         trace_sample("batch row", gyr + 3 * k, acc + 3 * k, mag_null ? NULL : mag + 3 * k, dt[k]);
     }
-    returned = sepahrs_update_batch(state, n, gyr, acc, mag_null ? NULL : mag, dt, q_out, statuses);
-    for (k = 0; k < n; ++k) {
-        check_status(statuses[k], init_status == SEPAHRS_OK,
-                     are_mag_flags_exclusive(state, init_status == SEPAHRS_OK, 1));
-        if (init_status == SEPAHRS_OK) {
-            CHECK(all_finite(q_out + 4 * k, 4) && quaternion_norm_error(q_out + 4 * k) <= NORM_TOLERANCE,
-                  "batch quaternion row %u not a unit quaternion", (unsigned)k);
-        }
-        any |= statuses[k];
-    }
-    CHECK(returned == any, "batch returned 0x%x, OR of its statuses 0x%x", (unsigned)returned, (unsigned)any);
-    trace_result(returned, state);
-    check_after_call(state, returned, init_status, 0);
-    sepahrs_get_quaternion(state, q_now);
-    CHECK(n == 0 || memcmp(q_now, q_out + 4 * (n - 1), sizeof q_now) == 0, "last batch row differs from the getter");
+    returned = sepahrs_update_batch(&e->state, n, gyr, acc, mag_null ? NULL : mag, dt, q, statuses);
+    trace_result(returned, &e->state);
+    check_batch(e, n, returned, q, statuses);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     reader r = {data, size, 0};
     sepahrs_params params;
-    sepahrs_state state;
-    sepahrs_status init_status, status;
+    checked_estimator e;
+    sepahrs_status status;
     sepahrs_real gyr[3], acc[3], mag[3], dt;
     decoded_params(&r, &params);
     trace_params(&params);
-    init_status = sepahrs_init(&state, &params);
-    TRACE("init -> 0x%x\n", (unsigned)init_status);
-    CHECK(init_status == SEPAHRS_OK || init_status == STATUS_ERROR_PARAMS, "init returned 0x%x", (unsigned)init_status);
-    check_after_call(&state, init_status == SEPAHRS_OK ? SEPAHRS_NOT_INITIALISED : init_status, init_status, 1);
+    checked_init(&e, &params);
+    TRACE("init -> 0x%x\n", (unsigned)e.init_status);
     while (r.pos < r.size) {
         uint8_t mode = next_byte(&r);
         int mag_null = mode & 1u;
         if (mode & 2u) {
-            batch_checked(&state, &r, 1u + ((mode >> 2) & 7u), mag_null, init_status);
+            batch_checked(&e, &r, 1u + ((mode >> 2) & 7u), mag_null);
             continue;
         }
         decoded_sample(&r, gyr, acc, mag, &dt);
         trace_sample("update", gyr, acc, mag_null ? NULL : mag, dt);
-        status = sepahrs_update(&state, gyr, acc, mag_null ? NULL : mag, dt);
-        trace_result(status, &state);
-        check_after_call(&state, status, init_status, 1);
+        status = sepahrs_update(&e.state, gyr, acc, mag_null ? NULL : mag, dt);
+        trace_result(status, &e.state);
+        check_after_call(&e, status, 1);
     }
     return 0;
 }

@@ -41,39 +41,6 @@ static int orthonormal_throughout(const watch *w)
     return w->worst <= NORM_TOLERANCE;
 }
 
-#ifndef SEPAHRS_FLOAT
-/* Kernel-level inputs found with an earlier layout (a Butterworth low-pass in direct form, 3x3 gains and g
- * as separate inputs, no interval sums), ported to the current one: the old monitor's first 3 entries (z1,
- * about the filtered accelerometer) become the low-pass output y, its rate v is 0, the interval is empty
- * (the prediction adds the sample), the rest follows unchanged; the old tuning's entries after its 5
- * Butterworth coefficients are those from SEPAHRS_TUNING_K_REST on, in order. */
-#define OLD_MONITOR_SIZE 19
-#define OLD_MONITOR_REST 6 /* the old monitor's entries from gyr_lp on */
-#define OLD_TUNING_SIZE 19
-#define OLD_BUTTERWORTH_SIZE 5
-
-static void ported_monitor(const double old[OLD_MONITOR_SIZE], double monitor[SEPAHRS_MONITOR_SIZE])
-{
-    memset(monitor, 0, SEPAHRS_MONITOR_SIZE * sizeof *monitor);
-    memcpy(monitor + SEPAHRS_MONITOR_ACC_LOWPASS, old, 3 * sizeof *monitor);
-    memcpy(monitor + SEPAHRS_MONITOR_GYR_LP, old + OLD_MONITOR_REST,
-           (OLD_MONITOR_SIZE - OLD_MONITOR_REST) * sizeof *monitor);
-}
-
-static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, double k_mag, double g, double tau,
-                          double dt, double tuning[SEPAHRS_TUNING_SIZE])
-{
-    const double *args[2] = {&tau, &dt};
-    double *res[1] = {tuning + SEPAHRS_TUNING_ACC_LOWPASS};
-    tuning[SEPAHRS_TUNING_K_ACC] = k_acc;
-    tuning[SEPAHRS_TUNING_K_MAG] = k_mag;
-    tuning[SEPAHRS_TUNING_GRAVITY] = g;
-    sepahrs_accel_lowpass_coefficients(args, res, NULL, NULL, 0);
-    memcpy(tuning + SEPAHRS_TUNING_K_REST, old + OLD_BUTTERWORTH_SIZE,
-           (OLD_TUNING_SIZE - OLD_BUTTERWORTH_SIZE) * sizeof *tuning);
-}
-#endif
-
 /*
  * tiny_magnetometer: a magnetometer reading that is tiny but not zero (|m|^2 below the kernels'
  * TINY_SQUARED_NORM = 1e-24, e.g. a sensor returning denormals) passes mag_assessment, which rejects
@@ -81,29 +48,6 @@ static void ported_tuning(const double old[OLD_TUNING_SIZE], double k_acc, doubl
  * heading alignment by (8)-(9) then divides by a vanishing horizontal field and sets a DCM whose columns
  * are not orthogonal; is_valid_attitude accepts it (it checks the sum of squares only).
  */
-#ifndef SEPAHRS_FLOAT
-typedef int (*kernel_function)(const double **arg, double **res, casadi_int *iw, double *w, int mem);
-
-/* One sample through the filter kernels as sepahrs_update runs them with correction_period = 0: the
- * prediction on the attitude and the monitor's sample memory, then `correct` on the predicted state. The
- * arguments in the old fused kernel's order: C, bias, monitor, gyr, acc, mag, valid, dt, tuning. */
-static void filter_step(kernel_function correct, const double *const args[9], double *const res[4])
-{
-    double C_hat[9], monitor[SEPAHRS_MONITOR_SIZE];
-    const double *predict_args[8], *correct_args[7];
-    double *predict_res[2];
-    memcpy(monitor, args[2], sizeof monitor);
-    predict_args[0] = args[0]; predict_args[1] = args[1]; predict_args[2] = args[2]; predict_args[3] = args[3];
-    predict_args[4] = args[4]; predict_args[5] = &args[6][0]; predict_args[6] = args[7]; predict_args[7] = args[8];
-    predict_res[0] = C_hat;
-    predict_res[1] = monitor;
-    sepahrs_filter_predict_dcm(predict_args, predict_res, NULL, NULL, 0);
-    correct_args[0] = C_hat; correct_args[1] = args[1]; correct_args[2] = monitor; correct_args[3] = args[5];
-    correct_args[4] = &args[6][1]; correct_args[5] = args[7]; correct_args[6] = args[8];
-    correct(correct_args, (double **)res, NULL, NULL, 0);
-}
-#endif
-
 static int tiny_magnetometer(void)
 {
     sepahrs_params params;
@@ -138,7 +82,8 @@ static double sine_between(const sepahrs_real a[3], const sepahrs_real b[3])
  * heading_after_step: while the heading is pending, mag_assessment checks the magnetometer against the
  * estimated up vector BEFORE the sample's filter step; heading_aligned_about_up then aligns about the up
  * vector AFTER it, without a new check. With a strong accelerometer stage (tau_acc = 0: no low-pass;
- * tau_acc_stage = 1e-6 s: K_a = 1) the step turns up from z to 45 deg, onto the magnetometer: the sine
+ * tau_acc_stage = 1e-6 s: K_a = 1) on every sample (correction_period = 0, as the multi-rate filter's
+ * default 0.1 s would not correct at this sample) the step turns up from z to 45 deg, onto the magnetometer: the sine
  * between them is 0.024 < mag_min_horizontal = 0.1, yet the status accepts the magnetometer and (8)-(9)
  * runs on nearly parallel vectors (the DCM loses orthogonality as rounding / sine: 4e-6 in float).
  * Property (sepahrs.h): an accepted magnetometer is more than mag_min_horizontal off the up vector used.
@@ -157,6 +102,7 @@ static int heading_after_step(void)
     sepahrs_default_params(&params);
     params.tau_acc = 0;
     params.tau_acc_stage = (sepahrs_real)1e-6;
+    params.correction_period = 0;
     sepahrs_init(&state, &params);
     watched_update(&state, &w, still, level, NULL, (sepahrs_real)0.01); /* aligned without a heading, up = z */
     status = sepahrs_update(&state, still, tilted, mag, (sepahrs_real)0.01);
@@ -193,13 +139,67 @@ static int accelerometer_spike(void)
     return tilt <= 5.0;
 }
 
+#ifndef SEPAHRS_FLOAT
 /*
- * gram_schmidt_huge: a filter step (filter_step with sepahrs_filter_correct_dcm_unseparated) on a state whose accelerometer
- * low-pass holds ~1e36 (reached by the fuzzer through an accelerometer sample of -3e38 m/s^2, see
- * accelerometer_spike) returns a DCM that is not orthonormal (max |C^T C - I| = 0.017): column 2 before the
+ * The kernel-level cases: the fuzzer's state and sample, bit for bit, through the filter kernels as
+ * sepahrs_update runs them with correction_period = 0 (the DCM's prediction, then the scheme's correction on
+ * the predicted state; the correction interval is the sample). Double precision only (the fuzzer's double
+ * inputs). They were found with an earlier layout (a Butterworth low-pass in direct form, a tuning vector with
+ * the gains, g and the thresholds, no interval sums, the accelerometer's and magnetometer's validity given as
+ * inputs, both 1), ported to the current one: the old low-pass state's first 3 entries (about the filtered
+ * accelerometer) are the low-pass output and its rate is 0; the interval is empty (the prediction adds the
+ * sample); the old tuning's gains and low-pass factors are the correction tuning's, its thresholds and g the
+ * parameters', its low-pass coefficients the sample tuning's for tau_acc = 3 s; mag_min_horizontal = 0 takes the
+ * magnetometer unless it is parallel to up, as the old validity input did.
+ */
+typedef void (*correction_kernel)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning,
+                                  const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion,
+                                  const sepahrs_memory *memory, sepahrs_motion *motion_next,
+                                  sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
+typedef struct {
+    sepahrs_params params;
+    sepahrs_correction_tuning tuning;
+    sepahrs_sample sample;
+    sepahrs_motion motion;
+    sepahrs_memory memory;
+} kernel_case;
+
+/* The defaults with the parameters the kernel-level cases share. */
+static sepahrs_params kernel_case_params(void)
+{
+    sepahrs_params params;
+    sepahrs_default_params(&params);
+    params.tau_acc = 3.0;
+    params.mag_min_horizontal = 0;
+    return params;
+}
+
+/* 1 if the attitude after the case's prediction and `correct` is orthonormal (the result's validity printed). */
+static int corrected_attitude_is_orthonormal(const kernel_case *c, correction_kernel correct)
+{
+    sepahrs_sample_tuning sample_tuning;
+    sepahrs_motion predicted, corrected;
+    sepahrs_memory memory;
+    sepahrs_outcome predicted_outcome, outcome;
+    double error;
+    sepahrs_filter_sample_tuning(&c->params, c->sample.dt[0], &sample_tuning);
+    sepahrs_filter_predict_dcm(&c->params, &sample_tuning, &c->sample, &c->motion, &c->memory, &predicted,
+                               &predicted_outcome);
+    correct(&c->params, &sample_tuning, &c->tuning, &predicted, &c->memory, &corrected, &memory, &outcome);
+    error = dcm_orthonormality_error(corrected.attitude);
+    printf("  prediction valid %g, correction valid %g (status 0x%x): max |C^T C - I| = %.3g (tolerance %.0e)\n",
+           predicted_outcome.valid[0], outcome.valid[0], (unsigned)outcome.status[0], error, NORM_TOLERANCE);
+    return error <= NORM_TOLERANCE;
+}
+#endif
+
+/*
+ * gram_schmidt_huge: a filter step (the correction sepahrs_filter_correct_dcm_unseparated) on a state whose
+ * accelerometer low-pass holds ~1e36 (reached by the fuzzer through an accelerometer sample of -3e38 m/s^2, see
+ * accelerometer_spike) returned a DCM that was not orthonormal (max |C^T C - I| = 0.017): column 2 before the
  * Gram-Schmidt of orthonormalized_keeping_up is huge and nearly parallel to column 3, so one projection
- * leaves rounding noise that is not orthogonal to column 3. Double precision only (the inputs are the
- * fuzzer's, bit for bit, ported to the current layout by ported_monitor and ported_tuning).
+ * leaves rounding noise that is not orthogonal to column 3. Property: the corrected attitude is orthonormal.
  */
 static int gram_schmidt_huge(void)
 {
@@ -207,43 +207,34 @@ static int gram_schmidt_huge(void)
     printf("  double-precision case: not applicable\n");
     return 1;
 #else
-    static const double C[9] = {0x1.142436707a3ffp-7, -0x1.7771cad1322fap-3, 0x1.f74df724ff864p-1,
+    kernel_case c = {
+        .tuning = {.interval = {0x1.ccccccccccccdp-7}, .k_acc = {0x1.82876cccccf9ap-1}, .k_mag = {0x1.7082ab90908p-11},
+                   .k_rest = {0x1.c6615cfec0c4p-6}, .k_rest_bias = {0x1.70618411916p-10},
+                   .k_bias = {0x1.3333333333333p-8}, .k_field_reference = {0x1.70618411916p-10},
+                   .mag_norm_th = {INFINITY}, .mag_sin_dip_th = {INFINITY}},
+        .sample = {.gyr = {0x1.9p+1, -0x1.2p+0, 0x1.2p+0}, .acc = {-0x1.ep+2, 0x1.2p+1, 0x1p+0},
+                   .mag = {0x0p+0, 0x0p+0, 0x1.ep+2}, .mag_valid = {1}, .dt = {0x1.ccccccccccccdp-7}},
+        .motion = {.attitude = {0x1.142436707a3ffp-7, -0x1.7771cad1322fap-3, 0x1.f74df724ff864p-1,
                                 -0x1.5a772a1a27acp-8, 0x1.f74fab62b8b7dp-1, 0x1.778ad322b224cp-3,
-                                -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8};
-    static const double bias[3] = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5};
-    static const double old_monitor[OLD_MONITOR_SIZE] = {
-        -0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112, 0x1.e697cdeb85aa3p+118,
-        0x1.a3f2c17a31961p+111, -0x1.c7a1094ecd474p+111, -0x1.88feb9b73d8f4p+2, 0x1.3a1244a38acdep-4,
-        0x1.deeb0302a5dbap+0, -0x1.433a083133dc4p+125, -0x1.0f28dc8b9de09p-1, 0x1.975c794746dfbp+2, 0x0p+0,
-        0x1.2e5025f2d07c4p+4, -0x1.5b1bf57a35925p+5, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
-    static const double gyr[3] = {0x1.9p+1, -0x1.2p+0, 0x1.2p+0}, acc[3] = {-0x1.ep+2, 0x1.2p+1, 0x1p+0};
-    static const double mag[3] = {0x0p+0, 0x0p+0, 0x1.ep+2}, valid[2] = {1, 1}, dt = 0x1.ccccccccccccdp-7;
-    static const double old_tuning[OLD_TUNING_SIZE] = {
-        0x1.6eeb31f53a0fdp-17, 0x1.6eeb31f53a0fdp-16, 0x1.6eeb31f53a0fdp-17, -0x1.fd999abe728b9p+0,
-        0x1.fb38f129acecp-1, 0x1.c6615cfec0c4p-6, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1.8p+0, 0x1.70618411916p-10,
-        0x1.3333333333333p-8, 0x1.1df46a2529d39p-5, INFINITY, 0x1.70618411916p-10, INFINITY, INFINITY, 0x1.4p+4,
-        0x1.ep+5, 0x1p-1};
-    double monitor[SEPAHRS_MONITOR_SIZE], tuning[SEPAHRS_TUNING_SIZE];
-    double C_next[9], bias_next[3], monitor_next[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[9] = {C, bias, monitor, gyr, acc, mag, valid, &dt, tuning};
-    double *res[4] = {C_next, bias_next, monitor_next, flags};
-    ported_monitor(old_monitor, monitor);
-    ported_tuning(old_tuning, 0x1.82876cccccf9ap-1, 0x1.7082ab90908p-11, 9.81, 3.0, dt, tuning);
-    filter_step(sepahrs_filter_correct_dcm_unseparated, args, res);
-    printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
-           NORM_TOLERANCE);
-    return dcm_orthonormality_error(C_next) <= NORM_TOLERANCE;
+                                -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8},
+                   .acc_lowpass = {-0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112}},
+        .memory = {.bias = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5},
+                   .gyr_lp = {-0x1.88feb9b73d8f4p+2, 0x1.3a1244a38acdep-4, 0x1.deeb0302a5dbap+0},
+                   .acc_lp = {-0x1.433a083133dc4p+125, -0x1.0f28dc8b9de09p-1, 0x1.975c794746dfbp+2},
+                   .field_reference = {0x1.2e5025f2d07c4p+4, -0x1.5b1bf57a35925p+5}, .heading_aligned = {1}},
+    };
+    c.params = kernel_case_params();
+    return corrected_attitude_is_orthonormal(&c, sepahrs_filter_correct_dcm_unseparated);
 #endif
 }
 
 /*
- * gram_schmidt_fallback: orthonormalized_keeping_up (derive/schemes.py) takes c1 = unit(c2 x c3), and where
+ * gram_schmidt_fallback: orthonormalized_keeping_up (derive/schemes.py) took c1 = unit(c2 x c3), and where
  * c2 x c3 vanishes the predicted DCM's column 1 -- which need not be orthogonal to the new c3, so the result
- * is not orthonormal (max |C^T C - I| = 0.41). Reached by the fuzzer with K_a = I (dt = 0.5 s,
+ * was not orthonormal (max |C^T C - I| = 0.41). Reached by the fuzzer with K_a = I (dt = 0.5 s,
  * tau_acc_stage = 0.01 s) and a gravity of 1e-85 (valid: > 0): the accelerometer stage makes every column
- * parallel to the accelerometer. The runtime's is_valid_attitude checks only c2 . c3 and the sum of
- * squares, so the state keeps it. Kernel level (filter_step with sepahrs_filter_correct_dcm_columns), the fuzzer's inputs bit for
- * bit, double precision (ported to the current layout by ported_monitor and ported_tuning).
+ * parallel to the accelerometer. The correction sepahrs_filter_correct_dcm_columns. Property: the corrected
+ * attitude is orthonormal.
  */
 static int gram_schmidt_fallback(void)
 {
@@ -251,22 +242,26 @@ static int gram_schmidt_fallback(void)
     printf("  double-precision case: not applicable\n");
     return 1;
 #else
-    static const double C[9] = {-0x1.b2780ec585c84p-1, -0x1.0e276c6406e74p-5, 0x1.0e5cacfac08p-1, 0x1.d3c3da115caafp-2, -0x1.1933c4780ddb2p-1, 0x1.664902567f1ebp-1, 0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2};
-    static const double bias[3] = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5};
-    static const double old_monitor[OLD_MONITOR_SIZE] = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2, -0x1.46be66c6574c9p-3, -0x1.05fd0bec1ee17p-1, -0x1.2b53c38eab9dap-2, 0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3, 0x1p-1, 0x1p-1, 0x1p-1, 0x0p+0, 0x1p-1, 0x1p-1, 0x0p+0, 0x0p+0, 0x0p+0, 0x0p+0};
-    static const double gyr[3] = {0x1p-1, 0x1p-1, 0x1p-1}, acc[3] = {0x1p-1, 0x1p-1, 0x1p-1}, mag[3] = {0x1p-1, 0x1p-1, 0x1p-1}, valid[2] = {0x1p+0, 0x1p+0};
-    static const double dt = 0x1p-1, g = 0x1.e2e2e2e2e2e2ep-285;
-    static const double old_tuning[OLD_TUNING_SIZE] = {0x1.84ce31e73c06fp-7, 0x1.84ce31e73c06fp-6, 0x1.84ce31e73c06fp-7, -0x1.ab49604d126dap+0, 0x1.6edfa3b8989bap-1, 0x1.43a54e4e98864p-1, 0x1.1df46a2529d39p-5, 0x1p-1, 0x1p-1, 0x1.43a54e4e98864p-1, 0x1.5555555555555p-3, 0x1.1df46a2529d39p-5, INFINITY, 0x1.43a54e4e98864p-1, INFINITY, INFINITY, 0x1.4p+4, 0x1p-1, 0x1p-1};
-    double monitor[SEPAHRS_MONITOR_SIZE], tuning[SEPAHRS_TUNING_SIZE];
-    double C_next[9], bias_next[3], monitor_next[SEPAHRS_MONITOR_SIZE], flags[SEPAHRS_FLAGS_SIZE];
-    const double *args[9] = {C, bias, monitor, gyr, acc, mag, valid, &dt, tuning};
-    double *res[4] = {C_next, bias_next, monitor_next, flags};
-    ported_monitor(old_monitor, monitor);
-    ported_tuning(old_tuning, 1.0, 0x1.9485bc17ea48p-6, g, 3.0, dt, tuning);
-    filter_step(sepahrs_filter_correct_dcm_columns, args, res);
-    printf("  kernel result: max |C^T C - I| = %.3g (tolerance %.0e)\n", dcm_orthonormality_error(C_next),
-           NORM_TOLERANCE);
-    return dcm_orthonormality_error(C_next) <= NORM_TOLERANCE;
+    kernel_case c = {
+        .tuning = {.interval = {0x1p-1}, .k_acc = {1.0}, .k_mag = {0x1.9485bc17ea48p-6}, .k_rest = {0x1.43a54e4e98864p-1},
+                   .k_rest_bias = {0x1.43a54e4e98864p-1}, .k_bias = {0x1.5555555555555p-3},
+                   .k_field_reference = {0x1.43a54e4e98864p-1}, .mag_norm_th = {INFINITY},
+                   .mag_sin_dip_th = {INFINITY}},
+        .sample = {.gyr = {0x1p-1, 0x1p-1, 0x1p-1}, .acc = {0x1p-1, 0x1p-1, 0x1p-1}, .mag = {0x1p-1, 0x1p-1, 0x1p-1},
+                   .mag_valid = {1}, .dt = {0x1p-1}},
+        .motion = {.attitude = {-0x1.b2780ec585c84p-1, -0x1.0e276c6406e74p-5, 0x1.0e5cacfac08p-1,
+                                0x1.d3c3da115caafp-2, -0x1.1933c4780ddb2p-1, 0x1.664902567f1ebp-1,
+                                0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2},
+                   .acc_lowpass = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2}},
+        .memory = {.bias = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5},
+                   .gyr_lp = {0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3}, .acc_lp = {0x1p-1, 0x1p-1, 0x1p-1},
+                   .field_reference = {0x1p-1, 0x1p-1}, .heading_aligned = {1}},
+    };
+    c.params = kernel_case_params();
+    c.params.gravity = 0x1.e2e2e2e2e2e2ep-285;
+    c.params.rest_min_time = 0x1p-1;
+    c.params.max_rejection_time = 0x1p-1;
+    return corrected_attitude_is_orthonormal(&c, sepahrs_filter_correct_dcm_columns);
 #endif
 }
 

@@ -4,13 +4,19 @@
  * stderr when a property fails, so ASan/UBSan, valgrind and libFuzzer all
  * report it as a crash with the failing input.
  *
- * Properties, after every sepahrs_init / sepahrs_update / sepahrs_update_batch:
+ * Properties, after every sepahrs_init / sepahrs_update / sepahrs_update_batch (the state read through the
+ * getters only):
  *   - the status is a defined combination of flags (STATUS_DEFINED_MASK),
  *     SEPAHRS_ERROR_PARAMS exactly when sepahrs_init failed (and then alone),
- *     MAG_MISSING and MAG_REJECTED never together (a missing magnetometer is not assessed);
+ *     MAG_MISSING and MAG_REJECTED never together (a missing magnetometer is not assessed) with the
+ *     corrections on every sample, SEPAHRS_NOT_INITIALISED in one sample's status exactly while
+ *     sepahrs_is_initialised is 0;
  *   - the attitude from the getters is finite and normalised: | |q| - 1 | and
  *     max |C^T C - I| within NORM_TOLERANCE, the Euler angles finite;
- *   - the gyroscope bias (sepahrs_get_bias) finite.
+ *   - the gyroscope bias (sepahrs_get_bias) finite, and the memory's (sepahrs_get_memory);
+ *   - what the kernels' validity checks keep finite: every entry of the memory (bias, rest detector, field
+ *     monitor; heading_aligned 0 or 1) and the motion's accelerometer low-pass; the field of
+ *     sepahrs_get_field when it is known.
  */
 #ifndef SEPAHRS_CHECKS_H
 #define SEPAHRS_CHECKS_H
@@ -18,6 +24,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "sepahrs.h"
 
@@ -44,10 +51,10 @@
 
 /* mag_exclusive: 1 where MAG_MISSING and MAG_REJECTED cannot come together: the status of one sample with the
  * corrections on every sample (with multi-rate corrections MAG_REJECTED is the last correction's, held; a batch
- * returns the OR of its statuses). */
-static inline int are_mag_flags_exclusive(const sepahrs_state *state, int configured, int one_sample)
+ * returns the OR of its statuses). params: those sepahrs_init was given. */
+static inline int are_mag_flags_exclusive(const sepahrs_params *params, int configured, int one_sample)
 {
-    return one_sample && configured && state->params.correction_period == 0;
+    return one_sample && configured && params->correction_period == 0;
 }
 
 static inline void check_status(sepahrs_status status, int configured, int mag_exclusive)
@@ -120,16 +127,81 @@ static inline void check_attitude(const sepahrs_state *state)
     CHECK(all_finite(bias, 3), "bias [%g %g %g]", (double)bias[0], (double)bias[1], (double)bias[2]);
 }
 
-/* Status and attitude after one call on a state whose sepahrs_init returned init_status (one_sample: 1 for one
- * sample's status, 0 for a batch's). */
-static inline void check_after_call(const sepahrs_state *state, sepahrs_status status, sepahrs_status init_status,
-                             int one_sample)
+/* The memory and the motion's low-pass are finite (the kernels' validity checks keep them so), the bias getter
+ * reads the memory's, and a known field is finite. */
+static inline void check_memory(const sepahrs_state *state)
 {
-    int configured = init_status == SEPAHRS_OK;
-    check_status(status, configured, are_mag_flags_exclusive(state, configured, one_sample));
-    if (configured) {
-        check_attitude(state);
+    const sepahrs_memory *memory = sepahrs_get_memory(state);
+    const sepahrs_motion *motion = sepahrs_get_motion(state);
+    sepahrs_real bias[3], field[2];
+    CHECK(all_finite((const sepahrs_real *)memory, SEPAHRS_MEMORY_SIZE), "memory not finite");
+    CHECK(memory->heading_aligned[0] == 0 || memory->heading_aligned[0] == 1, "heading_aligned %g",
+          (double)memory->heading_aligned[0]);
+    CHECK(all_finite(motion->acc_lowpass, 3) && all_finite(motion->acc_lowpass_rate, 3), "low-pass not finite");
+    sepahrs_get_bias(state, bias);
+    CHECK(memcmp(bias, memory->bias, sizeof bias) == 0, "sepahrs_get_bias differs from the memory's bias");
+    CHECK(!sepahrs_get_field(state, field) || all_finite(field, 2), "field [%g %g]", (double)field[0],
+          (double)field[1]);
+}
+
+/* An estimator under test: its state, the parameters sepahrs_init was given and what it returned. */
+typedef struct {
+    sepahrs_state state;
+    sepahrs_params params;
+    sepahrs_status init_status;
+} checked_estimator;
+
+static inline int is_configured(const checked_estimator *e)
+{
+    return e->init_status == SEPAHRS_OK;
+}
+
+/* Status, attitude and memory after one call (one_sample: 1 for one sample's status, 0 for a batch's). */
+static inline void check_after_call(const checked_estimator *e, sepahrs_status status, int one_sample)
+{
+    int flagged_not_initialised = (status & SEPAHRS_NOT_INITIALISED) != 0;
+    check_status(status, is_configured(e), are_mag_flags_exclusive(&e->params, is_configured(e), one_sample));
+    if (!is_configured(e)) {
+        return;
     }
+    CHECK(!one_sample || flagged_not_initialised == !sepahrs_is_initialised(&e->state),
+          "status 0x%x with sepahrs_is_initialised %d", (unsigned)status, sepahrs_is_initialised(&e->state));
+    check_attitude(&e->state);
+    check_memory(&e->state);
+}
+
+/* sepahrs_init of e with *params, checked: SEPAHRS_OK or SEPAHRS_ERROR_PARAMS, then a valid state that is not
+ * initialised. */
+static inline void checked_init(checked_estimator *e, const sepahrs_params *params)
+{
+    e->params = *params;
+    e->init_status = sepahrs_init(&e->state, params);
+    CHECK(e->init_status == SEPAHRS_OK || e->init_status == STATUS_ERROR_PARAMS, "init returned 0x%x",
+          (unsigned)e->init_status);
+    check_after_call(e, is_configured(e) ? SEPAHRS_NOT_INITIALISED : e->init_status, 1);
+}
+
+/* After a batch of n samples that returned `returned`: the state, and with the outputs (q n x 4, statuses n;
+ * NULL if not asked for) each row's status and unit quaternion, their OR, and the last row against the getter. */
+static inline void check_batch(const checked_estimator *e, size_t n, sepahrs_status returned, const sepahrs_real *q,
+                               const sepahrs_status *statuses)
+{
+    sepahrs_status any = SEPAHRS_OK;
+    sepahrs_real q_now[4];
+    size_t k;
+    check_after_call(e, returned, 0);
+    if (q == NULL || statuses == NULL) {
+        return;
+    }
+    for (k = 0; k < n; ++k) {
+        check_status(statuses[k], is_configured(e), are_mag_flags_exclusive(&e->params, is_configured(e), 1));
+        CHECK(!is_configured(e) || (all_finite(q + 4 * k, 4) && quaternion_norm_error(q + 4 * k) <= NORM_TOLERANCE),
+              "batch quaternion row %u not a unit quaternion", (unsigned)k);
+        any |= statuses[k];
+    }
+    CHECK(returned == any, "batch returned 0x%x, OR of its statuses 0x%x", (unsigned)returned, (unsigned)any);
+    sepahrs_get_quaternion(&e->state, q_now);
+    CHECK(n == 0 || memcmp(q_now, q + 4 * (n - 1), sizeof q_now) == 0, "last batch row differs from the getter");
 }
 
 #endif /* SEPAHRS_CHECKS_H */
