@@ -160,17 +160,29 @@ static void quaternion_of(sepahrs_attitude form, const sepahrs_real attitude[9],
     }
 }
 
+/* The modes, as named on the command line. */
+enum mode { UPDATE, JITTER, EVERY_SAMPLE, PREDICT, CORRECT, PAPER, MODES };
+static const char *const MODE_NAMES[MODES] = {"update", "jitter", "every_sample", "predict", "correct", "paper"};
+
+/* The mode called `name`; MODES if none is. */
+static enum mode mode_named(const char *name)
+{
+    int m = 0;
+    while (m < MODES && strcmp(name, MODE_NAMES[m]) != 0) {
+        ++m;
+    }
+    return (enum mode)m;
+}
+
 int main(int argc, char **argv)
 {
     sepahrs_params params;
     sepahrs_state state;
     sepahrs_status any = SEPAHRS_OK;
     sepahrs_real attitude[9], q[4];
-    const char *mode = argc == 5 ? argv[4] : "";
-    int jitter = strcmp(mode, "jitter") == 0, every_sample = strcmp(mode, "every_sample") == 0;
+    enum mode mode = argc == 5 ? mode_named(argv[4]) : MODES;
     long n, first;
-    if (!jitter && !every_sample && strcmp(mode, "update") != 0 && strcmp(mode, "predict") != 0
-        && strcmp(mode, "correct") != 0 && strcmp(mode, "paper") != 0) {
+    if (mode == MODES) {
         fprintf(stderr, "usage: %s N SCHEME ATTITUDE update|jitter|every_sample|predict|correct|paper\n", argv[0]);
         return 2;
     }
@@ -182,21 +194,21 @@ int main(int argc, char **argv)
 #ifdef CORRECTION_PERIOD
     params.correction_period = CORRECTION_PERIOD; /* -DCORRECTION_PERIOD=... for another default */
 #endif
-    if (every_sample) {
+    if (mode == EVERY_SAMPLE) {
         params.correction_period = 0;
     }
     if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
         return 2;
     }
     first = warmed_up(&state);
-    if (strcmp(mode, "predict") == 0) {
+    if (mode == PREDICT) {
         predictions(&state, first, n, attitude);
-    } else if (strcmp(mode, "correct") == 0) {
+    } else if (mode == CORRECT) {
         corrections(&state, n, attitude);
-    } else if (strcmp(mode, "paper") == 0) {
+    } else if (mode == PAPER) {
         paper_updates(&state, first, n, attitude);
     } else {
-        any = updates(&state, first, n, jitter);
+        any = updates(&state, first, n, mode == JITTER);
         memcpy(attitude, sepahrs_get_motion(&state)->attitude, sizeof attitude);
     }
     quaternion_of(params.attitude, attitude, q);
