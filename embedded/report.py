@@ -1,7 +1,8 @@
 """Size, stack and precision report of the Cortex-M4F build (embedded/Makefile `report`).
 
-Usage: python3 -m embedded.report --build DIR [--cross arm-none-eabi-] [--json FILE]   (from the repository root;
-       python3 embedded/report.py ... from anywhere: it needs the standard library and binutils only)
+Usage: python3 -m embedded.report --build DIR [--cross arm-none-eabi-] [--json FILE]   (from the repository root)
+       python3 embedded/report.py ...   (from anywhere; both need binutils and the sepahrs package, for the
+       model's kernel names)
 Reads DIR/{sepahrs,sepahrs_filter_float,sepahrs_paper_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf
 (sizes; the default estimator only: the estimator's kernels built with SEPAHRS_ONLY_*,
 DIR/only/sepahrs_filter_dcm_orthogonal.o), DIR/all_functions.elf (the same program with the whole library,
@@ -36,6 +37,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from sepahrs.generated.python.model import FILTER_KERNELS
+
 # The functions a firmware calls (sepahrs.h and the model's parameter functions); Makefile PUBLIC keeps them.
 PUBLIC = ("sepahrs_default_params", "sepahrs_paper_mode_params", "sepahrs_params_problem", "sepahrs_init",
           "sepahrs_update", "sepahrs_update_batch", "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler",
@@ -58,13 +61,11 @@ DOUBLE_MATHS = {
 # single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
 FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
 # The 9D orthogonal DCM update (issue 6): budgets, and the kernels an indirect call of the full estimator's update
-# may reach on its path: the DCM's orthogonal table (generated/python/model.py FILTER_KERNELS) without reset,
-# which sepahrs_init alone calls.
+# may reach on its path: the DCM's orthogonal table without reset, which sepahrs_init alone calls.
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-ORTHOGONAL_DCM_KERNELS = frozenset({
-    "sepahrs_filter_start_dcm", "sepahrs_filter_predict_dcm", "sepahrs_filter_predict_dcm_carrying_mag",
-    "sepahrs_filter_align_heading_dcm", "sepahrs_filter_correct_dcm_orthogonal"})
+ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
+                                   if role != "reset")
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
