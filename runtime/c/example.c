@@ -41,6 +41,10 @@ int main(void)
     sepahrs_status any = SEPAHRS_OK;
     int k;
 
+    if (sizeof(sepahrs_state) != sepahrs_state_size()) {
+        fprintf(stderr, "sepahrs_state differs from the library's: define SEPAHRS_FLOAT exactly when it does\n");
+        return 1;
+    }
     sepahrs_default_params(&params);
     if (sepahrs_init(&state, &params) != SEPAHRS_OK) {
         return 1;
