@@ -1,31 +1,45 @@
-"""The generated C is strict C99 and the float variant is pure single precision."""
+"""The C is strict C99 and the float variant is pure single precision.
+
+- the generated groups compile with the strict flags, and their float objects reference no double maths;
+- runtime/c builds warning-free with its Makefile and with CMake in both precisions, and the example tracks the
+  truth with the model's parameter struct and the library's state;
+- the float runtime keeps the attitude normal over millions of updates (tests/c/orthonormality_driver.c);
+- the filter file built with SEPAHRS_ONLY_* keeps one form's and scheme's kernels in a --gc-sections program.
+"""
+import ctypes
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import kernel_loader
+from embedded import report
+from sepahrs.generated.python.model import CHOICES, FILTER_KERNELS, SIZES
+from sepahrs.runtime import Status
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "runtime" / "c" / "targets"))
-import embedded_report  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
+RUNTIME_C = ROOT / "runtime" / "c"
+GENERATED_C = ROOT / "generated" / "c"
 
 # The double-precision maths names, shared with the Cortex-M4F report; the float forms end in f.
-DOUBLE_MATHS = embedded_report.DOUBLE_MATHS
+DOUBLE_MATHS = report.DOUBLE_MATHS
 # Soft-float / ABI helpers that mean double arithmetic: ARM EABI __aeabi_d*, libgcc __*df* (e.g. __adddf3).
 DOUBLE_HELPER = re.compile(r"^(__aeabi_d\w*|__\w*df\w*)$")
 
 
 @pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
 def test_compiles_strictly(c_builds, precision):
-    """-std=c99 -pedantic -Wall -Wextra -Werror (float: also -Wdouble-promotion -Wfloat-conversion)."""
+    """-std=c99 -pedantic -Wall -Wextra -Werror (float: also -Wdouble-promotion -Wfloat-conversion), every group."""
     build = c_builds[precision]
-    for flag in kernel_loader.strict_flags(precision):
-        assert flag in build.command.split(), f"strict compile lacks {flag}: {build.command}"
-    assert build.returncode == 0, f"{build.command}\nfailed:\n{build.diagnostics}"
-    assert build.diagnostics.strip() == "", f"{build.command}\nprinted diagnostics:\n{build.diagnostics}"
+    assert len(build.commands) == len(build.objects)
+    for command in build.commands:
+        for flag in kernel_loader.strict_flags(precision):
+            assert flag in command.split(), f"strict compile lacks {flag}: {command}"
+    assert build.returncode == 0, f"{build.commands}\nfailed:\n{build.diagnostics}"
+    assert build.diagnostics.strip() == "", f"{build.commands}\nprinted diagnostics:\n{build.diagnostics}"
 
 
 def undefined_symbols(obj):
@@ -41,22 +55,156 @@ def double_precision_symbols(symbols):
     return sorted(s for s in symbols if s in DOUBLE_MATHS or DOUBLE_HELPER.match(s))
 
 
-def strict_object(build):
+def strict_objects(build):
+    """{group: object} of a precision's strict compile."""
     assert build.returncode == 0, f"{build.precision} variant did not compile strictly:\n{build.diagnostics}"
-    return kernel_loader.object_path(build)
+    return build.objects
 
 
-def test_float_object_uses_no_double_precision_symbol(c_builds):
-    symbols = undefined_symbols(strict_object(c_builds["float"]))
-    assert symbols, "nm listed no undefined symbols at all: expected sinf, sqrtf, ..."
-    assert not double_precision_symbols(symbols), f"float object references double maths: " \
-                                                  f"{double_precision_symbols(symbols)} (all: {sorted(symbols)})"
-    assert "sqrtf" in symbols, f"float maths not found among {sorted(symbols)}"
+def test_float_objects_use_no_double_precision_symbol(c_builds):
+    """Every group's float object: the estimator's and the paper's kernels (what a firmware links), and the
+    analysis."""
+    objects = strict_objects(c_builds["float"])
+    assert {"filter", "paper"} <= set(objects)
+    for group, obj in objects.items():
+        symbols = undefined_symbols(obj)
+        assert not double_precision_symbols(symbols), f"float {group} object references double maths: " \
+                                                      f"{double_precision_symbols(symbols)} (all: {sorted(symbols)})"
+        assert "sqrtf" in symbols, f"float maths not found among the {group} object's {sorted(symbols)}"
 
 
 def test_symbol_check_detects_double_maths(c_builds):
-    """The check above can fail: the double object is flagged by it."""
-    found = double_precision_symbols(undefined_symbols(strict_object(c_builds["double"])))
-    assert "sqrt" in found and len(found) >= 3, f"double maths not detected in the double object: {found}"
+    """The check above can fail: the double objects are flagged by it."""
+    for group, obj in strict_objects(c_builds["double"]).items():
+        found = double_precision_symbols(undefined_symbols(obj))
+        assert "sqrt" in found, f"double maths not detected in the double {group} object: {found}"
     assert DOUBLE_HELPER.match("__aeabi_dmul") and DOUBLE_HELPER.match("__adddf3")
     assert not DOUBLE_HELPER.match("__aeabi_fmul") and "sqrtf" not in DOUBLE_MATHS
+
+
+# ---------------------------------------------------------------- runtime/c builds, in both precisions
+
+def need(tool):
+    if shutil.which(tool) is None:
+        pytest.skip(f"{tool} not installed")
+
+
+def make(precision, build):
+    """Builds libsepahrs.a and the example with the Makefile's strict flags (-Werror)."""
+    need("make")
+    return subprocess.run(["make", "-C", str(RUNTIME_C), f"PRECISION={precision}", f"BUILD={build}"],
+                          check=True, capture_output=True, text=True)
+
+
+def example_output(executable):
+    """(estimate, truth, bias, sizes {struct: bytes}) as the example prints them; it exits 1 unless its
+    sizeof(sepahrs_state) is the library's sepahrs_state_size()."""
+    out = subprocess.run([str(executable)], check=True, capture_output=True, text=True).stdout
+    values = {line.split("[")[0].strip(): np.array(line.split("[")[1].split("]")[0].split(), dtype=float)
+              for line in out.splitlines() if "[" in line}
+    sizes = {name: int(size) for name, size in re.findall(r"sizeof\((\w+)\) = (\d+) bytes", out)}
+    return values["estimate"], values["truth"], values["bias"], sizes
+
+
+# The example prints 6 decimals; float rounding adds about 1e-6.
+EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 1e-5}
+REAL_BYTES = {"double": 8, "float": 4}
+
+
+@pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
+def test_make_builds_warning_free_and_the_example_tracks_the_truth(precision, tmp_path):
+    """The example's sepahrs_params is the model's parameter list (the ctypes struct of kernel_loader) and its
+    sepahrs_state holds two motion and two memory layouts and the two tunings."""
+    result = make(precision, tmp_path)
+    assert "warning:" not in result.stdout + result.stderr
+    estimate, truth, bias, sizes = example_output(tmp_path / "example")
+    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
+    assert np.max(np.abs(bias)) <= 1e-5  # rad/s; the simulated gyroscope has none
+    assert sizes["sepahrs_params"] == ctypes.sizeof(kernel_loader.params_structure(precision))
+    layouts = 2 * (SIZES["motion"] + SIZES["memory"]) + SIZES["sample_tuning"] + SIZES["correction_tuning"]
+    assert sizes["sepahrs_state"] >= sizes["sepahrs_params"] + REAL_BYTES[precision] * layouts, sizes
+
+
+@pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
+def test_cmake_builds_warning_free(precision, tmp_path):
+    need("cmake")
+    subprocess.run(["cmake", "-S", str(RUNTIME_C), "-B", str(tmp_path), f"-DSEPAHRS_PRECISION={precision}"],
+                   check=True, capture_output=True, text=True)
+    result = subprocess.run(["cmake", "--build", str(tmp_path)], check=True, capture_output=True, text=True)
+    assert "warning:" not in result.stdout + result.stderr
+    estimate, truth, _, _ = example_output(tmp_path / "example")
+    assert np.max(np.abs(estimate - truth)) <= EXAMPLE_TOLERANCE[precision]
+
+
+@pytest.fixture(scope="module")
+def float_driver(tmp_path_factory, compiler):
+    """tests/c/orthonormality_driver.c linked against the float libsepahrs.a."""
+    build = tmp_path_factory.mktemp("float")
+    make("float", build)
+    driver = build / "orthonormality_driver"
+    subprocess.run([compiler, *kernel_loader.strict_flags("float"), f"-I{RUNTIME_C}", f"-I{GENERATED_C}",
+                    str(ROOT / "tests" / "c" / "orthonormality_driver.c"), f"-L{build}", "-lsepahrs", "-lm",
+                    "-o", str(driver)], check=True, capture_output=True, text=True)
+    return driver
+
+
+@pytest.mark.parametrize("scheme,attitude,updates", [
+    ("orthogonal", "dcm", 10_000_000), ("unseparated", "dcm", 1_000_000), ("columns", "dcm", 1_000_000),
+    ("unseparated", "quaternion", 1_000_000), ("orthogonal", "quaternion", 1_000_000)])
+def test_float_attitude_stays_normal(float_driver, scheme, attitude, updates):
+    """||C^T C - I||_F (DCM) or | |q|^2 - 1 | (quaternion), the largest seen at every 1000th update, <= 2e-6
+    (the exact rotations of the ten predictions between two corrections add their rounding; each correction
+    re-orthonormalises)."""
+    out = subprocess.run([str(float_driver), str(updates), str(CHOICES["scheme"].index(scheme)),
+                          str(CHOICES["attitude"].index(attitude))], check=True, capture_output=True, text=True).stdout
+    assert 0 < float(out) <= 2e-6
+
+
+# ---------------------------------------------------------------- one form's and scheme's kernels (SEPAHRS_ONLY_*)
+
+ONLY_PROGRAM = r"""
+#include <stdio.h>
+#include "sepahrs.h"
+int main(void)
+{
+    sepahrs_params p;
+    sepahrs_state s;
+    const sepahrs_attitude attitudes[2] = {SEPAHRS_ATTITUDE_DCM, SEPAHRS_ATTITUDE_QUATERNION};
+    const sepahrs_scheme schemes[3] = {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_SCHEME_COLUMNS, SEPAHRS_SCHEME_ORTHOGONAL};
+    int a, k;
+    for (a = 0; a < 2; ++a) {
+        for (k = 0; k < 3; ++k) {
+            sepahrs_default_params(&p);
+            p.attitude = attitudes[a];
+            p.scheme = schemes[k];
+            printf("%d %d %u\n", a, k, (unsigned)sepahrs_init(&s, &p));
+        }
+    }
+    return 0;
+}
+"""
+
+
+def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler):
+    """generated/c/sepahrs_filter_double.c with -DSEPAHRS_ONLY_ATTITUDE=DCM -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL: a
+    program linked with --gc-sections keeps the DCM's orthogonal kernels alone, and sepahrs_init accepts that
+    combination only."""
+    need("nm")
+    defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
+    flags = [*kernel_loader.strict_flags("double"), "-ffunction-sections", "-fdata-sections", f"-I{RUNTIME_C}",
+             f"-I{GENERATED_C}"]
+    source = tmp_path / "only.c"
+    source.write_text(ONLY_PROGRAM)
+    obj = tmp_path / "sepahrs_filter_only.o"
+    subprocess.run([compiler, *flags, *defines, "-c", str(GENERATED_C / "sepahrs_filter_double.c"), "-o", str(obj)],
+                   check=True)
+    program = tmp_path / "only"
+    subprocess.run([compiler, *flags, str(source), str(RUNTIME_C / "sepahrs.c"), str(obj), "-lm",
+                    "-Wl,--gc-sections", "-o", str(program)], check=True)
+    every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
+    linked = set(subprocess.run(["nm", str(program)], capture_output=True, text=True, check=True).stdout.split())
+    assert linked & every == set(FILTER_KERNELS[("dcm", "orthogonal")].values())
+    accepted = {tuple(map(int, line.split()[:2])) for line in subprocess.run(
+        [str(program)], capture_output=True, text=True, check=True).stdout.splitlines()
+        if int(line.split()[2]) == Status.OK}
+    assert accepted == {(0, 2)}  # attitudes[0], schemes[2]: DCM, ORTHOGONAL

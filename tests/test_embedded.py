@@ -1,7 +1,8 @@
 """The generated C is embedded-ready and hardened (issue 6).
 
-- Cortex-M4F cross build (runtime/c/targets/Makefile): no double-precision maths or soft-float helper in the
-  float objects, bounded worst-case stack of every public function, the 9D orthogonal budgets, the struct sizes.
+- Cortex-M4F cross build (embedded/Makefile, embedded/report.py): no double-precision maths or soft-float helper
+  in the float objects, bounded worst-case stack of every public function, the 9D orthogonal budgets, the struct
+  sizes, one kernel table in the minimal firmware.
 - QEMU (mps2-an386, Cortex-M4F): a simulated recording replayed on the target gives the host float build's
   quaternions (within 1e-5) and statuses.
 - AddressSanitizer + UndefinedBehaviorSanitizer and valgrind on tests/fuzz/driver.c (good and bad inputs, every
@@ -20,21 +21,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sepahrs.generated.python import sepahrs_kernels as K
+from embedded import replay_samples, report
+from sepahrs.generated.python.model import FILTER_KERNELS, SIZES
 from sepahrs.runtime import Estimator
 
 ROOT = Path(__file__).resolve().parents[1]
 RUNTIME = ROOT / "runtime" / "c"
 GENERATED = ROOT / "generated" / "c"
-TARGETS = RUNTIME / "targets"
+EMBEDDED = ROOT / "embedded"
 FUZZ = ROOT / "tests" / "fuzz"
 REQUIRED = os.environ.get("SEPAHRS_REQUIRE_EMBEDDED") == "1"
 PRECISIONS = ("float", "double")
 QEMU_TOLERANCE = 1e-5  # max |q_target - q_host| per component
-
-sys.path.insert(0, str(TARGETS))
-import embedded_report  # noqa: E402
-import make_replay_samples  # noqa: E402
+FLOAT_BYTES = 4
 
 
 def unavailable(reason):
@@ -60,7 +59,7 @@ def run(command, **kwargs):
 
 def make(build, *targets, **variables):
     settings = [f"{k}={v}" for k, v in {"BUILD": build, **variables}.items()]
-    return run(["make", "-s", "-C", str(TARGETS), *settings, *(str(t) for t in targets)])
+    return run(["make", "-s", "-C", str(EMBEDDED), *settings, *(str(t) for t in targets)])
 
 
 # ---------------------------------------------------------------- Cortex-M4F cross build
@@ -78,11 +77,12 @@ def arm_build(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def arm_report(arm_build):
-    return embedded_report.report(arm_build, "arm-none-eabi-")
+    return report.report(arm_build, "arm-none-eabi-")
 
 
 def test_float_objects_reference_no_double_maths(arm_report):
-    assert set(arm_report["forbidden"]) == {"sepahrs.o", "sepahrs_kernels_float.o"}
+    """The runtime's, the estimator's kernels' and the paper's kernels' objects."""
+    assert set(arm_report["forbidden"]) == {"sepahrs.o", "sepahrs_filter_float.o", "sepahrs_paper_float.o"}
     assert not any(arm_report["forbidden"].values()), f"double maths / soft-float helpers: {arm_report['forbidden']}"
 
 
@@ -94,49 +94,65 @@ def test_symbol_check_detects_double_maths(arm_build):
     obj = arm_build / "uses_double.o"
     run(["arm-none-eabi-gcc", "-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2",
          "-c", str(source), "-o", str(obj)])
-    found = embedded_report.forbidden_symbols("arm-none-eabi-", [obj])["uses_double.o"]
+    found = report.forbidden_symbols("arm-none-eabi-", [obj])["uses_double.o"]
     assert "sin" in found and "__aeabi_dmul" in found and "__aeabi_f2d" in found, found
 
 
 def test_every_public_function_has_a_bounded_stack(arm_report):
-    assert set(arm_report["stack"]) == set(embedded_report.PUBLIC)
+    assert set(arm_report["stack"]) == set(report.PUBLIC)
     for function, entry in arm_report["stack"].items():
         assert entry["path"][0] == function and entry["bytes"] >= entry["frame"], (function, entry)
     update = arm_report["stack"]["sepahrs_update"]
-    assert any(name.startswith("sepahrs_filter_") or name.startswith("sepahrs_update_") for name in update["path"]), \
+    assert any(name.startswith("sepahrs_filter_") for name in update["path"]), \
         f"the deepest path of sepahrs_update reaches no kernel: {update['path']}"
     assert arm_report["stack"]["sepahrs_update_batch"]["bytes"] > update["bytes"]
 
 
 def test_struct_sizes_are_reported(arm_report):
-    """sizeof in float on the M4F: the state holds the params, the attitude (9), the bias (3), the monitor and the
-    tuning."""
+    """sizeof in float on the M4F: motion and memory are their layouts, packed; the state holds the params, two
+    of each and the two tunings."""
     sizes = arm_report["structs"]
-    monitor, tuning = (sum(size for _, size in K.LAYOUTS[name].values()) for name in ("monitor", "tuning"))
-    assert sizes["params"] > 0 and sizes["state"] >= sizes["params"] + 4 * (9 + 3 + monitor + tuning), sizes
+    assert sizes["motion"] == FLOAT_BYTES * SIZES["motion"] and sizes["memory"] == FLOAT_BYTES * SIZES["memory"]
+    tunings = FLOAT_BYTES * (SIZES["sample_tuning"] + SIZES["correction_tuning"])
+    assert sizes["params"] > 0 and sizes["state"] >= sizes["params"] + 2 * (sizes["motion"] + sizes["memory"]) \
+        + tunings, sizes
 
 
 def test_orthogonal_update_text_budget(arm_report):
     """The 9D orthogonal update (the generated sepahrs_update_dcm_orthogonal) with everything it calls,
     library included, in at most 4 KiB; no library call at all (the step's trigonometry is a series)."""
     paper = arm_report["paper_update"]
-    assert paper["text"] <= embedded_report.BUDGET_TEXT, f"{paper['text']} B > {embedded_report.BUDGET_TEXT} B"
-    assert [f for _, f in paper["functions"]] == [embedded_report.PAPER_UPDATE], paper["functions"]
+    assert paper["text"] <= report.BUDGET_TEXT, f"{paper['text']} B > {report.BUDGET_TEXT} B"
+    assert [f for _, f in paper["functions"]] == [report.PAPER_UPDATE], paper["functions"]
 
 
 def test_orthogonal_update_stack_budget(arm_report):
     paper = arm_report["paper_update"]
-    assert 0 < paper["stack"] <= embedded_report.BUDGET_STACK, f"{paper['stack']} B > {embedded_report.BUDGET_STACK} B"
+    assert 0 < paper["stack"] <= report.BUDGET_STACK, f"{paper['stack']} B > {report.BUDGET_STACK} B"
 
 
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
-    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the runtime's tables hold one correction kernel and
-    the form's two prediction kernels (the library build holds all five and all four)."""
-    kept = sorted(name for name in arm_report["minimal_firmware_targets"] if name.startswith("sepahrs_filter_"))
-    assert kept == ["sepahrs_filter_correct_dcm_orthogonal", "sepahrs_filter_predict_dcm",
-                    "sepahrs_filter_predict_dcm_carrying_mag"], f"the orthogonal-DCM firmware links {kept}"
-    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_correct_")]) == 5
-    assert len([name for name in arm_report["indirect_targets"] if name.startswith("sepahrs_filter_predict_")]) == 4
+    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the generated filter file's kernel table holds the
+    DCM's orthogonal kernels alone (the library build's tables hold every form's and scheme's)."""
+    orthogonal_dcm = set(FILTER_KERNELS[("dcm", "orthogonal")].values())
+    assert arm_report["minimal_firmware_targets"] == sorted(orthogonal_dcm)
+    every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
+    assert arm_report["indirect_targets"] == sorted(every)
+    assert len([name for name in every if name.startswith("sepahrs_filter_correct_")]) == 5
+
+
+def test_orthogonal_dcm_path_is_the_update_s_kernels_and_the_getter(arm_report):
+    """The report's orthogonal DCM path: the indirect calls narrowed to the DCM's orthogonal kernels but reset
+    (sepahrs_init's), the text including the tunings, the restart of an interval and the quaternion getter."""
+    kernels = FILTER_KERNELS[("dcm", "orthogonal")]
+    path = arm_report["orthogonal_dcm"]
+    assert path["targets"] == sorted(report.ORTHOGONAL_DCM_KERNELS)
+    functions = {name for _, name in path["functions"]}
+    assert report.ORTHOGONAL_DCM_KERNELS | {"sepahrs_update", "sepahrs_filter_sample_tuning",
+                                            "sepahrs_filter_correction_tuning", "sepahrs_filter_interval_restarted",
+                                            "sepahrs_get_quaternion", "sepahrs_quaternion_from_dcm"} <= functions
+    assert kernels["reset"] not in functions
+    assert path["stack"] >= path["stack_without_library"] > 0
 
 
 # ---------------------------------------------------------------- QEMU replay
@@ -163,7 +179,7 @@ def test_qemu_replay_matches_host_float_build(arm_build):
     need("qemu-system-arm", "gcc")
     samples = arm_build / "samples"
     samples.mkdir(exist_ok=True)
-    gyr, _, _, _ = make_replay_samples.write(samples)
+    gyr, _, _, _ = replay_samples.write(samples)
     make(arm_build, "replay", SAMPLES=samples, HOST_CC="gcc")
     output = arm_build / "replay_arm.txt"
     run(qemu_command(arm_build / "replay.elf", output), timeout=600)
@@ -192,7 +208,7 @@ def test_float_build_follows_the_double_runtime(arm_build):
     need("gcc")
     samples = arm_build / "float_vs_double"
     samples.mkdir(exist_ok=True)
-    gyr, acc, mag, dt = (a.astype(float) for a in make_replay_samples.write(samples))
+    gyr, acc, mag, dt = (a.astype(float) for a in replay_samples.write(samples))
     make(arm_build, arm_build / "replay_host", SAMPLES=samples, HOST_CC="gcc", REPLAY_NAME="replay")
     host = parsed_replay(run([str(arm_build / "replay_host")], timeout=600).stdout)
     for combination, (scheme, attitude) in enumerate(REPLAY_COMBINATIONS):
@@ -222,11 +238,11 @@ _RUNTIME_OBJECTS = {}
 
 
 def runtime_objects(folder, precision, sanitize):
-    """The runtime and the kernels of `precision` compiled once per session (gcc -O1 -g)."""
+    """The runtime and the estimator's kernels of `precision` compiled once per session (gcc -O1 -g)."""
     key = (precision, sanitize)
     if key not in _RUNTIME_OBJECTS:
         objects = []
-        for source in (RUNTIME / "sepahrs.c", GENERATED / f"sepahrs_kernels_{precision}.c"):
+        for source in (RUNTIME / "sepahrs.c", GENERATED / f"sepahrs_filter_{precision}.c"):
             obj = folder / f"{source.stem}_{precision}{'_san' if sanitize else ''}.o"
             run(["gcc", *gcc_flags(precision, sanitize), "-c", str(source), "-o", str(obj)])
             objects.append(obj)
@@ -235,7 +251,7 @@ def runtime_objects(folder, precision, sanitize):
 
 
 def host_build(folder, precision, sanitize, main_sources, name):
-    """main_sources linked with the runtime and the kernels of `precision`."""
+    """main_sources linked with the runtime and the estimator's kernels of `precision`."""
     output = folder / f"{name}_{precision}{'_san' if sanitize else ''}"
     run(["gcc", *gcc_flags(precision, sanitize), *map(str, main_sources),
          *map(str, runtime_objects(folder, precision, sanitize)), "-lm", "-o", str(output)])
@@ -328,8 +344,9 @@ def test_fuzz_regression(host_folder, case, precision):
 
 
 def test_report_script_runs(arm_build, tmp_path):
-    """The Makefile's report target prints the tables and writes the JSON (exit 0: no forbidden symbol)."""
+    """The report as the Makefile's report target runs it prints the tables and writes the JSON (exit 0: no
+    forbidden symbol, budgets met)."""
     out = tmp_path / "report.json"
-    result = run([sys.executable, str(TARGETS / "embedded_report.py"), "--build", str(arm_build), "--json", str(out)])
+    result = run([sys.executable, str(EMBEDDED / "report.py"), "--build", str(arm_build), "--json", str(out)])
     assert "worst-case stack" in result.stdout
     assert json.loads(out.read_text())["stack"]["sepahrs_update"]["bytes"] > 0

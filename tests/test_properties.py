@@ -1,7 +1,8 @@
 """Hypothesis properties of the Python API (sepahrs.Estimator, both backends), as the fuzzer checks the C:
 
-- arbitrary parameters (floats including NaN, inf, 0, negative, huge; valid and invalid schemes and forms)
-  give a ValueError at construction or a working estimator, never another exception;
+- arbitrary parameters (floats including NaN, inf, 0, negative, huge; valid and invalid schemes and forms;
+  booleans and values that are none) give a ValueError at construction or a working estimator, never another
+  exception;
 - after every update with arbitrary samples (NaN, inf, zero, huge components, mag None, any dt) the status
   has only defined flags and no ERROR_PARAMS, and the attitude is finite and normalised (| |q| - 1 | and
   max |C^T C - I| <= 1e-6), the Euler angles and the bias finite.
@@ -14,14 +15,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import sepahrs
-from sepahrs.runtime.params import NAMES, Params
-from sepahrs.runtime import Status
+from sepahrs.generated.python.model import PARAMETERS
+from sepahrs.runtime import Estimator, Params, Status
 
 BACKENDS = ("c", "python")
 NORM_TOLERANCE = 1e-6  # double precision, both backends
 DEFINED_FLAGS = int(sum(Status))
-FLOAT_PARAMS = tuple(name for name in NAMES if isinstance(getattr(Params, name), float))
+REALS = tuple(name for name, (kind, *_) in PARAMETERS.items() if kind == "real")
+FLAGS = tuple(name for name, (kind, *_) in PARAMETERS.items() if kind == "bool")
+FIELD = ("estimate_field", "field_horizontal", "field_up")
 SETTINGS = settings(derandomize=True, deadline=None, max_examples=150,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
@@ -44,7 +46,10 @@ samples = st.lists(st.tuples(vectors(-5, 5), vectors(-15, 15), st.one_of(st.none
 
 
 def arbitrary_value(name):
+    """Any value: a boolean's may be no boolean at all (refused with a ValueError)."""
     default = getattr(Params, name)
+    if name in FLAGS:
+        return st.one_of(st.booleans(), st.integers(-1, 2), special_float, any_float)
     return st.one_of(st.just(default), st.floats(0.0, 4 * max(default, 1.0) if math.isfinite(default) else 100.0),
                      special_float, any_float)
 
@@ -52,30 +57,40 @@ def arbitrary_value(name):
 def plausible_value(name):
     """Around the default, within the parameter's documented range."""
     default = getattr(Params, name)
-    if name in ("long_rejection_weight", "mag_min_horizontal"):
+    if name in FLAGS:
+        return st.booleans()
+    if name in ("long_rejection_weight", "mag_min_horizontal", "gain_acc", "gain_mag"):
         return st.floats(0.0, 0.9)
     if not math.isfinite(default):
         return st.one_of(st.just(default), st.floats(0.05, 1e3))
     return st.floats(default / 2, 2 * default)
 
 
-def parameter_sets(value, schemes, attitudes):
-    return st.fixed_dictionaries(
-        {"scheme": st.sampled_from(schemes), "attitude": st.sampled_from(attitudes)},
-        optional={name: value(name) for name in FLOAT_PARAMS}
-        | {"field": st.one_of(st.none(), st.tuples(reals(0, 60), reals(-60, 60))), "mag_rejection": st.booleans()})
+def given_field():
+    """Nothing (the field estimated), or a given field (H, Z): estimate_field off with both drawn."""
+    return st.one_of(st.just({}), st.tuples(reals(0, 60), reals(-60, 60)).map(
+        lambda field: {"estimate_field": False, "field_horizontal": field[0], "field_up": field[1]}))
+
+
+def parameter_sets(value, names, schemes, attitudes, field):
+    """scheme, attitude, some of `names` drawn by `value`, and the field parameters drawn by `field`."""
+    drawn = st.fixed_dictionaries({"scheme": st.sampled_from(schemes), "attitude": st.sampled_from(attitudes)},
+                                  optional={name: value(name) for name in names})
+    return st.tuples(drawn, field).map(lambda parts: {**parts[0], **parts[1]})
 
 
 # Half plausible (mostly valid: the updates run), half arbitrary (mostly rejected at construction).
 parameters = st.one_of(
-    parameter_sets(plausible_value, ["orthogonal", "unseparated"], ["dcm", "quaternion"]),
-    parameter_sets(arbitrary_value, ["orthogonal", "columns", "unseparated", "bogus"], ["dcm", "quaternion", "euler"]))
+    parameter_sets(plausible_value, [name for name in REALS + FLAGS if name not in FIELD],
+                   ["orthogonal", "unseparated"], ["dcm", "quaternion"], given_field()),
+    parameter_sets(arbitrary_value, REALS + FLAGS, ["orthogonal", "columns", "unseparated", "bogus"],
+                   ["dcm", "quaternion", "euler"], st.just({})))
 
 
 def constructed(backend, params):
     """An Estimator, or None when the parameters are rejected with a ValueError (the documented outcome)."""
     try:
-        return sepahrs.Estimator(backend=backend, **params)
+        return Estimator(backend=backend, **params)
     except ValueError as error:
         assert str(error), "a ValueError without a message"
         return None
@@ -131,7 +146,7 @@ def test_run_statuses_are_defined_and_quaternions_unit(backend, sequence):
     acc = np.array([s[1] for s in sequence], dtype=float)
     mag = np.array([s[2] if s[2] is not None else [math.nan] * 3 for s in sequence], dtype=float)
     dt = np.array([s[3] for s in sequence], dtype=float)
-    estimator = sepahrs.Estimator(backend=backend)
+    estimator = Estimator(backend=backend)
     result = estimator.run(gyr, acc, mag, dt=dt)
     assert result.status.shape == (len(sequence),) and np.all(result.status & ~DEFINED_FLAGS == 0)
     assert np.all(np.isfinite(result.quaternion))
