@@ -17,7 +17,7 @@ issue 5; and sepahrs_get_quaternion, what the minimal firmware calls per sample)
 figures, without failing.
 
 Worst-case stack method:
-  frames: the .su files (-fstack-usage) for our two objects; for library functions (newlib's libm,
+  frames: the .su files (-fstack-usage) of our objects (OBJECTS); for library functions (newlib's libm,
   memcpy, ...), which come without .su, the prologue of their disassembly in the linked program
   (push/vpush/sub sp: registers x 4 bytes, d registers x 8, plus the immediate).
   call graph: `objdump -d` of the linked program: bl and b.w/b to another function (tail calls, counted
@@ -345,7 +345,8 @@ def print_report(result):
     text = ortho["text_runtime_and_kernels"]
     print(f".text runtime + kernels on the path: {text} B (within {BUDGET_TEXT}: "
           f"{'yes' if text <= BUDGET_TEXT else 'no'}); by origin: {ortho['text_by_origin']}")
-    print(f"stack of sepahrs_update: {ortho['stack']} B (within {BUDGET_STACK}: {'yes' if ortho['stack'] <= BUDGET_STACK else 'no'});"
+    within = "yes" if ortho["stack"] <= BUDGET_STACK else "no"
+    print(f"stack of sepahrs_update: {ortho['stack']} B (within {BUDGET_STACK}: {within});"
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
