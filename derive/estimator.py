@@ -23,7 +23,7 @@ from .gyroscope import attitude_stepped, bounded_step, step_rotation
 from .layout import Layout, Part
 from .magnetometer import field_components, magnetic_disturbance, mag_informative
 from .numerics import normalized_or, sine
-from .position_sensors import dcm_from_accel_mag, field_reference_from_sample
+from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_from_accel
 from .schemes import ACCEL_STAGES, MAG_STAGES
 
 FORMS = ("dcm", "quaternion")
@@ -200,25 +200,19 @@ def perpendicular_axis(acc):
 
 
 def started(form, p, sample):
-    """(motion, memory, outcome) at the first sample with a valid accelerometer: the attitude by (8)-(9) from
-    acc and mag (checked against acc; without one the tilt and an arbitrary heading, the body axis most
-    perpendicular to acc taken as north), without integrating the gyroscope; the filter at rest on the
-    sample: low-pass output acc, rest detector on (rate, acc), the field monitor on the sample's field
-    (or the given one)."""
+    """(motion, memory, outcome) at the first sample with a valid accelerometer: the tilt by (8) with an arbitrary
+    heading (the body axis most perpendicular to acc taken as north; the runtime then aligns the heading by
+    heading_aligned if the sample has a magnetometer), without integrating the gyroscope; the filter at rest on
+    the sample: low-pass output acc, rest detector on (rate, acc), the field monitor on the given field if any."""
     s = SAMPLE.split(sample)
     acc_valid = accel_valid(s["acc"], p.acc_max)
-    with_mag = s["mag_valid"] * mag_informative(s["acc"], s["mag"], p.mag_min_horizontal)
-    across = ca.if_else(with_mag, s["mag"], perpendicular_axis(s["acc"]))
-    attitude = in_form(form, dcm_from_accel_mag(s["acc"], across))
-    field = field_reference_from_sample(s["acc"], across)
-    aligned = orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
+    attitude = in_form(form, tilt_from_accel(s["acc"], perpendicular_axis(s["acc"])))
+    aligned = orthonormal(form, attitude, p.orthonormality_tolerance)
     _, _, rate, saturated = bounded_step(s["gyr"], ca.SX.zeros(3), s["dt"], p.gyr_saturation)
-    reference = ca.if_else(p.estimate_field, ca.if_else(with_mag, field, ca.SX.zeros(2)), given_field(p))
+    reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
     motion = zeros(MOTION, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"])
-    memory = zeros(MEMORY, gyr_lp=rate, acc_lp=s["acc"], field_reference=reference, field_candidate=reference,
-                   heading_aligned=with_mag)
+    memory = zeros(MEMORY, gyr_lp=rate, acc_lp=s["acc"], field_reference=reference, field_candidate=reference)
     return motion, memory, outcome(acc_valid * aligned, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=saturated,
-                                   MAG_REJECTED=acc_valid * s["mag_valid"] * (1 - with_mag),
                                    SAMPLE_REJECTED=acc_valid * (1 - aligned))
 
 
@@ -229,7 +223,7 @@ def heading_aligned(form, p, sample, motion, memory):
     s = SAMPLE.split(sample)
     up = up_of(form, attitude_of(form, MOTION.split(motion)["attitude"]))
     informative = mag_informative(up, s["mag"], p.mag_min_horizontal)
-    C = dcm_from_accel_mag(up, s["mag"])
+    C = dcm_about_up(up, s["mag"])
     attitude = in_form(form, ca.horzcat(C[:, 0], C[:, 1], up))
     field = field_reference_from_sample(up, s["mag"])
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
@@ -242,23 +236,26 @@ def heading_aligned(form, p, sample, motion, memory):
 
 # ---------------------------------------------------------------- every sample: the gyroscope channel
 
-def predicted(form, p, tuning, sample, motion, memory, carrying_mag):
+def predicted(form, p, tuning, sample, motion, memory):
     """(motion, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
     clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
-    interval's sums, and the magnetometer sample kept (or, carrying_mag, the latest one carried into this
-    sample's frame). Gyroscope and accelerometer only. Invalid (SAMPLE_REJECTED) if the low-pass overflows."""
-    s, m, t = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning)
-    phi, angle_sq, _, saturated = bounded_step(s["gyr"], MEMORY.split(memory)["bias"], s["dt"], p.gyr_saturation)
+    interval's sums, and the latest magnetometer sample: this one's once the heading is aligned, else the one
+    before carried into this sample's frame. Gyroscope and accelerometer only for the tilt. Invalid
+    (SAMPLE_REJECTED) if the low-pass overflows."""
+    s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
+    phi, angle_sq, _, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
     rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
     y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
-    mag = (rotation @ m["mag_latest"], m["mag_latest_valid"]) if carrying_mag else (s["mag"], 1)
+    kept = s["mag_valid"] * r["heading_aligned"]
     motion = MOTION.join(
-        attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)),
+        attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq,
+                                                         rotation)),
         acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
         interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
-        mag_latest=mag[0], mag_latest_valid=mag[1])
+        mag_latest=ca.if_else(kept, s["mag"], rotation @ m["mag_latest"]),
+        mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]))  # 0/1: either
     valid = finite_sum([y, v])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
@@ -322,8 +319,7 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], rest_time=rest[2],
                             field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
                             disturbed_time=monitor[3])
-    valid = (orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias])
-             * finite_sum([m["acc_lowpass"], m["acc_lowpass_rate"], *rest, *monitor]))
+    valid = orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias, *rest, *monitor])
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

@@ -9,14 +9,6 @@ from . import kinematics
 from .numerics import SERIES_MAX_ANGLE
 
 
-def any_of(flags):
-    """1 if any entry of a 0/1 vector is 1."""
-    result = flags[0]
-    for k in range(1, flags.numel()):
-        result = ca.logic_or(result, flags[k])
-    return result
-
-
 def bounded_step(gyr, bias, dt, gyr_saturation):
     """(phi, angle_sq, rate, saturated) of a step: the rotation vector phi = (gyr - bias) dt with gyr clipped to
     +-gyr_saturation [rad/s], scaled down where its angle exceeds SERIES_MAX_ANGLE (a gap while turning: the
@@ -27,7 +19,8 @@ def bounded_step(gyr, bias, dt, gyr_saturation):
     angle_sq = ca.dot(phi, phi)
     # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
     scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))
-    saturated = ca.logic_or(any_of(ca.fabs(gyr) > gyr_saturation), angle_sq > SERIES_MAX_ANGLE**2)
+    largest = ca.fmax(ca.fabs(gyr[0]), ca.fmax(ca.fabs(gyr[1]), ca.fabs(gyr[2])))
+    saturated = ca.fmax(largest > gyr_saturation, angle_sq > SERIES_MAX_ANGLE**2)  # 0/1: either
     return phi * scale, angle_sq * (scale * scale), rate * scale, saturated
 
 

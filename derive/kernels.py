@@ -104,7 +104,6 @@ def frame_kernels():
 
 # The filter kernels of one attitude form and scheme by role (the runtimes pick them once, at init).
 FILTER_ROLES = {"reset": "filter_reset_{form}", "start": "filter_start_{form}", "predict": "filter_predict_{form}",
-                "predict_carrying_mag": "filter_predict_{form}_carrying_mag",
                 "align_heading": "filter_align_heading_{form}", "correct": "filter_correct_{form}_{scheme}"}
 
 
@@ -114,8 +113,8 @@ def filter_combinations():
 
 
 def filter_kernels():
-    """The estimator, multi-rate (derive/estimator.py): per form, reset, start, predict (its _carrying_mag
-    variant on a sample without a usable magnetometer), the heading alignment, and per scheme the corrections."""
+    """The estimator, multi-rate (derive/estimator.py): per form, reset, start, predict, the heading alignment,
+    and per scheme the corrections."""
     kernels = [
         Kernel("filter_sample_tuning", (PARAMS, "dt"), ("sample_tuning",), estimator.sample_tuning,
                "the prediction's tuning for samples of dt", "filter"),
@@ -132,12 +131,8 @@ def filter_kernels():
             Kernel(f"filter_start_{form}", (PARAMS, "sample"), state + ("outcome",),
                    lambda p, s, form=form: estimator.started(form, p, s), "the state at the first sample", "filter"),
             Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample") + state, ("motion_next", "outcome"),
-                   lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r, carrying_mag=False),
-                   "one sample's prediction, keeping its magnetometer reading", "filter"),
-            Kernel(f"filter_predict_{form}_carrying_mag", (PARAMS, "sample_tuning", "sample") + state,
-                   ("motion_next", "outcome"),
-                   lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r, carrying_mag=True),
-                   "one sample's prediction, carrying the latest magnetometer sample", "filter"),
+                   lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r),
+                   "one sample's prediction", "filter"),
             Kernel(f"filter_align_heading_{form}", (PARAMS, "sample") + state, ("motion_next", "memory_next", "outcome"),
                    lambda p, s, m, r, form=form: estimator.heading_aligned(form, p, s, m, r),
                    "the heading aligned about the estimated up", "filter"),

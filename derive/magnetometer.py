@@ -35,7 +35,7 @@ def field_consistent(field, reference, norm_th, sin_dip_th):
     n_ref = safe_sqrt(ca.dot(reference, reference))
     sin_dip_difference = field[0] * reference[1] - field[1] * reference[0]
     return ((ca.fabs(n - n_ref) < norm_th * n_ref) * (ca.fabs(sin_dip_difference) < sin_dip_th * n * n_ref)
-            * ca.logic_or(ca.dot(field, reference) > 0, sin_dip_th >= 1))
+            * ca.fmax(ca.dot(field, reference) > 0, sin_dip_th >= 1))  # 0/1: either
 
 
 def magnetic_disturbance(reference, candidate, candidate_time, disturbed_time, field, mag_valid, interval,

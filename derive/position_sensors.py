@@ -69,6 +69,23 @@ def field_reference_from_sample(acc, mag):
     return ca.vertcat(safe_sqrt(ca.dot(horizontal, horizontal)), ca.dot(mag, up))
 
 
+def dcm_about_up(up, mag):
+    """(8)-(9) for the references of ENU, r = [0 0 1] and p = [0 H Z], whose canonical transform C_0 is the
+    identity: c3 = up (8), c2 = (m - Z up) / H with the field's own H and Z (9), c1 = c2 x c3; re-orthonormalised
+    keeping column 3 (see dcm_from_accel_mag). `up` is a unit vector; the field is scaled to unit length first.
+    The same as dcm_from_accel_mag(up, mag) to the bit where H > 0, without the general transform's arithmetic."""
+    field = normalized_or(mag, ca.DM([0, 1, 0]))
+    H, Z = ca.vertsplit(field_reference_from_sample(up, field))
+    d2 = second_column_from_second_vector(field, up, H, Z)
+    return orthonormalized_keeping_up(ca.horzcat(first_column_from_orthogonality(d2, up), d2, up), ca.DM.eye(3))
+
+
+def tilt_from_accel(acc, north):
+    """The tilt by (8) with an arbitrary heading: c3 = a / |a|, c2 the unit vector `north` made orthogonal to
+    it, c1 = c2 x c3 (`north` must not lie along acc)."""
+    return orthonormalized_keeping_up(ca.horzcat(ca.SX.zeros(3), north, acc), ca.DM.eye(3))
+
+
 def dcm_from_accel_mag(acc, mag):
     """(8)-(9) initial alignment: the DCM from one accelerometer and one magnetometer sample,
     with the field reference taken from the same sample. Both are scaled to unit length first,

@@ -68,6 +68,10 @@ class PythonBackend:
         self.correction_status = status
         return status
 
+    def heading_aligned(self, sample):
+        """The heading's alignment by the sample's magnetometer, about the estimated up."""
+        return self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))[0]
+
     def filtered(self, sample):
         """A sample after the first: the prediction, the corrections if the interval is complete, and the
         heading's alignment while it is pending."""
@@ -75,14 +79,13 @@ class PythonBackend:
         heading_pending = self.memory[HEADING_ALIGNED] == 0
         if self.sample_tuning[0] != dt:
             self.sample_tuning = kernels.sepahrs_filter_sample_tuning(p, dt)
-        predict = self.kernels["predict" if mag_valid and not heading_pending else "predict_carrying_mag"]
-        status, valid = self.adopted(predict(p, self.sample_tuning, sample, self.motion, self.memory))
+        status, valid = self.adopted(self.kernels["predict"](p, self.sample_tuning, sample, self.motion, self.memory))
         if not valid:
             return status
         self.interval_time += dt
         status |= self.correction_status if self.interval_time < p.correction_period else self.corrected()
         if heading_pending and mag_valid and not status & SAMPLE_REJECTED:
-            status |= self.adopted(self.kernels["align_heading"](p, sample, self.motion, self.memory))[0]
+            status |= self.heading_aligned(sample)
         return status
 
     def update(self, gyr, acc, mag, dt):
@@ -95,6 +98,8 @@ class PythonBackend:
         if self.initialised:
             return status | self.filtered(sample)
         started, self.initialised = self.adopted(self.kernels["start"](self.params, sample))
+        if self.initialised and mag_valid:
+            started |= self.heading_aligned(sample)
         return status | started | self.initialisation_flag()
 
     def run(self, gyr, acc, mag, dt):

@@ -55,14 +55,14 @@ def layout_vector(est, layout):
 
 def filter_step(est, gyr, acc, mag):
     """(quaternion, bias, state) after the sequence the runtime documents, on the generated kernels: the sample's
-    prediction (keeping a finite magnetometer reading), then its corrections (correction_period 0)."""
+    prediction, then its corrections (correction_period 0); a magnetometer reading that is not finite is none."""
     p = est.params
     kernels = {role: getattr(K, name) for role, name in FILTER_KERNELS[(p.attitude, p.scheme)].items()}
     mag_valid = mag is not None and bool(np.all(np.isfinite(mag)))
     sample = list(gyr) + list(acc) + (list(mag) if mag_valid else ZERO) + [float(mag_valid), DT]
     sample_tuning = K.sepahrs_filter_sample_tuning(p, DT)
-    motion, _ = kernels["predict" if mag_valid else "predict_carrying_mag"](
-        p, sample_tuning, sample, layout_vector(est, "motion"), layout_vector(est, "memory"))
+    motion, _ = kernels["predict"](p, sample_tuning, sample, layout_vector(est, "motion"),
+                                   layout_vector(est, "memory"))
     motion, memory, _ = kernels["correct"](p, sample_tuning, K.sepahrs_filter_correction_tuning(p, DT), motion,
                                            layout_vector(est, "memory"))
     attitude = np.array(motion[0:9]).reshape(3, 3, order="F") if p.attitude == "dcm" else np.array(motion[0:4])

@@ -51,18 +51,13 @@ void sepahrs_filter_reset_dcm(const sepahrs_params *params, sepahrs_motion *moti
 
 /* filter_start_dcm: the state at the first sample.
  * (sample) -> (motion, memory, outcome)
- * reads params->acc_max, mag_min_horizontal, gyr_saturation, estimate_field, field_horizontal, field_up */
+ * reads params->acc_max, gyr_saturation, estimate_field, field_horizontal, field_up */
 void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
 
-/* filter_predict_dcm: one sample's prediction, keeping its magnetometer reading.
+/* filter_predict_dcm: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
 void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
-
-/* filter_predict_dcm_carrying_mag: one sample's prediction, carrying the latest magnetometer sample.
- * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_dcm_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_align_heading_dcm: the heading aligned about the estimated up.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
@@ -91,18 +86,13 @@ void sepahrs_filter_reset_quaternion(const sepahrs_params *params, sepahrs_motio
 
 /* filter_start_quaternion: the state at the first sample.
  * (sample) -> (motion, memory, outcome)
- * reads params->acc_max, mag_min_horizontal, gyr_saturation, estimate_field, field_horizontal, field_up */
+ * reads params->acc_max, gyr_saturation, estimate_field, field_horizontal, field_up */
 void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
 
-/* filter_predict_quaternion: one sample's prediction, keeping its magnetometer reading.
+/* filter_predict_quaternion: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
  * reads params->gyr_saturation, acc_max */
 void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
-
-/* filter_predict_quaternion_carrying_mag: one sample's prediction, carrying the latest magnetometer sample.
- * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->gyr_saturation, acc_max */
-void sepahrs_filter_predict_quaternion_carrying_mag(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_align_heading_quaternion: the heading aligned about the estimated up.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
@@ -124,7 +114,6 @@ typedef struct {
     void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
     void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
     void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
-    void (*predict_carrying_mag)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
     void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 } sepahrs_filter_kernels;

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "0f171d0e8482d118"
+MODEL_HASH = "095952ebc8b4963f"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -267,11 +267,11 @@ SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUT
 
 # The filter kernels' names by (attitude, scheme) and role (their module: generated/python/filter.py).
 FILTER_KERNELS = {
-    ('dcm', 'unseparated'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'predict_carrying_mag': 'sepahrs_filter_predict_dcm_carrying_mag', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_unseparated'},
-    ('dcm', 'columns'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'predict_carrying_mag': 'sepahrs_filter_predict_dcm_carrying_mag', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_columns'},
-    ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'predict_carrying_mag': 'sepahrs_filter_predict_dcm_carrying_mag', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal'},
-    ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'predict_carrying_mag': 'sepahrs_filter_predict_quaternion_carrying_mag', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated'},
-    ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'predict_carrying_mag': 'sepahrs_filter_predict_quaternion_carrying_mag', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal'},
+    ('dcm', 'unseparated'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_unseparated'},
+    ('dcm', 'columns'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_columns'},
+    ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal'},
+    ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated'},
+    ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal'},
 }
 
 

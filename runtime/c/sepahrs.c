@@ -101,6 +101,15 @@ static sepahrs_status corrected(sepahrs_state *state)
     return status;
 }
 
+/* The heading's alignment by the sample's magnetometer, about the estimated up. */
+static sepahrs_status heading_aligned(sepahrs_state *state, const sepahrs_sample *sample)
+{
+    sepahrs_outcome outcome;
+    state->kernels->align_heading(&state->params, sample, motion(state), memory(state), spare_motion(state),
+                                  spare_memory(state), &outcome);
+    return adopted(state, &outcome, 1);
+}
+
 /* A sample after the first: the prediction, the corrections if the interval is complete, and the heading's
  * alignment while it is pending. */
 static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sample)
@@ -112,8 +121,8 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sampl
     if (state->sample_tuning.dt[0] != sample->dt[0]) {
         sepahrs_filter_sample_tuning(&state->params, sample->dt[0], &state->sample_tuning);
     }
-    (sample->mag_valid[0] != 0 && !heading_pending ? kernels->predict : kernels->predict_carrying_mag)(
-        &state->params, &state->sample_tuning, sample, motion(state), memory(state), spare_motion(state), &outcome);
+    kernels->predict(&state->params, &state->sample_tuning, sample, motion(state), memory(state), spare_motion(state),
+                     &outcome);
     status = adopted(state, &outcome, 0);
     if (outcome.valid[0] == 0) {
         return status;
@@ -121,9 +130,7 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sampl
     state->interval_time += sample->dt[0];
     status |= state->interval_time < state->params.correction_period ? state->correction_status : corrected(state);
     if (heading_pending && sample->mag_valid[0] != 0 && !(status & SEPAHRS_SAMPLE_REJECTED)) {
-        kernels->align_heading(&state->params, sample, motion(state), memory(state), spare_motion(state),
-                               spare_memory(state), &outcome);
-        status |= adopted(state, &outcome, 1);
+        status |= heading_aligned(state, sample);
     }
     return status;
 }
@@ -156,6 +163,9 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     state->kernels->start(&state->params, &sample, spare_motion(state), spare_memory(state), &outcome);
     status |= adopted(state, &outcome, 1);
     state->initialised = outcome.valid[0] != 0;
+    if (state->initialised && sample.mag_valid[0] != 0) {
+        status |= heading_aligned(state, &sample);
+    }
     return status | initialisation_flag(state);
 }
 
