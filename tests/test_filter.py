@@ -286,3 +286,23 @@ def test_corrections_at_10_hz_keep_the_accuracy_of_corrections_on_every_sample()
               for period in (0.0, 0.1)}
     ratios = {name: rms(errors[0.1][name]) / rms(errors[0.0][name]) for name in ("inclination", "heading")}
     assert all(ratio <= 1.1 for ratio in ratios.values()), ratios
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_heading_alignment_is_the_paper_s_alignment_about_the_estimated_up(seed):
+    """The filter's alignment (8)-(9) for ENU's references is the general one of the paper (dcm_from_accel_mag,
+    through the canonical transform (5)) to the bit, with column 3 the estimated up."""
+    from sepahrs.generated.python import filter as K
+    from sepahrs.generated.python import paper
+    from sepahrs.runtime.params import checked_params
+    rng = np.random.default_rng(seed)
+    C = np.asarray(K.sepahrs_dcm_from_euler(rng.uniform(-1.0, 1.0, 3)))
+    up, mag = C[:, 2], C @ [0.0, 19.0, -47.0] + rng.normal(0, 2.0, 3)
+    motion = layout("motion", attitude=C.ravel(order="F"))
+    motion_next, _, outcome = K.sepahrs_filter_align_heading_dcm(
+        checked_params(), layout("sample", mag=mag, mag_valid=[1.0], dt=[0.01]), motion, layout("memory"))
+    expected, _ = paper.sepahrs_dcm_from_accel_mag(up, mag)
+    aligned = part_of(motion_next, "motion", "attitude").reshape(3, 3, order="F")
+    assert outcome[1] == 1.0
+    np.testing.assert_array_equal(aligned[:, :2], np.asarray(expected)[:, :2])
+    np.testing.assert_array_equal(aligned[:, 2], up)
