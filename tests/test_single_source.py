@@ -221,3 +221,50 @@ def test_the_estimator_and_the_tools_run_without_casadi_and_sympy(tmp_path):
     refused = subprocess.run([sys.executable, "-c", NO_MODEL + "from sepahrs.cli import main; main(['generate'])"],
                              capture_output=True, text=True, env=env)
     assert refused.returncode != 0 and "pip install 'sepahrs[derive]'" in refused.stderr, refused.stderr
+
+
+VARIANT = '''
+
+def dcm_mag_stage_orthogonal_half(C_hat, C_a, mag, K_m, H, Z):
+    """Method 2 at half the gain: a variant scheme added by tests/test_single_source.py."""
+    return dcm_mag_stage_orthogonal(C_hat, C_a, mag, 0.5 * K_m, H, Z)
+'''
+
+
+def test_a_variant_scheme_added_in_derive_runs_in_both_backends(tmp_path, compiler):
+    """docs/extending.md's walk-through: a scheme is a magnetometer stage in derive/schemes.py and a choice in
+    derive/parameters.py; after `generate` the runtimes run it with no change of theirs, it agrees between the
+    backends, and it is separated (its 9D tilt is the 6D run's, bit for bit)."""
+    tree, cache = copied_tree(tmp_path / "tree"), tmp_path / "cache"
+    schemes = tree / "derive" / "schemes.py"
+    edited(schemes, "\n\nDCM_MAG_STAGES = {", VARIANT + "\n\nDCM_MAG_STAGES = {")
+    edited(schemes, '    "orthogonal": dcm_mag_stage_orthogonal,\n}',
+           '    "orthogonal": dcm_mag_stage_orthogonal,\n    "orthogonal_half": dcm_mag_stage_orthogonal_half,\n}')
+    edited(schemes, 'DCM_SCHEMES = ("unseparated", "columns", "orthogonal")',
+           'DCM_SCHEMES = ("unseparated", "columns", "orthogonal", "orthogonal_half")')
+    edited(tree / "derive" / "parameters.py", '"method 2: the horizontal field corrects the heading only"))',
+           '"method 2: the horizontal field corrects the heading only", "method 2 at half the gain"))')
+    edited(tree / "derive" / "parameters.py", 'SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal"), (',
+           'SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal", "orthogonal_half"), (')
+    assert generate(tree, cache).returncode == 0
+    run = in_tree(tree, textwrap.dedent('''
+        import numpy as np
+        from sepahrs import Estimator
+        from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
+        sim = simulate(SimulationSettings(duration=20.0, seed=5, magnets=(MagnetPass(t_start=5.0, t_end=15.0),)))
+        c, py = (Estimator(scheme="orthogonal_half", backend=b).run(sim.gyr, sim.acc, sim.mag, dt=0.01)
+                 for b in ("c", "python"))
+        assert np.max(np.abs(c.quaternion - py.quaternion)) <= 1e-12
+
+
+        def ups(mags):
+            est, out = Estimator(scheme="orthogonal_half"), []
+            for gyr, acc, mag in zip(sim.gyr, sim.acc, mags):
+                est.update(gyr, acc, mag, dt=0.01)
+                out.append(est.dcm[:, 2])
+            return np.array(out)
+
+        assert np.array_equal(ups(sim.mag), ups([None] * len(sim.gyr)))
+        print("variant ok")
+    '''), cache)
+    assert run.returncode == 0 and "variant ok" in run.stdout, run.stderr
