@@ -17,7 +17,7 @@ import tempfile
 
 import casadi as ca
 
-from .kernels import PARAMS, layout_of
+from .kernels import layout_of
 from .numerics import PRECISION_CONSTANTS
 from .parameters import BY_NAME
 

@@ -7,6 +7,8 @@ as NumPy (column-major, as CasADi). The arithmetic is C's: where Python raises (
 sqrt(-1), exp(1000), sin(inf)) the helpers return the IEEE result, so the two backends take
 the same decisions on any input.
 """
+import re
+
 import casadi as ca
 
 from .banner import banner
@@ -30,8 +32,11 @@ _UNARY = {
     ca.OP_FLOOR: "floor({0})", ca.OP_CEIL: "ceil({0})", ca.OP_SIGN: "_sign({0})",
 }
 
-_PRELUDE = '''import numpy as np
-from math import atan2, ceil, copysign, cos, exp, fabs, floor, hypot, inf, nan, sin, sqrt, tan
+ARITHMETIC = '''"""C's arithmetic for the generated Python kernels: where Python raises (x / 0, sqrt(-1), exp(1000),
+sin(inf)), the IEEE result."""
+from math import copysign, cos, exp, fabs, inf, nan, sin, sqrt, tan
+
+import numpy as np
 
 
 def _div(x, y):
@@ -103,6 +108,17 @@ def _nonzeros(x, n, name):
 def _dense(values, shape):
     return np.array(values).reshape(shape, order="F")
 '''
+_FROM_MATH = ("atan2", "ceil", "copysign", "fabs", "floor", "hypot", "inf", "nan")
+_FROM_ARITHMETIC = ("_cos", "_dense", "_div", "_exp", "_fmax", "_fmin", "_nonzeros", "_pow", "_sign", "_sin", "_sqrt",
+                    "_tan", "_values")
+
+
+def _imports(body):
+    """The import lines of the names a module's body uses."""
+    def used(names):
+        return ", ".join(n for n in names if re.search(rf"\b{n}\b", body))
+    from_math = used(_FROM_MATH)
+    return (f"from math import {from_math}\n\n" if from_math else "") + f"from .arithmetic import {used(_FROM_ARITHMETIC)}\n"
 
 
 def _literal(value):
@@ -174,4 +190,9 @@ def python_module(title, kernels):
     head = banner("#", "", title)
     names = ", ".join(repr(k.full_name) for k in kernels)
     body = "\n\n".join(python_function(k) for k in kernels)
-    return f"{head}{_PRELUDE}\n__all__ = [{names}]\n\n\n{body}"
+    return f"{head}{_imports(body)}\n__all__ = [{names}]\n\n\n{body}"
+
+
+def arithmetic_module():
+    """The text of generated/python/arithmetic.py, the helpers every kernel module imports."""
+    return banner("#", "", "the arithmetic helpers of the Python kernels") + ARITHMETIC

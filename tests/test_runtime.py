@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from sepahrs.generated.python import filter as K
-from sepahrs.generated.python.model import CHOICES, PARAMETERS, SIZES
+from sepahrs.generated.python.model import CHOICES, PARAMETERS
 from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, Params, checked_params
