@@ -71,3 +71,31 @@ def test_timestamp_pattern_catches_dates_and_times():
         assert TIMESTAMP.search(f"/* generated {stamp} */"), stamp
     for code in ("w12 = (w3 * 2.0)", "x[0:3]", "1e-24", "casadi 3.8.2"):
         assert not TIMESTAMP.search(code), code
+
+
+def test_generate_writes_where_it_is_told(tmp_path, capsys):
+    """--out DIR writes the tree's generated files there; --check compares against DIR."""
+    from types import SimpleNamespace
+    from sepahrs.derive import generate
+
+    assert generate.main(SimpleNamespace(out=tmp_path, check=True, stats=False)) == 1  # empty: every file stale
+    assert generate.main(SimpleNamespace(out=tmp_path, check=False, stats=False)) == 0
+    assert (tmp_path / "generated" / "c" / "sepahrs_model.h").is_file()
+    assert (tmp_path / "docs" / "parameters.md").is_file()
+    assert generate.main(SimpleNamespace(out=tmp_path, check=True, stats=False)) == 0
+    capsys.readouterr()
+
+
+def test_generate_refuses_to_write_into_an_installed_package(tmp_path, monkeypatch, capsys):
+    """From an install that is not a source tree (no pyproject.toml beside derive/), generate needs --out; --check
+    compares the installed package's generated files (the docs are not installed)."""
+    from types import SimpleNamespace
+    from sepahrs.derive import generate
+
+    monkeypatch.setattr(generate, "SOURCE_TREE", tmp_path)
+    destination = generate.Destination.default()
+    assert destination.installed and destination.path("docs/derivation.md") is None
+    assert destination.path("generated/c/sepahrs_model.h") == REPO / "generated" / "c" / "sepahrs_model.h"
+    assert generate.main(SimpleNamespace(out=None, check=False, stats=False)) == 2
+    assert "--out DIR" in capsys.readouterr().err
+    assert generate.main(SimpleNamespace(out=None, check=True, stats=False)) == 0

@@ -189,8 +189,8 @@ NO_MODEL = "import sys; sys.modules['casadi'] = sys.modules['sympy'] = None\n"
 
 
 def test_the_estimator_and_the_tools_run_without_casadi_and_sympy(tmp_path):
-    """Both backends, `sepahrs evaluate` and `sepahrs demo --no-plot` with CasADi and SymPy made unimportable;
-    `sepahrs generate` then says which extra to install."""
+    """Both backends, `sepahrs evaluate`, `demo --no-plot`, `run` and `analyze` with CasADi and SymPy made
+    unimportable; `sepahrs generate` then says which extra to install."""
     code = NO_MODEL + textwrap.dedent('''
         import numpy as np
         import sepahrs
@@ -214,7 +214,8 @@ def test_the_estimator_and_the_tools_run_without_casadi_and_sympy(tmp_path):
         np.savetxt({str(trial)!r}, rows, delimiter=",", header=header, comments="")
     ''')
     assert subprocess.run([sys.executable, "-c", write], env=env).returncode == 0
-    for arguments in (["evaluate", str(trial)], ["demo", "--no-plot", "--duration", "10", "--out", str(tmp_path)]):
+    for arguments in (["evaluate", str(trial)], ["demo", "--no-plot", "--duration", "10", "--out", str(tmp_path)],
+                      ["run", str(trial), "-o", str(tmp_path / "out.csv")], ["analyze"]):
         run = subprocess.run([sys.executable, "-c", NO_MODEL + f"from sepahrs.cli import main; main({arguments!r})"],
                              capture_output=True, text=True, env=env)
         assert run.returncode == 0, (arguments, run.stdout[-2000:], run.stderr[-2000:])
