@@ -22,7 +22,6 @@ Prints a markdown table, one row per sepahrs scheme/form and one for VQF:
 Data for the timings: a BROAD trial (default 32_disturbed_attached_magnet_1cm in
 ../shared/data/broad beside the repo), else a simulated 10 min recording (tools/simulate.py).
 Without the `vqf` package the VQF cells read n/a.
-Reference (measured by the project earlier, x86-64): x-io Fusion ~360 instructions per update.
 """
 import argparse
 import functools
@@ -208,7 +207,6 @@ def table(timings, python_us, vqf_ns, counted):
     vqf = counted.get("vqf", {})
     lines.append(f"| VQF 2.1 (full, C++) | {cell(vqf_ns, '.0f')} (updateBatch) | - "
                  f"| {cell(vqf.get('update'), ',.0f')} | {cell(vqf.get('broad_rate'), ',.0f')} | - | - | - | - | - |")
-    lines.append("| x-io Fusion (reference, earlier measurement) | - | - | ~360 | - | - | - | - | - | - |")
     return "\n".join(lines)
 
 
