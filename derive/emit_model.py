@@ -70,13 +70,16 @@ def describe(parameter):
 
 
 def _interval_test(parameter, variable, c):
-    """The C or Python test that a real value lies in its interval (NaN fails)."""
+    """The C or Python test that a real value lies in its interval; NaN fails it. A closed infinite end
+    needs no comparison (every number passes it, and NaN fails the other end's)."""
     low, high, low_open, high_open = parameter.interval()
     inf = "INFINITY" if c else "math.inf"
     literal = (lambda x: (inf if x > 0 else f"-{inf}") if math.isinf(x) else repr(x))
-    conjunction = " && " if c else " and "
-    return conjunction.join([f"{variable} {'>' if low_open else '>='} {literal(low)}",
-                             f"{variable} {'<' if high_open else '<='} {literal(high)}"])
+    tests = [f"{variable} {'>' if low_open else '>='} {literal(low)}" if low_open or not math.isinf(low) else "",
+             f"{variable} {'<' if high_open else '<='} {literal(high)}" if high_open or not math.isinf(high) else ""]
+    tests = [t for t in tests if t]
+    assert tests, f"{parameter.name}: an interval with two closed infinite ends would let NaN pass"
+    return (" && " if c else " and ").join(tests)
 
 
 def _problem_message(parameter):
@@ -134,7 +137,8 @@ def c_model_header(model_hash):
     for name in PRESETS:
         out += [f"/* The defaults with the {name.replace('_', ' ')} preset's changes (derive/parameters.py PRESETS). */",
                 f"void sepahrs_{name}_params(sepahrs_params *params);", ""]
-    out += ["/* NULL if every parameter is in its range, else a message naming the first one that is not. */",
+    out += ["/* NULL if every parameter is in its range, else the name of the first one that is not (its range:",
+            " * the comment above, docs/parameters.md; scheme: also when it does not exist for the attitude). */",
             "const char *sepahrs_params_problem(const sepahrs_params *params);", "",
             "#ifdef __cplusplus", "}", "#endif", "", "#endif /* SEPAHRS_MODEL_H */", ""]
     return "\n".join(out)
@@ -153,24 +157,20 @@ def c_params_code():
     for parameter in PARAMETERS:
         variable = f"params->{parameter.name}"
         if parameter.kind in CHOICE_BY_NAME:
-            count = len(CHOICE_BY_NAME[parameter.kind].values)
-            test = f"(unsigned){variable} < {count}u"
-            message = f"{parameter.name} must be one of {', '.join(CHOICE_BY_NAME[parameter.kind].values)}"
+            test = f"(unsigned){variable} < {len(CHOICE_BY_NAME[parameter.kind].values)}u"
         elif parameter.kind == "real":
-            test, message = _interval_test(parameter, variable, c=True), _problem_message(parameter)
+            test = _interval_test(parameter, variable, c=True)
         else:
             continue
         if parameter.applies_if:
             flag = parameter.applies_if.lstrip("!")
             test = f"{'' if parameter.applies_if.startswith('!') else '!'}params->{flag} || ({test})"
-        out += [f"    if (!({test})) {{", f'        return "{message}";', "    }"]
+        out += [f"    if (!({test})) {{", f'        return "{parameter.name}";', "    }"]
     combinations = " || ".join(
         f"(params->attitude == SEPAHRS_ATTITUDE_{form.upper()} && ("
         + " || ".join(f"params->scheme == SEPAHRS_SCHEME_{s.upper()}" for s in schemes) + "))"
         for form, schemes in SCHEMES_OF_FORM.items())
-    out += [f"    if (!({combinations})) {{", '        return "scheme is not one of the attitude\'s schemes '
-            f'({"; ".join(f"{form}: " + ", ".join(schemes) for form, schemes in SCHEMES_OF_FORM.items())})";',
-            "    }", "    return 0;", "}", ""]
+    out += [f"    if (!({combinations})) {{", '        return "scheme";', "    }", "    return 0;", "}", ""]
     return "\n".join(out)
 
 

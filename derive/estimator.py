@@ -19,7 +19,7 @@ from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, rest_detector)
 from .frames import dcm_from_quaternion, quaternion_from_dcm
-from .gyroscope import attitude_stepped, bounded_step, step_rotation
+from .gyroscope import attitude_stepped, bounded_step, clipped_rate, step_rotation
 from .layout import Layout, Part
 from .magnetometer import field_components, magnetic_disturbance, mag_informative
 from .numerics import normalized_or, sine
@@ -201,19 +201,18 @@ def perpendicular_axis(acc):
 
 def started(form, p, sample):
     """(motion, memory, outcome) at the first sample with a valid accelerometer: the tilt by (8) with an arbitrary
-    heading (the body axis most perpendicular to acc taken as north; the runtime then aligns the heading by
-    heading_aligned if the sample has a magnetometer), without integrating the gyroscope; the filter at rest on
-    the sample: low-pass output acc, rest detector on (rate, acc), the field monitor on the given field if any."""
+    heading (the body axis most perpendicular to acc taken as north, so the tilt is orthonormal by construction;
+    the runtime then aligns the heading by heading_aligned if the sample has a magnetometer), without
+    integrating the gyroscope; the filter at rest on the sample: low-pass output acc, rest detector on the
+    clipped rate and acc, the field monitor on the given field if any."""
     s = SAMPLE.split(sample)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     attitude = in_form(form, tilt_from_accel(s["acc"], perpendicular_axis(s["acc"])))
-    aligned = orthonormal(form, attitude, p.orthonormality_tolerance)
-    _, _, rate, saturated = bounded_step(s["gyr"], ca.SX.zeros(3), s["dt"], p.gyr_saturation)
+    rate, clipped = clipped_rate(s["gyr"], p.gyr_saturation)
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
     motion = zeros(MOTION, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"])
     memory = zeros(MEMORY, gyr_lp=rate, acc_lp=s["acc"], field_reference=reference, field_candidate=reference)
-    return motion, memory, outcome(acc_valid * aligned, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=saturated,
-                                   SAMPLE_REJECTED=acc_valid * (1 - aligned))
+    return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped)
 
 
 def heading_aligned(form, p, sample, motion, memory):
@@ -243,7 +242,7 @@ def predicted(form, p, tuning, sample, motion, memory):
     before carried into this sample's frame. Gyroscope and accelerometer only for the tilt. Invalid
     (SAMPLE_REJECTED) if the low-pass overflows."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
-    phi, angle_sq, _, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
+    phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
     rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))

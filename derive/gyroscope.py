@@ -9,19 +9,22 @@ from . import kinematics
 from .numerics import SERIES_MAX_ANGLE
 
 
+def clipped_rate(gyr, gyr_saturation):
+    """(rate, clipped): gyr with each component limited to +-gyr_saturation [rad/s]; clipped is 1 if one was."""
+    largest = ca.fmax(ca.fabs(gyr[0]), ca.fmax(ca.fabs(gyr[1]), ca.fabs(gyr[2])))
+    return ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)), largest > gyr_saturation
+
+
 def bounded_step(gyr, bias, dt, gyr_saturation):
-    """(phi, angle_sq, rate, saturated) of a step: the rotation vector phi = (gyr - bias) dt with gyr clipped to
+    """(phi, angle_sq, saturated) of a step: the rotation vector phi = (gyr - bias) dt with gyr clipped to
     +-gyr_saturation [rad/s], scaled down where its angle exceeds SERIES_MAX_ANGLE (a gap while turning: the
-    kernels' series hold up to there); angle_sq = |phi|^2; rate = phi / dt [rad/s]; saturated is 1 if the
-    clip or the scaling changed it."""
-    rate = ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)) - bias
-    phi = rate * dt
+    kernels' series hold up to there); angle_sq = |phi|^2; saturated is 1 if the clip or the scaling changed it."""
+    rate, clipped = clipped_rate(gyr, gyr_saturation)
+    phi = (rate - bias) * dt
     angle_sq = ca.dot(phi, phi)
     # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
     scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))
-    largest = ca.fmax(ca.fabs(gyr[0]), ca.fmax(ca.fabs(gyr[1]), ca.fabs(gyr[2])))
-    saturated = ca.fmax(largest > gyr_saturation, angle_sq > SERIES_MAX_ANGLE**2)  # 0/1: either
-    return phi * scale, angle_sq * (scale * scale), rate * scale, saturated
+    return phi * scale, angle_sq * (scale * scale), ca.fmax(clipped, angle_sq > SERIES_MAX_ANGLE**2)
 
 
 def step_rotation(phi, angle_sq):

@@ -8,7 +8,7 @@ import casadi as ca
 
 from .canonical import canonical_transform
 from .frames import orthonormalized_keeping_up
-from .numerics import normalized_or, reciprocal_or_zero, safe_sqrt
+from .numerics import TINY_SQUARE, normalized_or, reciprocal_or_zero, safe_sqrt
 
 
 def third_column_from_first_vector(r_b, r):
@@ -81,9 +81,12 @@ def dcm_about_up(up, mag):
 
 
 def tilt_from_accel(acc, north):
-    """The tilt by (8) with an arbitrary heading: c3 = a / |a|, c2 the unit vector `north` made orthogonal to
-    it, c1 = c2 x c3 (`north` must not lie along acc)."""
-    return orthonormalized_keeping_up(ca.horzcat(ca.SX.zeros(3), north, acc), ca.DM.eye(3))
+    """The tilt by (8) with an arbitrary heading: c3 = a / |a|, c1 = unit(north x c3), c2 = c3 x c1, for a
+    nonzero acc and a unit `north` far from its line (no fallback: the caller uses the result only then)."""
+    up = acc * (1 / ca.sqrt(ca.dot(acc, acc) + TINY_SQUARE))
+    east = ca.cross(north, up)
+    east = east * (1 / ca.sqrt(ca.dot(east, east)))
+    return ca.horzcat(east, ca.cross(up, east), up)
 
 
 def dcm_from_accel_mag(acc, mag):

@@ -171,7 +171,7 @@ class CBackend:
         self.params = params
         self.state = new_state()
         if library().sepahrs_init(self.state, ctypes.byref(c_params(params))) != 0:
-            raise ValueError(f"the C runtime rejected the parameters: {library().sepahrs_params_problem(c_params(params))}")
+            raise ValueError(f"the C runtime rejected the parameter {library().sepahrs_params_problem(c_params(params))}")
 
     def update(self, gyr, acc, mag, dt):
         """One sample (3 floats each, mag None if missing, dt float s) -> int status."""

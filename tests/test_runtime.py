@@ -515,12 +515,13 @@ def test_edge_params_are_accepted_by_python_and_c(params):
 
 
 def test_the_c_and_python_checks_name_the_same_parameter():
-    """sepahrs_params_problem and params_problem are generated from the same rows: the same first problem."""
+    """sepahrs_params_problem (the name) and params_problem (a message) are generated from the same rows: the same
+    first parameter."""
     from sepahrs.generated.python.model import params_problem
     for params in INVALID_PARAMS:
         p = Params(**params)
         c_problem = c_backend.library().sepahrs_params_problem(c_backend.c_params(p)).decode()
-        assert params_problem(p).split()[0] == c_problem.split()[0], params
+        assert params_problem(p).split()[0] == c_problem, params
 
 
 def test_an_unknown_parameter_is_a_type_error_naming_it():

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "095952ebc8b4963f"
+#define SEPAHRS_MODEL_HASH "5242efb7e64c8950"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -228,7 +228,8 @@ void sepahrs_default_params(sepahrs_params *params);
 /* The defaults with the paper mode preset's changes (derive/parameters.py PRESETS). */
 void sepahrs_paper_mode_params(sepahrs_params *params);
 
-/* NULL if every parameter is in its range, else a message naming the first one that is not. */
+/* NULL if every parameter is in its range, else the name of the first one that is not (its range:
+ * the comment above, docs/parameters.md; scheme: also when it does not exist for the attitude). */
 const char *sepahrs_params_problem(const sepahrs_params *params);
 
 #ifdef __cplusplus

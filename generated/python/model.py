@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "095952ebc8b4963f"
+MODEL_HASH = "5242efb7e64c8950"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -176,41 +176,41 @@ def params_problem(p):
         return f"attitude must be one of dcm, quaternion, not {p.attitude!r}"
     if not (p.tau_acc >= 0.0 and p.tau_acc < math.inf):
         return f"tau_acc must be in [0, inf) s, got {p.tau_acc!r}"
-    if not (p.tau_acc_stage > 0.0 and p.tau_acc_stage <= math.inf):
+    if not (p.tau_acc_stage > 0.0):
         return f"tau_acc_stage must be in (0, inf] s, got {p.tau_acc_stage!r}"
-    if not (p.acc_rejection > 0.0 and p.acc_rejection <= math.inf):
+    if not (p.acc_rejection > 0.0):
         return f"acc_rejection must be in (0, inf], got {p.acc_rejection!r}"
-    if not (p.acc_max > 0.0 and p.acc_max <= math.inf):
+    if not (p.acc_max > 0.0):
         return f"acc_max must be in (0, inf] m/s^2, got {p.acc_max!r}"
-    if not (p.tau_mag > 0.0 and p.tau_mag <= math.inf):
+    if not (p.tau_mag > 0.0):
         return f"tau_mag must be in (0, inf] s, got {p.tau_mag!r}"
     if not (not p.use_raw_gains or (p.gain_acc >= 0.0 and p.gain_acc <= 1.0)):
         return f"gain_acc must be in [0, 1] (with use_raw_gains), got {p.gain_acc!r}"
     if not (not p.use_raw_gains or (p.gain_mag >= 0.0 and p.gain_mag <= 1.0)):
         return f"gain_mag must be in [0, 1] (with use_raw_gains), got {p.gain_mag!r}"
-    if not (p.tau_bias > 0.0 and p.tau_bias <= math.inf):
+    if not (p.tau_bias > 0.0):
         return f"tau_bias must be in (0, inf] s, got {p.tau_bias!r}"
-    if not (p.bias_clip >= 0.0 and p.bias_clip <= math.inf):
+    if not (p.bias_clip >= 0.0):
         return f"bias_clip must be in [0, inf] rad/s, got {p.bias_clip!r}"
-    if not (p.tau_rest > 0.0 and p.tau_rest <= math.inf):
+    if not (p.tau_rest > 0.0):
         return f"tau_rest must be in (0, inf] s, got {p.tau_rest!r}"
-    if not (p.rest_gyr_th >= 0.0 and p.rest_gyr_th <= math.inf):
+    if not (p.rest_gyr_th >= 0.0):
         return f"rest_gyr_th must be in [0, inf] rad/s, got {p.rest_gyr_th!r}"
-    if not (p.rest_acc_th >= 0.0 and p.rest_acc_th <= math.inf):
+    if not (p.rest_acc_th >= 0.0):
         return f"rest_acc_th must be in [0, inf] m/s^2, got {p.rest_acc_th!r}"
-    if not (p.rest_min_time > 0.0 and p.rest_min_time <= math.inf):
+    if not (p.rest_min_time > 0.0):
         return f"rest_min_time must be in (0, inf] s, got {p.rest_min_time!r}"
-    if not (p.tau_rest_bias > 0.0 and p.tau_rest_bias <= math.inf):
+    if not (p.tau_rest_bias > 0.0):
         return f"tau_rest_bias must be in (0, inf] s, got {p.tau_rest_bias!r}"
-    if not (p.mag_norm_th > 0.0 and p.mag_norm_th <= math.inf):
+    if not (p.mag_norm_th > 0.0):
         return f"mag_norm_th must be in (0, inf], got {p.mag_norm_th!r}"
-    if not (p.mag_dip_th > 0.0 and p.mag_dip_th <= math.inf):
+    if not (p.mag_dip_th > 0.0):
         return f"mag_dip_th must be in (0, inf] rad, got {p.mag_dip_th!r}"
-    if not (p.tau_field_reference > 0.0 and p.tau_field_reference <= math.inf):
+    if not (p.tau_field_reference > 0.0):
         return f"tau_field_reference must be in (0, inf] s, got {p.tau_field_reference!r}"
-    if not (p.new_field_time > 0.0 and p.new_field_time <= math.inf):
+    if not (p.new_field_time > 0.0):
         return f"new_field_time must be in (0, inf] s, got {p.new_field_time!r}"
-    if not (p.max_rejection_time >= 0.0 and p.max_rejection_time <= math.inf):
+    if not (p.max_rejection_time >= 0.0):
         return f"max_rejection_time must be in [0, inf] s, got {p.max_rejection_time!r}"
     if not (p.long_rejection_weight >= 0.0 and p.long_rejection_weight <= 1.0):
         return f"long_rejection_weight must be in [0, 1], got {p.long_rejection_weight!r}"
@@ -222,9 +222,9 @@ def params_problem(p):
         return f"gravity must be in (0, inf) m/s^2, got {p.gravity!r}"
     if not (p.mag_min_horizontal >= 0.0 and p.mag_min_horizontal < 1.0):
         return f"mag_min_horizontal must be in [0, 1), got {p.mag_min_horizontal!r}"
-    if not (p.gyr_saturation > 0.0 and p.gyr_saturation <= math.inf):
+    if not (p.gyr_saturation > 0.0):
         return f"gyr_saturation must be in (0, inf] rad/s, got {p.gyr_saturation!r}"
-    if not (p.dt_max > 0.0 and p.dt_max <= math.inf):
+    if not (p.dt_max > 0.0):
         return f"dt_max must be in (0, inf] s, got {p.dt_max!r}"
     if not (p.correction_period >= 0.0 and p.correction_period < math.inf):
         return f"correction_period must be in [0, inf) s, got {p.correction_period!r}"
