@@ -152,10 +152,14 @@ def _single_precision(code):
 
 
 def precision_guard(basename, precision):
-    """An #error unless the file is compiled with the precision its name says (SEPAHRS_FLOAT or not)."""
+    """An #error unless the file is compiled with the precision its name says (SEPAHRS_FLOAT or not), and with
+    IEEE NaN and inf (the kernels' checks test for them; -ffast-math would fold them away)."""
     test = "#ifndef SEPAHRS_FLOAT" if precision == "float" else "#ifdef SEPAHRS_FLOAT"
     flag = "with -DSEPAHRS_FLOAT" if precision == "float" else "without -DSEPAHRS_FLOAT"
-    return f'{test}\n#error "{basename}_{precision}.c is the {precision} build: compile it {flag}"\n#endif\n'
+    return (f'{test}\n#error "{basename}_{precision}.c is the {precision} build: compile it {flag}"\n#endif\n'
+            "#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__\n"
+            f'#error "{basename}_{precision}.c needs IEEE NaN and inf: compile it without -ffast-math or '
+            '-ffinite-math-only"\n#endif\n')
 
 
 def group_source(basename, kernels, precision, extra=""):

@@ -15,7 +15,7 @@ static sepahrs_state state;
 enum { MODE_DEFAULT, MODE_NO_LOWPASS, MODE_PAPER };
 
 /* sepahrs_init with scheme and attitude form as in sepahrs.h and the parameters of `mode`: the defaults;
- * the defaults without the accelerometer low-pass (tau_acc = 0, tau_acc_stage = 3 s as sepahrs.h advises);
+ * the defaults without the accelerometer low-pass (tau_acc = 0, tau_acc_stage = 3 s as docs/parameters.md advises);
  * or the paper's plain filter (the model's paper mode preset, sepahrs_paper_mode_params). */
 int shim_init(int scheme, int attitude, int mode)
 {

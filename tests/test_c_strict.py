@@ -208,3 +208,12 @@ def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler):
         [str(program)], capture_output=True, text=True, check=True).stdout.splitlines()
         if int(line.split()[2]) == Status.OK}
     assert accepted == {(0, 2)}  # attitudes[0], schemes[2]: DCM, ORTHOGONAL
+
+
+@pytest.mark.parametrize("source", [RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c"], ids=lambda p: p.name)
+def test_fast_math_is_refused_at_compile_time(compiler, source):
+    """The input checks and the kernels' validity tests rely on NaN and inf, which -ffast-math assumes away: the
+    build stops with a message instead of a library that turns a NaN gyroscope into a NaN state."""
+    result = subprocess.run([compiler, "-std=c99", "-ffast-math", f"-I{RUNTIME_C}", f"-I{GENERATED_C}", "-c",
+                             str(source), "-o", "/dev/null"], capture_output=True, text=True)
+    assert result.returncode != 0 and "-ffast-math" in result.stderr, result.stderr

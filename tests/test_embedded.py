@@ -325,7 +325,7 @@ def test_fuzz_harness_passes_its_seed_corpus(host_folder, precision):
 
 
 # Every case found by the fuzzer, each fixed: tiny_magnetometer, heading_after_step and accelerometer_spike in
-# the runtime, gram_schmidt_huge and gram_schmidt_fallback in derive/schemes.py (orthonormalized_keeping_up).
+# the runtime, gram_schmidt_huge and gram_schmidt_fallback in derive/frames.py (orthonormalized_keeping_up).
 # See tests/fuzz/regressions.c.
 DOUBLE_ONLY = ("gram_schmidt_huge", "gram_schmidt_fallback")  # kernel-level cases with the fuzzer's double inputs
 REGRESSION_CASES = [(case, precision) for case in ("tiny_magnetometer", "heading_after_step", "accelerometer_spike",

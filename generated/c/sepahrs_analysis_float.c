@@ -6,6 +6,9 @@
 #ifndef SEPAHRS_FLOAT
 #error "sepahrs_analysis_float.c is the float build: compile it with -DSEPAHRS_FLOAT"
 #endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "sepahrs_analysis_float.c needs IEEE NaN and inf: compile it without -ffast-math or -ffinite-math-only"
+#endif
 
 #include "sepahrs_analysis.h"
 

@@ -6,6 +6,9 @@
 #ifdef SEPAHRS_FLOAT
 #error "sepahrs_filter_double.c is the double build: compile it without -DSEPAHRS_FLOAT"
 #endif
+#if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
+#error "sepahrs_filter_double.c needs IEEE NaN and inf: compile it without -ffast-math or -ffinite-math-only"
+#endif
 
 #include "sepahrs_filter.h"
 

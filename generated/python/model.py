@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "5242efb7e64c8950"
+MODEL_HASH = "c0c31d79544da442"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

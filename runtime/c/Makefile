@@ -4,7 +4,7 @@
 # only the members a program calls, so the paper's kernels cost a program of the runtime alone nothing.
 #   make                      double precision, into build/double/
 #   make PRECISION=float      single precision (-DSEPAHRS_FLOAT), into build/float/
-#   make BUILD=/tmp/x CC=arm-none-eabi-gcc ...   another folder or compiler
+#   make BUILD=/tmp/x CC=clang ...   another folder or host compiler (the Cortex-M4F build: embedded/Makefile)
 # -ffunction-sections/-fdata-sections let a firmware link (--gc-sections) drop unused kernels.
 
 PRECISION ?= double

@@ -2,8 +2,7 @@
  * Regression cases of the bugs the fuzzer (fuzz_sepahrs.c) found, each a minimal reproducer.
  * Usage: regressions CASE   (exit 0: the property holds; 1: it fails, with the measured values on stdout)
  *        regressions        (lists the cases)
- * tests/test_embedded.py runs every case in both precisions; the ones not fixed yet are marked
- * xfail(strict=True) there, naming the fix needed.
+ * tests/test_embedded.py runs every case in both precisions; each holds now and guards its fix.
  */
 #include <math.h>
 #include <stdio.h>
