@@ -21,9 +21,13 @@ import sys
 import tempfile
 from pathlib import Path
 
+from sepahrs.generated.python.model import FILTER_KERNELS
+
 from . import replay_samples
 
 HERE = Path(__file__).resolve().parent
+# replay.c's index of the default estimator (the model's order of filters, SEPAHRS_FOR_EACH_FILTER).
+DEFAULT_FILTER = list(FILTER_KERNELS).index(("dcm", "orthogonal"))
 QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
         "-serial", "none"]
 TRACE_PC = re.compile(r"^Trace \d+: \S+ \[[0-9a-f]+/([0-9a-f]+)/")
@@ -37,7 +41,7 @@ def qemu_command(elf, semihosting_file, log):
 
 
 def built(build, samples, name, limit):
-    defines = f"-DREPLAY_ONLY=0 -DREPLAY_LIMIT={limit} -DREPLAY_QUIET"
+    defines = f"-DREPLAY_ONLY={DEFAULT_FILTER} -DREPLAY_LIMIT={limit} -DREPLAY_QUIET"
     subprocess.run(["make", "-s", "-C", str(HERE), f"BUILD={build}", f"SAMPLES={samples}", f"REPLAY_NAME={name}",
                     f"REPLAY_DEFINES={defines}", f"{build}/{name}.elf"], check=True)
     return build / f"{name}.elf"

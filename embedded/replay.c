@@ -35,14 +35,13 @@
 #define REPLAY_QUIET_FLAG 0
 #endif
 
+/* Every filter of the model, in its order (generated/python/model.py FILTER_KERNELS). */
+#define COMBINATION(attitude, scheme) {scheme, attitude},
 static const struct {
     sepahrs_scheme scheme;
     sepahrs_attitude attitude;
-} COMBINATIONS[] = {
-    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_DCM},  {SEPAHRS_SCHEME_COLUMNS, SEPAHRS_ATTITUDE_DCM},
-    {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_DCM}, {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_QUATERNION},
-    {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_QUATERNION},
-};
+} COMBINATIONS[] = {SEPAHRS_FOR_EACH_FILTER(COMBINATION)};
+#undef COMBINATION
 #define COMBINATION_COUNT (sizeof COMBINATIONS / sizeof COMBINATIONS[0])
 
 /* Appends the hex digits of the bits of x (8 for float, 16 for double) and a separator. */

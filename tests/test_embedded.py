@@ -197,8 +197,7 @@ def test_qemu_replay_matches_host_float_build(arm_build):
 
 
 # replay.c's COMBINATIONS, in order.
-REPLAY_COMBINATIONS = (("orthogonal", "dcm"), ("columns", "dcm"), ("unseparated", "dcm"), ("orthogonal", "quaternion"),
-                       ("unseparated", "quaternion"))
+REPLAY_COMBINATIONS = [(scheme, attitude) for attitude, scheme in FILTER_KERNELS]  # replay.c's order, the model's
 FLOAT_RMS_DEG = 0.01  # issue 6's figure per BROAD trial (bench/float_accuracy.py measures those)
 
 

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "c0c31d79544da442"
+#define SEPAHRS_MODEL_HASH "40c1be23bcf35902"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -122,6 +122,14 @@ typedef struct {
 } sepahrs_outcome;
 #define SEPAHRS_OUTCOME_SIZE 2
 typedef char sepahrs_outcome_is_packed[sizeof(sepahrs_outcome) == SEPAHRS_OUTCOME_SIZE * sizeof(sepahrs_real) ? 1 : -1];
+
+/* Every filter the model builds, as X(attitude, scheme) entries: the combinations of form and scheme. */
+#define SEPAHRS_FOR_EACH_FILTER(X) \
+    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_UNSEPARATED) \
+    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_COLUMNS) \
+    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_ORTHOGONAL) \
+    X(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_UNSEPARATED) \
+    X(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_ORTHOGONAL)
 
 /* Parameters (derive/parameters.py, docs/parameters.md): unit, valid range, meaning, default.
  * sepahrs_default_params sets the defaults; a time constant tau gives the factor 1 - exp(-T / tau) per

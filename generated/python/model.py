@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "c0c31d79544da442"
+MODEL_HASH = "40c1be23bcf35902"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
