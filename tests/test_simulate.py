@@ -6,8 +6,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sepahrs.generated.python import paper
-from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions, simulate,
-                                      without_disturbance)
+from sepahrs.tools.metrics import quaternion_product
+from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions,
+                                      product_of_floats, simulate, unit, without_disturbance)
 
 ROUNDING = 1e-12
 
@@ -15,8 +16,8 @@ ROUNDING = 1e-12
 def noise_free(settings):
     """`settings` without any sensor error."""
     return replace(settings, gyr_noise_density=0.0, gyr_bias=(0.0, 0.0, 0.0), gyr_bias_walk=0.0,
-                   acc_noise_density=0.0, mag_noise_density=0.0, mag_hard_iron=(0.0, 0.0, 0.0),
-                   mag_soft_iron=SimulationSettings().mag_soft_iron)
+                   gyr_bias_drift=(0.0, 0.0, 0.0), gyr_bias_steps=(), acc_noise_density=0.0, mag_noise_density=0.0,
+                   mag_hard_iron=(0.0, 0.0, 0.0), mag_soft_iron=SimulationSettings().mag_soft_iron)
 
 
 def short(settings=SimulationSettings(), duration=5.0):
@@ -51,6 +52,88 @@ def test_dcm_is_the_transposed_rotation_of_the_quaternion():
     rotation = Rotation.from_quat(np.column_stack([x, y, z, w])).as_matrix()
     assert np.max(np.abs(recording.dcm_true - np.swapaxes(rotation, 1, 2))) < ROUNDING
     assert np.max(np.abs(np.linalg.norm(recording.quaternion_true, axis=1) - 1.0)) < ROUNDING
+
+
+TILTED = (0.9, 0.1, -0.3, 0.2)  # an initial attitude off every axis
+DEG = np.pi / 180.0
+
+
+def turned_in_n(q0, rate_n, t):
+    """(N, 4) exp(ω_n t / 2) ⊗ q0: q0 turned about the fixed ENU axis of rate_n (rad/s) for the times t."""
+    angle = np.linalg.norm(rate_n) * np.asarray(t)
+    axis = np.asarray(rate_n) / np.linalg.norm(rate_n)
+    turn = np.column_stack([np.cos(angle / 2), np.sin(angle / 2)[:, None] * axis])
+    return quaternion_product(turn, np.asarray(q0) / np.linalg.norm(q0))
+
+
+@pytest.mark.parametrize("rate_n", [(0.0, 0.0, 10 * DEG), (0.3 * DEG, 0.0, 0.0), (0.2, -0.1, 0.3)],
+                         ids=["turntable", "roll-about-east", "oblique"])
+def test_constant_rotation_without_random_motion_is_a_pure_rotation_about_the_axis_in_n(rate_n):
+    settings = replace(noise_free(short(SimulationSettings(initial_quaternion=TILTED), duration=60.0)),
+                       rotation_rms=0.0, translation_rms=0.0, constant_rotation=rate_n)
+    recording = simulate(settings)
+    assert same_rotation(recording.quaternion_true, turned_in_n(TILTED, rate_n, recording.t)) < 1e-11
+    rate_b = np.einsum("nij,j->ni", recording.dcm_true[:-1], rate_n)  # C_{k-1} ω_n, constant in n
+    assert np.max(np.abs(recording.gyr[1:] - rate_b)) < ROUNDING
+
+
+def test_turntable_turns_the_true_heading_at_the_set_rate():
+    rate = 3 * DEG  # rad/s about up
+    settings = replace(noise_free(short(SimulationSettings(initial_quaternion=TILTED), duration=100.0)),
+                       rotation_rms=0.0, translation_rms=0.0, constant_rotation=(0.0, 0.0, rate))
+    recording = simulate(settings)
+    C = recording.dcm_true
+    heading = np.unwrap(np.arctan2(C[:, 1, 0], C[:, 1, 1]))  # (2) inverted, as the estimator's euler
+    tilt = C[:, :, 2]  # the up vector in body axes does not move
+    assert np.max(np.abs(heading - heading[0] + rate * recording.t)) < 1e-10  # heading is clockwise from north
+    assert np.max(np.abs(tilt - tilt[0])) < 1e-12
+
+
+def specific_force_n(recording):
+    """(N, 3) m/s², the accelerometer samples in n: C^T acc."""
+    return np.einsum("nji,nj->ni", recording.dcm_true, recording.acc)
+
+
+def test_constant_rotation_adds_its_body_rate_to_the_random_motion_and_integrates_exactly():
+    rate_n = (0.0, 0.5 * DEG, 2 * DEG)
+    settings = noise_free(short(SimulationSettings(initial_quaternion=TILTED), duration=20.0))
+    turning, plain = simulate(replace(settings, constant_rotation=rate_n)), simulate(settings)
+    rate_b = np.einsum("nij,j->ni", turning.dcm_true[:-1], rate_n)
+    assert np.max(np.abs(turning.gyr[1:] - plain.gyr[1:] - rate_b)) < ROUNDING
+    q = [turning.quaternion_true[0]]
+    for gyr in turning.gyr[1:]:
+        q.append(np.ravel(paper.sepahrs_quaternion_step_exact(q[-1], gyr, 1.0 / turning.rate)))
+    assert same_rotation(np.array(q), turning.quaternion_true) < 1e-11
+    assert np.array_equal(turning.position, plain.position)  # the same translation: the same specific force in n
+    assert np.max(np.abs(specific_force_n(turning) - specific_force_n(plain))) < ROUNDING
+
+
+def test_still_intervals_stop_the_constant_rotation_too():
+    settings = replace(noise_free(short(duration=30.0)), constant_rotation=(0.0, 0.0, 5 * DEG), still=((10.0, 20.0),))
+    recording, plain = simulate(settings), simulate(replace(settings, constant_rotation=(0.0, 0.0, 0.0)))
+    inside = recording.still & np.roll(recording.still, 1)  # the intervals (t_{k-1}, t_k] held still
+    assert inside.sum() > 900 and np.all(recording.gyr[inside] == 0.0)
+    turning = np.linalg.norm(recording.gyr - plain.gyr, axis=1)[1:][recording.t[1:] < 8.0]
+    assert np.allclose(turning, 5 * DEG, rtol=1e-12)  # |C ω_n| before the ramp
+
+
+def test_the_per_sample_product_and_norm_agree_with_numpy_to_the_bit():
+    """The integration loop's float arithmetic replaces metrics.quaternion_product and q / np.linalg.norm(q): the
+    same operations in the same order, so the default recordings are the ones of the vectorised code."""
+    rng = np.random.default_rng(5)
+    for p, q in rng.normal(size=(2000, 2, 4)):
+        product = product_of_floats(p.tolist(), q.tolist())
+        assert np.array_equal(product, quaternion_product(p, q))
+        assert np.array_equal(unit(product), np.asarray(product) / np.linalg.norm(product))
+
+
+def test_zero_options_leave_the_recording_identical():
+    settings = replace(short(), gyr_bias_walk=1e-3, still=((2.0, 3.5),), magnets=(MagnetPass(t_start=1.0, t_end=4.0),))
+    plain = simulate(settings)
+    zeros = simulate(replace(settings, constant_rotation=(0.0, 0.0, 0.0), gyr_bias_drift=(0.0, 0.0, 0.0),
+                             gyr_bias_steps=((2.0, (0.0, 0.0, 0.0)),)))
+    for name in ("gyr", "acc", "mag", "quaternion_true", "dcm_true", "gyr_bias", "position"):
+        assert np.array_equal(getattr(plain, name), getattr(zeros, name)), name
 
 
 def test_accelerometer_at_rest_reads_g_along_up():
@@ -146,6 +229,26 @@ def test_gyroscope_bias_starts_at_its_setting_and_walks_with_the_set_density():
     assert abs(np.mean(increments)) < 4 * walk * np.sqrt(1.0 / rate) / np.sqrt(increments.size)
 
 
+def test_gyroscope_bias_jumps_by_each_step_from_its_time_on():
+    steps = ((1.5, (0.01, 0.0, -0.02)), (3.0, (0.0, 0.005, 0.02)))  # (s, rad/s)
+    settings = replace(noise_free(short()), gyr_bias=(0.001, 0.002, 0.003), gyr_bias_steps=steps)
+    recording, clean = simulate(settings), simulate(noise_free(short()))
+    expected = np.array([0.001, 0.002, 0.003]) + sum((recording.t >= t)[:, None] * np.array(jump) for t, jump in steps)
+    assert np.max(np.abs(recording.gyr_bias - expected)) < ROUNDING
+    assert np.max(np.abs(recording.gyr - clean.gyr - recording.gyr_bias)) < ROUNDING
+    assert np.array_equal(recording.gyr_bias[recording.t < 1.5], np.tile([0.001, 0.002, 0.003], (150, 1)))
+
+
+def test_gyroscope_bias_drifts_linearly_on_top_of_its_random_walk():
+    drift = (1e-4, -2e-4, 3e-5)  # rad/s per s
+    walking = replace(short(duration=20.0), gyr_bias=(0.01, 0.0, 0.0), gyr_bias_walk=1e-3)
+    drifting = simulate(replace(walking, gyr_bias_drift=drift))
+    walk = simulate(walking).gyr_bias
+    assert np.max(np.abs(drifting.gyr_bias - walk - np.outer(drifting.t, drift))) < ROUNDING
+    for name in ("acc", "mag", "quaternion_true"):  # the bias leaves every other stream as it was
+        assert np.array_equal(getattr(drifting, name), getattr(simulate(walking), name)), name
+
+
 @pytest.mark.parametrize("sensor, density_name", [("gyr", "gyr_noise_density"), ("acc", "acc_noise_density"),
                                                    ("mag", "mag_noise_density")])
 def test_white_noise_has_the_set_density(sensor, density_name):
@@ -177,7 +280,9 @@ def test_sample_times_and_rate():
 @pytest.mark.parametrize("change, message", [
     (dict(duration=0.0), "duration"), (dict(rate=-1.0), "rate"), (dict(rotation_band=(0.5, 0.1)), "rotation_band"),
     (dict(magnets=(MagnetPass(t_start=3.0, t_end=3.0),)), "magnet 0"),
-    (dict(initial_quaternion=(0.0, 0.0, 0.0, 0.0)), "initial_quaternion")])
+    (dict(initial_quaternion=(0.0, 0.0, 0.0, 0.0)), "initial_quaternion"),
+    (dict(constant_rotation=(0.0, 1.0)), "constant_rotation"), (dict(gyr_bias_drift=(1.0,)), "gyr_bias_drift"),
+    (dict(gyr_bias_steps=((1.0, (0.0, 0.1)),)), "gyr_bias_steps 0")])
 def test_settings_out_of_range_are_refused_by_name(change, message):
     with pytest.raises(ValueError, match=message):
         simulate(replace(SimulationSettings(), **change))

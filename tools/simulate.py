@@ -4,21 +4,26 @@ Frames and conventions as everywhere in sepahrs: n = ENU (east, magnetic north, 
 b = sensor axes; quaternions [w x y z] rotate body -> ENU; C = C_{n->b} = R(q)^T.
 
 Truth model
-- Rotation: the body rate ω_b(t) is a sum of random-phase sinusoids per axis with a set
-  RMS of |ω|. It is held constant over each sample interval (t_{k-1}, t_k], and the
-  attitude is integrated EXACTLY over that interval with the quaternion exponential,
-  q_k = q_{k-1} ⊗ exp(ω_k Δt / 2). Gyro sample k reports ω_k (+ errors), so feeding
-  the noise-free gyro to an exact integrator reproduces the truth to rounding.
+- Rotation: the body rate is a random part, a sum of random-phase sinusoids per axis with
+  a set RMS of |ω|, plus an optional constant rotation ω_n given in n (a turntable about
+  up, a roll about east): ω_k = ω_random(t_k - Δt/2) + C_{k-1} ω_n. It is held constant
+  over each sample interval (t_{k-1}, t_k], and the attitude is integrated EXACTLY over
+  that interval with the quaternion exponential, q_k = q_{k-1} ⊗ exp(ω_k Δt / 2). Gyro
+  sample k reports ω_k (+ errors), so feeding the noise-free gyro to an exact integrator
+  reproduces the truth to rounding. A body rate held constant keeps its direction in n
+  over the interval, so the rate in n is exactly ω_n + R_{k-1} ω_random: without random
+  motion the truth is the pure rotation q_k = exp(ω_n t_k / 2) ⊗ q_0.
 - Translation: the linear acceleration a_n(t) is a sum of sinusoids as well; the
   position is its closed-form double integral, an oscillation about the origin.
 - Still intervals (optional): during each (t_start, t_end) the sensor is held still. The
   rate and the position are multiplied by an envelope e(t) that is 0 inside the interval
   and rises to 1 over `still_ramp` seconds on either side (quintic smoothstep, so the
   acceleration stays continuous); the linear acceleration is the exact second derivative
-  of the enveloped position, e p'' + 2 e' p' + e'' p. Without still intervals e = 1 and
-  the recording is exactly the one without the option.
+  of the enveloped position, e p'' + 2 e' p' + e'' p. The envelope stops the constant
+  rotation too. Without still intervals e = 1 and the recording is exactly the one
+  without the option.
 - Sensors (paper's "position sensors" plus gyros):
-    gyr_k = ω_k + b_k + w_g,            b_k = b_0 + random walk
+    gyr_k = ω_k + b_k + w_g,            b_k = b_0 + drift·t_k + steps before t_k + random walk
     acc_k = C_k (a_n + [0, 0, g]) + w_a  (specific force; at rest g·C[:, 2])
     mag_k = S C_k (B_earth + B_dist) + h + w_m   (S soft iron, h hard iron)
   White noise is set by its density; the per-sample standard deviation is
@@ -30,12 +35,12 @@ Truth model
 Every random stream (motion, each sensor's noise, the bias walk) comes from its own
 child of `numpy.random.SeedSequence(seed)`: a recording is a function of its settings,
 and changing one sensor's noise level or the magnets leaves every other stream as it was.
+Every option's default leaves the recording exactly (to the bit) as it was without it.
 """
+import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-
-from sepahrs.tools.metrics import quaternion_product
 
 MU0_OVER_4PI = 1e-7          # T·m/A, magnetic constant over 4π
 MICROTESLA_PER_TESLA = 1e6   # the simulated magnetometer reads µT
@@ -69,6 +74,8 @@ class SimulationSettings:
     translation_rms: float = 0.3          # m/s², RMS of the linear acceleration |a_n|
     translation_band: tuple = (0.2, 1.0)  # Hz, frequencies of the acceleration sinusoids
     sinusoids_per_axis: int = 4           # number of random sinusoids summed per axis (rate and acceleration)
+    constant_rotation: tuple = (0.0, 0.0, 0.0)  # rad/s, angular velocity in n (ENU) added to the random motion:
+                                          # (0, 0, w) a turntable about up, (w, 0, 0) a roll about east
     # environment
     g: float = 9.81                       # m/s², gravity
     field_h: float = 18.964               # µT, horizontal Earth field H (Kyiv, as in the paper)
@@ -82,6 +89,9 @@ class SimulationSettings:
     gyr_noise_density: float = 1.5e-4     # rad/s/√Hz, white noise (≈ 0.009 °/s/√Hz)
     gyr_bias: tuple = (0.0, 0.0, 0.0)     # rad/s, bias at t = 0
     gyr_bias_walk: float = 0.0            # rad/s/√s, bias random walk (bias std grows as this·sqrt(t))
+    gyr_bias_drift: tuple = (0.0, 0.0, 0.0)  # rad/s per s, linear drift of the bias (b grows by this·t)
+    gyr_bias_steps: tuple = ()            # (t, (bx, by, bz)) pairs, s and rad/s: from time t on (samples t_k >= t)
+                                          # the bias is larger by that vector
     # accelerometer
     acc_noise_density: float = 1.5e-3     # m/s²/√Hz, white noise (≈ 150 µg/√Hz)
     # magnetometer
@@ -178,15 +188,46 @@ def quaternion_exponential(rotation_vector):
     return np.concatenate([np.cos(0.5 * angle), vector], axis=-1)
 
 
-def integrated_quaternions(q0, body_rates, dt):
-    """(N, 4) attitudes: q_0 = q0 and q_k = q_{k-1} ⊗ exp(ω_k dt / 2); row 0 of body_rates is not used."""
-    steps = quaternion_exponential(np.asarray(body_rates) * dt)
+def product_of_floats(p, q):
+    """p ⊗ q of two [w x y z] sequences of 4 floats, as a list: the per-sample loop's fast product. It does
+    metrics.quaternion_product's operations in its order, so the two agree to the bit."""
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return [pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw]
+
+
+def unit(q):
+    """(4,) q / |q| of 4 floats, |q| = sqrt(q·q) as np.linalg.norm computes it (so to the bit)."""
+    q = np.array(q)
+    return q / math.sqrt(q.dot(q))
+
+
+def rotated_to_body(q, vector_n):
+    """(3,) v_b = C v_n = q* ⊗ [0, v_n] ⊗ q for the body -> ENU quaternion q (4 floats)."""
+    conjugate = [q[0], -q[1], -q[2], -q[3]]
+    return np.array(product_of_floats(product_of_floats(conjugate, [0.0, *vector_n]), q)[1:])
+
+
+def integrated_quaternions(q0, body_rates, rates_n, dt):
+    """(quaternions (N, 4), rates (N, 3) rad/s): q_0 = q0 and q_k = q_{k-1} ⊗ exp(ω_k dt / 2) with the body rate
+    ω_k = body_rates_k + C_{k-1} rates_n_k (rates_n (N, 3) rad/s in n); row 0 of the rates is not used.
+    Without rates in n every step is known up front and computed at once."""
+    rates = np.array(body_rates, dtype=float)
+    steps = quaternion_exponential(rates * dt)
+    rotating_in_n = np.any(rates_n)
     q = np.empty_like(steps)
     q[0] = np.asarray(q0, dtype=float) / np.linalg.norm(q0)
+    previous = q[0].tolist()
     for k in range(1, len(q)):
-        product = quaternion_product(q[k - 1], steps[k])
-        q[k] = product / np.linalg.norm(product)  # removes rounding drift of the norm only
-    return q
+        if rotating_in_n:
+            rates[k] += rotated_to_body(previous, rates_n[k])
+            steps[k] = quaternion_exponential(rates[k] * dt)
+        q[k] = unit(product_of_floats(previous, steps[k].tolist()))  # unit: removes rounding drift of the norm only
+        previous = q[k].tolist()
+    return q, rates
 
 
 def dcm_from_quaternions(q):
@@ -230,11 +271,19 @@ def disturbance_field(magnets, t, sensor_position):
     return total
 
 
-def gyroscope_biases(settings, rng, count):
-    """(N, 3) rad/s: b_0 = gyr_bias plus a random walk with increments of std gyr_bias_walk·sqrt(dt)."""
-    steps = settings.gyr_bias_walk * np.sqrt(1.0 / settings.rate) * rng.standard_normal((count, 3))
-    steps[0] = 0.0
-    return np.asarray(settings.gyr_bias) + np.cumsum(steps, axis=0)
+def scheduled_biases(settings, t):
+    """(N, 3) rad/s, the bias without its random walk: gyr_bias + gyr_bias_drift·t + the gyr_bias_steps up to t."""
+    bias = np.asarray(settings.gyr_bias) + np.asarray(settings.gyr_bias_drift) * t[:, None]
+    for t_step, jump in settings.gyr_bias_steps:
+        bias = bias + (t >= t_step)[:, None] * np.asarray(jump, dtype=float)
+    return bias
+
+
+def gyroscope_biases(settings, rng, t):
+    """(N, 3) rad/s: the scheduled bias plus a random walk with increments of std gyr_bias_walk·sqrt(dt)."""
+    walk = settings.gyr_bias_walk * np.sqrt(1.0 / settings.rate) * rng.standard_normal((len(t), 3))
+    walk[0] = 0.0
+    return scheduled_biases(settings, t) + np.cumsum(walk, axis=0)
 
 
 def white_noise(rng, density, rate, count):
@@ -263,6 +312,10 @@ def checked(settings):
                  "translation_band must be 0 < low <= high Hz"),
                 (np.linalg.norm(settings.initial_quaternion) > 0, "initial_quaternion must not be zero")]
     problems += [(m.t_end > m.t_start, f"magnet {i}: t_end must be > t_start") for i, m in enumerate(settings.magnets)]
+    problems += [(np.shape(settings.constant_rotation) == (3,), "constant_rotation must have 3 components"),
+                 (np.shape(settings.gyr_bias_drift) == (3,), "gyr_bias_drift must have 3 components")]
+    problems += [(np.shape(jump) == (3,), f"gyr_bias_steps {i}: the jump must have 3 components")
+                 for i, (_, jump) in enumerate(settings.gyr_bias_steps)]
     problems += [(settings.still_ramp > 0, "still_ramp must be > 0 s")]
     problems += [(t_end > t_start, f"still interval {i}: t_end must be > t_start")
                  for i, (t_start, t_end) in enumerate(settings.still)]
@@ -285,8 +338,10 @@ def simulate(settings=SimulationSettings()):
                                 settings.sinusoids_per_axis)
     translation = random_sinusoids(rng["translation"], settings.translation_rms, settings.translation_band,
                                    settings.sinusoids_per_axis)
-    body_rates = rotation.value(t - 0.5 * dt) * still_envelope(settings, t - 0.5 * dt)[0][:, None]  # held over
-    quaternions = integrated_quaternions(settings.initial_quaternion, body_rates, dt)     # (t_{k-1}, t_k]
+    envelope = still_envelope(settings, t - 0.5 * dt)[0][:, None]  # at the middle of (t_{k-1}, t_k], held over it
+    random_rates = rotation.value(t - 0.5 * dt) * envelope
+    rates_n = envelope * np.asarray(settings.constant_rotation, dtype=float)  # still intervals stop it too
+    quaternions, body_rates = integrated_quaternions(settings.initial_quaternion, random_rates, rates_n, dt)
     dcm = dcm_from_quaternions(quaternions)
     e, de, dde = (v[:, None] for v in still_envelope(settings, t))
     position = e * translation.double_integral(t)
@@ -294,7 +349,7 @@ def simulate(settings=SimulationSettings()):
         + dde * translation.double_integral(t)
     disturbance = disturbance_field(settings.magnets, t, position)
     earth = earth_field(settings)
-    biases = gyroscope_biases(settings, rng["gyr_bias_walk"], count)
+    biases = gyroscope_biases(settings, rng["gyr_bias_walk"], t)
     return Recording(
         t=t,
         gyr=body_rates + biases + white_noise(rng["gyr_noise"], settings.gyr_noise_density, settings.rate, count),
