@@ -66,16 +66,28 @@ def interval_means(rotation_sum, acc_sum, acc_count, bias, interval):
     return rotation_sum / interval + bias, acc_sum / ca.fmax(acc_count, 1), acc_count > 0
 
 
-def rest_detector(gyr_lp, acc_lp, rest_time, gyr, acc, interval, k_rest, rest_gyr_th, rest_acc_th, bias_clip):
-    """(gyr_lp, acc_lp, rest_time): the sensor is still when gyro and accelerometer stay within
-    rest_gyr_th [rad/s] and rest_acc_th [m/s^2] of their low-passed values and the low-passed
-    rate is within the bias clip; rest_time counts how long it has been still."""
+def ramp_lag(interval, k):
+    """How far a first-order low-pass of factor k per interval [s] lags a ramp, in s: interval (1 - k) / k
+    (tau - interval / 2 for small intervals; huge, not inf, for k = 0)."""
+    return interval * (1 - k) / ca.fmax(k, 1e-30)
+
+
+def rest_detector(gyr_lp, acc_lp, acc_drift, rest_time, gyr, acc, interval, k_rest, rest_gyr_th, rest_acc_th,
+                  drift_th, bias_clip):
+    """(gyr_lp, acc_lp, acc_drift, rest_time): the sensor is still when gyro and accelerometer stay within
+    rest_gyr_th [rad/s] and rest_acc_th [m/s^2] of their low-passed values, the accelerometer's deviation from
+    its low-pass, low-passed again (acc_drift: a turn of the accelerometer's direction at a constant rate shows
+    as its rate times the low-pass's lag), stays within drift_th [m/s^2], and the low-passed rate is within the
+    bias clip; rest_time counts how long it has been still. The gyroscope cannot tell a rotation at a constant
+    rate from a bias; the drift test does for a horizontal axis, about the vertical nothing here can."""
     gyr_lp = low_passed(gyr_lp, gyr, k_rest)
     acc_lp = low_passed(acc_lp, acc, k_rest)
     gyr_dev, acc_dev = gyr - gyr_lp, acc - acc_lp
+    acc_drift = low_passed(acc_drift, acc_dev, k_rest)
     still = ((ca.dot(gyr_dev, gyr_dev) < rest_gyr_th**2) * (ca.dot(acc_dev, acc_dev) < rest_acc_th**2)
+             * (ca.dot(acc_drift, acc_drift) < drift_th**2)
              * (ca.dot(gyr_lp, gyr_lp) < (bias_clip + rest_gyr_th) ** 2))
-    return gyr_lp, acc_lp, still * (rest_time + interval)
+    return gyr_lp, acc_lp, acc_drift, still * (rest_time + interval)
 
 
 def accel_accepted(acc, g, acc_valid, acc_rejection):

@@ -103,7 +103,8 @@ def c_model_header(model_hash):
     for flag in status.FLAGS:
         entry = f"    SEPAHRS_{flag.name} = {flag.value},"
         out.append(f"{entry}{' ' * max(1, 36 - len(entry))}/* {flag.doc} */")
-    out += ["};", ""]
+    out += ["};", "/* Every flag's bit: a status outside it is not one the runtime returns. */",
+            f"#define SEPAHRS_STATUS_ALL 0x{sum(flag.value for flag in status.FLAGS):X}u", ""]
     for choice in CHOICES:
         out.append(f"/* {choice.name} */")
         out.append("typedef enum {")

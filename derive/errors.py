@@ -39,11 +39,11 @@ def dcm_up_per_mag_closed_form(C, K_m, Z):
 
 
 def quaternion_up_per_mag_closed_form(q, K_m, H, Z):
-    """The quaternion counterpart at a consistent point: the rotation K_m (m x m_hat)/(H^2+Z^2)
-    moves up by c3 x delta, so d up / d m = -[c3 x] K_m [m_hat x] / (H^2 + Z^2), m_hat = H c2 + Z c3."""
+    """The quaternion counterpart at a consistent point: the rotation K_m (m x m_hat) / H^2
+    moves up by c3 x delta, so d up / d m = -[c3 x] K_m [m_hat x] / H^2, m_hat = H c2 + Z c3."""
     C = dcm_from_quaternion(q)
     predicted_field = H * C[:, 1] + Z * C[:, 2]
-    return -skew(C[:, 2]) @ K_m @ skew(predicted_field) / (H * H + Z * Z)
+    return -skew(C[:, 2]) @ K_m @ skew(predicted_field) / (H * H)
 
 
 def two_stage_error_jacobians(C_hat, acc, mag, K_a, K_m, g, H, Z):

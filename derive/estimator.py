@@ -17,16 +17,22 @@ import casadi as ca
 
 from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
-                            lowpass_ahead, lowpass_coefficients, lowpass_step, rest_detector)
-from .frames import dcm_from_quaternion, quaternion_from_dcm
+                            lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector)
+from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, step_rotation
 from .layout import Layout, Part
-from .magnetometer import field_components, magnetic_disturbance, mag_informative
-from .numerics import normalized_or, sine
+from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
+                              coefficients_updated, converged, identity_entries, initial_covariance, no_calibration,
+                              symmetric_matrix)
+from .magnetometer import field_components, heading_error, magnetic_disturbance, mag_informative
+from .numerics import clipped, normalized_or, sine
 from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_from_accel
 from .schemes import ACCEL_STAGES, MAG_STAGES
 
 FORMS = ("dcm", "quaternion")
+# The accelerometer low-pass started on one sample settles in this many tau_acc (its error below 1 %).
+LOWPASS_SETTLING = 3.0
+BIAS_ERROR_MAX = 0.00873
 
 MOTION = Layout("motion", "the part of the estimator's state that every sample changes: what the step carries", (
     Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
@@ -35,20 +41,35 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
     Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
     Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction"),
     Part("interval_acc_count", 1, "-", "their count"),
-    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction, carried into "
-         "the body frame of the last sample"),
+    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction, calibrated "
+         "and carried into the body frame of the last sample"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
+    Part("mag_raw", 3, "mag units", "that sample as read, uncalibrated and not carried (for the calibration)"),
+    Part("tilt_time", 1, "s", "time since the tilt was (re)started, counted at the corrections"),
 ))
 MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
     Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
+    Part("acc_drift", 3, "m/s^2", "the rest detector's low-passed deviation of the accelerometer from acc_lp"),
     Part("rest_time", 1, "s", "how long the sensor has been still"),
     Part("field_reference", 2, "mag units", "the field monitor's reference [H, Z]"),
     Part("field_candidate", 2, "mag units", "a disturbed field that may become the reference"),
     Part("candidate_time", 1, "s", "how long the candidate has been consistent with itself"),
     Part("disturbed_time", 1, "s", "how long the field has been disturbed"),
     Part("heading_aligned", 1, "-", "1 once the heading is aligned by (8)-(9) with a magnetometer"),
+    Part("heading_bias", 3, "rad/s", "the gyroscope bias as the magnetometer sees it, in body axes (the "
+         "integral of its heading error along up); its component along up turns the heading at each correction"),
+    Part("heading_time", 1, "s", "undisturbed magnetometer time since the heading was last (re)started"),
+    Part("hard_iron", 3, "mag units", "the magnetometer's hard-iron offset h (calibrated field: W (m - h))"),
+    Part("soft_iron", 6, "-", "the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23]"),
+    Part("field_norm", 1, "mag units", "the calibrated field's norm R (0: not known yet)"),
+    Part("calibration_coefficients", COEFFICIENTS, "-", "the calibration filter's ellipsoid [D (5), b, c] in "
+         "m / R (derive/mag_calibration.py)"),
+    Part("calibration_covariance", COVARIANCE, "-", "its covariance, the upper triangle row by row"),
+    Part("calibration_last", 3, "-", "the last raw sample it used, in units of R"),
+    Part("calibration_state", 1, "-", "0: no estimate in use yet; 1: the first just taken, the magnetometer channel "
+         "to restart on it; 2: in use"),
 ))
 SAMPLE = Layout("sample", "one sample's readings", (
     Part("gyr", 3, "rad/s", "gyroscope"),
@@ -65,8 +86,12 @@ CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a
     Part("interval", 1, "s", "the correction interval T these are for (0: none yet)"),
     Part("k_acc", 1, "-", "accelerometer stage gain, K_a = k_acc I (14)"),
     Part("k_mag", 1, "-", "magnetometer stage gain, K_m = k_mag I (15)"),
+    Part("k_heading_bias", 1, "rad/s per rad", "heading-bias integral of the magnetometer's heading error"),
+    Part("k_mag_rest", 1, "-", "magnetometer stage gain at rest"),
+    Part("k_heading_bias_rest", 1, "rad/s per rad", "heading-bias integral at rest"),
     Part("k_rest", 1, "-", "low-pass factor of the rest detector's signals"),
     Part("k_rest_bias", 1, "-", "bias low-pass factor toward the rate at rest"),
+    Part("rest_drift_th", 1, "m/s^2", "the rest detector's largest acc_drift"),
     Part("k_bias", 1, "rad/s per rad", "bias integral of the accelerometer's rotation error"),
     Part("k_field_reference", 1, "-", "low-pass factor of the field reference and candidate"),
     Part("mag_norm_th", 1, "-", "the field monitor's norm threshold (inf: off)"),
@@ -103,6 +128,11 @@ def in_form(form, C):
 def up_of(form, attitude):
     """Column 3 of the DCM: the up axis in body axes."""
     return dcm_of(form, attitude)[:, 2]
+
+
+def turned_about_up(form, attitude, angle):
+    """The attitude with the navigation frame turned by `angle` [rad] about up: the tilt is kept."""
+    return dcm_turned_about_up(attitude, angle) if form == "dcm" else quaternion_turned_about_up(attitude, angle)
 
 
 def identity(form):
@@ -162,10 +192,15 @@ def correction_tuning(p, interval):
     """The corrections' tuning for an interval of T s: gains from the time constants (or the raw gains),
     the field monitor's thresholds (inf when rejection is off; the dip's sine, inf from pi/2 on)."""
     k_acc = ca.if_else(p.use_raw_gains, p.gain_acc, gain_for(interval, p.tau_acc_stage))
+    k_mag = ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag))
+    k_rest = gain_for(interval, p.tau_rest)
+    k_mag_rest = ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag_rest))
     dip_on = p.mag_rejection * (p.mag_dip_th < ca.pi / 2)
     return CORRECTION_TUNING.join(
-        interval=interval, k_acc=k_acc, k_mag=ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag)),
-        k_rest=gain_for(interval, p.tau_rest), k_rest_bias=gain_for(interval, p.tau_rest_bias),
+        interval=interval, k_acc=k_acc, k_mag=k_mag, k_heading_bias=k_mag / p.tau_heading_bias, k_mag_rest=k_mag_rest,
+        k_heading_bias_rest=k_mag_rest / p.tau_heading_bias_rest, k_rest=k_rest,
+        k_rest_bias=gain_for(interval, p.tau_rest_bias),
+        rest_drift_th=p.rest_tilt_rate_th * p.gravity * ramp_lag(interval, k_rest),
         k_bias=k_acc / p.tau_bias, k_field_reference=gain_for(interval, p.tau_field_reference),
         mag_norm_th=ca.if_else(p.mag_rejection, p.mag_norm_th, ca.inf),
         mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf))
@@ -184,52 +219,59 @@ def zeros(layout, **parts):
 
 def reset(form, p):
     """(motion, memory) before the first sample: identity attitude, everything else zero, the field monitor's
-    reference the given field unless it is estimated."""
+    reference the given field unless it is estimated, the magnetometer's calibration none yet (W = I, h = 0)
+    with its initial uncertainty, and the calibrated field's norm the given field's (0 if estimated)."""
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
     return (zeros(MOTION, attitude=attitude_entries(form, identity(form))),
-            zeros(MEMORY, field_reference=reference, field_candidate=reference))
+            zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(), calibration_coefficients=no_calibration(),
+                  field_norm=ca.sqrt(ca.dot(reference, reference)),
+                  calibration_covariance=initial_covariance(p.mag_calibration_hard_iron_std,
+                                                            p.mag_calibration_soft_iron_std)))
 
 
-def perpendicular_axis(acc):
-    """The body axis most perpendicular to acc (the first of equals): a stand-in for north."""
-    a = ca.fabs(acc)
-    y_closer, z_closer_than_x, z_closer_than_y = a[1] < a[0], a[2] < a[0], a[2] < a[1]
-    x = (1 - y_closer) * (1 - z_closer_than_x)
-    y = y_closer * (1 - z_closer_than_y)
-    return ca.vertcat(x, y, 1 - x - y)
+def north_guess(attitude_dcm, acc):
+    """A body vector off acc to take as north for the tilt: the attitude's north, or where the sensor has turned
+    it onto acc, up x east (its east is then horizontal)."""
+    north, east = attitude_dcm[:, 1], attitude_dcm[:, 0]
+    return ca.if_else(mag_informative(acc, north, 0.5), north, ca.cross(acc, east))
 
 
-def started(form, p, sample):
-    """(motion, memory, outcome) at the first sample with a valid accelerometer: the tilt by (8) with an arbitrary
-    heading (the body axis most perpendicular to acc taken as north, so the tilt is orthonormal by construction;
-    the runtime then aligns the heading by heading_aligned if the sample has a magnetometer), without
-    integrating the gyroscope; the filter at rest on the sample: low-pass output acc, rest detector on the
-    clipped rate and acc, the field monitor on the given field if any."""
-    s = SAMPLE.split(sample)
-    acc_valid = accel_valid(s["acc"], p.acc_max)
-    attitude = in_form(form, tilt_from_accel(s["acc"], perpendicular_axis(s["acc"])))
-    rate, clipped = clipped_rate(s["gyr"], p.gyr_saturation)
-    reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
+def started(form, p, sample, motion, memory):
+    """(motion, memory, outcome) at a sample with a valid accelerometer, from the state before (reset's at the
+    first sample, the state of before a gap at a restart): the tilt by (8) from this sample alone with the
+    heading of the state before, without integrating the gyroscope (the runtime then aligns the heading by
+    heading_aligned if the sample has a magnetometer and the heading was never aligned); the filter at rest on
+    the sample: low-pass output acc, rest detector on the clipped rate and acc; what the filter learned (bias,
+    field monitor, heading bias) kept, and the heading restarted (heading_time 0)."""
+    s, m = SAMPLE.split(sample), MOTION.split(motion)
+    rate, clipped_now = clipped_rate(s["gyr"], p.gyr_saturation)
+    acc_valid = accel_valid(s["acc"], p.acc_max) * (1 - clipped_now)
+    before = dcm_of(form, attitude_of(form, m["attitude"]))
+    attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
     motion = zeros(MOTION, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"])
-    memory = zeros(MEMORY, gyr_lp=rate, acc_lp=s["acc"], field_reference=reference, field_candidate=reference)
-    return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped)
+    memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
+                            heading_time=0)
+    return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
 
 
 def heading_aligned(form, p, sample, motion, memory):
-    """(motion, memory, outcome): the heading by (8)-(9) from the sample's magnetometer about the estimated up,
-    whose column is kept bit for bit (the tilt is kept); the field monitor restarted on the sample's field (or
-    the given one). Invalid (MAG_REJECTED) if the magnetometer has no heading information against that up."""
-    s = SAMPLE.split(sample)
+    """(motion, memory, outcome): the heading by (8)-(9) from the sample's calibrated magnetometer about the
+    estimated up, whose column is kept bit for bit (the tilt is kept); the field monitor restarted on the
+    sample's field (or the given one), whose norm is the calibration's R if it has none yet. Invalid
+    (MAG_REJECTED) if the magnetometer has no heading information against that up."""
+    s, r = SAMPLE.split(sample), MEMORY.split(memory)
+    mag = calibrated(s["mag"], r["hard_iron"], r["soft_iron"])
     up = up_of(form, attitude_of(form, MOTION.split(motion)["attitude"]))
-    informative = mag_informative(up, s["mag"], p.mag_min_horizontal)
-    C = dcm_about_up(up, s["mag"])
+    informative = mag_informative(up, mag, p.mag_min_horizontal)
+    C = dcm_about_up(up, mag)
     attitude = in_form(form, ca.horzcat(C[:, 0], C[:, 1], up))
-    field = field_reference_from_sample(up, s["mag"])
+    field = field_reference_from_sample(up, mag)
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
     reference = ca.if_else(p.estimate_field, field, given_field(p))
+    field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], ca.sqrt(ca.dot(mag, mag)))
     return (MOTION.updated(motion, attitude=attitude_entries(form, attitude)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
-                           disturbed_time=0, heading_aligned=1),
+                           disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm),
             outcome(valid, MAG_REJECTED=1 - valid))
 
 
@@ -238,8 +280,8 @@ def heading_aligned(form, p, sample, motion, memory):
 def predicted(form, p, tuning, sample, motion, memory):
     """(motion, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
     clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
-    interval's sums, and the latest magnetometer sample: this one's once the heading is aligned, else the one
-    before carried into this sample's frame. Gyroscope and accelerometer only for the tilt. Invalid
+    interval's sums, and the latest magnetometer sample: this one's, calibrated, once the heading is aligned, else
+    the one before carried into this sample's frame. Gyroscope and accelerometer only for the tilt. Invalid
     (SAMPLE_REJECTED) if the low-pass overflows."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
     phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
@@ -253,50 +295,126 @@ def predicted(form, p, tuning, sample, motion, memory):
                                                          rotation)),
         acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
         interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
-        mag_latest=ca.if_else(kept, s["mag"], rotation @ m["mag_latest"]),
-        mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]))  # 0/1: either
+        mag_latest=ca.if_else(kept, calibrated(s["mag"], r["hard_iron"], r["soft_iron"]), rotation @ m["mag_latest"]),
+        mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
+        mag_raw=ca.if_else(kept, s["mag"], m["mag_raw"]), tilt_time=m["tilt_time"])
     valid = finite_sum([y, v])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
 
-def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias, lowpass, rest, means):
+def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias, lowpass, rest, means, tilt_time):
     """(tilted attitude, bias, rest detector state, at_rest, acc_weight): rest detection and gating on the
-    interval's mean rate and acc, the bias, and the accelerometer stage (14) toward the low-passed acc aimed at
-    the middle of the next interval. Takes no magnetometer input."""
+    interval's mean rate and acc, the bias (its integral from LOWPASS_SETTLING tau_acc after a (re)start on),
+    and the accelerometer stage (14) toward the low-passed acc aimed at the middle of the next interval. Takes
+    no magnetometer input."""
     interval, (rate_mean, acc_mean, acc_valid) = tuning["interval"], means
-    gyr_lp, acc_lp, rest_time = rest_detector(*rest, rate_mean, acc_mean, interval, tuning["k_rest"],
-                                              p.rest_gyr_th, p.rest_acc_th, p.bias_clip)
-    gyr_lp, acc_lp = ca.if_else(acc_valid, gyr_lp, rest[0]), ca.if_else(acc_valid, acc_lp, rest[1])
-    rest_time = acc_valid * rest_time
-    at_rest = rest_time >= p.rest_min_time
+    detected = rest_detector(*rest, rate_mean, acc_mean, interval, tuning["k_rest"], p.rest_gyr_th, p.rest_acc_th,
+                             tuning["rest_drift_th"], p.bias_clip)
+    rest = [ca.if_else(acc_valid, new, old) for new, old in zip(detected[:3], rest[:3])] + [acc_valid * detected[3]]
+    at_rest = rest[3] >= p.rest_min_time
     acc_weight = accel_accepted(acc_mean, p.gravity, acc_valid, p.acc_rejection)
     target = lowpass_ahead(*lowpass, SAMPLE_TUNING.split(sample_tuning)["acc_lowpass"][3], interval / 2)
     accel_error = accel_rotation_error(up_of(form, attitude_hat), target, p.gravity)
-    bias = bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, tuning["k_bias"], tuning["k_rest_bias"],
-                          p.bias_clip)
+    settled = tilt_time >= LOWPASS_SETTLING * p.tau_acc  # the low-pass of a (re)start still converging is no error
+    settled = settled * (ca.dot(accel_error, accel_error) < BIAS_ERROR_MAX**2)
+    bias = bias_estimated(bias, rest[0], at_rest, accel_error, settled * acc_weight, tuning["k_bias"],
+                          tuning["k_rest_bias"], p.bias_clip)
     K_a = tuning["k_acc"] * ca.SX.eye(3)
     tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
-    return tilted, bias, (gyr_lp, acc_lp, rest_time), at_rest, acc_weight
+    return tilted, bias, rest, at_rest, acc_weight
 
 
-def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, mag_latest, mag_latest_valid, monitor):
-    """(attitude, field monitor state, disturbed, mag_rejected): the interval's latest magnetometer sample checked
-    against the predicted up, the field monitor on the field seen in the tilted frame, and the scheme's
-    magnetometer stage (15) weighted by the monitor. Takes no accelerometer input."""
+def magnetometer_gains(scheme, p, tuning, rest_time, heading_time):
+    """(k_m, k_heading_bias): the magnetometer stage's gain factor and the heading bias's integral gain, in
+    motion or at rest (rest_time >= rest_min_time). With mag_fast_start k_m is the running mean's T / heading_time while that is larger (heading_time counts the
+    weighted interval just ended), but not for the unseparated schemes: their magnetometer also tilts, Z / H
+    as much, unstable at such gains."""
+    at_rest = rest_time >= p.rest_min_time
+    k_mag = ca.if_else(at_rest, tuning["k_mag_rest"], tuning["k_mag"])
+    k_heading_bias = ca.if_else(at_rest, tuning["k_heading_bias_rest"], tuning["k_heading_bias"])
+    if scheme == "unseparated":
+        return k_mag, k_heading_bias
+    interval = tuning["interval"]
+    averaging = p.mag_fast_start * (tuning["k_mag"] > 0) * interval / ca.fmax(heading_time, interval)
+    return ca.fmax(k_mag, averaging), k_heading_bias
+
+
+def monitor_restarted(p, monitor, field, restart):
+    """The field monitor (reference, candidate, candidate_time, disturbed_time), restarted on a field [H, Z] (or
+    the given one) where `restart` is 1."""
+    reference = ca.if_else(p.estimate_field, field, given_field(p))
+    restarted = (reference, reference, 0, 0)
+    return tuple(ca.if_else(restart, new, old) for new, old in zip(restarted, monitor))
+
+
+def heading_turn(heading_bias, up, interval_rotation, at_rest, interval):
+    """The turn about up [rad] that ends an interval: the heading bias's part along up over the interval, and at
+    rest the interval's integrated rotation about up undone (at rest the heading holds: a zero angular-rate
+    update; a slow rotation about the vertical the rest detector takes for rest is the heading bias's to learn)."""
+    return ca.dot(heading_bias, up) * interval + at_rest * ca.dot(interval_rotation, up)
+
+
+def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, interval_rotation, mag_latest,
+                         mag_latest_valid, monitor, heading):
+    """(attitude, field monitor state, (heading_bias, heading_time), disturbed, mag_rejected): the tilted
+    attitude turned about up by the heading bias's part along up over the interval (what the gyroscope's bias
+    estimate missed about the vertical); the interval's latest magnetometer sample checked against the predicted
+    up, the field monitor on the field seen in the tilted frame, the scheme's magnetometer stage (15) weighted by
+    the monitor, and the heading bias integrating the heading error it corrects, along up. Takes no accelerometer
+    input but the rest flag, and every change it makes keeps the tilt (the separated schemes' stage, the turn)."""
+    heading_bias, heading_time, calibration_state = heading
+    interval = tuning["interval"]
     informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
     mag_valid = mag_latest_valid * informative
     mag = ca.if_else(mag_valid, mag_latest, ca.SX.zeros(3))
     up = normalized_or(up_of(form, tilted), up_of(form, attitude_hat))
+    at_rest = rest_time >= p.rest_min_time
+    turned = turned_about_up(form, tilted, heading_turn(heading_bias, up, interval_rotation, at_rest, interval))
+    field = field_components(mag, up)
+    recalibrated = mag_valid * (calibration_state == 1)  # a new magnetometer, as it were: restart on its field
+    monitor = monitor_restarted(p, monitor, field, recalibrated)
+    heading_time = (1 - recalibrated) * heading_time
     reference, candidate, candidate_time, disturbed_time, weight, disturbed = magnetic_disturbance(
-        *monitor, field_components(mag, up), mag_valid, tuning["interval"], tuning["k_field_reference"],
+        *monitor, field, mag_valid, interval, tuning["k_field_reference"],
         tuning["mag_norm_th"], tuning["mag_sin_dip_th"], p.new_field_time, p.max_rejection_time,
         p.long_rejection_weight)
-    K_m = tuning["k_mag"] * ca.SX.eye(3)
-    attitude = MAG_STAGES[form][scheme](attitude_hat, tilted, mag, weight * K_m, reference[0], reference[1])
-    return (attitude, (reference, candidate, candidate_time, disturbed_time), disturbed,
-            mag_latest_valid * (1 - informative))
+    heading_time = heading_time + weight * interval
+    k_mag, k_heading_bias = magnetometer_gains(scheme, p, tuning, rest_time, heading_time)
+    K_m = (weight * k_mag) * ca.SX.eye(3)
+    attitude = MAG_STAGES[form][scheme](attitude_hat, turned, mag, K_m, reference[0], reference[1])
+    error = heading_error(up, dcm_of(form, turned)[:, 1], mag, reference[0])
+    heading_bias = clipped(heading_bias + (weight * k_heading_bias * error) * up, p.heading_bias_clip)
+    calibration_state = ca.if_else(recalibrated, 2, calibration_state)
+    return (attitude, (reference, candidate, candidate_time, disturbed_time),
+            (heading_bias, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
+
+
+def mag_calibrated(p, tuning, memory, mag_raw, mag_valid):
+    """The calibration's MEMORY parts after the interval's latest raw magnetometer sample (with
+    mag_calibration; otherwise as they are); the calibration in use (hard_iron, soft_iron) follows the
+    estimate once it has converged to a plausible one, and keeps the last such otherwise; the first time it
+    does, calibration_state becomes 1 (the magnetometer channel restarts on the calibrated field)."""
+    theta, covariance, last, _ = coefficients_updated(
+        memory["calibration_coefficients"], memory["calibration_covariance"], memory["calibration_last"],
+        memory["field_norm"], mag_raw, p.mag_calibration * mag_valid, p.mag_calibration_noise,
+        p.mag_calibration_spacing, p.mag_calibration_std_max, p.mag_calibration_drift, tuning["interval"])
+    hard_iron, soft_iron, plausible = calibration_of(theta, memory["field_norm"])
+    keep = 1 - p.mag_calibration * plausible * converged(covariance, p.mag_calibration_std_max)
+    first = (1 - keep) * (memory["calibration_state"] == 0)
+    return dict(calibration_coefficients=theta, calibration_covariance=covariance, calibration_last=last,
+                calibration_state=ca.if_else(first, 1, memory["calibration_state"]),
+                hard_iron=ca.if_else(keep, memory["hard_iron"], hard_iron),
+                soft_iron=ca.if_else(keep, memory["soft_iron"], soft_iron))
+
+
+def mag_calibration_report(p, memory):
+    """(hard_iron (3), W (3 x 3), uncertainty, converged): the calibration in use, the largest std of the
+    estimate's coefficients (relative) and 1 if it is within mag_calibration_std_max."""
+    r = MEMORY.split(memory)
+    uncertainty = calibration_uncertainty(r["calibration_covariance"])
+    return r["hard_iron"], symmetric_matrix(r["soft_iron"]), uncertainty, uncertainty <= p.mag_calibration_std_max
 
 
 def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
@@ -310,15 +428,21 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
                            t["interval"])
     tilted, bias, rest, at_rest, acc_weight = accelerometer_channel(
         form, p, sample_tuning, t, attitude_hat, r["bias"], (m["acc_lowpass"], m["acc_lowpass_rate"]),
-        (r["gyr_lp"], r["acc_lp"], r["rest_time"]), means)
-    attitude, monitor, disturbed, mag_rejected = magnetometer_channel(
-        form, scheme, p, t, attitude_hat, tilted, m["mag_latest"], m["mag_latest_valid"],
-        (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]))
-    motion = interval_restarted(MOTION.updated(motion, attitude=attitude_entries(form, attitude)))
-    memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], rest_time=rest[2],
+        (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
+    attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
+        form, scheme, p, t, attitude_hat, tilted, rest[3], m["interval_rotation"], m["mag_latest"],
+        m["mag_latest_valid"],
+        (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
+        (r["heading_bias"], r["heading_time"], r["calibration_state"]))
+    calibration = mag_calibrated(p, t, r, m["mag_raw"], m["mag_latest_valid"] - mag_rejected)
+    motion = interval_restarted(MOTION.updated(motion, attitude=attitude_entries(form, attitude),
+                                               tilt_time=m["tilt_time"] + t["interval"]))
+    memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3],
                             field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
-                            disturbed_time=monitor[3])
-    valid = orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias, *rest, *monitor])
+                            disturbed_time=monitor[3], heading_bias=heading[0], heading_time=heading[1],
+                            **dict(calibration, calibration_state=ca.fmax(heading[2], calibration["calibration_state"])))
+    valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
+             * finite_sum([bias, *rest, *monitor, *heading, *calibration.values()]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),
@@ -328,4 +452,4 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
 def interval_restarted(motion):
     """The motion state with an empty correction interval: its sums zero, no magnetometer sample."""
     return MOTION.updated(motion, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
-                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0)
+                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0, mag_raw=ca.SX.zeros(3))

@@ -9,7 +9,8 @@ R(q) = C^T.
 """
 import casadi as ca
 
-from .numerics import TINY_SQUARE, half_angle_terms, normalized_or, safe_sqrt
+from .numerics import (COS_HALF, ONE_MINUS_COS_OVER_ANGLE_SQ, SIN_HALF_OVER_ANGLE, SIN_OVER_ANGLE, TINY_SQUARE,
+                       half_angle_terms, normalized_or, safe_sqrt, series)
 
 
 def skew(v):
@@ -123,3 +124,23 @@ def scaled_to_unit(v):
 def perpendicular_part(v, unit):
     """v without its component along the unit vector: v - (v . u) u."""
     return v - ca.dot(v, unit) * unit
+
+
+def turn_cos_sin(angle):
+    """(cos, sin) of a turn angle [rad] up to SERIES_MAX_ANGLE by their series: no library call."""
+    angle_sq = angle * angle
+    return 1 - angle_sq * series(angle_sq, ONE_MINUS_COS_OVER_ANGLE_SQ), angle * series(angle_sq, SIN_OVER_ANGLE)
+
+
+def dcm_turned_about_up(C, angle):
+    """C with the navigation frame turned by `angle` [rad] about up (right-handed, seen from above
+    counter-clockwise): east and north turn in their plane, column 3 (the tilt) is kept bit for bit."""
+    c, s = turn_cos_sin(angle)
+    return ca.horzcat(c * C[:, 0] + s * C[:, 1], c * C[:, 1] - s * C[:, 0], C[:, 2])
+
+
+def quaternion_turned_about_up(q, angle):
+    """The quaternion of dcm_turned_about_up: Exp(-angle e_z) (x) q, e_z the ENU up axis."""
+    angle_sq = angle * angle
+    half_turn = ca.vertcat(series(angle_sq, COS_HALF), 0, 0, -angle * series(angle_sq, SIN_HALF_OVER_ANGLE))
+    return quaternion_product(half_turn, q)

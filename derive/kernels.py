@@ -31,7 +31,7 @@ SHAPES = {
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
     "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
-    "interval": (1, 1), "C_0": (3, 3), "angles": (3, 1), "field": (2, 1), "C_a": (3, 3), "C_m": (3, 3), "dC_cor": (3, 3),
+    "interval": (1, 1), "hard_iron": (3, 1), "W": (3, 3), "uncertainty": (1, 1), "converged": (1, 1), "C_0": (3, 3), "angles": (3, 1), "field": (2, 1), "C_a": (3, 3), "C_m": (3, 3), "dC_cor": (3, 3),
     "up_per_acc": (3, 3), "up_per_mag": (3, 3), "heading_per_acc": (1, 3), "heading_per_mag": (1, 3),
     "c2_per_acc": (3, 3), "c3_per_acc": (3, 3), "c2_per_mag": (3, 3), "c3_per_mag": (3, 3),
 }
@@ -122,14 +122,18 @@ def filter_kernels():
                "the corrections' tuning for a correction interval", "filter"),
         Kernel("filter_interval_restarted", ("motion",), ("motion_next",), estimator.interval_restarted,
                "the motion state with an empty correction interval", "filter"),
+        Kernel("filter_mag_calibration", (PARAMS, "memory"), ("hard_iron", "W", "uncertainty", "converged"),
+               estimator.mag_calibration_report, "the magnetometer calibration in use (calibrated field W (m - h)), "
+               "its estimate's largest coefficient std and whether that is converged", "filter"),
     ]
     state = ("motion", "memory")
     for form in estimator.FORMS:
         kernels += [
             Kernel(f"filter_reset_{form}", (PARAMS,), state, lambda p, form=form: estimator.reset(form, p),
                    "the state before the first sample", "filter"),
-            Kernel(f"filter_start_{form}", (PARAMS, "sample"), state + ("outcome",),
-                   lambda p, s, form=form: estimator.started(form, p, s), "the state at the first sample", "filter"),
+            Kernel(f"filter_start_{form}", (PARAMS, "sample") + state, ("motion_next", "memory_next", "outcome"),
+                   lambda p, s, m, r, form=form: estimator.started(form, p, s, m, r),
+                   "the attitude (re)started at a sample, keeping what the filter learned", "filter"),
             Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample") + state, ("motion_next", "outcome"),
                    lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r),
                    "one sample's prediction", "filter"),

@@ -7,7 +7,7 @@ and the separated schemes' magnetometer stage keeps column 3 (derive/schemes.py)
 import casadi as ca
 
 from .accelerometer import low_passed
-from .numerics import TINY_SQUARED_NORM, safe_sqrt
+from .numerics import TINY_SQUARED_NORM, reciprocal_or_zero, safe_sqrt
 from .position_sensors import horizontal_field
 
 
@@ -17,6 +17,12 @@ def mag_informative(up, mag, min_sine):
     n2 = ca.dot(mag, mag)
     normal = ca.cross(up, mag)
     return (n2 > TINY_SQUARED_NORM) * (ca.dot(normal, normal) > min_sine * min_sine * ca.dot(up, up) * n2)
+
+
+def heading_error(up, north, mag, H):
+    """The heading error the magnetometer sees, in rad to first order: the turn about up, u . (c2 x m_perp) / H,
+    that brings the estimated north c2 onto the horizontal field (H its reference)."""
+    return ca.dot(up, ca.cross(north, horizontal_field(mag, up))) * reciprocal_or_zero(H)
 
 
 def field_components(mag, up):

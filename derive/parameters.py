@@ -65,9 +65,9 @@ def _bool(name, default, doc, group):
     return Parameter(name, "bool", bool(default), "-", "", doc, group)
 
 
-ACC, MAG, BIAS, REST, DISTURBANCE, FIELD, CHECKS, RATE = (
-    "accelerometer", "magnetometer", "gyroscope bias", "rest detection", "magnetic disturbance rejection",
-    "field and gravity", "input checks", "multi-rate")
+ACC, MAG, BIAS, REST, CALIBRATION, DISTURBANCE, FIELD, CHECKS, RATE = (
+    "accelerometer", "magnetometer", "gyroscope bias", "rest detection", "magnetometer calibration",
+    "magnetic disturbance rejection", "field and gravity", "input checks", "multi-rate")
 
 PARAMETERS = (
     Parameter("scheme", SCHEME.name, "orthogonal", "-", "", "correction scheme of the 9D update", "form and scheme"),
@@ -87,6 +87,21 @@ PARAMETERS = (
           "little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)", ACC),
     _real("tau_mag", 20.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
           "correction)", MAG, symbol="K_m"),
+    _real("tau_mag_rest", 5.0, "s", "(0, inf]", "the magnetometer stage's time constant while the accelerometer "
+          "channel sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: "
+          "the heading bias follows it tau_mag / tau_mag_rest times faster)", MAG, symbol="K_m"),
+    _real("tau_heading_bias", INF, "s", "(0, inf]", "heading bias: the magnetometer stage's heading error (rad) "
+          "integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose "
+          "part along up turns the heading at each correction (the tilt kept): a bias error about the vertical (a "
+          "rotation the rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the "
+          "loop critically (inf: off)", MAG),
+    _real("tau_heading_bias_rest", 20.0, "s", "(0, inf]", "the same at rest, k_mag_rest / tau_heading_bias_rest",
+          MAG),
+    _real("heading_bias_clip", math.radians(4), "rad/s", "[0, inf]", "largest |heading bias component|: the rest "
+          "detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias", MAG),
+    _bool("mag_fast_start", True, "true: after the heading is (re)aligned the magnetometer stage averages: K_m = "
+          "max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of "
+          "keeping the first sample's", MAG),
     _bool("use_raw_gains", False, "true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time "
           "constants", MAG),
     _real("gain_acc", 0.0, "-", "[0, 1]", "k_a of K_a = k_a I per correction, if use_raw_gains", MAG, symbol="K_a",
@@ -103,7 +118,29 @@ PARAMETERS = (
     _real("rest_acc_th", 0.5, "m/s^2", "[0, inf]", "largest deviation of acc from its low-pass at rest", REST),
     _real("rest_min_time", 1.5, "s", "(0, inf]", "stillness needed before the bias follows the rate (inf: no rest "
           "detection)", REST),
+    _real("rest_tilt_rate_th", math.radians(0.1), "rad/s", "[0, inf]", "largest rate at which the accelerometer's "
+          "direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation "
+          "about a horizontal axis is not rest (inf: off)", REST),
     _real("tau_rest_bias", 10.0, "s", "(0, inf]", "at rest the bias is low-passed toward the low-passed rate", REST),
+    _bool("mag_calibration", False, "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated "
+          "online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; "
+          "sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the "
+          "calibrated field (restarted on it); false: the calibration stays as set (sepahrs_set_mag_calibration; "
+          "none by default). For a magnetometer that is not calibrated: a magnet that moves with the sensor is "
+          "hard iron to it, and fields that change while it converges enter the estimate", CALIBRATION),
+    _real("mag_calibration_noise", 0.01, "-", "(0, inf)", "std of a sample's calibrated norm relative to the field's "
+          "(noise and the field's inhomogeneity): the calibration's measurement noise", CALIBRATION),
+    _real("mag_calibration_spacing", 0.1, "-", "[0, inf)", "a raw sample informs the calibration only this far "
+          "(relative to the field's norm; 0.1: about 6 deg) from the last one it took: one orientation's samples "
+          "hold nothing on the ellipsoid's shape, and many would fit it to their noise", CALIBRATION),
+    _real("mag_calibration_std_max", 0.005, "-", "[0, inf)", "the estimate is used once every coefficient's std "
+          "(relative) is within this: until the motion has shown the magnetometer from enough sides the "
+          "calibration in use stays the last converged one (none at first)", CALIBRATION),
+    _real("mag_calibration_hard_iron_std", 0.5, "-", "[0, inf)", "initial std of each hard-iron component, relative "
+          "to the field's norm", CALIBRATION),
+    _real("mag_calibration_soft_iron_std", 0.1, "-", "[0, inf)", "initial std of each soft-iron entry", CALIBRATION),
+    _real("mag_calibration_drift", 1e-4, "1/sqrt(s)", "[0, inf)", "random walk of the calibration's entries "
+          "(relative), so that it follows a slow change of the board's iron", CALIBRATION),
     _bool("mag_rejection", True, "true: the field monitor rejects disturbances; false: off (as infinite thresholds; "
           "the reference is still learned, see tau_field_reference)", DISTURBANCE),
     _real("mag_norm_th", 0.1, "-", "(0, inf]", "relative deviation of |[H, Z]| from the reference's that is a "
@@ -130,6 +167,10 @@ PARAMETERS = (
     _real("gyr_saturation", 34.9, "rad/s", "(0, inf]", "gyroscope components beyond are clipped and flagged; just "
           "below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)", CHECKS),
     _real("dt_max", 1.0, "s", "(0, inf]", "largest accepted dt (inf: off)", CHECKS),
+    _real("gap_time", 0.5, "s", "(0, inf]", "a run this long of rejected samples (with a valid dt, or dt > dt_max) "
+          "or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude "
+          "from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; "
+          "inf: never)", CHECKS),
     _real("correction_period", 0.1, "s", "[0, inf)", "the corrections run on the first sample at which the time "
           "since the last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD "
           "at a third of the instructions", RATE),
@@ -142,7 +183,8 @@ PRESETS = {
     # The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
     # and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
     "paper_mode": dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, tau_bias=INF, rest_min_time=INF,
-                       mag_rejection=False, tau_field_reference=INF, correction_period=0.0),
+                       mag_rejection=False, tau_field_reference=INF, correction_period=0.0, tau_heading_bias=INF,
+                       mag_fast_start=False),
 }
 assert all(name in BY_NAME for preset in PRESETS.values() for name in preset)
 

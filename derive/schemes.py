@@ -67,8 +67,9 @@ def dcm_corrected(scheme, C_hat, acc, mag, K_a, K_m, g, H, Z):
 # and (13). For K = k I and small errors the accelerometer signal and the
 # orthogonal one move c3 and c2 as the DCM stages do (less the radial part that
 # re-orthonormalisation removes). The unseparated one is the classic full-vector
-# correction (as in Mahony's filter): its heading part is only H^2 / (H^2 + Z^2)
-# of the error (about 0.16 at BROAD's dip), so it turns heading that much slower.
+# correction (as in Mahony's filter), scaled by 1 / H^2 so that its heading part is the
+# others' (by 1 / (H^2 + Z^2) it would turn heading H^2 / (H^2 + Z^2), about 0.16 at
+# BROAD's dip, as fast); its tilt part is then Z / H per rad of tilt error.
 
 
 def normalized_quaternion(q):
@@ -83,11 +84,12 @@ def quaternion_accel_rotation(q_hat, acc, K_a, g):
 
 
 def quaternion_mag_rotation_unseparated(q_hat, mag, K_m, H, Z):
-    """(13) as a rotation: K_m (m x m_hat) / (H^2 + Z^2), m_hat = H c2 + Z c3 the
-    predicted field; its axis has horizontal parts, so it tilts the estimate."""
+    """(13) as a rotation: K_m (m x m_hat) / H^2, m_hat = H c2 + Z c3 the predicted
+    field: a heading error psi turns by K_m psi, as in the other schemes; its axis has
+    horizontal parts, so it tilts the estimate."""
     C = dcm_from_quaternion(q_hat)
     predicted_field = H * C[:, 1] + Z * C[:, 2]
-    return K_m @ (ca.cross(mag, predicted_field) * reciprocal_or_zero(H * H + Z * Z))
+    return K_m @ (ca.cross(mag, predicted_field) * reciprocal_or_zero(H * H))
 
 
 def quaternion_mag_rotation_orthogonal(q_hat, mag, K_m, H):

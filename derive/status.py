@@ -32,6 +32,8 @@ FLAGS = (
     Flag("ERROR_PARAMS", 64, "invalid parameters (sepahrs_init failed); every later update returns it"),
     Flag("MAG_DISTURBED", 128, "the field monitor sees a disturbance: heading correction stopped or weighted"),
     Flag("AT_REST", 256, "the rest detector sees the sensor still: the bias follows the rate"),
+    Flag("RESTARTED", 512, "after a gap (gap_time of rejected or saturated samples) the attitude was restarted from "
+         "this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias"),
 )
 VALUES = {flag.name: flag.value for flag in FLAGS}
 

@@ -117,6 +117,8 @@ def library():
         "sepahrs_get_euler": (None, [state, real_pointer]),
         "sepahrs_get_bias": (None, [state, real_pointer]),
         "sepahrs_get_field": (ctypes.c_int, [state, real_pointer]),
+        "sepahrs_get_mag_calibration": (ctypes.c_int, [state, real_pointer, real_pointer, real_pointer]),
+        "sepahrs_set_mag_calibration": (status_type, [state, real_pointer, real_pointer]),
         "sepahrs_get_motion": (real_pointer, [state]),
         "sepahrs_get_memory": (real_pointer, [state]),
         "sepahrs_is_initialised": (ctypes.c_int, [state]),
@@ -202,6 +204,17 @@ class CBackend:
 
     def estimated_bias(self):
         return self._got(library().sepahrs_get_bias, 3)
+
+    def mag_calibration(self):
+        """(hard_iron (3,), soft_iron (3, 3), uncertainty, converged)."""
+        hard_iron, soft_iron, uncertainty = (real * 3)(), (real * 9)(), real()
+        converged = library().sepahrs_get_mag_calibration(self.state, hard_iron, soft_iron, ctypes.byref(uncertainty))
+        return np.array(hard_iron[:]), np.array(soft_iron[:]).reshape(3, 3, order="F"), uncertainty.value, bool(converged)
+
+    def set_mag_calibration(self, hard_iron, soft_iron):
+        """Sets the calibration in use (hard_iron (3,), soft_iron (3, 3)); False if an entry is not finite."""
+        entries = np.asarray(soft_iron, dtype=float).ravel(order="F")
+        return library().sepahrs_set_mag_calibration(self.state, _vector(list(hard_iron)), _vector(list(entries))) == 0
 
     def state_vectors(self):
         """(motion, memory) as arrays."""

@@ -203,6 +203,25 @@ class Estimator:
         return parts
 
     @property
+    def mag_calibration(self):
+        """The magnetometer calibration in use, {"hard_iron": (3,) h in mag units, "soft_iron": (3, 3) W} (the
+        calibrated field is W (m - h)), with the online estimate's "uncertainty" (its largest coefficient std,
+        relative to the field) and "converged" (True once within mag_calibration_std_max: from then on the
+        calibration in use follows the estimate)."""
+        hard_iron, soft_iron, uncertainty, converged = self._state.mag_calibration()
+        return {"hard_iron": hard_iron, "soft_iron": soft_iron, "uncertainty": uncertainty, "converged": converged}
+
+    def set_mag_calibration(self, hard_iron, soft_iron):
+        """Sets the calibration in use: hard_iron (3,) h in mag units, soft_iron (3, 3) W, symmetric (its upper
+        triangle is taken): fixed with mag_calibration=False, else until the online estimate has converged.
+        ValueError if an entry is not finite."""
+        W = np.asarray(soft_iron, dtype=float)
+        if W.shape != (3, 3):
+            raise ValueError(f"soft_iron must have shape (3, 3), got {W.shape}")
+        if not self._state.set_mag_calibration(_vector(hard_iron, "hard_iron"), W):
+            raise ValueError("the magnetometer calibration must be finite")
+
+    @property
     def field(self):
         """(H, Z), the field monitor's reference in mag units (learned online); None until known."""
         return self._state.field

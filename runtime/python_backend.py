@@ -7,11 +7,12 @@ import numpy as np
 from sepahrs.generated.python import filter as kernels
 from sepahrs.generated.python.model import FILTER_KERNELS, LAYOUTS, SIZES, Status
 
-OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED = (int(Status[name]) for name in (
-    "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED"))
+OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED, GYR_SATURATED, RESTARTED = (int(Status[name]) for name in (
+    "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED", "GYR_SATURATED", "RESTARTED"))
 HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
 ATTITUDE = LAYOUTS["motion"]["attitude"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
+HARD_IRON, SOFT_IRON = LAYOUTS["memory"]["hard_iron"], LAYOUTS["memory"]["soft_iron"]
 
 
 def is_finite_vector(v):
@@ -20,6 +21,12 @@ def is_finite_vector(v):
 
 def is_timing_valid(dt, dt_max):
     return dt > 0 and dt <= dt_max and math.isfinite(dt)
+
+
+def span(where):
+    """(start, stop) of a part (offset, size)."""
+    offset, size = where
+    return offset, offset + size
 
 
 def part(vector, where):
@@ -38,6 +45,7 @@ class PythonBackend:
         self.sample_tuning = [0.0] * SIZES["sample_tuning"]
         self.correction_tuning = [0.0] * SIZES["correction_tuning"]
         self.interval_time = 0.0
+        self.unobserved_time = 0.0
         self.correction_status = OK
         self.initialised = False
 
@@ -72,14 +80,33 @@ class PythonBackend:
         """The heading's alignment by the sample's magnetometer, about the estimated up."""
         return self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))[0]
 
+    def started(self, sample):
+        """The attitude (re)started at the sample (the first, or the first after a gap), then the heading aligned
+        if it never was; (status, whether it started)."""
+        status, valid = self.adopted(self.kernels["start"](self.params, sample, self.motion, self.memory))
+        if not valid:
+            return status, False
+        status |= RESTARTED if self.initialised else OK
+        self.initialised = True
+        self.unobserved_time = self.interval_time = 0.0
+        self.correction_status = OK
+        if self.memory[HEADING_ALIGNED] == 0 and sample[-2]:
+            status |= self.heading_aligned(sample)
+        return status, True
+
     def filtered(self, sample):
         """A sample after the first: the prediction, the corrections if the interval is complete, and the
-        heading's alignment while it is pending."""
+        heading's alignment while it is pending; the time of a rejected or saturated prediction counts toward
+        a gap."""
         p, dt, mag_valid = self.params, sample[-1], sample[-2]
         heading_pending = self.memory[HEADING_ALIGNED] == 0
         if self.sample_tuning[0] != dt:
             self.sample_tuning = kernels.sepahrs_filter_sample_tuning(p, dt)
         status, valid = self.adopted(self.kernels["predict"](p, self.sample_tuning, sample, self.motion, self.memory))
+        if status & (SAMPLE_REJECTED | GYR_SATURATED):
+            self.unobserved_time += dt
+        elif self.unobserved_time < p.gap_time:
+            self.unobserved_time = 0.0  # a gap stays one until a restart
         if not valid:
             return status
         self.interval_time += dt
@@ -91,16 +118,20 @@ class PythonBackend:
     def update(self, gyr, acc, mag, dt):
         """One sample (lists of 3 floats, mag None if missing, dt float s) -> int status."""
         if not (is_timing_valid(dt, self.params.dt_max) and is_finite_vector(gyr)):
+            if self.initialised and dt > 0 and math.isfinite(dt):
+                self.unobserved_time += dt
             return SAMPLE_REJECTED | self.initialisation_flag()
         mag_valid = mag is not None and is_finite_vector(mag)
         sample = list(gyr) + list(acc) + (list(mag) if mag_valid else [0.0, 0.0, 0.0]) + [float(mag_valid), dt]
         status = OK if mag_valid else MAG_MISSING
-        if self.initialised:
-            return status | self.filtered(sample)
-        started, self.initialised = self.adopted(self.kernels["start"](self.params, sample))
-        if self.initialised and mag_valid:
-            started |= self.heading_aligned(sample)
-        return status | started | self.initialisation_flag()
+        if not self.initialised:
+            return status | self.started(sample)[0] | self.initialisation_flag()
+        if self.unobserved_time >= self.params.gap_time:
+            restart, restarted = self.started(sample)
+            if restarted:
+                return status | restart
+            status |= restart
+        return status | self.filtered(sample)
 
     def run(self, gyr, acc, mag, dt):
         """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), status (N,))."""
@@ -131,6 +162,21 @@ class PythonBackend:
 
     def estimated_bias(self):
         return np.array(part(self.memory, BIAS))
+
+    def mag_calibration(self):
+        """(hard_iron (3,), soft_iron (3, 3), uncertainty, converged)."""
+        hard_iron, soft_iron, uncertainty, converged = kernels.sepahrs_filter_mag_calibration(self.params, self.memory)
+        return np.ravel(hard_iron), np.asarray(soft_iron), float(uncertainty[0, 0]), bool(converged[0, 0])
+
+    def set_mag_calibration(self, hard_iron, soft_iron):
+        """Sets the calibration in use (hard_iron (3,), soft_iron (3, 3)); False if an entry is not finite."""
+        W = np.asarray(soft_iron, dtype=float)
+        entries = [W[0, 0], W[1, 1], W[2, 2], W[0, 1], W[0, 2], W[1, 2]]
+        if not (is_finite_vector(hard_iron) and is_finite_vector(entries)):
+            return False
+        self.memory[slice(*span(HARD_IRON))] = list(map(float, hard_iron))
+        self.memory[slice(*span(SOFT_IRON))] = entries
+        return True
 
     def state_vectors(self):
         """(motion, memory) as arrays."""

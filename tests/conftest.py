@@ -148,7 +148,14 @@ class Trial:
             max_rejection_time=rng.uniform(1.0, 60.0), long_rejection_weight=rng.uniform(0.0, 1.0),
             estimate_field=bool(rng.integers(2)), field_horizontal=self.H, field_up=self.Z, gravity=self.g,
             mag_min_horizontal=rng.uniform(0.0, 0.3), gyr_saturation=rng.uniform(2.0, 40.0),
-            dt_max=1.0, correction_period=rng.uniform(0.0, 0.2))
+            dt_max=1.0, correction_period=rng.uniform(0.0, 0.2), tau_mag_rest=rng.uniform(1.0, 20.0),
+            tau_heading_bias=rng.choice([np.inf, rng.uniform(20.0, 400.0)]), tau_heading_bias_rest=rng.uniform(5.0, 80.0),
+            heading_bias_clip=rng.uniform(0.01, 0.1), mag_fast_start=bool(rng.integers(2)),
+            rest_tilt_rate_th=rng.uniform(0.0005, 0.01), gap_time=rng.uniform(0.1, 2.0),
+            mag_calibration=bool(rng.integers(2)), mag_calibration_noise=rng.uniform(0.003, 0.05),
+            mag_calibration_spacing=rng.uniform(0.0, 0.2), mag_calibration_std_max=rng.uniform(0.005, 0.05),
+            mag_calibration_hard_iron_std=rng.uniform(0.1, 1.0), mag_calibration_soft_iron_std=rng.uniform(0.02, 0.2),
+            mag_calibration_drift=rng.uniform(0.0, 1e-3))
 
     def _lowpass(self):
         """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
@@ -189,7 +196,8 @@ class Trial:
             "interval_rotation": lambda: rng.normal(0.0, 0.02, 3) * count,
             "interval_acc": lambda: count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count),
             "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
-            "mag_latest_valid": lambda: rng.integers(0, 2, 1)})
+            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_raw": lambda: self["mag"] + rng.normal(0, 0.02, 3),
+            "tilt_time": lambda: rng.uniform(0.0, 20.0, 1)})
 
     def _memory(self):
         rng, field = self.gen.rng, np.array([self.H, self.Z])
@@ -198,7 +206,21 @@ class Trial:
             "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
             "rest_time": lambda: rng.uniform(0.0, 3.0, 1), "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
             "field_candidate": lambda: field * rng.uniform(0.5, 1.5, 2), "candidate_time": lambda: rng.uniform(0.0, 5.0, 1),
-            "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1), "heading_aligned": lambda: rng.integers(0, 2, 1)})
+            "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1), "heading_aligned": lambda: rng.integers(0, 2, 1),
+            "acc_drift": lambda: rng.normal(0.0, 0.01, 3), "heading_bias": lambda: rng.normal(0.0, 0.005, 3),
+            "heading_time": lambda: rng.uniform(0.0, 30.0, 1), "hard_iron": lambda: rng.normal(0.0, 0.05, 3),
+            "soft_iron": lambda: np.array([1, 1, 1, 0, 0, 0]) + rng.normal(0.0, 0.03, 6),
+            "field_norm": lambda: np.hypot(self.H, self.Z) * rng.choice([0.0, rng.uniform(0.8, 1.2)], 1),
+            "calibration_coefficients": lambda: np.array([0, 0, 0, 0, 0, 0, 0, 0, -1]) + rng.normal(0.0, 0.02, 9),
+            "calibration_covariance": self._covariance, "calibration_last": lambda: rng.normal(0.0, 0.6, 3),
+            "calibration_state": lambda: rng.integers(0, 3, 1)})
+
+    def _covariance(self):
+        """The upper triangle (row by row) of a random 9 x 9 covariance of stds 0.001 to 0.3."""
+        rng = self.gen.rng
+        factor = rng.normal(0.0, 1.0, (9, 9)) * rng.uniform(0.001, 0.3, 9)[:, None] / 3
+        P = factor @ factor.T + 1e-8 * np.eye(9)
+        return P[np.triu_indices(9)]
 
     def _sample_tuning(self):
         return self._layout("sample_tuning", {"dt": lambda: self["dt"], "acc_lowpass": lambda: self._lowpass()})
@@ -208,7 +230,8 @@ class Trial:
         rng = self.gen.rng
         ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2), "k_rest_bias": (0.01, 0.1),
                   "k_bias": (0.001, 0.01), "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
-                  "mag_sin_dip_th": (0.05, 0.3)}
+                  "mag_sin_dip_th": (0.05, 0.3), "k_heading_bias": (0.0, 0.001), "k_mag_rest": (0.005, 0.1),
+                  "k_heading_bias_rest": (0.0, 0.005), "rest_drift_th": (0.001, 0.05)}
         parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
         return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"]))
 

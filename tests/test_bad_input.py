@@ -317,9 +317,14 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     assert not est.initialised and est.field is None
     np.testing.assert_array_equal(est.quaternion, [1.0, 0.0, 0.0, 0.0])
     np.testing.assert_array_equal(est.dcm, np.eye(3))
-    for name, value in est.state.items():  # the state of reset: identity, the rest zero
-        expected = np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0]
-        np.testing.assert_array_equal(value, expected if name == "attitude" else np.zeros_like(value), name)
+    s, h = 2 * est.params.mag_calibration_soft_iron_std, est.params.mag_calibration_hard_iron_std
+    calibration_variances = np.diag([s**2] * 5 + [h**2] * 3 + [(h**2 + s) ** 2])
+    reset = {  # the state of reset: identity attitude, no magnetometer calibration with its prior, the rest zero
+        "attitude": np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0],
+        "soft_iron": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "calibration_coefficients": [0.0] * 8 + [-1.0],
+        "calibration_covariance": calibration_variances[np.triu_indices(9)]}
+    for name, value in est.state.items():
+        np.testing.assert_array_equal(value, reset.get(name, np.zeros_like(value)), name)
     assert est.update(GYR, ACC0, MAG0, dt=DT) == Status.OK
     assert est.initialised and np.max(np.abs(est.dcm - C0)) <= 1e-12
 

@@ -300,7 +300,8 @@ def test_the_heading_alignment_is_the_paper_s_alignment_about_the_estimated_up(s
     up, mag = C[:, 2], C @ [0.0, 19.0, -47.0] + rng.normal(0, 2.0, 3)
     motion = layout("motion", attitude=C.ravel(order="F"))
     motion_next, _, outcome = K.sepahrs_filter_align_heading_dcm(
-        checked_params(), layout("sample", mag=mag, mag_valid=[1.0], dt=[0.01]), motion, layout("memory"))
+        checked_params(), layout("sample", mag=mag, mag_valid=[1.0], dt=[0.01]), motion,
+        layout("memory", soft_iron=[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]))  # no magnetometer calibration (W = I, h = 0)
     expected, _ = paper.sepahrs_dcm_from_accel_mag(up, mag)
     aligned = part_of(motion_next, "motion", "attitude").reshape(3, 3, order="F")
     assert outcome[1] == 1.0

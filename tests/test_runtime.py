@@ -300,10 +300,16 @@ def documented_tuning(params, dt, interval):
     lowpass = [dt, 2 * dt / p.tau_acc**2, 2 * dt / p.tau_acc, 1.0] if on else [1.0, 1.0, 1.0, 0.0]
     gain = (lambda tau: 1 - math.exp(-interval / tau))
     k_acc = p.gain_acc if p.use_raw_gains else gain(p.tau_acc_stage)
+    k_mag = p.gain_mag if p.use_raw_gains else gain(p.tau_mag)
+    k_mag_rest = p.gain_mag if p.use_raw_gains else gain(p.tau_mag_rest)
+    k_rest = gain(p.tau_rest)
+    ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
     return {"dt": [dt], "acc_lowpass": lowpass}, {
-        "interval": [interval], "k_acc": [k_acc], "k_mag": [p.gain_mag if p.use_raw_gains else gain(p.tau_mag)],
-        "k_rest": [gain(p.tau_rest)], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],
+        "interval": [interval], "k_acc": [k_acc], "k_mag": [k_mag], "k_heading_bias": [k_mag / p.tau_heading_bias],
+        "k_mag_rest": [k_mag_rest], "k_heading_bias_rest": [k_mag_rest / p.tau_heading_bias_rest],
+        "k_rest": [k_rest], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],
+        "rest_drift_th": [p.rest_tilt_rate_th * p.gravity * ramp_lag],
         "k_field_reference": [gain(p.tau_field_reference)],
         "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
         "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf]}
@@ -316,7 +322,8 @@ def by_part(vector, layout):
 
 TUNED_PARAMS = [dict(), dict(tau_acc=0.0), dict(tau_acc=0.02), dict(mag_rejection=False), dict(mag_dip_th=math.pi / 2),
                 dict(tau_bias=math.inf), dict(tau_field_reference=math.inf), dict(tau_acc_stage=math.inf),
-                dict(use_raw_gains=True, gain_acc=0.2, gain_mag=0.01)]
+                dict(use_raw_gains=True, gain_acc=0.2, gain_mag=0.01), dict(tau_heading_bias=80.0),
+                dict(rest_tilt_rate_th=math.inf), dict(tau_rest=math.inf)]
 
 
 @pytest.mark.parametrize("params", TUNED_PARAMS, ids=str)

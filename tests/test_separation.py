@@ -184,12 +184,12 @@ def test_unseparated_dcm_step_tilt_per_mag_closed_form(generated, gen):
 
 
 def test_unseparated_quaternion_step_tilt_per_mag_closed_form(generated, gen):
-    """Quaternion step at a consistent point: d up / d m = -[c3 x] K_m [m_hat x] / (H^2 + Z^2)."""
+    """Quaternion step at a consistent point: d up / d m = -[c3 x] K_m [m_hat x] / H^2."""
     for _ in range(TRIALS):
         t = gen.trial()
         inputs, C_pred = consistent_step(t, "quaternion")
         m_hat = t.H * C_pred[:, 1] + t.Z * C_pred[:, 2]
-        expected = -skew(C_pred[:, 2]) @ t["K_m"] @ skew(m_hat) / (t.H**2 + t.Z**2)
+        expected = -skew(C_pred[:, 2]) @ t["K_m"] @ skew(m_hat) / t.H**2
         _, up_mag, _, _ = generated["sensitivity_quaternion_unseparated"](
             quaternion_of_dcm(C_pred), inputs[2], inputs[3], t["K_a"], t["K_m"], t.g, t.H, t.Z)
         assert_close(up_mag, expected, 1e-12, f"{generated.label} sensitivity up_per_mag")
@@ -354,9 +354,11 @@ def slowest_contraction(form, scheme, k=GAIN, H=KYIV_H, Z=KYIV_Z):
 
     - DCM unseparated: heading and the tilt about c2 are coupled through column 3,
       M = [[1-k, k(1-k) Z/H], [k H/Z, (1-k)^2]], trace (1-k)+(1-k)^2, det (1-k)(1-2k);
-    - quaternion unseparated: eps <- (I - k P_m)(I - k P_3) eps with P_3 = I - c3 c3^T,
-      P_m = I - f f^T (f the field direction); on (c2, c3) trace (1-k c^2)(1-k) + 1 - k s^2,
-      det (1-k)^2, s^2 = H^2/(H^2+Z^2), c^2 = Z^2/(H^2+Z^2);
+    - quaternion unseparated: eps <- (I - (k / s^2) P_m)(I - k P_3) eps with P_3 = I - c3 c3^T,
+      P_m = I - f f^T (f the field direction; the correction is scaled by 1 / H^2 = 1 / (s^2 |B|^2)); on
+      (c2, c3) trace (1-k)(2 - k c^2/s^2), det (1-k)(1 - k/s^2), s^2 = H^2/(H^2+Z^2), c^2 = Z^2/(H^2+Z^2):
+      the slowest mode is still about 1 - k s^2, as the magnetometer cannot see an error about the field and
+      only the accelerometer's tilt correction takes it (whatever the magnetometer gain);
     - separated schemes: 1 - k (tilt and heading each pulled by k; the coupling is triangular)."""
     if scheme != "unseparated":
         return 1.0 - k
@@ -364,7 +366,7 @@ def slowest_contraction(form, scheme, k=GAIN, H=KYIV_H, Z=KYIV_Z):
         trace, det = (1 - k) + (1 - k) ** 2, (1 - k) * (1 - 2 * k)
     else:
         s2 = H**2 / (H**2 + Z**2)
-        trace, det = (1 - k * (1 - s2)) * (1 - k) + 1 - k * s2, (1 - k) ** 2
+        trace, det = (1 - k) * (2 - k * (1 - s2) / s2), (1 - k) * (1 - k / s2)
     return trace / 2 + np.sqrt(trace**2 / 4 - det)
 
 

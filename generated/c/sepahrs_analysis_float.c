@@ -737,8 +737,6 @@ static void quaternion_up_per_mag_closed_form_body(const casadi_real **arg, casa
   a02=(a16*a00);
   a14=(a14-a02);
   a02=casadi_sq(a13);
-  a18=casadi_sq(a10);
-  a02=(a02+a18);
   a14=(a14/a02);
   res[0][0]=a14;
   a14=(a01*a07);
@@ -5049,8 +5047,6 @@ static void sensitivity_quaternion_unseparated_body(const casadi_real **arg, cas
   a036=(a040*a038);
   a039=(a039-a036);
   a036=casadi_sq(a033);
-  a031=casadi_sq(a037);
-  a036=(a036+a031);
   a031=casadi_sq(a036);
   a031=(a031+a015);
   a036=(a036/a031);

@@ -37,22 +37,27 @@ void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt,
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
  * (interval) -> (correction_tuning)
- * reads params->use_raw_gains, gain_acc, tau_acc_stage, mag_rejection, mag_dip_th, gain_mag, tau_mag, tau_rest, tau_rest_bias, tau_bias, tau_field_reference, mag_norm_th */
+ * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, tau_mag_rest, mag_rejection, mag_dip_th, tau_heading_bias, tau_heading_bias_rest, tau_rest_bias, rest_tilt_rate_th, gravity, tau_bias, tau_field_reference, mag_norm_th */
 void sepahrs_filter_correction_tuning(const sepahrs_params *params, sepahrs_real interval, sepahrs_correction_tuning *correction_tuning);
 
 /* filter_interval_restarted: the motion state with an empty correction interval.
  * (motion) -> (motion_next) */
 void sepahrs_filter_interval_restarted(const sepahrs_motion *motion, sepahrs_motion *motion_next);
 
+/* filter_mag_calibration: the magnetometer calibration in use (calibrated field W (m - h)), its estimate's largest coefficient std and whether that is converged.
+ * (memory) -> (hard_iron[3], W[9], uncertainty, converged)
+ * reads params->mag_calibration_std_max */
+void sepahrs_filter_mag_calibration(const sepahrs_params *params, const sepahrs_memory *memory, sepahrs_real hard_iron[3], sepahrs_real W[9], sepahrs_real *uncertainty, sepahrs_real *converged);
+
 /* filter_reset_dcm: the state before the first sample.
  * () -> (motion, memory)
- * reads params->estimate_field, field_horizontal, field_up */
+ * reads params->estimate_field, field_horizontal, field_up, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
 void sepahrs_filter_reset_dcm(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
-/* filter_start_dcm: the state at the first sample.
- * (sample) -> (motion, memory, outcome)
- * reads params->acc_max, gyr_saturation, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
+/* filter_start_dcm: the attitude (re)started at a sample, keeping what the filter learned.
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->gyr_saturation, acc_max */
+void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_predict_dcm: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
@@ -66,28 +71,28 @@ void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahr
 
 /* filter_correct_dcm_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
 void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_columns: the corrections of an interval, scheme columns.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
 void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
 void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_quaternion: the state before the first sample.
  * () -> (motion, memory)
- * reads params->estimate_field, field_horizontal, field_up */
+ * reads params->estimate_field, field_horizontal, field_up, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
 void sepahrs_filter_reset_quaternion(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
-/* filter_start_quaternion: the state at the first sample.
- * (sample) -> (motion, memory, outcome)
- * reads params->acc_max, gyr_saturation, estimate_field, field_horizontal, field_up */
-void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
+/* filter_start_quaternion: the attitude (re)started at a sample, keeping what the filter learned.
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->gyr_saturation, acc_max */
+void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_predict_quaternion: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
@@ -101,18 +106,18 @@ void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const
 
 /* filter_correct_quaternion_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
 void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, new_field_time, max_rejection_time, long_rejection_weight */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
 void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* The filter kernels of one attitude form and scheme, by role. */
 typedef struct {
     void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
-    void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, sepahrs_motion *motion, sepahrs_memory *memory, sepahrs_outcome *outcome);
+    void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
     void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "40c1be23bcf35902"
+#define SEPAHRS_MODEL_HASH "7d28c4285d070cff"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -35,7 +35,10 @@ enum {
     SEPAHRS_ERROR_PARAMS = 64,      /* invalid parameters (sepahrs_init failed); every later update returns it */
     SEPAHRS_MAG_DISTURBED = 128,    /* the field monitor sees a disturbance: heading correction stopped or weighted */
     SEPAHRS_AT_REST = 256,          /* the rest detector sees the sensor still: the bias follows the rate */
+    SEPAHRS_RESTARTED = 512,        /* after a gap (gap_time of rejected or saturated samples) the attitude was restarted from this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias */
 };
+/* Every flag's bit: a status outside it is not one the runtime returns. */
+#define SEPAHRS_STATUS_ALL 0x3FFu
 
 /* scheme */
 typedef enum {
@@ -60,10 +63,12 @@ typedef struct {
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
     sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction */
     sepahrs_real interval_acc_count[1]; /* their count */
-    sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction, carried into the body frame of the last sample */
+    sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction, calibrated and carried into the body frame of the last sample */
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
+    sepahrs_real mag_raw[3];            /* mag units, that sample as read, uncalibrated and not carried (for the calibration) */
+    sepahrs_real tilt_time[1];          /* s, time since the tilt was (re)started, counted at the corrections */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 26
+#define SEPAHRS_MOTION_SIZE 30
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
@@ -71,14 +76,24 @@ typedef struct {
     sepahrs_real bias[3];               /* rad/s, the estimated gyroscope bias, subtracted before the prediction */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
+    sepahrs_real acc_drift[3];          /* m/s^2, the rest detector's low-passed deviation of the accelerometer from acc_lp */
     sepahrs_real rest_time[1];          /* s, how long the sensor has been still */
     sepahrs_real field_reference[2];    /* mag units, the field monitor's reference [H, Z] */
     sepahrs_real field_candidate[2];    /* mag units, a disturbed field that may become the reference */
     sepahrs_real candidate_time[1];     /* s, how long the candidate has been consistent with itself */
     sepahrs_real disturbed_time[1];     /* s, how long the field has been disturbed */
     sepahrs_real heading_aligned[1];    /* 1 once the heading is aligned by (8)-(9) with a magnetometer */
+    sepahrs_real heading_bias[3];       /* rad/s, the gyroscope bias as the magnetometer sees it, in body axes (the integral of its heading error along up); its component along up turns the heading at each correction */
+    sepahrs_real heading_time[1];       /* s, undisturbed magnetometer time since the heading was last (re)started */
+    sepahrs_real hard_iron[3];          /* mag units, the magnetometer's hard-iron offset h (calibrated field: W (m - h)) */
+    sepahrs_real soft_iron[6];          /* the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23] */
+    sepahrs_real field_norm[1];         /* mag units, the calibrated field's norm R (0: not known yet) */
+    sepahrs_real calibration_coefficients[9]; /* the calibration filter's ellipsoid [D (5), b, c] in m / R (derive/mag_calibration.py) */
+    sepahrs_real calibration_covariance[45]; /* its covariance, the upper triangle row by row */
+    sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
+    sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 17
+#define SEPAHRS_MEMORY_SIZE 92
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -105,14 +120,18 @@ typedef struct {
     sepahrs_real interval[1];           /* s, the correction interval T these are for (0: none yet) */
     sepahrs_real k_acc[1];              /* accelerometer stage gain, K_a = k_acc I (14) */
     sepahrs_real k_mag[1];              /* magnetometer stage gain, K_m = k_mag I (15) */
+    sepahrs_real k_heading_bias[1];     /* rad/s per rad, heading-bias integral of the magnetometer's heading error */
+    sepahrs_real k_mag_rest[1];         /* magnetometer stage gain at rest */
+    sepahrs_real k_heading_bias_rest[1]; /* rad/s per rad, heading-bias integral at rest */
     sepahrs_real k_rest[1];             /* low-pass factor of the rest detector's signals */
     sepahrs_real k_rest_bias[1];        /* bias low-pass factor toward the rate at rest */
+    sepahrs_real rest_drift_th[1];      /* m/s^2, the rest detector's largest acc_drift */
     sepahrs_real k_bias[1];             /* rad/s per rad, bias integral of the accelerometer's rotation error */
     sepahrs_real k_field_reference[1];  /* low-pass factor of the field reference and candidate */
     sepahrs_real mag_norm_th[1];        /* the field monitor's norm threshold (inf: off) */
     sepahrs_real mag_sin_dip_th[1];     /* the sine of its dip threshold (inf: off) */
 } sepahrs_correction_tuning;
-#define SEPAHRS_CORRECTION_TUNING_SIZE 9
+#define SEPAHRS_CORRECTION_TUNING_SIZE 13
 typedef char sepahrs_correction_tuning_is_packed[sizeof(sepahrs_correction_tuning) == SEPAHRS_CORRECTION_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_outcome: a kernel's verdict on its result. */
@@ -160,6 +179,25 @@ typedef struct {
     /* s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction) (paper:
      * K_m); default 20 */
     sepahrs_real tau_mag;
+    /* s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel sees rest (a still
+     * heading, or a slow rotation about the vertical it cannot tell from rest: the heading bias follows it
+     * tau_mag / tau_mag_rest times faster) (paper: K_m); default 5 */
+    sepahrs_real tau_mag_rest;
+    /* s, (0, inf]; heading bias: the magnetometer stage's heading error (rad) integrates, k_mag /
+     * tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose part along up
+     * turns the heading at each correction (the tilt kept): a bias error about the vertical (a rotation the
+     * rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the loop
+     * critically (inf: off); default inf */
+    sepahrs_real tau_heading_bias;
+    /* s, (0, inf]; the same at rest, k_mag_rest / tau_heading_bias_rest; default 20 */
+    sepahrs_real tau_heading_bias_rest;
+    /* rad/s, [0, inf]; largest |heading bias component|: the rest detector takes vertical rotations up to
+     * bias_clip + rest_gyr_th for a bias; default 0.0698132 */
+    sepahrs_real heading_bias_clip;
+    /* true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s
+     * of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's;
+     * default true */
+    int mag_fast_start;
     /* true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants; default false */
     int use_raw_gains;
     /* [0, 1]; k_a of K_a = k_a I per correction, if use_raw_gains (paper: K_a); default 0 */
@@ -181,8 +219,38 @@ typedef struct {
     sepahrs_real rest_acc_th;
     /* s, (0, inf]; stillness needed before the bias follows the rate (inf: no rest detection); default 1.5 */
     sepahrs_real rest_min_time;
+    /* rad/s, [0, inf]; largest rate at which the accelerometer's direction may turn at rest (its deviation
+     * from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest (inf:
+     * off); default 0.00174533 */
+    sepahrs_real rest_tilt_rate_th;
     /* s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10 */
     sepahrs_real tau_rest_bias;
+    /* magnetometer calibration */
+    /* true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online from the norms of
+     * its raw samples (recursive least squares on the ellipsoid they lie on; sepahrs_get_mag_calibration),
+     * and once converged the heading stage and the field monitor take the calibrated field (restarted on it);
+     * false: the calibration stays as set (sepahrs_set_mag_calibration; none by default). For a magnetometer
+     * that is not calibrated: a magnet that moves with the sensor is hard iron to it, and fields that change
+     * while it converges enter the estimate; default false */
+    int mag_calibration;
+    /* (0, inf); std of a sample's calibrated norm relative to the field's (noise and the field's
+     * inhomogeneity): the calibration's measurement noise; default 0.01 */
+    sepahrs_real mag_calibration_noise;
+    /* [0, inf); a raw sample informs the calibration only this far (relative to the field's norm; 0.1: about
+     * 6 deg) from the last one it took: one orientation's samples hold nothing on the ellipsoid's shape, and
+     * many would fit it to their noise; default 0.1 */
+    sepahrs_real mag_calibration_spacing;
+    /* [0, inf); the estimate is used once every coefficient's std (relative) is within this: until the motion
+     * has shown the magnetometer from enough sides the calibration in use stays the last converged one (none
+     * at first); default 0.005 */
+    sepahrs_real mag_calibration_std_max;
+    /* [0, inf); initial std of each hard-iron component, relative to the field's norm; default 0.5 */
+    sepahrs_real mag_calibration_hard_iron_std;
+    /* [0, inf); initial std of each soft-iron entry; default 0.1 */
+    sepahrs_real mag_calibration_soft_iron_std;
+    /* 1/sqrt(s), [0, inf); random walk of the calibration's entries (relative), so that it follows a slow
+     * change of the board's iron; default 0.0001 */
+    sepahrs_real mag_calibration_drift;
     /* magnetic disturbance rejection */
     /* true: the field monitor rejects disturbances; false: off (as infinite thresholds; the reference is
      * still learned, see tau_field_reference); default true */
@@ -223,6 +291,11 @@ typedef struct {
     sepahrs_real gyr_saturation;
     /* s, (0, inf]; largest accepted dt (inf: off); default 1 */
     sepahrs_real dt_max;
+    /* s, (0, inf]; a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated
+     * gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude from it
+     * and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf:
+     * never); default 0.5 */
+    sepahrs_real gap_time;
     /* multi-rate */
     /* s, [0, inf); the corrections run on the first sample at which the time since the last correction
      * reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the

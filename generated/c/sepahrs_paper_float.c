@@ -3146,8 +3146,6 @@ static void update_quaternion_unseparated_body(const casadi_real **arg, casadi_r
   a09=(a13*a17);
   a08=(a08-a09);
   a09=casadi_sq(a12);
-  a15=casadi_sq(a06);
-  a09=(a09+a15);
   a15=casadi_sq(a09);
   a15=(a15+a16);
   a09=(a09/a15);

@@ -693,8 +693,6 @@ def sepahrs_quaternion_up_per_mag_closed_form(q, K_m, H, Z):
     w2 = (w16 * w0)
     w14 = (w14 - w2)
     w2 = (w13 * w13)
-    w18 = (w10 * w10)
-    w2 = (w2 + w18)
     w14 = _div(w14, w2)
     out0[0] = w14
     w14 = (w1 * w7)
@@ -4956,8 +4954,6 @@ def sepahrs_sensitivity_quaternion_unseparated(q_hat, acc, mag, K_a, K_m, g, H, 
     w36 = (w40 * w38)
     w39 = (w39 - w36)
     w36 = (w33 * w33)
-    w31 = (w37 * w37)
-    w36 = (w36 + w31)
     w31 = (w36 * w36)
     w31 = (w31 + w15)
     w36 = _div(w36, w31)

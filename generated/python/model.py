@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "40c1be23bcf35902"
+MODEL_HASH = "7d28c4285d070cff"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -42,6 +42,20 @@ class Params:
     magnetometer:
       tau_mag: s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)
           (paper: K_m); default 20
+      tau_mag_rest: s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel
+          sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: the
+          heading bias follows it tau_mag / tau_mag_rest times faster) (paper: K_m); default 5
+      tau_heading_bias: s, (0, inf]; heading bias: the magnetometer stage's heading error (rad)
+          integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis,
+          whose part along up turns the heading at each correction (the tilt kept): a bias error about the
+          vertical (a rotation the rest detector took for a bias) leaves no steady heading error; about 4
+          tau_mag damps the loop critically (inf: off); default inf
+      tau_heading_bias_rest: s, (0, inf]; the same at rest, k_mag_rest / tau_heading_bias_rest; default 20
+      heading_bias_clip: rad/s, [0, inf]; largest |heading bias component|: the rest detector takes
+          vertical rotations up to bias_clip + rest_gyr_th for a bias; default 0.0698132
+      mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
+          max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of
+          keeping the first sample's; default true
       use_raw_gains: true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time
           constants; default false
       gain_acc: [0, 1]; k_a of K_a = k_a I per correction, if use_raw_gains (paper: K_a); default 0
@@ -58,7 +72,31 @@ class Params:
       rest_acc_th: m/s^2, [0, inf]; largest deviation of acc from its low-pass at rest; default 0.5
       rest_min_time: s, (0, inf]; stillness needed before the bias follows the rate (inf: no rest
           detection); default 1.5
+      rest_tilt_rate_th: rad/s, [0, inf]; largest rate at which the accelerometer's direction may turn at
+          rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal
+          axis is not rest (inf: off); default 0.00174533
       tau_rest_bias: s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10
+    magnetometer calibration:
+      mag_calibration: true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online
+          from the norms of its raw samples (recursive least squares on the ellipsoid they lie on;
+          sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the
+          calibrated field (restarted on it); false: the calibration stays as set
+          (sepahrs_set_mag_calibration; none by default). For a magnetometer that is not calibrated: a magnet
+          that moves with the sensor is hard iron to it, and fields that change while it converges enter the
+          estimate; default false
+      mag_calibration_noise: (0, inf); std of a sample's calibrated norm relative to the field's (noise
+          and the field's inhomogeneity): the calibration's measurement noise; default 0.01
+      mag_calibration_spacing: [0, inf); a raw sample informs the calibration only this far (relative to
+          the field's norm; 0.1: about 6 deg) from the last one it took: one orientation's samples hold
+          nothing on the ellipsoid's shape, and many would fit it to their noise; default 0.1
+      mag_calibration_std_max: [0, inf); the estimate is used once every coefficient's std (relative) is
+          within this: until the motion has shown the magnetometer from enough sides the calibration in use
+          stays the last converged one (none at first); default 0.005
+      mag_calibration_hard_iron_std: [0, inf); initial std of each hard-iron component, relative to the
+          field's norm; default 0.5
+      mag_calibration_soft_iron_std: [0, inf); initial std of each soft-iron entry; default 0.1
+      mag_calibration_drift: 1/sqrt(s), [0, inf); random walk of the calibration's entries (relative), so
+          that it follows a slow change of the board's iron; default 0.0001
     magnetic disturbance rejection:
       mag_rejection: true: the field monitor rejects disturbances; false: off (as infinite thresholds; the
           reference is still learned, see tau_field_reference); default true
@@ -87,6 +125,10 @@ class Params:
       gyr_saturation: rad/s, (0, inf]; gyroscope components beyond are clipped and flagged; just below
           2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off); default 34.9
       dt_max: s, (0, inf]; largest accepted dt (inf: off); default 1
+      gap_time: s, (0, inf]; a run this long of rejected samples (with a valid dt, or dt > dt_max) or
+          saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the
+          attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias)
+          (RESTARTED; inf: never); default 0.5
     multi-rate:
       correction_period: s, [0, inf); the corrections run on the first sample at which the time since the
           last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a
@@ -99,6 +141,11 @@ class Params:
     acc_rejection: float = math.inf
     acc_max: float = 160.0
     tau_mag: float = 20.0
+    tau_mag_rest: float = 5.0
+    tau_heading_bias: float = math.inf
+    tau_heading_bias_rest: float = 20.0
+    heading_bias_clip: float = 0.06981317007977318
+    mag_fast_start: bool = True
     use_raw_gains: bool = False
     gain_acc: float = 0.0
     gain_mag: float = 0.0
@@ -108,7 +155,15 @@ class Params:
     rest_gyr_th: float = 0.03490658503988659
     rest_acc_th: float = 0.5
     rest_min_time: float = 1.5
+    rest_tilt_rate_th: float = 0.0017453292519943296
     tau_rest_bias: float = 10.0
+    mag_calibration: bool = False
+    mag_calibration_noise: float = 0.01
+    mag_calibration_spacing: float = 0.1
+    mag_calibration_std_max: float = 0.005
+    mag_calibration_hard_iron_std: float = 0.5
+    mag_calibration_soft_iron_std: float = 0.1
+    mag_calibration_drift: float = 0.0001
     mag_rejection: bool = True
     mag_norm_th: float = 0.1
     mag_dip_th: float = 0.17453292519943295
@@ -123,6 +178,7 @@ class Params:
     mag_min_horizontal: float = 0.1
     gyr_saturation: float = 34.9
     dt_max: float = 1.0
+    gap_time: float = 0.5
     correction_period: float = 0.1
 
 
@@ -135,6 +191,11 @@ PARAMETERS = {
     'acc_rejection': ('real', '-', '(0, inf]', "| |a| / g - 1 | of the interval's mean accelerometer beyond which the accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so linear acceleration no longer averages out and the tilt is biased)"),
     'acc_max': ('real', 'm/s^2', '(0, inf]', 'largest |accelerometer component| of a valid sample (16 g and a little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)'),
     'tau_mag': ('real', 's', '(0, inf]', 'magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)'),
+    'tau_mag_rest': ('real', 's', '(0, inf]', "the magnetometer stage's time constant while the accelerometer channel sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: the heading bias follows it tau_mag / tau_mag_rest times faster)"),
+    'tau_heading_bias': ('real', 's', '(0, inf]', "heading bias: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose part along up turns the heading at each correction (the tilt kept): a bias error about the vertical (a rotation the rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the loop critically (inf: off)"),
+    'tau_heading_bias_rest': ('real', 's', '(0, inf]', 'the same at rest, k_mag_rest / tau_heading_bias_rest'),
+    'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading bias component|: the rest detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias'),
+    'mag_fast_start': ('bool', '-', '', "true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's"),
     'use_raw_gains': ('bool', '-', '', 'true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants'),
     'gain_acc': ('real', '-', '[0, 1]', 'k_a of K_a = k_a I per correction, if use_raw_gains'),
     'gain_mag': ('real', '-', '[0, 1]', 'k_m of K_m = k_m I per correction, if use_raw_gains'),
@@ -144,7 +205,15 @@ PARAMETERS = {
     'rest_gyr_th': ('real', 'rad/s', '[0, inf]', 'largest deviation of the rate from its low-pass at rest'),
     'rest_acc_th': ('real', 'm/s^2', '[0, inf]', 'largest deviation of acc from its low-pass at rest'),
     'rest_min_time': ('real', 's', '(0, inf]', 'stillness needed before the bias follows the rate (inf: no rest detection)'),
+    'rest_tilt_rate_th': ('real', 'rad/s', '[0, inf]', "largest rate at which the accelerometer's direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest (inf: off)"),
     'tau_rest_bias': ('real', 's', '(0, inf]', 'at rest the bias is low-passed toward the low-passed rate'),
+    'mag_calibration': ('bool', '-', '', "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the calibrated field (restarted on it); false: the calibration stays as set (sepahrs_set_mag_calibration; none by default). For a magnetometer that is not calibrated: a magnet that moves with the sensor is hard iron to it, and fields that change while it converges enter the estimate"),
+    'mag_calibration_noise': ('real', '-', '(0, inf)', "std of a sample's calibrated norm relative to the field's (noise and the field's inhomogeneity): the calibration's measurement noise"),
+    'mag_calibration_spacing': ('real', '-', '[0, inf)', "a raw sample informs the calibration only this far (relative to the field's norm; 0.1: about 6 deg) from the last one it took: one orientation's samples hold nothing on the ellipsoid's shape, and many would fit it to their noise"),
+    'mag_calibration_std_max': ('real', '-', '[0, inf)', "the estimate is used once every coefficient's std (relative) is within this: until the motion has shown the magnetometer from enough sides the calibration in use stays the last converged one (none at first)"),
+    'mag_calibration_hard_iron_std': ('real', '-', '[0, inf)', "initial std of each hard-iron component, relative to the field's norm"),
+    'mag_calibration_soft_iron_std': ('real', '-', '[0, inf)', 'initial std of each soft-iron entry'),
+    'mag_calibration_drift': ('real', '1/sqrt(s)', '[0, inf)', "random walk of the calibration's entries (relative), so that it follows a slow change of the board's iron"),
     'mag_rejection': ('bool', '-', '', 'true: the field monitor rejects disturbances; false: off (as infinite thresholds; the reference is still learned, see tau_field_reference)'),
     'mag_norm_th': ('real', '-', '(0, inf]', "relative deviation of |[H, Z]| from the reference's that is a disturbance (inf: off)"),
     'mag_dip_th': ('real', 'rad', '(0, inf]', 'deviation of the dip angle that is a disturbance (pi/2 or more: off)'),
@@ -159,12 +228,13 @@ PARAMETERS = {
     'mag_min_horizontal': ('real', '-', '[0, 1)', 'smallest sine of the angle between magnetometer and up vector (5.7 deg): a magnetometer closer to up has no heading information and is rejected'),
     'gyr_saturation': ('real', 'rad/s', '(0, inf]', "gyroscope components beyond are clipped and flagged; just below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)"),
     'dt_max': ('real', 's', '(0, inf]', 'largest accepted dt (inf: off)'),
+    'gap_time': ('real', 's', '(0, inf]', 'a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf: never)'),
     'correction_period': ('real', 's', '[0, inf)', 'the corrections run on the first sample at which the time since the last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the instructions'),
 }
 
 # Parameters that differ from the defaults, by preset.
 PRESETS = {
-    'paper_mode': {'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'tau_bias': math.inf, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0},
+    'paper_mode': {'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'tau_bias': math.inf, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
 }
 
 
@@ -184,6 +254,14 @@ def params_problem(p):
         return f"acc_max must be in (0, inf] m/s^2, got {p.acc_max!r}"
     if not (p.tau_mag > 0.0):
         return f"tau_mag must be in (0, inf] s, got {p.tau_mag!r}"
+    if not (p.tau_mag_rest > 0.0):
+        return f"tau_mag_rest must be in (0, inf] s, got {p.tau_mag_rest!r}"
+    if not (p.tau_heading_bias > 0.0):
+        return f"tau_heading_bias must be in (0, inf] s, got {p.tau_heading_bias!r}"
+    if not (p.tau_heading_bias_rest > 0.0):
+        return f"tau_heading_bias_rest must be in (0, inf] s, got {p.tau_heading_bias_rest!r}"
+    if not (p.heading_bias_clip >= 0.0):
+        return f"heading_bias_clip must be in [0, inf] rad/s, got {p.heading_bias_clip!r}"
     if not (not p.use_raw_gains or (p.gain_acc >= 0.0 and p.gain_acc <= 1.0)):
         return f"gain_acc must be in [0, 1] (with use_raw_gains), got {p.gain_acc!r}"
     if not (not p.use_raw_gains or (p.gain_mag >= 0.0 and p.gain_mag <= 1.0)):
@@ -200,8 +278,22 @@ def params_problem(p):
         return f"rest_acc_th must be in [0, inf] m/s^2, got {p.rest_acc_th!r}"
     if not (p.rest_min_time > 0.0):
         return f"rest_min_time must be in (0, inf] s, got {p.rest_min_time!r}"
+    if not (p.rest_tilt_rate_th >= 0.0):
+        return f"rest_tilt_rate_th must be in [0, inf] rad/s, got {p.rest_tilt_rate_th!r}"
     if not (p.tau_rest_bias > 0.0):
         return f"tau_rest_bias must be in (0, inf] s, got {p.tau_rest_bias!r}"
+    if not (p.mag_calibration_noise > 0.0 and p.mag_calibration_noise < math.inf):
+        return f"mag_calibration_noise must be in (0, inf), got {p.mag_calibration_noise!r}"
+    if not (p.mag_calibration_spacing >= 0.0 and p.mag_calibration_spacing < math.inf):
+        return f"mag_calibration_spacing must be in [0, inf), got {p.mag_calibration_spacing!r}"
+    if not (p.mag_calibration_std_max >= 0.0 and p.mag_calibration_std_max < math.inf):
+        return f"mag_calibration_std_max must be in [0, inf), got {p.mag_calibration_std_max!r}"
+    if not (p.mag_calibration_hard_iron_std >= 0.0 and p.mag_calibration_hard_iron_std < math.inf):
+        return f"mag_calibration_hard_iron_std must be in [0, inf), got {p.mag_calibration_hard_iron_std!r}"
+    if not (p.mag_calibration_soft_iron_std >= 0.0 and p.mag_calibration_soft_iron_std < math.inf):
+        return f"mag_calibration_soft_iron_std must be in [0, inf), got {p.mag_calibration_soft_iron_std!r}"
+    if not (p.mag_calibration_drift >= 0.0 and p.mag_calibration_drift < math.inf):
+        return f"mag_calibration_drift must be in [0, inf) 1/sqrt(s), got {p.mag_calibration_drift!r}"
     if not (p.mag_norm_th > 0.0):
         return f"mag_norm_th must be in (0, inf], got {p.mag_norm_th!r}"
     if not (p.mag_dip_th > 0.0):
@@ -226,6 +318,8 @@ def params_problem(p):
         return f"gyr_saturation must be in (0, inf] rad/s, got {p.gyr_saturation!r}"
     if not (p.dt_max > 0.0):
         return f"dt_max must be in (0, inf] s, got {p.dt_max!r}"
+    if not (p.gap_time > 0.0):
+        return f"gap_time must be in (0, inf] s, got {p.gap_time!r}"
     if not (p.correction_period >= 0.0 and p.correction_period < math.inf):
         return f"correction_period must be in [0, inf) s, got {p.correction_period!r}"
     if p.scheme not in SCHEMES_OF_FORM[p.attitude]:
@@ -245,6 +339,7 @@ class Status(enum.IntFlag):
     ERROR_PARAMS = 64  # invalid parameters (sepahrs_init failed); every later update returns it
     MAG_DISTURBED = 128  # the field monitor sees a disturbance: heading correction stopped or weighted
     AT_REST = 256  # the rest detector sees the sensor still: the bias follows the rate
+    RESTARTED = 512  # after a gap (gap_time of rejected or saturated samples) the attitude was restarted from this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias
 
 
 # The flags that reject (part of) a sample, with the reason strict mode reports.
@@ -256,11 +351,11 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'motion': {'attitude': (0, 9), 'acc_lowpass': (9, 3), 'acc_lowpass_rate': (12, 3), 'interval_rotation': (15, 3), 'interval_acc': (18, 3), 'interval_acc_count': (21, 1), 'mag_latest': (22, 3), 'mag_latest_valid': (25, 1)},
-    'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'rest_time': (9, 1), 'field_reference': (10, 2), 'field_candidate': (12, 2), 'candidate_time': (14, 1), 'disturbed_time': (15, 1), 'heading_aligned': (16, 1)},
+    'motion': {'attitude': (0, 9), 'acc_lowpass': (9, 3), 'acc_lowpass_rate': (12, 3), 'interval_rotation': (15, 3), 'interval_acc': (18, 3), 'interval_acc_count': (21, 1), 'mag_latest': (22, 3), 'mag_latest_valid': (25, 1), 'mag_raw': (26, 3), 'tilt_time': (29, 1)},
+    'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'acc_drift': (9, 3), 'rest_time': (12, 1), 'field_reference': (13, 2), 'field_candidate': (15, 2), 'candidate_time': (17, 1), 'disturbed_time': (18, 1), 'heading_aligned': (19, 1), 'heading_bias': (20, 3), 'heading_time': (23, 1), 'hard_iron': (24, 3), 'soft_iron': (27, 6), 'field_norm': (33, 1), 'calibration_coefficients': (34, 9), 'calibration_covariance': (43, 45), 'calibration_last': (88, 3), 'calibration_state': (91, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4)},
-    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_rest': (3, 1), 'k_rest_bias': (4, 1), 'k_bias': (5, 1), 'k_field_reference': (6, 1), 'mag_norm_th': (7, 1), 'mag_sin_dip_th': (8, 1)},
+    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_mag_rest': (4, 1), 'k_heading_bias_rest': (5, 1), 'k_rest': (6, 1), 'k_rest_bias': (7, 1), 'rest_drift_th': (8, 1), 'k_bias': (9, 1), 'k_field_reference': (10, 1), 'mag_norm_th': (11, 1), 'mag_sin_dip_th': (12, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
 SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUTS.items()}
@@ -285,6 +380,11 @@ class CParams(ctypes.Structure):
         ('acc_rejection', ctypes.c_double),
         ('acc_max', ctypes.c_double),
         ('tau_mag', ctypes.c_double),
+        ('tau_mag_rest', ctypes.c_double),
+        ('tau_heading_bias', ctypes.c_double),
+        ('tau_heading_bias_rest', ctypes.c_double),
+        ('heading_bias_clip', ctypes.c_double),
+        ('mag_fast_start', ctypes.c_int),
         ('use_raw_gains', ctypes.c_int),
         ('gain_acc', ctypes.c_double),
         ('gain_mag', ctypes.c_double),
@@ -294,7 +394,15 @@ class CParams(ctypes.Structure):
         ('rest_gyr_th', ctypes.c_double),
         ('rest_acc_th', ctypes.c_double),
         ('rest_min_time', ctypes.c_double),
+        ('rest_tilt_rate_th', ctypes.c_double),
         ('tau_rest_bias', ctypes.c_double),
+        ('mag_calibration', ctypes.c_int),
+        ('mag_calibration_noise', ctypes.c_double),
+        ('mag_calibration_spacing', ctypes.c_double),
+        ('mag_calibration_std_max', ctypes.c_double),
+        ('mag_calibration_hard_iron_std', ctypes.c_double),
+        ('mag_calibration_soft_iron_std', ctypes.c_double),
+        ('mag_calibration_drift', ctypes.c_double),
         ('mag_rejection', ctypes.c_int),
         ('mag_norm_th', ctypes.c_double),
         ('mag_dip_th', ctypes.c_double),
@@ -309,5 +417,6 @@ class CParams(ctypes.Structure):
         ('mag_min_horizontal', ctypes.c_double),
         ('gyr_saturation', ctypes.c_double),
         ('dt_max', ctypes.c_double),
+        ('gap_time', ctypes.c_double),
         ('correction_period', ctypes.c_double),
     ]

@@ -3037,8 +3037,6 @@ def sepahrs_update_quaternion_unseparated(q, gyr, acc, mag, dt, K_a, K_m, g, H, 
     w9 = (w13 * w17)
     w8 = (w8 - w9)
     w9 = (w12 * w12)
-    w15 = (w6 * w6)
-    w9 = (w9 + w15)
     w15 = (w9 * w9)
     w15 = (w15 + w16)
     w9 = _div(w9, w15)

@@ -110,8 +110,30 @@ static sepahrs_status heading_aligned(sepahrs_state *state, const sepahrs_sample
     return adopted(state, &outcome, 1);
 }
 
+/* The attitude (re)started at the sample (the first, or the first after a gap), then the heading aligned if it
+ * never was; returns 1 if it started (the sample's accelerometer accepted) and adds the flags to *status. */
+static int started(sepahrs_state *state, const sepahrs_sample *sample, sepahrs_status *status)
+{
+    sepahrs_outcome outcome;
+    state->kernels->start(&state->params, sample, motion(state), memory(state), spare_motion(state),
+                          spare_memory(state), &outcome);
+    *status |= adopted(state, &outcome, 1);
+    if (outcome.valid[0] == 0) {
+        return 0;
+    }
+    *status |= state->initialised ? SEPAHRS_RESTARTED : SEPAHRS_OK;
+    state->initialised = 1;
+    state->unobserved_time = 0;
+    state->interval_time = 0;
+    state->correction_status = SEPAHRS_OK;
+    if (memory(state)->heading_aligned[0] == 0 && sample->mag_valid[0] != 0) {
+        *status |= heading_aligned(state, sample);
+    }
+    return 1;
+}
+
 /* A sample after the first: the prediction, the corrections if the interval is complete, and the heading's
- * alignment while it is pending. */
+ * alignment while it is pending; the time of a rejected or saturated prediction counts toward a gap. */
 static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sample)
 {
     const sepahrs_filter_kernels *kernels = state->kernels;
@@ -124,6 +146,11 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sampl
     kernels->predict(&state->params, &state->sample_tuning, sample, motion(state), memory(state), spare_motion(state),
                      &outcome);
     status = adopted(state, &outcome, 0);
+    if (status & (SEPAHRS_SAMPLE_REJECTED | SEPAHRS_GYR_SATURATED)) {
+        state->unobserved_time += sample->dt[0];
+    } else if (state->unobserved_time < state->params.gap_time) {
+        state->unobserved_time = 0; /* a gap stays one until a restart */
+    }
     if (outcome.valid[0] == 0) {
         return status;
     }
@@ -139,12 +166,14 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
                               const sepahrs_real *mag, sepahrs_real dt)
 {
     sepahrs_sample sample;
-    sepahrs_outcome outcome;
     sepahrs_status status;
     if (state->kernels == NULL) {
         return SEPAHRS_ERROR_PARAMS;
     }
     if (!is_timing_valid(dt, state->params.dt_max) || !is_finite3(gyr)) {
+        if (state->initialised && dt > 0 && dt - dt == 0) {
+            state->unobserved_time += dt;
+        }
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
     }
     memcpy(sample.gyr, gyr, sizeof sample.gyr);
@@ -157,16 +186,14 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     }
     sample.dt[0] = dt;
     status = sample.mag_valid[0] != 0 ? SEPAHRS_OK : SEPAHRS_MAG_MISSING;
-    if (state->initialised) {
-        return status | filtered(state, &sample);
+    if (!state->initialised) {
+        started(state, &sample, &status);
+        return status | initialisation_flag(state);
     }
-    state->kernels->start(&state->params, &sample, spare_motion(state), spare_memory(state), &outcome);
-    status |= adopted(state, &outcome, 1);
-    state->initialised = outcome.valid[0] != 0;
-    if (state->initialised && sample.mag_valid[0] != 0) {
-        status |= heading_aligned(state, &sample);
+    if (state->unobserved_time >= state->params.gap_time && started(state, &sample, &status)) {
+        return status;
     }
-    return status | initialisation_flag(state);
+    return status | filtered(state, &sample);
 }
 
 sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
@@ -230,6 +257,31 @@ int sepahrs_get_field(const sepahrs_state *state, sepahrs_real field[2])
     }
     memcpy(field, memory(state)->field_reference, sizeof memory(state)->field_reference);
     return 1;
+}
+
+int sepahrs_get_mag_calibration(const sepahrs_state *state, sepahrs_real hard_iron[3], sepahrs_real soft_iron[9],
+                                sepahrs_real *uncertainty)
+{
+    sepahrs_real largest_std, converged;
+    sepahrs_filter_mag_calibration(&state->params, memory(state), hard_iron, soft_iron, &largest_std, &converged);
+    if (uncertainty != NULL) {
+        *uncertainty = largest_std;
+    }
+    return converged != 0;
+}
+
+sepahrs_status sepahrs_set_mag_calibration(sepahrs_state *state, const sepahrs_real hard_iron[3],
+                                           const sepahrs_real soft_iron[9])
+{
+    /* the memory's soft_iron is [W11 W22 W33 W12 W13 W23]; soft_iron[3 * j + i] = W[i][j] */
+    const sepahrs_real entries[6] = {soft_iron[0], soft_iron[4], soft_iron[8], soft_iron[3], soft_iron[6], soft_iron[7]};
+    sepahrs_memory *current = &state->memory[state->current_memory];
+    if (state->kernels == NULL || !is_finite3(hard_iron) || !is_finite3(entries) || !is_finite3(entries + 3)) {
+        return SEPAHRS_ERROR_PARAMS;
+    }
+    memcpy(current->hard_iron, hard_iron, sizeof current->hard_iron);
+    memcpy(current->soft_iron, entries, sizeof current->soft_iron);
+    return SEPAHRS_OK;
 }
 
 const sepahrs_motion *sepahrs_get_motion(const sepahrs_state *state)

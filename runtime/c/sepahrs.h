@@ -54,6 +54,11 @@
  *     until the next one), and before the heading is aligned, against the accelerometer at the
  *     first sample and against the estimated up after the sample's step for a late alignment.
  *     Disturbances of the field (a magnet, iron) are the field monitor's: SEPAHRS_MAG_DISTURBED.
+ *   - a gap: a run of gap_time s or more of samples rejected with a finite dt > 0 (a gyroscope not
+ *     finite, dt > dt_max, a prediction that is not a valid state) or with the gyroscope saturated: the
+ *     next sample with an accepted accelerometer restarts the attitude as at the first sample (the tilt
+ *     from it alone, the heading of before the gap, then the magnetometer stage's fast start, see
+ *     mag_fast_start) keeping the bias, the field monitor and the heading bias: SEPAHRS_RESTARTED.
  *   - a kernel result that is not a valid state (an attitude not orthonormal to rounding, a bias or
  *     filter memory whose sum is not finite), as extreme inputs can produce: SEPAHRS_SAMPLE_REJECTED;
  *     a prediction's leaves the state unchanged, a correction's leaves the sample's prediction
@@ -62,7 +67,8 @@
  *
  * Initialisation: the first accepted sample with an accepted accelerometer aligns the attitude by
  * (8)-(9) without integrating its gyroscope reading and starts the filter at rest on it; without
- * an accepted magnetometer the tilt comes from the accelerometer with an arbitrary heading, and
+ * an accepted magnetometer the tilt comes from the accelerometer with the body y axis's heading as
+ * north (the identity's where the sensor is level), and
  * the first later sample with one is filtered without it and then aligns the heading about the
  * estimated up (its column kept bit for bit). Until the first alignment every status carries
  * SEPAHRS_NOT_INITIALISED and the attitude is the identity.
@@ -88,6 +94,7 @@ typedef struct {
     sepahrs_sample_tuning sample_tuning;         /* the prediction's tuning for the last dt */
     sepahrs_correction_tuning correction_tuning; /* the corrections' tuning for the last interval */
     sepahrs_real interval_time;                  /* s, time since the last correction */
+    sepahrs_real unobserved_time;                /* s, of the run of rejected or saturated samples now */
     sepahrs_status correction_status;            /* the last correction's flags, returned until the next */
     int current_motion, current_memory;          /* 0 or 1: the halves that hold the estimate */
     int initialised;                             /* 1 once the tilt is aligned */
@@ -125,6 +132,19 @@ void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3]);
 /* The field monitor's reference [H, Z] (mag units) into field[2]; returns 1 if known (given, or
  * estimated once the heading is aligned), 0 otherwise (field unchanged). */
 int sepahrs_get_field(const sepahrs_state *state, sepahrs_real field[2]);
+
+/* The magnetometer calibration in use: the calibrated field is W (m - h), hard_iron[3] = h (mag units), soft_iron[9]
+ * = W column-major (symmetric); *uncertainty (unless NULL) = the online estimate's largest coefficient std relative to
+ * the field (mag_calibration_std_max or less: converged). Returns 1 if the estimate has converged. With
+ * mag_calibration the calibration in use follows the estimate once it has converged (the identity until then). */
+int sepahrs_get_mag_calibration(const sepahrs_state *state, sepahrs_real hard_iron[3], sepahrs_real soft_iron[9],
+                                sepahrs_real *uncertainty);
+
+/* Sets the calibration in use (as sepahrs_get_mag_calibration's; soft_iron's upper triangle is taken): a fixed
+ * calibration with mag_calibration off, or one the online estimate replaces once it has converged. Returns
+ * SEPAHRS_OK, or SEPAHRS_ERROR_PARAMS (the state unchanged) if an entry is not finite. */
+sepahrs_status sepahrs_set_mag_calibration(sepahrs_state *state, const sepahrs_real hard_iron[3],
+                                           const sepahrs_real soft_iron[9]);
 
 /* The estimate's motion and memory states (generated/c/sepahrs_model.h), read-only. */
 const sepahrs_motion *sepahrs_get_motion(const sepahrs_state *state);

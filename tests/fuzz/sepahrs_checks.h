@@ -28,8 +28,8 @@
 
 #include "sepahrs.h"
 
-/* Every status flag sepahrs.h documents, including MAG_DISTURBED = 128 and AT_REST = 256 of the filter runtime. */
-#define STATUS_DEFINED_MASK 0x1FFu
+/* Every status flag the model defines (generated/c/sepahrs_model.h). */
+#define STATUS_DEFINED_MASK SEPAHRS_STATUS_ALL
 #define STATUS_ERROR_PARAMS 64u
 
 /* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3 as issue 6 asks; double: 1e-6). */
