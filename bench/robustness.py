@@ -1,0 +1,414 @@
+"""Robustness of sepahrs on simulated recordings with known truth: one table row per case.
+
+    python bench/robustness.py [--scheme orthogonal] [--attitude dcm] [--param K=V ...] [--case TEXT ...]
+                               [--json FILE] [--plot FILE.png]
+
+A case is a simulated recording (tools/simulate.py, 100 Hz, 60-600 s) and a function that spoils its
+samples (a gap, a burst of bad values) before the C-backend estimator sees them: constant rotations about
+the vertical and a horizontal axis (pure, and on top of the default random motion; with the magnetometer,
+9D, and about the vertical also without, 6D), gyro biases (constant, a step, a drift), gaps, bursts of
+invalid input, a magnet parked near the sensor, vibration and an uncalibrated magnetometer (CASES below).
+Every figure compares the filter with the recording's truth (tools/metrics.py: tilt = BROAD's inclination):
+- peak: the largest error after the first SETTLE s (the start-up alignment), deg;
+- steady: the RMS error over the last third of the recording (the last 200 s of 600 s), deg;
+- recovery, for a case with an event (a gap, a burst, a magnet, a bias step): the time from the event's
+  end until the estimate stays, to the end of the recording, within RECOVERY["tilt"] / RECOVERY["heading"]
+  of the estimate of the undisturbed reference run (the same recording without the event: the same motion
+  and noise), and the bias within RECOVERY["bias"] of its value just before the event (if the event leaves
+  the true bias as it was); s, "not recovered" if still outside at the end, "—" without an event;
+- final bias error: |estimated - true gyro bias| at the end, deg/s.
+6D rows show the heading's drift since SETTLE s instead of its error: without the magnetometer heading is
+unobservable and drifts, as expected. The whole suite takes about a minute with the C backend on one CPU.
+
+--scheme, --attitude and --param K=V (docs/parameters.md; as `sepahrs evaluate`) set the filter;
+--case TEXT keeps the cases whose name contains TEXT (repeatable); --json FILE writes every row's figures;
+--plot FILE.png the tilt and heading errors against time of a few cases (PLOTTED). Progress on stderr.
+tests/test_robustness.py asserts the suite's properties on these same cases.
+"""
+import argparse
+import functools
+import json
+import math
+import sys
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from sepahrs.runtime.estimator import Estimator
+from sepahrs.runtime.params import ATTITUDES, SCHEMES
+from sepahrs.tools.evaluate import parsed_params, progress
+from sepahrs.tools.metrics import error_angles, error_quaternion, inclination_error
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
+
+DEG = math.pi / 180.0                      # rad per degree
+SETTLE = 10.0                              # s, the peak errors and the 6D heading drift count from here
+STEADY_PART = 1.0 / 3.0                    # the steady error is the RMS over this last part of the recording
+RECOVERY = {"tilt": 0.1, "heading": 1.0, "bias": 0.01}  # deg, deg, deg/s: the recovery thresholds
+BIAS_PERIOD = 50                           # samples: the estimated bias is read after every this many (0.5 s)
+
+
+class Samples(NamedTuple):
+    """What the filter sees: (N, 3) gyr rad/s, acc m/s², mag µT (NaN rows: no magnetometer sample)."""
+    gyr: np.ndarray
+    acc: np.ndarray
+    mag: np.ndarray
+
+
+def as_recorded(recording):
+    """The recording's samples, unspoiled."""
+    return Samples(recording.gyr, recording.acc, recording.mag)
+
+
+def replaced(sensors, value, t_start, t_end, recording):
+    """The samples with every component of each of `sensors` ("gyr", "acc", "mag") set to `value` for
+    t_start <= t < t_end (NaN everywhere: a gap; inf, NaN or a huge rate: a burst of invalid input)."""
+    samples = as_recorded(recording)._replace(**{name: getattr(recording, name).copy() for name in sensors})
+    during = (recording.t >= t_start) & (recording.t < t_end)
+    for name in sensors:
+        getattr(samples, name)[during] = value
+    return samples
+
+
+def pushed_east(acceleration, t_start, t_end, recording):
+    """The samples with the accelerometer reading `acceleration` m/s² more along east (horizontal in n, so
+    sideways whatever the attitude) for t_start <= t < t_end."""
+    during = (recording.t >= t_start) & (recording.t < t_end)
+    acc = recording.acc.copy()
+    acc[during] += acceleration * recording.dcm_true[during, :, 0]  # C [1 0 0]: east in body axes
+    return as_recorded(recording)._replace(acc=acc)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One row of the suite: a recording, what spoils its samples, and what the figures compare against."""
+    name: str
+    settings: SimulationSettings           # the simulated recording
+    spoiled: Callable = as_recorded        # recording -> the Samples the filter sees
+    event: tuple = None                    # (t_start, t_end) s of the disturbance; None: no recovery figures
+    undisturbed: SimulationSettings = None  # the reference recording without the event (None: `settings`)
+    use_mag: bool = True                   # False: 6D, no magnetometer
+    params: tuple = ()                     # ((name, value), ...) estimator parameters of this case
+
+
+# ---------------------------------------------------------------- the cases
+
+MOTION = SimulationSettings()              # the default random motion: 0.5 rad/s RMS rate, 0.3 m/s² RMS acceleration
+NO_RANDOM_MOTION = replace(MOTION, rotation_rms=0.0, translation_rms=0.0)  # no random motion: a pure rotation
+ROTATION_RATES = (0.1, 0.3, 1.0, 3.0, 10.0)  # deg/s
+ROTATION_AXES = (("vertical", (0.0, 0.0, 1.0)), ("horizontal", (1.0, 0.0, 0.0)))  # in n: up, east
+ROTATION_MOTIONS = (("pure", NO_RANDOM_MOTION), ("+motion", MOTION))
+EVENT_AT = 100.0                           # s, start of the gaps and bursts (in 300 s of the default motion)
+MAGNET_AT = 60.0                           # s, the magnet is parked from here (in 600 s)
+PARKED_MAGNET = (0.35, 0.0, 0.0)           # m east of the sensor, default moment (3, 0, 3) A·m²: 20-45 % of the
+                                           # Earth field at the moving sensor
+HARD_IRON = (12.0, -12.0, 10.0)            # µT, |h| = 19.7 µT
+SOFT_IRON = ((1.08, 0.03, -0.02), (0.03, 0.92, 0.04), (-0.02, 0.04, 1.01))
+TUMBLING_RMS, TUMBLING_BAND = 1.0, (0.02, 0.2)  # rad/s, Hz: a slow random rotation that turns through every side
+
+
+def lasting(settings, duration):
+    """`settings` for a recording of `duration` s."""
+    return replace(settings, duration=duration)
+
+
+def rotation_cases():
+    """Constant rotations about up and east, pure and on the random motion, 9D; about up also 6D."""
+    cases = []
+    for axis_name, axis in ROTATION_AXES:
+        for motion_name, motion in ROTATION_MOTIONS:
+            for rate in ROTATION_RATES:
+                settings = replace(lasting(motion, 600.0), constant_rotation=tuple(rate * DEG * a for a in axis))
+                name = f"rotation {rate:g}°/s {axis_name} {motion_name}"
+                cases.append(Case(f"{name} 9D", settings))
+                if axis_name == "vertical":
+                    cases.append(Case(f"{name} 6D", settings, use_mag=False))
+    return cases
+
+
+def bias_cases():
+    """Constant gyro biases, a step mid-recording and a slow drift, under the random motion."""
+    motion = lasting(MOTION, 600.0)
+    step = replace(motion, gyr_bias_steps=((300.0, (DEG, DEG, DEG)),))
+    return [Case("bias 0.5°/s each axis", replace(motion, gyr_bias=(0.5 * DEG,) * 3)),
+            Case("bias 2°/s each axis", replace(motion, gyr_bias=(2.0 * DEG,) * 3)),
+            Case("bias 2°/s z only", replace(motion, gyr_bias=(0.0, 0.0, 2.0 * DEG))),
+            Case("bias step +1°/s each axis at 300 s", step, event=(300.0, 300.0), undisturbed=motion),
+            Case("bias drift 1°/s per 10 min each axis", replace(motion, gyr_bias_drift=(DEG / 600.0,) * 3))]
+
+
+def input_cases():
+    """Gaps (every sensor NaN) and bursts of invalid input in one sensor, during the random motion."""
+    motion = lasting(MOTION, 300.0)
+    bursts = (("gap 1 s", ("gyr", "acc", "mag"), math.nan, 1.0),
+              ("gap 10 s", ("gyr", "acc", "mag"), math.nan, 10.0),
+              ("gyr 1e6 rad/s 1 s", ("gyr",), 1e6, 1.0),
+              ("gyr inf 2 s", ("gyr",), math.inf, 2.0),
+              ("acc NaN 2 s", ("acc",), math.nan, 2.0),
+              ("mag inf 2 s", ("mag",), math.inf, 2.0))
+    cases = [Case(name, motion, functools.partial(replaced, sensors, value, EVENT_AT, EVENT_AT + duration),
+                  event=(EVENT_AT, EVENT_AT + duration)) for name, sensors, value, duration in bursts]
+    sideways = functools.partial(pushed_east, 5.0 * MOTION.g, EVENT_AT, EVENT_AT + 5.0)
+    return cases + [Case("acc +5 g sideways 5 s", motion, sideways, event=(EVENT_AT, EVENT_AT + 5.0))]
+
+
+def magnet_cases():
+    """A magnet parked near the moving sensor for 1 s to 5 min."""
+    cases = []
+    for label, duration in (("1 s", 1.0), ("10 s", 10.0), ("60 s", 60.0), ("5 min", 300.0)):
+        magnet = MagnetPass(t_start=MAGNET_AT, t_end=MAGNET_AT + duration, start=PARKED_MAGNET, end=PARKED_MAGNET)
+        settings = replace(lasting(MOTION, 600.0), magnets=(magnet,))
+        cases.append(Case(f"magnet {label}", settings, event=(magnet.t_start, magnet.t_end),
+                          undisturbed=without_disturbance(settings)))
+    return cases
+
+
+def environment_cases():
+    """Vibration, and a magnetometer with hard and soft iron, with and without online calibration, under the
+    random motion (which shows the magnetometer from one side only: a cap of the ellipsoid, not enough for the
+    calibration to converge) and tumbling (every side)."""
+    vibration = replace(lasting(MOTION, 300.0), translation_rms=3.0, translation_band=(10.0, 30.0))
+    uncalibrated = replace(lasting(MOTION, 600.0), mag_hard_iron=HARD_IRON, mag_soft_iron=SOFT_IRON)
+    tumbling = replace(uncalibrated, rotation_rms=TUMBLING_RMS, rotation_band=TUMBLING_BAND)
+    return [Case("vibration 3 m/s² 10-30 Hz", vibration),
+            Case("uncalibrated mag, calibration off", uncalibrated, params=(("mag_calibration", False),)),
+            Case("uncalibrated mag, calibration on", uncalibrated, params=(("mag_calibration", True),)),
+            Case("uncalibrated mag tumbling, calibration off", tumbling, params=(("mag_calibration", False),)),
+            Case("uncalibrated mag tumbling, calibration on", tumbling, params=(("mag_calibration", True),))]
+
+
+CASES = tuple(rotation_cases() + bias_cases() + input_cases() + magnet_cases() + environment_cases())
+PLOTTED = ("rotation 10°/s horizontal +motion 9D", "gap 10 s", "magnet 60 s", "bias step +1°/s each axis at 300 s")
+
+
+def case_named(name):
+    """The case of that name (KeyError if none)."""
+    by_name = {case.name: case for case in CASES}
+    return by_name[name]
+
+
+# ---------------------------------------------------------------- running a case
+
+@dataclass(frozen=True)
+class Run:
+    """A filter run over a recording's samples."""
+    quaternion: np.ndarray                 # (N, 4) estimate after each sample, body -> ENU [w x y z]
+    bias_index: np.ndarray                 # (M,) sample indices after which the bias was read
+    bias: np.ndarray                       # (M, 3) rad/s, the estimated bias then
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A case's figures (FIGURES: deg, s, deg/s; recovery inf: not recovered, None: no event) and per-sample
+    errors (deg) for the plot."""
+    case: Case
+    t: np.ndarray
+    errors: dict                           # {"tilt", "heading"}: (N,) deg (6D heading: the drift since SETTLE)
+    figures: dict
+
+
+@functools.lru_cache(maxsize=None)
+def recorded(settings):
+    """The simulated recording of `settings`, simulated once (a 600 s recording holds ~15 MB)."""
+    return simulate(settings)
+
+
+def filter_run(samples, filter_params, use_mag, rate):
+    """The C-backend Estimator(**filter_params) over `samples` at `rate` Hz, in chunks of BIAS_PERIOD samples
+    to read the bias; without the magnetometer if not use_mag."""
+    estimator = Estimator(backend="c", **dict(filter_params))
+    quaternions, bias_index, bias = [], [], []
+    for start in range(0, len(samples.gyr), BIAS_PERIOD):
+        chunk = slice(start, start + BIAS_PERIOD)
+        mag = samples.mag[chunk] if use_mag else None
+        quaternions.append(estimator.run(samples.gyr[chunk], samples.acc[chunk], mag, dt=1.0 / rate).quaternion)
+        bias_index.append(min(start + BIAS_PERIOD, len(samples.gyr)) - 1)
+        bias.append(estimator.bias)
+    return Run(np.concatenate(quaternions), np.array(bias_index), np.array(bias))
+
+
+@functools.lru_cache(maxsize=None)
+def reference_run(settings, filter_params, use_mag):
+    """The filter run over the unspoiled recording of `settings`: the reference of the recovery times."""
+    return filter_run(as_recorded(recorded(settings)), filter_params, use_mag, settings.rate)
+
+
+def signed_heading(q_err):
+    """(N,) rad in (-pi, pi]: the signed heading part (about ENU up) of the error quaternions; its magnitude is
+    tools/metrics.py's heading error."""
+    return wrapped(2.0 * np.arctan2(q_err[:, 3], q_err[:, 0]))
+
+
+def wrapped(angles):
+    """Angles (rad) wrapped into (-pi, pi]."""
+    return np.pi - np.mod(np.pi - angles, 2.0 * np.pi)
+
+
+def attitude_errors(q_est, recording, use_mag):
+    """{"tilt", "heading"}: (N,) deg against the truth; 6D: the heading's drift since SETTLE s."""
+    q_err = error_quaternion(q_est, recording.quaternion_true)
+    heading = signed_heading(q_err)
+    if not use_mag:
+        heading = wrapped(heading - heading[np.searchsorted(recording.t, SETTLE)])
+    return {"tilt": np.degrees(inclination_error(q_err)), "heading": np.degrees(np.abs(heading))}
+
+
+def recovery_time(t, distance, threshold, t_end):
+    """s from t_end until `distance` (at times t) stays within `threshold` to the end: 0 if it never leaves it
+    after t_end, inf if it is outside at the end."""
+    outside = (t >= t_end) & ~(distance <= threshold)  # NaN is outside
+    if not outside.any():
+        return 0.0
+    last = np.flatnonzero(outside)[-1]
+    return math.inf if last == len(t) - 1 else float(t[last + 1] - t_end)
+
+
+def recovery_times(case, run, recording, filter_params):
+    """{"tilt", "heading", "bias"}: the recovery times (s) of an event case (see the module docstring)."""
+    t_start, t_end = case.event
+    reference = reference_run(case.undisturbed or case.settings, filter_params, case.use_mag)
+    distance = error_angles(run.quaternion, reference.quaternion)
+    times = {"tilt": recovery_time(recording.t, np.degrees(distance["inclination"]), RECOVERY["tilt"], t_end),
+             "heading": recovery_time(recording.t, np.degrees(distance["heading"]), RECOVERY["heading"], t_end)}
+    before = np.searchsorted(run.bias_index, np.searchsorted(recording.t, t_start)) - 1  # last reading before
+    bias_unchanged = np.array_equal(recording.gyr_bias[run.bias_index[before]], recording.gyr_bias[-1])
+    bias_distance = np.degrees(np.linalg.norm(run.bias - run.bias[before], axis=1))
+    times["bias"] = (recovery_time(recording.t[run.bias_index], bias_distance, RECOVERY["bias"], t_end)
+                     if bias_unchanged else None)
+    return times
+
+
+def peak_and_steady(t, errors):
+    """(largest error after SETTLE s, RMS error over the last STEADY_PART of the recording), in the errors' unit."""
+    steady = errors[t >= t[-1] * (1.0 - STEADY_PART)]
+    return float(np.max(errors[t >= SETTLE])), float(np.sqrt(np.mean(steady ** 2)))
+
+
+def evaluated(case, filter_params):
+    """The Outcome of `case` with the estimator parameters `filter_params` ((name, value), ...; the case's own
+    parameters added)."""
+    filter_params = tuple(sorted({**dict(filter_params), **dict(case.params)}.items()))
+    recording = recorded(case.settings)
+    run = filter_run(case.spoiled(recording), filter_params, case.use_mag, case.settings.rate)
+    errors = attitude_errors(run.quaternion, recording, case.use_mag)
+    figures = {}
+    for name in ("tilt", "heading"):
+        figures[f"{name}_peak"], figures[f"{name}_steady"] = peak_and_steady(recording.t, errors[name])
+    recovery = recovery_times(case, run, recording, filter_params) if case.event else {}
+    figures.update({f"recovery_{name}": recovery.get(name) for name in RECOVERY})
+    figures["final_bias_error"] = float(np.degrees(np.linalg.norm(run.bias[-1] - recording.gyr_bias[-1])))
+    return Outcome(case, recording.t, errors, figures)
+
+
+# ---------------------------------------------------------------- report
+
+COLUMNS = (("tilt_peak", "tilt peak (°)"), ("tilt_steady", "tilt steady (°)"),
+           ("heading_peak", "heading peak (°)"), ("heading_steady", "heading steady (°)"),
+           ("recovery_tilt", f"recovery tilt ≤ {RECOVERY['tilt']:g}° (s)"),
+           ("recovery_heading", f"recovery heading ≤ {RECOVERY['heading']:g}° (s)"),
+           ("recovery_bias", f"recovery bias ≤ {RECOVERY['bias']:g}°/s (s)"),
+           ("final_bias_error", "final bias error (°/s)"))
+
+
+def cell(value, key):
+    """A table cell: '—' for no value, 'not recovered' for inf, else 1 (s) or 2 (deg) or 3 (deg/s) decimals."""
+    if value is None:
+        return "—"
+    if math.isinf(value):
+        return "not recovered"
+    decimals = 1 if key.startswith("recovery") else 3 if key == "final_bias_error" else 2
+    return f"{value:.{decimals}f}"
+
+
+def table(outcomes):
+    """The markdown table: a row per case."""
+    lines = ["| case | " + " | ".join(title for _, title in COLUMNS) + " |", "|---|" + "---:|" * len(COLUMNS)]
+    lines += [f"| {o.case.name} | " + " | ".join(cell(o.figures[key], key) for key, _ in COLUMNS) + " |"
+              for o in outcomes]
+    return "\n".join(lines)
+
+
+def preamble(filter_params):
+    """The lines above the table: the filter and how each figure is measured."""
+    return (f"Filter: {dict(filter_params)}, C backend, 100 Hz. Peak: after the first {SETTLE:g} s; steady: RMS over "
+            f"the last third of the recording; recovery: from the event's end until the estimate stays within the "
+            f"threshold of the undisturbed run's (the same recording without the event), the bias within the "
+            f"threshold of its value before the event. 6D rows: heading = drift since {SETTLE:g} s (unobservable).")
+
+
+def json_rows(outcomes):
+    """[{"case": name, figure: value, ...}]: inf as "not recovered", no event as null."""
+    return [{"case": o.case.name, **{key: "not recovered" if value is not None and math.isinf(value) else value
+                                     for key, value in o.figures.items()}} for o in outcomes]
+
+
+def write_plot(path, outcomes):
+    """PNG of the tilt and heading errors against time of the PLOTTED cases run (else of the first four)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    shown = [o for o in outcomes if o.case.name in PLOTTED] or outcomes[:4]
+    figure, axes = plt.subplots(len(shown), 1, figsize=(8, 2.4 * len(shown)), squeeze=False)
+    for ax, outcome in zip(axes[:, 0], shown):
+        for name in ("tilt", "heading"):
+            ax.plot(outcome.t, outcome.errors[name], linewidth=0.7, label=name)
+        if outcome.case.event:
+            ax.axvspan(*outcome.case.event, color="0.85", label="event")
+        ax.set(ylabel="error (°)", title=outcome.case.name, yscale="log", ylim=(1e-3, 180.0))
+        ax.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("time (s)")
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=80)
+    plt.close(figure)
+
+
+def selected_cases(texts):
+    """The cases whose name contains one of `texts` (all if none given)."""
+    return [case for case in CASES if not texts or any(text in case.name for text in texts)]
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
+                        help="correction scheme (default orthogonal)")
+    parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
+    parser.add_argument("--param", action="append", default=[], metavar="K=V",
+                        help="an estimator parameter (docs/parameters.md), e.g. tau_mag=30; repeatable")
+    parser.add_argument("--case", action="append", default=[], metavar="TEXT",
+                        help="run only the cases whose name contains TEXT; repeatable")
+    parser.add_argument("--json", type=Path, metavar="FILE", help="write every row's figures as JSON")
+    parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG of the errors against time")
+    return parser.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    try:
+        filter_params = tuple({"scheme": args.scheme, "attitude": args.attitude, **parsed_params(args.param)}.items())
+        Estimator(backend="c", **dict(filter_params))  # a bad combination fails here, before any case runs
+    except (TypeError, ValueError) as error:
+        print(f"robustness: {error}", file=sys.stderr)
+        return 2
+    cases = selected_cases(args.case)
+    if not cases:
+        print(f"robustness: no case name contains any of {args.case}", file=sys.stderr)
+        return 2
+    outcomes = []
+    for done, case in enumerate(cases):
+        progress(done, len(cases), case.name)
+        outcomes.append(evaluated(case, filter_params))
+    progress(len(cases), len(cases), "done")
+    print(preamble(filter_params) + "\n")
+    print(table(outcomes))
+    if args.json:
+        args.json.write_text(json.dumps(json_rows(outcomes), indent=2, ensure_ascii=False) + "\n")
+    if args.plot:
+        write_plot(args.plot, outcomes)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,85 @@
+"""The robustness suite's properties, on bench/robustness.py's own cases (C backend, dcm/orthogonal unless said):
+
+a. 9D, constant rotation 0.1-10 °/s about the vertical and about a horizontal axis (pure and on the random
+   motion): steady heading error <= 1°, steady tilt error <= 0.5° (steady: RMS over the last third, the last
+   200 s of 600 s);
+b. after a 10 s gap (every sensor NaN) during 0.5 rad/s motion: the bias back within 0.01 °/s of its value before
+   the gap within 60 s, the heading within 1° of the run without the gap within 30 s (the suite's recovery times:
+   from the gap's end until the distance stays within the threshold);
+c. separation, bit for bit: over whole recordings of suite cases with disturbances, gaps and rotations, the up
+   vector (the third column of the estimator's own DCM, C_{n->b}) of the 9D run equals the 6D run's, for the
+   separated DCM schemes orthogonal and columns;
+d. 6D, constant rotation about the vertical: the tilt error stays <= 0.5° after the start-up (SETTLE s);
+e. a magnetometer with 20 µT of hard iron and a soft-iron matrix, turned through every side: with the online
+   calibration the steady heading error is <= 0.3°, without it it is not.
+They are the specification: a model that does not meet one fails it.
+"""
+import numpy as np
+import pytest
+
+from bench.robustness import CASES, SETTLE, case_named, evaluated, recorded
+from sepahrs.runtime.estimator import Estimator
+
+FILTER = (("attitude", "dcm"), ("scheme", "orthogonal"))
+ROTATIONS_9D = [case for case in CASES if case.name.startswith("rotation") and case.use_mag]
+ROTATIONS_6D = [case for case in CASES if case.name.startswith("rotation") and not case.use_mag]
+SEPARATION_CASES = ("rotation 10°/s horizontal +motion 9D", "gap 10 s", "magnet 60 s", "acc +5 g sideways 5 s",
+                    "gyr 1e6 rad/s 1 s", "mag inf 2 s", "uncalibrated mag tumbling, calibration on")
+
+
+def ascii_id(name):
+    """A case's name as a test id."""
+    return name.replace("°", "deg")
+
+
+def names(cases):
+    return [ascii_id(case.name) for case in cases]
+
+
+@pytest.mark.parametrize("case", ROTATIONS_9D, ids=names(ROTATIONS_9D))
+def test_constant_rotation_with_the_magnetometer_keeps_heading_and_tilt(case):
+    figures = evaluated(case, FILTER).figures
+    assert figures["heading_steady"] <= 1.0 and figures["tilt_steady"] <= 0.5, \
+        f"steady heading {figures['heading_steady']:.2f}° (<= 1), tilt {figures['tilt_steady']:.2f}° (<= 0.5)"
+
+
+def test_after_a_10_s_gap_bias_and_heading_come_back():
+    figures = evaluated(case_named("gap 10 s"), FILTER).figures
+    assert figures["recovery_bias"] <= 60.0 and figures["recovery_heading"] <= 30.0, \
+        f"bias back after {figures['recovery_bias']} s (<= 60), heading after {figures['recovery_heading']} s (<= 30)"
+
+
+def up_vectors(samples, scheme, use_mag, dt, params=()):
+    """(N, 3) the third column of the estimator's DCM (its state for attitude dcm) after each sample."""
+    estimator = Estimator(scheme=scheme, attitude="dcm", backend="c", **dict(params))
+    up = np.empty_like(samples.gyr)
+    for k, (gyr, acc, mag) in enumerate(zip(*samples)):
+        estimator.update(gyr, acc, mag if use_mag else None, dt=dt)
+        up[k] = estimator.dcm[:, 2]
+    return up
+
+
+@pytest.mark.parametrize("scheme", ["orthogonal", "columns"])
+@pytest.mark.parametrize("name", SEPARATION_CASES, ids=map(ascii_id, SEPARATION_CASES))
+def test_the_magnetometer_never_moves_the_tilt_to_the_bit(scheme, name):
+    case = case_named(name)
+    recording = recorded(case.settings)
+    samples = case.spoiled(recording)
+    dt = 1.0 / case.settings.rate
+    up_9d, up_6d = up_vectors(samples, scheme, True, dt, case.params), up_vectors(samples, scheme, False, dt, case.params)
+    differs = np.flatnonzero(np.any(up_9d != up_6d, axis=1))
+    assert differs.size == 0, (f"{differs.size} of {len(up_9d)} samples differ, first at t = "
+                               f"{recording.t[differs[0]]:.2f} s, largest by {np.max(np.abs(up_9d - up_6d)):.1e}")
+
+
+@pytest.mark.parametrize("case", ROTATIONS_6D, ids=names(ROTATIONS_6D))
+def test_constant_rotation_without_the_magnetometer_keeps_the_tilt(case):
+    figures = evaluated(case, FILTER).figures
+    assert figures["tilt_peak"] <= 0.5, f"tilt up to {figures['tilt_peak']:.2f}° after {SETTLE:g} s (<= 0.5)"
+
+
+def test_the_online_calibration_takes_hard_and_soft_iron_out_of_the_heading():
+    calibrating = evaluated(case_named("uncalibrated mag tumbling, calibration on"), FILTER).figures
+    uncalibrated = evaluated(case_named("uncalibrated mag tumbling, calibration off"), FILTER).figures
+    assert calibrating["heading_steady"] <= 0.3 < uncalibrated["heading_steady"], \
+        f"steady heading {calibrating['heading_steady']:.2f}° calibrating, {uncalibrated['heading_steady']:.2f}° not"
