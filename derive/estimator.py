@@ -3,9 +3,11 @@
 Every sample the gyroscope channel steps the attitude and carries the body-frame memory
 (`predicted`); once per correction interval T the accelerometer channel corrects the tilt
 and the bias, then the magnetometer channel corrects the heading (`corrected`). The
-accelerometer channel takes no magnetometer input and runs first, and the separated
-schemes' magnetometer stage keeps column 3: nothing the magnetometer sees reaches the tilt,
-so with those schemes the tilt of a 9D run equals the 6D run's, over whole recordings.
+accelerometer channel takes no magnetometer input and runs first, and everything the
+magnetometer channel does keeps column 3 (the separated schemes' stage, the turns about up by
+the heading bias and at rest, the calibration of its own input): nothing the magnetometer sees
+reaches the tilt, so with those schemes the tilt of a 9D run equals the 6D run's, over whole
+recordings. `started` (re)starts the attitude at the first sample and after a gap.
 
 Each function here is one kernel: it takes whole layouts (the state's MOTION, what every
 sample changes, and MEMORY, what the corrections learn; the sample; the tunings) and returns
@@ -358,12 +360,13 @@ def heading_turn(heading_bias, up, interval_rotation, at_rest, interval):
 
 def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, interval_rotation, mag_latest,
                          mag_latest_valid, monitor, heading):
-    """(attitude, field monitor state, (heading_bias, heading_time), disturbed, mag_rejected): the tilted
-    attitude turned about up by the heading bias's part along up over the interval (what the gyroscope's bias
-    estimate missed about the vertical); the interval's latest magnetometer sample checked against the predicted
-    up, the field monitor on the field seen in the tilted frame, the scheme's magnetometer stage (15) weighted by
-    the monitor, and the heading bias integrating the heading error it corrects, along up. Takes no accelerometer
-    input but the rest flag, and every change it makes keeps the tilt (the separated schemes' stage, the turn)."""
+    """(attitude, field monitor state, (heading_bias, heading_time, calibration_state), disturbed, mag_rejected):
+    the tilted attitude turned about up (heading_turn); the interval's latest magnetometer sample checked against
+    the predicted up; the field monitor on the field seen in the tilted frame (restarted on it, with the heading,
+    when a new calibration has just been taken); the scheme's magnetometer stage (15) weighted by the monitor,
+    with the fast start's gain; and the heading bias integrating the heading error it corrects, along up. Takes
+    no accelerometer input but the rest time, and every change it makes keeps the tilt (the separated schemes'
+    stage, the turn)."""
     heading_bias, heading_time, calibration_state = heading
     interval = tuning["interval"]
     informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
@@ -391,22 +394,28 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_tim
             (heading_bias, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
 
 
-def mag_calibrated(p, tuning, memory, mag_raw, mag_valid):
-    """The calibration's MEMORY parts after the interval's latest raw magnetometer sample (with
-    mag_calibration; otherwise as they are); the calibration in use (hard_iron, soft_iron) follows the
-    estimate once it has converged to a plausible one, and keeps the last such otherwise; the first time it
-    does, calibration_state becomes 1 (the magnetometer channel restarts on the calibrated field)."""
+def mag_calibrated(form, p, tuning, motion, memory):
+    """(memory, outcome): the online magnetometer calibration's step (with mag_calibration; the runtime runs it
+    after a valid correction, on the motion state of before it: the interval's latest raw sample, used if it had
+    heading information against the predicted up, as in the correction). The calibration in use (hard_iron,
+    soft_iron) follows the estimate once it has converged to a plausible one, and keeps the last such otherwise;
+    the first time it does, calibration_state becomes 1 and the next correction restarts the magnetometer
+    channel on the calibrated field. Invalid (SAMPLE_REJECTED, memory kept) if it is not finite."""
+    m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
+    up = up_of(form, attitude_of(form, m["attitude"]))
+    mag_valid = m["mag_latest_valid"] * mag_informative(up, m["mag_latest"], p.mag_min_horizontal)
     theta, covariance, last, _ = coefficients_updated(
-        memory["calibration_coefficients"], memory["calibration_covariance"], memory["calibration_last"],
-        memory["field_norm"], mag_raw, p.mag_calibration * mag_valid, p.mag_calibration_noise,
-        p.mag_calibration_spacing, p.mag_calibration_std_max, p.mag_calibration_drift, tuning["interval"])
-    hard_iron, soft_iron, plausible = calibration_of(theta, memory["field_norm"])
-    keep = 1 - p.mag_calibration * plausible * converged(covariance, p.mag_calibration_std_max)
-    first = (1 - keep) * (memory["calibration_state"] == 0)
-    return dict(calibration_coefficients=theta, calibration_covariance=covariance, calibration_last=last,
-                calibration_state=ca.if_else(first, 1, memory["calibration_state"]),
-                hard_iron=ca.if_else(keep, memory["hard_iron"], hard_iron),
-                soft_iron=ca.if_else(keep, memory["soft_iron"], soft_iron))
+        r["calibration_coefficients"], r["calibration_covariance"], r["calibration_last"], r["field_norm"],
+        m["mag_raw"], mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
+        p.mag_calibration_drift, t["interval"])
+    hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
+    take = plausible * converged(covariance, p.mag_calibration_std_max)
+    calibration = dict(calibration_coefficients=theta, calibration_covariance=covariance, calibration_last=last,
+                       calibration_state=ca.if_else(take * (r["calibration_state"] == 0), 1, r["calibration_state"]),
+                       hard_iron=ca.if_else(take, hard_iron, r["hard_iron"]),
+                       soft_iron=ca.if_else(take, soft_iron, r["soft_iron"]))
+    valid = finite_sum(list(calibration.values()))
+    return MEMORY.updated(memory, **calibration), outcome(valid, SAMPLE_REJECTED=1 - valid)
 
 
 def mag_calibration_report(p, memory):
@@ -434,15 +443,13 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
         m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_bias"], r["heading_time"], r["calibration_state"]))
-    calibration = mag_calibrated(p, t, r, m["mag_raw"], m["mag_latest_valid"] - mag_rejected)
     motion = interval_restarted(MOTION.updated(motion, attitude=attitude_entries(form, attitude),
                                                tilt_time=m["tilt_time"] + t["interval"]))
     memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3],
                             field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
                             disturbed_time=monitor[3], heading_bias=heading[0], heading_time=heading[1],
-                            **dict(calibration, calibration_state=ca.fmax(heading[2], calibration["calibration_state"])))
-    valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
-             * finite_sum([bias, *rest, *monitor, *heading, *calibration.values()]))
+                            calibration_state=heading[2])
+    valid = orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias, *rest, *monitor, *heading])
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

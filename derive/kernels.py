@@ -104,7 +104,8 @@ def frame_kernels():
 
 # The filter kernels of one attitude form and scheme by role (the runtimes pick them once, at init).
 FILTER_ROLES = {"reset": "filter_reset_{form}", "start": "filter_start_{form}", "predict": "filter_predict_{form}",
-                "align_heading": "filter_align_heading_{form}", "correct": "filter_correct_{form}_{scheme}"}
+                "align_heading": "filter_align_heading_{form}", "correct": "filter_correct_{form}_{scheme}",
+                "calibrate": "filter_calibrate_{form}"}
 
 
 def filter_combinations():
@@ -137,6 +138,9 @@ def filter_kernels():
             Kernel(f"filter_predict_{form}", (PARAMS, "sample_tuning", "sample") + state, ("motion_next", "outcome"),
                    lambda p, t, s, m, r, form=form: estimator.predicted(form, p, t, s, m, r),
                    "one sample's prediction", "filter"),
+            Kernel(f"filter_calibrate_{form}", (PARAMS, "correction_tuning") + state, ("memory_next", "outcome"),
+                   lambda p, t, m, r, form=form: estimator.mag_calibrated(form, p, t, m, r),
+                   "the online magnetometer calibration's step on an interval", "filter"),
             Kernel(f"filter_align_heading_{form}", (PARAMS, "sample") + state, ("motion_next", "memory_next", "outcome"),
                    lambda p, s, m, r, form=form: estimator.heading_aligned(form, p, s, m, r),
                    "the heading aligned about the estimated up", "filter"),

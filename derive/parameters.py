@@ -85,7 +85,7 @@ PARAMETERS = (
           "linear acceleration no longer averages out and the tilt is biased)", ACC),
     _real("acc_max", 160.0, "m/s^2", "(0, inf]", "largest |accelerometer component| of a valid sample (16 g and a "
           "little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)", ACC),
-    _real("tau_mag", 20.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
+    _real("tau_mag", 30.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
           "correction)", MAG, symbol="K_m"),
     _real("tau_mag_rest", 5.0, "s", "(0, inf]", "the magnetometer stage's time constant while the accelerometer "
           "channel sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: "
@@ -118,9 +118,10 @@ PARAMETERS = (
     _real("rest_acc_th", 0.5, "m/s^2", "[0, inf]", "largest deviation of acc from its low-pass at rest", REST),
     _real("rest_min_time", 1.5, "s", "(0, inf]", "stillness needed before the bias follows the rate (inf: no rest "
           "detection)", REST),
-    _real("rest_tilt_rate_th", math.radians(0.1), "rad/s", "[0, inf]", "largest rate at which the accelerometer's "
+    _real("rest_tilt_rate_th", math.radians(0.15), "rad/s", "[0, inf]", "largest rate at which the accelerometer's "
           "direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation "
-          "about a horizontal axis is not rest (inf: off)", REST),
+          "about a horizontal axis is not rest. A rotation below it taken for rest goes into the bias and lags the "
+          "tilt by about rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off)", REST),
     _real("tau_rest_bias", 10.0, "s", "(0, inf]", "at rest the bias is low-passed toward the low-passed rate", REST),
     _bool("mag_calibration", False, "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated "
           "online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; "

@@ -68,11 +68,17 @@ class PythonBackend:
         if self.correction_tuning[0] != self.interval_time:
             self.correction_tuning = kernels.sepahrs_filter_correction_tuning(p, self.interval_time)
         self.interval_time = 0.0
+        before = self.motion
         status, valid = self.adopted(self.kernels["correct"](p, self.sample_tuning, self.correction_tuning,
                                                              self.motion, self.memory))
         if not valid:
             self.motion = kernels.sepahrs_filter_interval_restarted(self.motion)
             return status
+        if p.mag_calibration:  # on the interval just corrected: the motion of before
+            memory, (calibration_status, calibration_valid) = self.kernels["calibrate"](
+                p, self.correction_tuning, before, self.memory)
+            self.memory = memory if calibration_valid else self.memory
+            status |= int(calibration_status)
         self.correction_status = status
         return status
 

@@ -467,7 +467,7 @@ def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
         assert getattr(c, name) == python_value, name
     assert [name for name, _ in c._fields_] == list(PARAMETERS)
     assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.tau_bias, p.bias_clip) == (
-        "orthogonal", "dcm", 3.0, 0.01, 20.0, 300.0, math.radians(2))
+        "orthogonal", "dcm", 3.0, 0.01, 30.0, 300.0, math.radians(2))
     assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th, p.correction_period) == (
         math.inf, 160.0, True, 0.1, math.radians(10), 0.1)
 

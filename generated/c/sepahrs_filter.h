@@ -64,6 +64,11 @@ void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample
  * reads params->gyr_saturation, acc_max */
 void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
+/* filter_calibrate_dcm: the online magnetometer calibration's step on an interval.
+ * (correction_tuning, motion, memory) -> (memory_next, outcome)
+ * reads params->mag_min_horizontal, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+void sepahrs_filter_calibrate_dcm(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
 /* filter_align_heading_dcm: the heading aligned about the estimated up.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->mag_min_horizontal, estimate_field, field_horizontal, field_up */
@@ -71,17 +76,17 @@ void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahr
 
 /* filter_correct_dcm_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
 void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_columns: the corrections of an interval, scheme columns.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_quaternion: the state before the first sample.
@@ -99,6 +104,11 @@ void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs
  * reads params->gyr_saturation, acc_max */
 void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
+/* filter_calibrate_quaternion: the online magnetometer calibration's step on an interval.
+ * (correction_tuning, motion, memory) -> (memory_next, outcome)
+ * reads params->mag_min_horizontal, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+void sepahrs_filter_calibrate_quaternion(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
 /* filter_align_heading_quaternion: the heading aligned about the estimated up.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->mag_min_horizontal, estimate_field, field_horizontal, field_up */
@@ -106,12 +116,12 @@ void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const
 
 /* filter_correct_quaternion_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
 void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip, mag_calibration, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+ * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* The filter kernels of one attitude form and scheme, by role. */
@@ -121,6 +131,7 @@ typedef struct {
     void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
     void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+    void (*calibrate)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 } sepahrs_filter_kernels;
 
 /* The kernels of `attitude` with `scheme`; NULL where the scheme does not exist for the form, or is not

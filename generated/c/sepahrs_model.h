@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "7d28c4285d070cff"
+#define SEPAHRS_MODEL_HASH "22c1eebbaeedaaf6"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -177,7 +177,7 @@ typedef struct {
     sepahrs_real acc_max;
     /* magnetometer */
     /* s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction) (paper:
-     * K_m); default 20 */
+     * K_m); default 30 */
     sepahrs_real tau_mag;
     /* s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel sees rest (a still
      * heading, or a slow rotation about the vertical it cannot tell from rest: the heading bias follows it
@@ -220,8 +220,9 @@ typedef struct {
     /* s, (0, inf]; stillness needed before the bias follows the rate (inf: no rest detection); default 1.5 */
     sepahrs_real rest_min_time;
     /* rad/s, [0, inf]; largest rate at which the accelerometer's direction may turn at rest (its deviation
-     * from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest (inf:
-     * off); default 0.00174533 */
+     * from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest. A
+     * rotation below it taken for rest goes into the bias and lags the tilt by about rate x tau_acc: 0.15
+     * deg/s x 3 s = 0.45 deg (inf: off); default 0.00261799 */
     sepahrs_real rest_tilt_rate_th;
     /* s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10 */
     sepahrs_real tau_rest_bias;

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "7d28c4285d070cff"
+MODEL_HASH = "22c1eebbaeedaaf6"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -41,7 +41,7 @@ class Params:
           160
     magnetometer:
       tau_mag: s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)
-          (paper: K_m); default 20
+          (paper: K_m); default 30
       tau_mag_rest: s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel
           sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: the
           heading bias follows it tau_mag / tau_mag_rest times faster) (paper: K_m); default 5
@@ -74,7 +74,8 @@ class Params:
           detection); default 1.5
       rest_tilt_rate_th: rad/s, [0, inf]; largest rate at which the accelerometer's direction may turn at
           rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal
-          axis is not rest (inf: off); default 0.00174533
+          axis is not rest. A rotation below it taken for rest goes into the bias and lags the tilt by about
+          rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off); default 0.00261799
       tau_rest_bias: s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10
     magnetometer calibration:
       mag_calibration: true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online
@@ -140,7 +141,7 @@ class Params:
     tau_acc_stage: float = 0.01
     acc_rejection: float = math.inf
     acc_max: float = 160.0
-    tau_mag: float = 20.0
+    tau_mag: float = 30.0
     tau_mag_rest: float = 5.0
     tau_heading_bias: float = math.inf
     tau_heading_bias_rest: float = 20.0
@@ -155,7 +156,7 @@ class Params:
     rest_gyr_th: float = 0.03490658503988659
     rest_acc_th: float = 0.5
     rest_min_time: float = 1.5
-    rest_tilt_rate_th: float = 0.0017453292519943296
+    rest_tilt_rate_th: float = 0.002617993877991494
     tau_rest_bias: float = 10.0
     mag_calibration: bool = False
     mag_calibration_noise: float = 0.01
@@ -205,7 +206,7 @@ PARAMETERS = {
     'rest_gyr_th': ('real', 'rad/s', '[0, inf]', 'largest deviation of the rate from its low-pass at rest'),
     'rest_acc_th': ('real', 'm/s^2', '[0, inf]', 'largest deviation of acc from its low-pass at rest'),
     'rest_min_time': ('real', 's', '(0, inf]', 'stillness needed before the bias follows the rate (inf: no rest detection)'),
-    'rest_tilt_rate_th': ('real', 'rad/s', '[0, inf]', "largest rate at which the accelerometer's direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest (inf: off)"),
+    'rest_tilt_rate_th': ('real', 'rad/s', '[0, inf]', "largest rate at which the accelerometer's direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest. A rotation below it taken for rest goes into the bias and lags the tilt by about rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off)"),
     'tau_rest_bias': ('real', 's', '(0, inf]', 'at rest the bias is low-passed toward the low-passed rate'),
     'mag_calibration': ('bool', '-', '', "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the calibrated field (restarted on it); false: the calibration stays as set (sepahrs_set_mag_calibration; none by default). For a magnetometer that is not calibrated: a magnet that moves with the sensor is hard iron to it, and fields that change while it converges enter the estimate"),
     'mag_calibration_noise': ('real', '-', '(0, inf)', "std of a sample's calibrated norm relative to the field's (noise and the field's inhomogeneity): the calibration's measurement noise"),
@@ -362,11 +363,11 @@ SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUT
 
 # The filter kernels' names by (attitude, scheme) and role (their module: generated/python/filter.py).
 FILTER_KERNELS = {
-    ('dcm', 'unseparated'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_unseparated'},
-    ('dcm', 'columns'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_columns'},
-    ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal'},
-    ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated'},
-    ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal'},
+    ('dcm', 'unseparated'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_unseparated', 'calibrate': 'sepahrs_filter_calibrate_dcm'},
+    ('dcm', 'columns'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_columns', 'calibrate': 'sepahrs_filter_calibrate_dcm'},
+    ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_dcm'},
+    ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
+    ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
 }
 
 

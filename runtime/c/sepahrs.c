@@ -48,6 +48,13 @@ static sepahrs_status adopted(sepahrs_state *state, const sepahrs_outcome *outco
     return (sepahrs_status)outcome->status[0];
 }
 
+/* A kernel's memory alone, written into the spare memory, becomes the estimate's if it is a valid state. */
+static sepahrs_status adopted_memory(sepahrs_state *state, const sepahrs_outcome *outcome)
+{
+    state->current_memory ^= outcome->valid[0] != 0;
+    return (sepahrs_status)outcome->status[0];
+}
+
 /* x - x is 0 for a finite x, NaN for inf or NaN: one comparison for the three. */
 static int is_finite3(const sepahrs_real v[3])
 {
@@ -96,6 +103,11 @@ static sepahrs_status corrected(sepahrs_state *state)
         sepahrs_filter_interval_restarted(motion(state), spare_motion(state));
         state->current_motion = !state->current_motion;
         return status;
+    }
+    if (state->params.mag_calibration) { /* on the interval just corrected: the motion of before, now the spare */
+        state->kernels->calibrate(&state->params, &state->correction_tuning, spare_motion(state), memory(state),
+                                  spare_memory(state), &outcome);
+        status |= adopted_memory(state, &outcome);
     }
     state->correction_status = status;
     return status;

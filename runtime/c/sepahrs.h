@@ -31,9 +31,12 @@
  * sample also runs the scheme's correction kernel on the interval: the accelerometer channel (rest
  * detection and gating on the interval's means, the gyroscope bias, the accelerometer stage (14)
  * toward the low-pass aimed at the middle of the next interval), then the magnetometer channel
- * (the field monitor, the scheme's magnetometer stage (15)). Nothing the magnetometer sees reaches
- * the bias, the rest detector or the accelerometer stage, so with the COLUMNS and ORTHOGONAL
- * schemes the tilt of a 9D run equals the 6D run's (bit for bit for the DCM). The paper's plain
+ * (a turn about up by the heading bias over the interval, and at rest by the interval's gyro
+ * rotation about up undone; the field monitor on the calibrated field; the scheme's magnetometer
+ * stage (15); the heading bias's integral; the online magnetometer calibration if enabled). Nothing
+ * the magnetometer sees reaches the bias, the rest detector or the accelerometer stage, and the
+ * turns about up keep column 3, so with the COLUMNS and ORTHOGONAL schemes the tilt of a 9D run
+ * equals the 6D run's (bit for bit for the DCM). The paper's plain
  * filter: sepahrs_paper_mode_params (the generated sepahrs_update_* kernels compute the same).
  *
  * Bad input (the Python runtime behaves identically; the flags are documented with SEPAHRS_*):
