@@ -210,7 +210,25 @@ def parse_args(argv):
     parser.add_argument("--only", nargs="+", metavar="NAME", help="run only these estimators (names as printed)")
     parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG bar chart of the means")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every summary as JSON")
+    parser.add_argument("--cross-validated", action="store_true",
+                        help="also print the cross-validated figures of bench/tune.py's protocol (dcm/orthogonal; "
+                             "~10 min the first time, then from its cache)")
     return parser.parse_args(argv)
+
+
+def cross_validated_table(paths, jobs):
+    """Markdown: what bench/tune.py's default protocol (channel by channel) is worth on a trial it did not choose
+    on, nested cross-validation over these trials, and the defaults it picks."""
+    import tune  # bench/tune.py, beside this script (it imports this one)
+    args = tune.parse_args([*map(str, paths), "--jobs", str(jobs)])
+    families, fixed, trial_paths, kinds = tune.setup(args)
+    c = tune.channel_study(args, families, fixed, trial_paths, kinds)
+    a = tune.channel_analysed(c, args.margin)
+    lines = ["| sepahrs dcm/orthogonal, bench/tune.py's protocol | total | heading | inclination |", "|---|---:|---:|---:|"]
+    for name, (held_out, _) in a["nested"].items():
+        lines.append(f"| nested CV, outer {name} ({len(a['folds'][name])} folds) | "
+                     + " | ".join(f"{m:.3f}" for m in held_out.mean(axis=0)) + " |")
+    return "\n".join(lines) + f"\n\nThe defaults it picks on all {len(c.trials)} trials: {tune.point_label(tune.channel_params(c, a['pick']))}"
 
 
 def main(argv=None):
@@ -232,6 +250,10 @@ def main(argv=None):
         print("Not run, package not installed (pip install -e '.[bench]'): "
               + ", ".join(f"{name} ({package})" for name, package in missing.items()) + "\n")
     print(mean_table(summaries), end="\n\n")
+    if args.cross_validated:
+        print("The first sepahrs rows are in-sample (the defaults were chosen on these trials); what the choice is "
+              "worth on a recording it was not chosen on, cross-validated (bench/tune.py):\n")
+        print(cross_validated_table(args.paths, args.jobs), end="\n\n")
     for metric in METRICS:
         print(f"Per group, {metric} RMSE (deg, mean over the group's trials):\n")
         print(group_table(summaries, metric), end="\n\n")

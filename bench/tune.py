@@ -1,18 +1,23 @@
 """Choose the estimator's defaults on BROAD by cross-validation, and estimate what the choice is worth
 on a recording it was not chosen on.
 
-    python bench/tune.py [PATH...] [--family "NAME=V,V,... NAME=V,V,..." ...] [--scheme orthogonal]
-                         [--attitude dcm] [--param K=V ...] [--margin DEG] [--jobs 1] [--cache FILE]
-                         [--json FILE] [--plot FILE.png] [--vqf]
+    python bench/tune.py [PATH...] [--acc-family SPEC ...] [--mag-family SPEC ...] [--family SPEC ...]
+                         [--scheme orthogonal] [--attitude dcm] [--param K=V ...] [--margin DEG] [--jobs 1]
+                         [--cache FILE] [--json FILE] [--plot FILE.png] [--vqf]
 
 PATH: BROAD files or folders with their trials.json (default ../shared/data/broad beside the repo).
 
-Families. A family is a set of free parameters, each with a grid of values; every other parameter
-is at its default (docs/parameters.md) or fixed by --param. FAMILIES below is the default list
-(F0 = the defaults as they are, F1 = tau_mag free, F2 = + tau_acc, F3 = + tau_bias, F4 = +
-tau_acc_stage); each --family SPEC replaces it, e.g. --family "" (the defaults alone) --family
-"tau_mag=10,15,20,30" --family "tau_acc=2,3,4 tau_mag=10,15,20,30". Any parameter of the model
-can be free; an unknown name is an error naming the known ones.
+Families. A family is a set of free parameters, each with a grid of values, e.g. "tau_acc=1,2,3
+tau_mag=10,20" ("" frees none); every other parameter is at its default (docs/parameters.md) or fixed by
+--param. Any parameter of the model can be free; an unknown name is an error naming the known ones.
+
+Channel by channel (the default). The filter's channels are separated: the tilt is a function of the
+accelerometer channel's parameters alone (bit for bit with the DCM's separated schemes). So the protocol
+chooses them first, by the INCLINATION error (families ACC_FAMILIES below, or --acc-family), with every
+magnetometer parameter at its default, and then the magnetometer channel's, by the HEADING error with the
+accelerometer channel's pick (MAG_FAMILIES, or --mag-family): each on the error it determines, so that the
+tilt is not traded for heading. --family SPEC ... runs the one-stage protocol instead: the families chosen
+among by the TOTAL error.
 
 The per-trial table. Every grid point runs once on every trial (C backend) and its figures (BROAD's
 total / heading / inclination RMSE in degrees over `movement`, tools/metrics.py) go to a JSON cache
@@ -21,13 +26,12 @@ keyed by the scheme, the attitude form, every parameter's value and the model ha
 cache: $XDG_CACHE_HOME/sepahrs/tune.json ($XDG_CACHE_HOME defaults to ~/.cache), outside the
 repository. Progress with an ETA goes to stderr. Everything below is computed from that table alone.
 
-The protocol, for each family:
-- in-sample: the grid point with the lowest mean total RMSE over all trials, and its mean. The
-  point was chosen on the trials it is scored on, so this figure is OPTIMISTIC (the more points,
-  the more so);
-- leave-one-trial-out cross-validation (LOTO): for each trial, the point with the lowest mean
-  total over the other trials is scored on the trial held out; the CV mean is the mean of these
-  held-out figures, with a standard error (standard deviation over trials / sqrt(trials));
+The protocol, for each family (by the stage's error):
+- in-sample: the grid point with the lowest mean error over all trials, and its mean. The point was
+  chosen on the trials it is scored on, so this figure is OPTIMISTIC (the more points, the more so);
+- leave-one-trial-out cross-validation (LOTO): for each trial, the point with the lowest mean error
+  over the other trials is scored on the trial held out; the CV mean is the mean of these held-out
+  figures, with a standard error (standard deviation over trials / sqrt(trials));
 - leave-one-group-out cross-validation (LOGO): the same with a whole kind of recording held out.
   The kind is the trial's trials.json group of category "motion" (rotation, translation, combined)
   or "disturbance" (tapping, vibration, stationary_magnet, ...): every BROAD trial has exactly one,
@@ -41,24 +45,23 @@ The protocol, for each family:
   the data.
 
 Choosing the family (the margin rule): the simplest family (fewest free parameters; among equals
-the first listed) that no family beats by more than a margin in LOTO CV mean total. The margin is
+the first listed) that no family beats by more than a margin in LOTO CV mean error. The margin is
 --margin in degrees, else one standard error of the paired per-trial difference between the family
 and the best family: paired, because the families are scored on the same trials, whose difficulty
 varies far more than the families differ. A bigger family must earn its parameters.
 
 Nested CV, the headline. Choosing the family by CV and then quoting that family's CV figure is
-optimistic again: the family was picked after seeing every trial. So the whole protocol (inner LOTO
-CV on the training trials, the margin rule, the grid point by mean over the training trials) runs
-inside each outer fold, and only the held-out trial scores it. The mean over the outer folds (LOTO;
+optimistic again: the family was picked after seeing every trial. So the whole protocol (both stages:
+inner LOTO CV on the training trials, the margin rule, the grid point by mean over the training trials)
+runs inside each outer fold, and only the held-out trial scores it. The mean over the outer folds (LOTO;
 LOGO too, the harder question) estimates what a user can expect on a new recording from this
 procedure. Its standard error is the spread over trials / sqrt(trials): the folds share training
 trials, so read it as a guide, not a confidence interval.
 
-The defaults the protocol picks: the protocol applied to all trials (family by LOTO CV and the
-margin rule, grid point by mean over all trials), printed as --param lines and as a table beside the
-current defaults, with both parameter sets' in-sample means. Caveat: parameters not free in a
-family stay at their defaults, which were themselves chosen on these 13 trials, so every figure
-here is honest about the free parameters only; F0's CV figure is its in-sample figure.
+The defaults the protocol picks: the protocol applied to all trials, printed as --param lines and as
+a table beside the current defaults, with both parameter sets' in-sample means. Caveat: parameters
+free in no family stay at their defaults, some of which were set looking at these 13 trials (see
+docs/results.md), so every figure here is honest about the free parameters only.
 
 --vqf runs VQF with its default parameters (bench/accuracy.py vqf_default; the bench extra's vqf)
 on the same trials in the same run and prints its mean beside. --json FILE writes every figure,
@@ -67,6 +70,7 @@ on the same trials in the same run and prints its mean beside. --json FILE write
 import argparse
 import collections
 import dataclasses
+import functools
 import itertools
 import json
 import math
@@ -90,16 +94,22 @@ TAU_ACC = (1.0, 2.0, 3.0, 4.0, 5.0)  # s, accelerometer low-pass
 TAU_MAG = (10.0, 15.0, 20.0, 30.0, 45.0)  # s, magnetometer stage
 TAU_BIAS = (100.0, 300.0, 1000.0, math.inf)  # s, bias integral in motion
 TAU_ACC_STAGE = (0.003, 0.01, 0.03, 0.1)  # s, accelerometer stage
-FAMILIES = (
-    {},
+TAU_MAG_REST = (2.0, 5.0, 10.0, 20.0)  # s, magnetometer stage at rest
+TAU_HEADING_BIAS = (300.0, 1000.0, math.inf)  # s, heading bias integral in motion
+# The default run, channel by channel: the accelerometer channel's families, then the magnetometer channel's.
+ACC_FAMILIES = (
+    {"tau_acc": TAU_ACC},
+    {"tau_acc": TAU_ACC, "tau_bias": TAU_BIAS},
+    {"tau_acc": TAU_ACC, "tau_bias": TAU_BIAS, "tau_acc_stage": TAU_ACC_STAGE},
+)
+MAG_FAMILIES = (
     {"tau_mag": TAU_MAG},
-    {"tau_acc": TAU_ACC, "tau_mag": TAU_MAG},
-    {"tau_acc": TAU_ACC, "tau_mag": TAU_MAG, "tau_bias": TAU_BIAS},
-    {"tau_acc": TAU_ACC, "tau_mag": TAU_MAG, "tau_bias": TAU_BIAS, "tau_acc_stage": TAU_ACC_STAGE},
+    {"tau_mag": TAU_MAG, "tau_mag_rest": TAU_MAG_REST},
+    {"tau_mag": TAU_MAG, "tau_mag_rest": TAU_MAG_REST, "tau_heading_bias": TAU_HEADING_BIAS},
 )
 KIND_CATEGORIES = ("motion", "disturbance")  # trials.json categories whose group is a trial's kind (LOGO)
 SAVE_INTERVAL = 30.0  # s between cache writes during a run
-TOTAL = METRICS.index("total")
+TOTAL, HEADING, INCLINATION = (METRICS.index(name) for name in ("total", "heading", "inclination"))
 
 
 # ---------------------------------------------------------------- families and grid points
@@ -303,23 +313,24 @@ def group_folds(labels):
             for label in dict.fromkeys(labels)]
 
 
-def mean_totals(figures, trials):
-    """Mean total RMSE over `trials` of every point; NaN (a failed run) counts as infinitely bad."""
-    return np.nan_to_num(figures[:, trials, TOTAL].mean(axis=1), nan=np.inf)
+def mean_errors(figures, trials, metric=TOTAL):
+    """Mean RMSE of `metric` over `trials` of every point; NaN (a failed run) counts as infinitely bad."""
+    return np.nan_to_num(figures[:, trials, metric].mean(axis=1), nan=np.inf)
 
 
-def best_point(figures, trials):
-    """Index of the point with the lowest mean total RMSE over `trials` (ties: the first in grid order)."""
-    return int(np.argmin(mean_totals(figures, trials)))
+def best_point(figures, trials, metric=TOTAL):
+    """Index of the point with the lowest mean RMSE of `metric` over `trials` (ties: the first in grid order)."""
+    return int(np.argmin(mean_errors(figures, trials, metric)))
 
 
-def cross_validated(figures, folds):
+def cross_validated(figures, folds, metric=TOTAL):
     """(held_out, choices): held_out (trials, metrics) the figures of each held-out trial at the point
-    chosen on its fold's training trials (NaN for trials no fold holds out); choices the point per fold."""
+    chosen by `metric` on its fold's training trials (NaN for trials no fold holds out); choices the point
+    per fold."""
     held_out = np.full(figures.shape[1:], np.nan)
     choices = []
     for train, test in folds:
-        choice = best_point(figures, train)
+        choice = best_point(figures, train, metric)
         held_out[test] = figures[choice, test]
         choices.append(choice)
     return held_out, choices
@@ -347,12 +358,12 @@ def chosen_family(held_out_totals, sizes, margin=None):
     return best  # only when every mean is infinite
 
 
-def protocol_choice(tables, sizes, train, margin=None):
-    """(family, point) the protocol picks from the training trials `train`: the family by inner LOTO CV and
-    the margin rule, then its point with the lowest mean total over `train`."""
-    inner = [cross_validated(figures, loto_folds(train))[0][train, TOTAL] for figures in tables]
+def protocol_choice(tables, sizes, train, margin=None, metric=TOTAL):
+    """(family, point) the protocol picks from the training trials `train`: the family by inner LOTO CV of
+    `metric` and the margin rule, then its point with the lowest mean of `metric` over `train`."""
+    inner = [cross_validated(figures, loto_folds(train), metric)[0][train, metric] for figures in tables]
     family = chosen_family(inner, sizes, margin)
-    return family, best_point(tables[family], train)
+    return family, best_point(tables[family], train, metric)
 
 
 def nested_cross_validated(tables, sizes, outer_folds, margin=None):
@@ -367,14 +378,35 @@ def nested_cross_validated(tables, sizes, outer_folds, margin=None):
     return held_out, choices
 
 
-def family_results(figures, loto, logo):
-    """In-sample best, LOTO and LOGO CV of one family's table: {"in_sample": {"point", "mean"},
+def channel_choice(acc_tables, acc_sizes, mag_tables, mag_sizes, train, margin=None):
+    """((acc family, point), (mag family, point)) the channel-by-channel protocol picks from `train`: the
+    accelerometer channel's parameters by the inclination error (the protocol_choice of the acc families),
+    then, with those, the magnetometer channel's by the heading error. mag_tables[(acc family, point)] are the
+    mag families' tables with that accelerometer point."""
+    acc = protocol_choice(acc_tables, acc_sizes, train, margin, INCLINATION)
+    return acc, protocol_choice(mag_tables[acc], mag_sizes, train, margin, HEADING)
+
+
+def nested_channel_cross_validated(acc_tables, acc_sizes, mag_tables, mag_sizes, outer_folds, margin=None):
+    """(held_out, choices): channel_choice run on each outer fold's training trials and scored on its held-out
+    trials; choices the ((acc family, point), (mag family, point)) per outer fold."""
+    held_out = np.full(acc_tables[0].shape[1:], np.nan)
+    choices = []
+    for train, test in outer_folds:
+        acc, (family, point) = channel_choice(acc_tables, acc_sizes, mag_tables, mag_sizes, train, margin)
+        held_out[test] = mag_tables[acc][family][point, test]
+        choices.append((acc, (family, point)))
+    return held_out, choices
+
+
+def family_results(figures, loto, logo, metric=TOTAL):
+    """In-sample best, LOTO and LOGO CV by `metric` of one family's table: {"in_sample": {"point", "mean"},
     "loto"/"logo": {"held_out", "choices", "mean", "se"}}."""
     every_trial = list(range(figures.shape[1]))
-    point = best_point(figures, every_trial)
+    point = best_point(figures, every_trial, metric)
     results = {"in_sample": {"point": point, "mean": figures[point].mean(axis=0)}}
     for name, folds in (("loto", loto), ("logo", logo)):
-        held_out, choices = cross_validated(figures, folds)
+        held_out, choices = cross_validated(figures, folds, metric)
         results[name] = {"held_out": held_out, "choices": choices, "mean": held_out.mean(axis=0),
                          "se": standard_error(held_out)}
     return results
@@ -399,16 +431,17 @@ def group_choices(choices, points, kinds):
     return "; ".join(f"{kind}: {point_label(points[c])}" for kind, c in zip(dict.fromkeys(kinds), choices))
 
 
-def overview_table(labels, points, results, sizes):
-    """Markdown table, one row per family: size, in-sample best, LOTO and LOGO CV mean total, stability."""
-    lines = ["| family | free | points | in-sample best total (OPTIMISTIC) | LOTO CV total | LOGO CV total "
+def overview_table(labels, points, results, sizes, metric=TOTAL):
+    """Markdown table, one row per family: size, in-sample best, LOTO and LOGO CV mean of `metric`, stability."""
+    name = METRICS[metric]
+    lines = [f"| family | free | points | in-sample best {name} (OPTIMISTIC) | LOTO CV {name} | LOGO CV {name} "
              "| LOTO folds choosing the in-sample best |", "|---|---:|---:|---:|---:|---:|---:|"]
     for label, family_points, r, size in zip(labels, points, results, sizes):
         best = r["in_sample"]["point"]
         stable = sum(c == best for c in r["loto"]["choices"])
-        lines.append(f"| {label} | {size} | {len(family_points)} | {r['in_sample']['mean'][TOTAL]:.3f} "
-                     f"| {r['loto']['mean'][TOTAL]:.3f} ± {r['loto']['se'][TOTAL]:.3f} "
-                     f"| {r['logo']['mean'][TOTAL]:.3f} ± {r['logo']['se'][TOTAL]:.3f} "
+        lines.append(f"| {label} | {size} | {len(family_points)} | {r['in_sample']['mean'][metric]:.3f} "
+                     f"| {r['loto']['mean'][metric]:.3f} ± {r['loto']['se'][metric]:.3f} "
+                     f"| {r['logo']['mean'][metric]:.3f} ± {r['logo']['se'][metric]:.3f} "
                      f"| {stable} of {len(r['loto']['choices'])} |")
     return "\n".join(lines)
 
@@ -493,7 +526,13 @@ def parse_args(argv):
     parser.add_argument("--family", action="append", metavar="SPEC",
                         help='a family: free parameters and their grids, "NAME=V,V,... NAME=V,...", values in the '
                              'parameter\'s unit (docs/parameters.md, e.g. s for tau_*); "" is the defaults alone; '
-                             "repeatable, replaces the default families F0-F4")
+                             "repeatable: the one-stage protocol, by the total error, over these families")
+    parser.add_argument("--acc-family", action="append", metavar="SPEC",
+                        help="channel by channel: a family of the accelerometer channel's parameters (chosen by the "
+                             "inclination error); repeatable, with --mag-family, instead of --family")
+    parser.add_argument("--mag-family", action="append", metavar="SPEC",
+                        help="channel by channel: a family of the magnetometer channel's parameters (chosen by the "
+                             "heading error, with the accelerometer channel's pick); repeatable")
     parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
                         help="correction scheme (default orthogonal)")
     parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
@@ -516,15 +555,24 @@ def parse_args(argv):
         parser.error("--margin must be >= 0 deg")
     if args.jobs < 1:
         parser.error("--jobs must be >= 1")
+    if args.family is not None and (args.acc_family or args.mag_family):
+        parser.error("--family (one stage, by the total error) or --acc-family / --mag-family (channel by channel)")
     return args
 
 
 def setup(args):
-    """(families, fixed params, trial paths, their kinds), checked: ValueError with the reason."""
-    families = ([checked_family(f, f"FAMILIES[{i}] in bench/tune.py") for i, f in enumerate(FAMILIES)]
-                if args.family is None else [parsed_family(spec) for spec in args.family])
+    """(families, fixed params, trial paths, their kinds), checked: ValueError with the reason; in channel
+    mode families is (accelerometer families, magnetometer families)."""
+    if args.family is None:
+        families = tuple([parsed_family(spec) for spec in specs] if specs is not None else
+                         [checked_family(f, f"{name}[{i}] in bench/tune.py") for i, f in enumerate(defaults)]
+                         for specs, defaults, name in ((args.acc_family, ACC_FAMILIES, "ACC_FAMILIES"),
+                                                       (args.mag_family, MAG_FAMILIES, "MAG_FAMILIES")))
+        check_channels(*families)
+    else:
+        families = [parsed_family(spec) for spec in args.family]
     fixed = parsed_params(args.param)
-    check_families(families, fixed)
+    check_families(families if args.family is not None else families[0] + families[1], fixed)
     paths = data_paths(args.paths)
     if len(paths) < 3:
         raise ValueError(f"nested cross-validation needs at least 3 trials, got {len(paths)}")
@@ -534,6 +582,14 @@ def setup(args):
     if args.vqf and missing_packages(["VQF default"]):
         raise ValueError("--vqf: the vqf package is not installed (pip install -e '.[bench]')")
     return families, fixed, paths, kinds
+
+
+def check_channels(acc_families, mag_families):
+    """ValueError if a parameter is free in both channels' families."""
+    both = sorted({n for f in acc_families for n in f} & {n for f in mag_families for n in f})
+    if both:
+        raise ValueError(f"{', '.join(both)}: free in an --acc-family and in a --mag-family; a parameter belongs "
+                         "to one channel")
 
 
 def vqf_means(paths, jobs):
@@ -572,6 +628,107 @@ def study(args, families, fixed, paths, kinds):
                  current=figure_table(cache, [current_key], trials)[0])
 
 
+@dataclasses.dataclass
+class ChannelStudy:
+    """The per-trial figures of a channel-by-channel run: the accelerometer families' tables (every magnetometer
+    parameter at its default), and for every accelerometer point the magnetometer families' tables."""
+    trials: list
+    kinds: list
+    acc: Study  # its labels, points, sizes and tables are the accelerometer families'
+    mag_labels: list
+    mag_points: list
+    mag_sizes: list
+    mag_tables: dict  # (acc family, acc point) -> per mag family the (points, trials, metrics) figures
+    current: np.ndarray
+
+
+def channel_study(args, families, fixed, paths, kinds):
+    """The ChannelStudy of (accelerometer families, magnetometer families): every run the cache lacks is made."""
+    acc_families, mag_families = families
+    acc_points = [grid_points(family) for family in acc_families]
+    mag_points = [grid_points(family) for family in mag_families]
+    acc_sets = {(f, i): {**fixed, **point} for f, points in enumerate(acc_points) for i, point in enumerate(points)}
+    mag_sets = {(acc, g, j): {**params, **point} for acc, params in acc_sets.items()
+                for g, points in enumerate(mag_points) for j, point in enumerate(points)}
+    key = functools.partial(cache_key, args.scheme, args.attitude)
+    keyed_sets = {key(fixed): fixed, **{key(p): p for p in acc_sets.values()}, **{key(p): p for p in mag_sets.values()}}
+    check_parameter_sets(args.scheme, args.attitude, keyed_sets.values())
+    cache = load_cache(args.cache)
+    run_missing(cache, args.cache, args.scheme, args.attitude, keyed_sets, paths, args.jobs)
+    trials = [trial_name(p) for p in paths]
+    acc_tables = [figure_table(cache, [key(acc_sets[(f, i)]) for i in range(len(points))], trials)
+                  for f, points in enumerate(acc_points)]
+    mag_tables = {acc: [figure_table(cache, [key(mag_sets[(acc, g, j)]) for j in range(len(points))], trials)
+                        for g, points in enumerate(mag_points)] for acc in acc_sets}
+    current = figure_table(cache, [key(fixed)], trials)[0]
+    acc = Study(trials=trials, kinds=kinds, labels=[family_label(i, f) for i, f in enumerate(acc_families)],
+                points=acc_points, sizes=[free_size(f) for f in acc_families], tables=acc_tables, current=current)
+    return ChannelStudy(trials=trials, kinds=kinds, acc=acc,
+                        mag_labels=[family_label(i, f).replace("F", "M", 1) for i, f in enumerate(mag_families)],
+                        mag_points=mag_points, mag_sizes=[free_size(f) for f in mag_families], mag_tables=mag_tables,
+                        current=current)
+
+
+def channel_analysed(c, margin):
+    """Every result of the channel-by-channel protocol: {"folds", "acc" (per acc family), "acc_pick", "mag" (per
+    mag family, at acc_pick), "nested", "pick" ((acc family, point), (mag family, point))}."""
+    every_trial = list(range(len(c.trials)))
+    folds = {"LOTO": loto_folds(every_trial), "LOGO": group_folds(c.kinds)}
+    acc_pick = protocol_choice(c.acc.tables, c.acc.sizes, every_trial, margin, INCLINATION)
+    return {"folds": folds,
+            "acc": [family_results(t, folds["LOTO"], folds["LOGO"], INCLINATION) for t in c.acc.tables],
+            "acc_pick": acc_pick,
+            "mag": [family_results(t, folds["LOTO"], folds["LOGO"], HEADING) for t in c.mag_tables[acc_pick]],
+            "nested": {name: nested_channel_cross_validated(c.acc.tables, c.acc.sizes, c.mag_tables, c.mag_sizes,
+                                                            f, margin) for name, f in folds.items()},
+            "pick": channel_choice(c.acc.tables, c.acc.sizes, c.mag_tables, c.mag_sizes, every_trial, margin)}
+
+
+def channel_params(c, pick):
+    """The parameters of a ((acc family, point), (mag family, point)) pick."""
+    (f, i), (g, j) = pick
+    return {**c.acc.points[f][i], **c.mag_points[g][j]}
+
+
+def channel_report(c, a, args, fixed, vqf):
+    """The whole markdown report of a channel-by-channel run."""
+    (f, i), (g, j) = a["pick"]
+    header = (f"# Tuning by cross-validation, channel by channel: {args.attitude}/{args.scheme} on "
+              f"{len(c.trials)} BROAD trials ({len(set(c.kinds))} kinds: {', '.join(dict.fromkeys(c.kinds))})\n\n"
+              f"The accelerometer channel's parameters are chosen by the inclination error (the tilt does not "
+              f"depend on the magnetometer's: the channels are separated), then the magnetometer channel's by the "
+              f"heading error with them. Figures: mean over trials of the RMSE (deg), total / heading / "
+              f"inclination; ± one standard error. Fixed: {point_label(fixed) if fixed else 'none (defaults)'}; "
+              f"model {MODEL_HASH}. Parameters free in no family stay at their defaults.")
+    acc = families_markdown(c.acc.labels, c.acc.points, a["acc"], c.acc.sizes, c.kinds, INCLINATION)
+    af, ai = a["acc_pick"]
+    mag = families_markdown(c.mag_labels, c.mag_points, a["mag"], c.mag_sizes, c.kinds, HEADING)
+    nested = [f"## Nested CV: the whole protocol, what to expect on a new recording\n\nInside each outer fold both "
+              f"stages (families by inner LOTO CV with the margin rule: {margin_text(args.margin)}).\n"]
+    nested += headline_lines(a["nested"], a["folds"], vqf)
+    for name, (held_out, choices) in a["nested"].items():
+        rows = ["| held out | accelerometer channel | magnetometer channel | held-out total / heading / inclination "
+                "(deg) |", "|---|---|---|---|"]
+        for (_, test), ((cf, ci), (cg, cj)) in zip(a["folds"][name], choices):
+            rows.append(f"| {', '.join(c.trials[t] for t in test)} | {c.acc.labels[cf]}: "
+                        f"{point_label(c.acc.points[cf][ci])} | {c.mag_labels[cg]}: {point_label(c.mag_points[cg][cj])} "
+                        f"| {figures_cell(held_out[test].mean(axis=0))} |")
+        nested.append(f"\nOuter {name} folds:\n\n" + "\n".join(rows))
+    chosen = {**fixed, **channel_params(c, a["pick"])}
+    rows = [("current defaults" + (f" + {point_label(fixed)}" if fixed else ""), c.current.mean(axis=0)),
+            ("the protocol's defaults", c.mag_tables[(f, i)][g][j].mean(axis=0))]
+    rows += [] if vqf is None else [("VQF default", vqf)]
+    defaults = [f"## The defaults the protocol picks (on all {len(c.trials)} trials)\n\n"
+                f"Accelerometer channel {c.acc.labels[f]}, magnetometer channel {c.mag_labels[g]}:\n\n"
+                f"    {param_lines(chosen)}"]
+    defaults += [defaults_table(chosen)] if chosen else []
+    defaults.append(f"In-sample, OPTIMISTIC for both sets (the nested CV above is the honest figure):\n\n"
+                    f"{comparison_table(rows)}")
+    return "\n\n".join([header, "## Accelerometer channel, by the inclination error", acc,
+                          f"## Magnetometer channel, by the heading error (accelerometer channel at "
+                          f"{point_label(c.acc.points[af][ai])})", mag, "\n".join(nested), *defaults])
+
+
 def analysed(s, margin):
     """Every result of the protocol on a Study: {"folds", "families", "nested", "pick" (family, point)}."""
     every_trial = list(range(len(s.trials)))
@@ -582,12 +739,26 @@ def analysed(s, margin):
             "pick": protocol_choice(s.tables, s.sizes, every_trial, margin)}
 
 
+def families_markdown(labels, points, results, sizes, kinds, metric=TOTAL):
+    """Markdown: the overview of families (by `metric`) and a table per family."""
+    parts = [overview_table(labels, points, results, sizes, metric)]
+    parts += [f"### {label}, {len(family_points)} grid points\n\n{family_table(family_points, r, kinds)}"
+              for label, family_points, r in zip(labels, points, results)]
+    return "\n\n".join(parts)
+
+
 def family_report(s, a):
     """Markdown: the overview of the families and a table per family."""
-    parts = [overview_table(s.labels, s.points, a["families"], s.sizes)]
-    parts += [f"### {label}, {len(points)} grid points\n\n{family_table(points, r, s.kinds)}"
-              for label, points, r in zip(s.labels, s.points, a["families"])]
-    return "\n\n".join(parts)
+    return families_markdown(s.labels, s.points, a["families"], s.sizes, s.kinds)
+
+
+def headline_lines(nested, folds, vqf):
+    """The nested-CV headline, one bullet per outer CV (and VQF's figures if run)."""
+    lines = [f"- **nested, outer {name} ({len(folds[name])} folds): "
+             f"{figures_cell(held_out.mean(axis=0), standard_error(held_out))} deg**"
+             for name, (held_out, _) in nested.items()]
+    return lines + ([] if vqf is None else [f"- VQF default on the same trials (its authors' parameters, not tuned "
+                                            f"here): {figures_cell(vqf)} deg"])
 
 
 def nested_report(s, a, margin, vqf):
@@ -595,12 +766,7 @@ def nested_report(s, a, margin, vqf):
     lines = [f"## Nested CV: the whole protocol, what to expect on a new recording\n\n"
              f"Inside each outer fold: the family by inner LOTO CV with the margin rule (margin: "
              f"{margin_text(margin)}), its grid point by mean over the training trials.\n"]
-    for name, (held_out, _) in a["nested"].items():
-        lines.append(f"- **nested, outer {name} ({len(a['folds'][name])} folds): "
-                     f"{figures_cell(held_out.mean(axis=0), standard_error(held_out))} deg**")
-    if vqf is not None:
-        lines.append(f"- VQF default on the same trials (its authors' parameters, not tuned here): "
-                     f"{figures_cell(vqf)} deg")
+    lines += headline_lines(a["nested"], a["folds"], vqf)
     for name, (held_out, choices) in a["nested"].items():
         lines.append(f"\nOuter {name} folds:\n\n"
                      f"{nested_table(a['folds'][name], choices, held_out, s.labels, s.points, s.trials)}")
@@ -659,14 +825,39 @@ def as_json(s, a, fixed, vqf):
         "vqf_default_mean": None if vqf is None else vqf.tolist()})
 
 
+def channel_main(args, families, fixed, paths, kinds, vqf):
+    """Channel by channel: the report, and the JSON and plot if asked."""
+    c = channel_study(args, families, fixed, paths, kinds)
+    a = channel_analysed(c, args.margin)
+    print(channel_report(c, a, args, fixed, vqf))
+    (f, i), (g, j) = a["pick"]
+    if args.json:
+        args.json.write_text(json.dumps(json_safe({
+            "metrics": list(METRICS), "trials": c.trials, "kinds": c.kinds,
+            "nested": {name: {"mean": h.mean(axis=0).tolist(), "se": standard_error(h).tolist(), "held_out": h.tolist(),
+                              "choices": [channel_params(c, choice) for choice in choices]}
+                       for name, (h, choices) in a["nested"].items()},
+            "chosen": {"params": {**fixed, **channel_params(c, a["pick"])},
+                       "in_sample_mean": c.mag_tables[(f, i)][g][j].mean(axis=0).tolist()},
+            "current_defaults_mean": c.current.mean(axis=0).tolist(),
+            "vqf_default_mean": None if vqf is None else vqf.tolist()}), indent=1) + "\n")
+    if args.plot:
+        write_plot(args.plot, c.trials, [("current defaults, in-sample", c.current[:, TOTAL]),
+                                         ("protocol's defaults, in-sample", c.mag_tables[(f, i)][g][j][:, TOTAL]),
+                                         ("nested LOTO CV, held out", a["nested"]["LOTO"][0][:, TOTAL])])
+    return 0
+
+
 def main(argv=None):
     args = parse_args(argv)
     try:
         families, fixed, paths, kinds = setup(args)
+        vqf = vqf_means(paths, args.jobs) if args.vqf else None
+        if args.family is None:
+            return channel_main(args, families, fixed, paths, kinds, vqf)
         s = study(args, families, fixed, paths, kinds)
     except ValueError as error:
         sys.exit(f"bench/tune.py: {error}")
-    vqf = vqf_means(paths, args.jobs) if args.vqf else None
     a = analysed(s, args.margin)
     print(report(s, a, args, fixed, vqf))
     if args.json:

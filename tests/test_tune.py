@@ -214,3 +214,18 @@ def test_checked_family_refuses_a_name_the_model_lacks():
 def test_choice_counts_most_frequent_first():
     points = [{"tau_mag": 20.0}, {"tau_mag": 30.0}]
     assert tune.choice_counts([1, 0, 1, 1], points) == "tau_mag=30 ×3, tau_mag=20 ×1"
+
+
+def test_the_channel_protocol_chooses_the_accelerometer_by_inclination_then_the_magnetometer_by_heading():
+    """Accelerometer point 0 has the lower total, point 1 the lower inclination: the channel protocol takes 1;
+    with it, magnetometer point 1 has the lower heading and is taken although point 0 has the lower total."""
+    acc = np.stack([np.stack([np.full(5, 1.0), np.full(5, 1.0), np.full(5, 0.8)], axis=-1),
+                    np.stack([np.full(5, 1.2), np.full(5, 1.2), np.full(5, 0.6)], axis=-1)])
+    mag = np.stack([np.stack([np.full(5, 1.0), np.full(5, 0.9), np.full(5, 0.6)], axis=-1),
+                    np.stack([np.full(5, 1.1), np.full(5, 0.8), np.full(5, 0.6)], axis=-1)])
+    mag_tables = {(0, 0): [mag[::-1]], (0, 1): [mag]}
+    assert tune.channel_choice([acc], [1], mag_tables, [1], TRIALS) == ((0, 1), (0, 1))
+    assert tune.protocol_choice([acc], [1], TRIALS) == (0, 0)  # the one-stage protocol, by the total
+    held_out, choices = tune.nested_channel_cross_validated([acc], [1], mag_tables, [1], tune.loto_folds(TRIALS))
+    assert choices == [((0, 1), (0, 1))] * 5
+    np.testing.assert_array_equal(held_out, mag[1])
