@@ -83,6 +83,8 @@ SAMPLE = Layout("sample", "one sample's readings", (
 SAMPLE_TUNING = Layout("sample_tuning", "what the prediction needs for samples of dt", (
     Part("dt", 1, "s", "the sample interval these are for (0: none yet)"),
     Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass"),
+    Part("interval_end", 1, "s", "an interval closes on the first sample at which the time since the last "
+         "correction reaches this"),
 ))
 CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a correction interval T", (
     Part("interval", 1, "s", "the correction interval T these are for (0: none yet)"),
@@ -185,9 +187,16 @@ def gain_for(interval, tau):
     return 1 - ca.exp(-interval / tau)
 
 
+def interval_end(p, dt):
+    """The time since the last correction [s] that closes an interval of samples of dt: half a sample short
+    of the period, so the corrections fall on the sample nearest to every correction_period, whatever the
+    rounding of the summed dt (ten steps of 0.01 s sum to 0.09999999999999999 s)."""
+    return p.correction_period - dt / 2
+
+
 def sample_tuning(p, dt):
-    """The prediction's tuning for samples of dt [s]: the low-pass coefficients."""
-    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt))
+    """The prediction's tuning for samples of dt [s]: the low-pass coefficients and the interval's end."""
+    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt), interval_end=interval_end(p, dt))
 
 
 def correction_tuning(p, interval):

@@ -172,9 +172,9 @@ PARAMETERS = (
           "or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude "
           "from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; "
           "inf: never)", CHECKS),
-    _real("correction_period", 0.1, "s", "[0, inf)", "the corrections run on the first sample at which the time "
-          "since the last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD "
-          "at a third of the instructions", RATE),
+    _real("correction_period", 0.1, "s", "[0, inf)", "the corrections run on the sample nearest to this time since "
+          "the last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as "
+          "accurate as every sample on BROAD at a third of the instructions", RATE),
 )
 BY_NAME = {p.name: p for p in PARAMETERS}
 GROUPS = tuple(dict.fromkeys(p.group for p in PARAMETERS))

@@ -10,6 +10,7 @@ from sepahrs.generated.python.model import FILTER_KERNELS, LAYOUTS, SIZES, Statu
 OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED, GYR_SATURATED, RESTARTED = (int(Status[name]) for name in (
     "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED", "GYR_SATURATED", "RESTARTED"))
 HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
+INTERVAL_END = LAYOUTS["sample_tuning"]["interval_end"][0]
 ATTITUDE = LAYOUTS["motion"]["attitude"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 HARD_IRON, SOFT_IRON = LAYOUTS["memory"]["hard_iron"], LAYOUTS["memory"]["soft_iron"]
@@ -116,7 +117,7 @@ class PythonBackend:
         if not valid:
             return status
         self.interval_time += dt
-        status |= self.correction_status if self.interval_time < p.correction_period else self.corrected()
+        status |= self.correction_status if self.interval_time < self.sample_tuning[INTERVAL_END] else self.corrected()
         if heading_pending and mag_valid and not status & SAMPLE_REJECTED:
             status |= self.heading_aligned(sample)
         return status

@@ -239,11 +239,11 @@ def test_magnetometer_beyond_the_minimum_angle_is_used(backend):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_with_multi_rate_corrections_the_interval_s_latest_magnetometer_sample_is_checked(backend):
-    """Corrections on every 3rd sample (correction_period 0.025 s, dt 0.01 s): a magnetometer sample along up
+    """Corrections on every 3rd sample (correction_period 0.03 s, dt 0.01 s): a magnetometer sample along up
     is flagged only as the latest at a correction, which then has no magnetometer stage; an earlier one is
     replaced by the next."""
     def run(mags):
-        est = aligned_estimator(backend, correction_period=0.025, mag_rejection=False)
+        est = aligned_estimator(backend, correction_period=0.03, mag_rejection=False)
         return est, [est.update(GYR, ACC0, m, dt=DT) for m in mags]
 
     along_up, tilted = 3.0 * ACC0, C0 @ [5.0, H, Z]

@@ -305,7 +305,7 @@ def documented_tuning(params, dt, interval):
     k_rest = gain(p.tau_rest)
     ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
-    return {"dt": [dt], "acc_lowpass": lowpass}, {
+    return {"dt": [dt], "acc_lowpass": lowpass, "interval_end": [p.correction_period - dt / 2]}, {
         "interval": [interval], "k_acc": [k_acc], "k_mag": [k_mag], "k_heading_bias": [k_mag / p.tau_heading_bias],
         "k_mag_rest": [k_mag_rest], "k_heading_bias_rest": [k_mag_rest / p.tau_heading_bias_rest],
         "k_rest": [k_rest], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],
@@ -346,9 +346,10 @@ def test_the_tuning_kernels_follow_the_documented_formulas(params, implementatio
 
 
 def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
-    """correction_period 0.05 s with dt 0.01 s: the corrections run on every 5th or 6th sample (the interval is a
-    sum of dts), each with the tuning for the interval that ends there; the low-pass's is per dt (the Python
-    backend's state; the C backend takes the same decisions: test_backends_agree_over_1e5_samples)."""
+    """correction_period 0.05 s with dt 0.01 s, then 0.004 s: the corrections run on the sample nearest to 0.05 s
+    (the first whose interval reaches 0.05 s less half a sample), each with the tuning for the interval that ends
+    there; the low-pass's is per dt (the Python backend's state; the C backend takes the same decisions:
+    test_backends_agree_over_1e5_samples)."""
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(backend="python", correction_period=0.05)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
@@ -359,13 +360,39 @@ def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
         sample, correction = documented_tuning(est.params, dt, interval)
         np.testing.assert_allclose(by_part(est._state.sample_tuning, "sample_tuning")["acc_lowpass"],
                                    sample["acc_lowpass"], rtol=1e-15)
-        if interval >= 0.05:
+        if interval >= 0.05 - dt / 2:
             rest_times.append(est.state["rest_time"][0])
             got = by_part(est._state.correction_tuning, "correction_tuning")
             for name, value in correction.items():
                 np.testing.assert_allclose(got[name], value, rtol=1e-15, atol=0, err_msg=name)
             interval = 0.0
-    assert len(rest_times) == 5 and np.all(np.diff(rest_times) > 0.049)  # 4 intervals of 5 samples, 1 of 13
+    assert len(rest_times) == 5 and np.all(np.diff(rest_times) > 0.047)  # 4 intervals of 5 samples, 1 of 12
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("rate", [100.0, 285.7, 1000.0, "varying"])
+def test_corrections_fall_on_the_sample_nearest_to_every_period(backend, rate):
+    """The corrections run every correction_period (0.1 s) to within half a sample, whatever the rounding of the
+    summed dt: at 100 Hz on every 10th sample (ten steps of 0.01 s sum to 0.09999999999999999 s), at 285.7 Hz on
+    every 29th (28.57 samples per period), at 1 kHz on every 100th, and with dt varying by up to 30 % between
+    0.1 s less half a sample and 0.1 s plus a sample less half the previous one. The gyroscope reads zero and the bias is off, so the attitude moves only at a correction,
+    toward an accelerometer that turns slowly."""
+    rng = np.random.default_rng(7)
+    mean_dt = 0.01 if rate == "varying" else 1 / rate
+    dts = np.full(int(20 / mean_dt), mean_dt)
+    if rate == "varying":
+        dts *= rng.uniform(0.7, 1.3, dts.size)
+    t = np.cumsum(dts)
+    tilt, turn = math.radians(5.0), 0.3  # rad, rad/s
+    acc = G * np.c_[math.sin(tilt) * np.cos(turn * t), math.sin(tilt) * np.sin(turn * t), np.full(t.size, math.cos(tilt))]
+    q = Estimator(backend=backend, bias_clip=0.0).run(np.zeros((t.size, 3)), acc, None, dt=dts).quaternion
+    corrections = np.flatnonzero(np.any(q[1:] != q[:-1], axis=1)) + 1
+    intervals = np.diff(t[corrections])
+    assert corrections.size >= 190
+    assert np.all(intervals >= 0.1 - dts.max() / 2 - 1e-12), intervals  # a sample's rule: reach 0.1 s less dt / 2
+    assert np.all(intervals < 0.1 + dts.max() - dts.min() / 2 + 1e-12), intervals  # the previous sample fell short
+    if rate != "varying":
+        assert set(np.diff(corrections)) == {round(0.1 * rate)}
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -32,7 +32,7 @@ void sepahrs_quaternion_from_dcm(const sepahrs_real C[9], sepahrs_real q[4]);
 
 /* filter_sample_tuning: the prediction's tuning for samples of dt.
  * (dt) -> (sample_tuning)
- * reads params->tau_acc */
+ * reads params->tau_acc, correction_period */
 void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt, sepahrs_sample_tuning *sample_tuning);
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.

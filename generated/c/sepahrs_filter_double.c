@@ -288,37 +288,43 @@ void sepahrs_quaternion_from_dcm(const sepahrs_real C[9], sepahrs_real q[4])
 
 static void filter_sample_tuning_body(const casadi_real **arg, casadi_real **res)
 {
-  casadi_real a0, a1, a2, a3, a4, a5;
-  a0=arg[1][0];
+  casadi_real a0, a1, a2, a3, a4, a5, a6;
+  a0=arg[2][0];
   res[0][0]=a0;
   a1=(2.*a0);
   a2=arg[0][0];
   a3=(a1<a2);
-  a0=(a3?a0:0);
-  a4=(!a3);
-  a5=1.;
-  a4=(a4?a5:0);
-  a0=(a0+a4);
-  res[0][1]=a0;
-  a0=casadi_sq(a2);
-  a0=(a1/a0);
-  a0=(a3?a0:0);
-  a0=(a0+a4);
-  res[0][2]=a0;
+  a4=(a3?a0:0);
+  a5=(!a3);
+  a6=1.;
+  a5=(a5?a6:0);
+  a4=(a4+a5);
+  res[0][1]=a4;
+  a4=casadi_sq(a2);
+  a4=(a1/a4);
+  a4=(a3?a4:0);
+  a4=(a4+a5);
+  res[0][2]=a4;
   a1=(a1/a2);
   a1=(a3?a1:0);
-  a1=(a1+a4);
+  a1=(a1+a5);
   res[0][3]=a1;
-  a3=(a3?a5:0);
+  a3=(a3?a6:0);
   res[0][4]=a3;
+  a3=arg[1][0];
+  a6=2.;
+  a0=(a0/a6);
+  a3=(a3-a0);
+  res[0][5]=a3;
 }
 
 void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt, sepahrs_sample_tuning *sample_tuning)
 {
-    const casadi_real *arg[2];
+    const casadi_real *arg[3];
     casadi_real *res[1];
     arg[0] = &params->tau_acc;
-    arg[1] = &dt;
+    arg[1] = &params->correction_period;
+    arg[2] = &dt;
     res[0] = (casadi_real *)sample_tuning;
     filter_sample_tuning_body(arg, res);
 }

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "22c1eebbaeedaaf6"
+#define SEPAHRS_MODEL_HASH "cfae18f6fe0042f4"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -111,8 +111,9 @@ typedef char sepahrs_sample_is_packed[sizeof(sepahrs_sample) == SEPAHRS_SAMPLE_S
 typedef struct {
     sepahrs_real dt[1];                 /* s, the sample interval these are for (0: none yet) */
     sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass */
+    sepahrs_real interval_end[1];       /* s, an interval closes on the first sample at which the time since the last correction reaches this */
 } sepahrs_sample_tuning;
-#define SEPAHRS_SAMPLE_TUNING_SIZE 5
+#define SEPAHRS_SAMPLE_TUNING_SIZE 6
 typedef char sepahrs_sample_tuning_is_packed[sizeof(sepahrs_sample_tuning) == SEPAHRS_SAMPLE_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_correction_tuning: what the corrections need for a correction interval T. */
@@ -298,9 +299,9 @@ typedef struct {
      * never); default 0.5 */
     sepahrs_real gap_time;
     /* multi-rate */
-    /* s, [0, inf); the corrections run on the first sample at which the time since the last correction
-     * reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the
-     * instructions; default 0.1 */
+    /* s, [0, inf); the corrections run on the sample nearest to this time since the last correction (the
+     * first that reaches it less half a sample; 0: every sample); 10 Hz is as accurate as every sample on
+     * BROAD at a third of the instructions; default 0.1 */
     sepahrs_real correction_period;
 } sepahrs_params;
 

@@ -244,31 +244,36 @@ def sepahrs_quaternion_from_dcm(C):
 
 
 def sepahrs_filter_sample_tuning(params, dt):
-    """the prediction's tuning for samples of dt: (dt) -> (sample_tuning); reads params.tau_acc."""
+    """the prediction's tuning for samples of dt: (dt) -> (sample_tuning); reads params.tau_acc, correction_period."""
     dt = _nonzeros(dt, 1, 'dt')
-    out0 = [0.0] * 5
+    out0 = [0.0] * 6
     w0 = dt[0]
     out0[0] = w0
     w1 = (2.0 * w0)
     w2 = float(params.tau_acc)
     w3 = float(w1 < w2)
-    w0 = (w0 if w3 else 0.0)
-    w4 = float(not w3)
-    w5 = 1.0
-    w4 = (w5 if w4 else 0.0)
-    w0 = (w0 + w4)
-    out0[1] = w0
-    w0 = (w2 * w2)
-    w0 = _div(w1, w0)
-    w0 = (w0 if w3 else 0.0)
-    w0 = (w0 + w4)
-    out0[2] = w0
+    w4 = (w0 if w3 else 0.0)
+    w5 = float(not w3)
+    w6 = 1.0
+    w5 = (w6 if w5 else 0.0)
+    w4 = (w4 + w5)
+    out0[1] = w4
+    w4 = (w2 * w2)
+    w4 = _div(w1, w4)
+    w4 = (w4 if w3 else 0.0)
+    w4 = (w4 + w5)
+    out0[2] = w4
     w1 = _div(w1, w2)
     w1 = (w1 if w3 else 0.0)
-    w1 = (w1 + w4)
+    w1 = (w1 + w5)
     out0[3] = w1
-    w3 = (w5 if w3 else 0.0)
+    w3 = (w6 if w3 else 0.0)
     out0[4] = w3
+    w3 = float(params.correction_period)
+    w6 = 2.0
+    w0 = _div(w0, w6)
+    w3 = (w3 - w0)
+    out0[5] = w3
     return out0
 
 
@@ -1013,7 +1018,7 @@ def sepahrs_filter_start_dcm(params, sample, motion, memory):
 
 def sepahrs_filter_predict_dcm(params, sample_tuning, sample, motion, memory):
     """one sample's prediction: (sample_tuning, sample, motion, memory) -> (motion_next, outcome); reads params.gyr_saturation, acc_max."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     sample = _values(sample, 11, 'sample')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -3119,7 +3124,7 @@ def sepahrs_filter_align_heading_dcm(params, sample, motion, memory):
 
 def sepahrs_filter_correct_dcm_unseparated(params, sample_tuning, correction_tuning, motion, memory):
     """the corrections of an interval, scheme unseparated: (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome); reads params.rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     correction_tuning = _values(correction_tuning, 13, 'correction_tuning')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -4240,7 +4245,7 @@ def sepahrs_filter_correct_dcm_unseparated(params, sample_tuning, correction_tun
 
 def sepahrs_filter_correct_dcm_columns(params, sample_tuning, correction_tuning, motion, memory):
     """the corrections of an interval, scheme columns: (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome); reads params.rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     correction_tuning = _values(correction_tuning, 13, 'correction_tuning')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -5326,7 +5331,7 @@ def sepahrs_filter_correct_dcm_columns(params, sample_tuning, correction_tuning,
 
 def sepahrs_filter_correct_dcm_orthogonal(params, sample_tuning, correction_tuning, motion, memory):
     """the corrections of an interval, scheme orthogonal: (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome); reads params.rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     correction_tuning = _values(correction_tuning, 13, 'correction_tuning')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -7018,7 +7023,7 @@ def sepahrs_filter_start_quaternion(params, sample, motion, memory):
 
 def sepahrs_filter_predict_quaternion(params, sample_tuning, sample, motion, memory):
     """one sample's prediction: (sample_tuning, sample, motion, memory) -> (motion_next, outcome); reads params.gyr_saturation, acc_max."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     sample = _values(sample, 11, 'sample')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -9240,7 +9245,7 @@ def sepahrs_filter_align_heading_quaternion(params, sample, motion, memory):
 
 def sepahrs_filter_correct_quaternion_unseparated(params, sample_tuning, correction_tuning, motion, memory):
     """the corrections of an interval, scheme unseparated: (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome); reads params.rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     correction_tuning = _values(correction_tuning, 13, 'correction_tuning')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')
@@ -10343,7 +10348,7 @@ def sepahrs_filter_correct_quaternion_unseparated(params, sample_tuning, correct
 
 def sepahrs_filter_correct_quaternion_orthogonal(params, sample_tuning, correction_tuning, motion, memory):
     """the corrections of an interval, scheme orthogonal: (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome); reads params.rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip."""
-    sample_tuning = _values(sample_tuning, 5, 'sample_tuning')
+    sample_tuning = _values(sample_tuning, 6, 'sample_tuning')
     correction_tuning = _values(correction_tuning, 13, 'correction_tuning')
     motion = _values(motion, 30, 'motion')
     memory = _values(memory, 92, 'memory')

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "22c1eebbaeedaaf6"
+MODEL_HASH = "cfae18f6fe0042f4"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -131,9 +131,9 @@ class Params:
           attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias)
           (RESTARTED; inf: never); default 0.5
     multi-rate:
-      correction_period: s, [0, inf); the corrections run on the first sample at which the time since the
-          last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a
-          third of the instructions; default 0.1
+      correction_period: s, [0, inf); the corrections run on the sample nearest to this time since the
+          last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as
+          accurate as every sample on BROAD at a third of the instructions; default 0.1
     """
     scheme: str = 'orthogonal'
     attitude: str = 'dcm'
@@ -230,7 +230,7 @@ PARAMETERS = {
     'gyr_saturation': ('real', 'rad/s', '(0, inf]', "gyroscope components beyond are clipped and flagged; just below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)"),
     'dt_max': ('real', 's', '(0, inf]', 'largest accepted dt (inf: off)'),
     'gap_time': ('real', 's', '(0, inf]', 'a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf: never)'),
-    'correction_period': ('real', 's', '[0, inf)', 'the corrections run on the first sample at which the time since the last correction reaches this (0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the instructions'),
+    'correction_period': ('real', 's', '[0, inf)', 'the corrections run on the sample nearest to this time since the last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the instructions'),
 }
 
 # Parameters that differ from the defaults, by preset.
@@ -355,7 +355,7 @@ LAYOUTS = {
     'motion': {'attitude': (0, 9), 'acc_lowpass': (9, 3), 'acc_lowpass_rate': (12, 3), 'interval_rotation': (15, 3), 'interval_acc': (18, 3), 'interval_acc_count': (21, 1), 'mag_latest': (22, 3), 'mag_latest_valid': (25, 1), 'mag_raw': (26, 3), 'tilt_time': (29, 1)},
     'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'acc_drift': (9, 3), 'rest_time': (12, 1), 'field_reference': (13, 2), 'field_candidate': (15, 2), 'candidate_time': (17, 1), 'disturbed_time': (18, 1), 'heading_aligned': (19, 1), 'heading_bias': (20, 3), 'heading_time': (23, 1), 'hard_iron': (24, 3), 'soft_iron': (27, 6), 'field_norm': (33, 1), 'calibration_coefficients': (34, 9), 'calibration_covariance': (43, 45), 'calibration_last': (88, 3), 'calibration_state': (91, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
-    'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4)},
+    'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1)},
     'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_mag_rest': (4, 1), 'k_heading_bias_rest': (5, 1), 'k_rest': (6, 1), 'k_rest_bias': (7, 1), 'rest_drift_th': (8, 1), 'k_bias': (9, 1), 'k_field_reference': (10, 1), 'mag_norm_th': (11, 1), 'mag_sin_dip_th': (12, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }

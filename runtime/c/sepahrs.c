@@ -167,7 +167,7 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sampl
         return status;
     }
     state->interval_time += sample->dt[0];
-    status |= state->interval_time < state->params.correction_period ? state->correction_status : corrected(state);
+    status |= state->interval_time < state->sample_tuning.interval_end[0] ? state->correction_status : corrected(state);
     if (heading_pending && sample->mag_valid[0] != 0 && !(status & SEPAHRS_SAMPLE_REJECTED)) {
         status |= heading_aligned(state, sample);
     }
