@@ -27,7 +27,7 @@ from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_
                               coefficients_updated, converged, identity_entries, initial_covariance, no_calibration,
                               symmetric_matrix)
 from .magnetometer import field_components, heading_error, magnetic_disturbance, mag_informative
-from .numerics import clipped, normalized_or, sine
+from .numerics import clipped, norm_without_overflow, normalized_or, sine
 from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_from_accel
 from .schemes import ACCEL_STAGES, MAG_STAGES
 
@@ -235,7 +235,7 @@ def reset(form, p):
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
     return (zeros(MOTION, attitude=attitude_entries(form, identity(form))),
             zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(), calibration_coefficients=no_calibration(),
-                  field_norm=ca.sqrt(ca.dot(reference, reference)),
+                  field_norm=norm_without_overflow(reference),
                   calibration_covariance=initial_covariance(p.mag_calibration_hard_iron_std,
                                                             p.mag_calibration_soft_iron_std)))
 
@@ -279,7 +279,7 @@ def heading_aligned(form, p, sample, motion, memory):
     field = field_reference_from_sample(up, mag)
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
     reference = ca.if_else(p.estimate_field, field, given_field(p))
-    field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], ca.sqrt(ca.dot(mag, mag)))
+    field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], norm_without_overflow(mag))
     return (MOTION.updated(motion, attitude=attitude_entries(form, attitude)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
                            disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm),

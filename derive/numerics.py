@@ -15,6 +15,8 @@ import casadi as ca
 TINY_SQUARED_NORM = 1e-24
 # Added to a squared quantity under a division: 1e-12 of the smallest usable one.
 TINY_SQUARE = 1e-36
+# A norm below it counts as zero where it divides (a normal number in float too).
+TINY_NORM = 1e-30
 # Constants that depend on the precision of the generated code, by name: each kernel that
 # reads one gets the value of its own precision.
 PRECISION_CONSTANTS = {
@@ -28,6 +30,14 @@ def safe_sqrt(x):
     """sqrt(|x|) of a quantity that is >= 0 but for round-off: exact for x >= 0,
     finite (and as small as the round-off) below zero; no library call."""
     return ca.sqrt(ca.fabs(x))
+
+
+def norm_without_overflow(v):
+    """|v| without overflow or underflow of the squares (in float they overflow from |v| ~ 1.8e19): the largest
+    component factored out; 0 for v = 0; branch-free."""
+    largest = ca.mmax(ca.fabs(v))
+    scaled = v / ca.fmax(largest, TINY_NORM)
+    return largest * ca.sqrt(ca.dot(scaled, scaled))
 
 
 def reciprocal_or_zero(d):

@@ -291,7 +291,9 @@ def test_driver_under_valgrind(host_folder, precision):
 @pytest.mark.parametrize("precision", PRECISIONS)
 def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
     """Inputs on which libFuzzer found a failing property (tests/fuzz/crashes/), replayed with every check on:
-    dcm_not_orthonormal_after_init left |C^T C - I| = 0.11 until the runtime checked all of C^T C = I."""
+    dcm_not_orthonormal_after_init left |C^T C - I| = 0.11 until the runtime checked all of C^T C = I;
+    field_norm_overflow_at_reset (float) left the memory's field norm inf when a given field_horizontal of
+    3.4e38 was squared."""
     sanitizers_available(host_folder)
     replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
     files = sorted((FUZZ / "crashes").iterdir())

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "cfae18f6fe0042f4"
+MODEL_HASH = "9d39ae6b69234a86"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
