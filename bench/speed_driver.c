@@ -73,7 +73,7 @@ static long warmed_up(sepahrs_state *state)
     do {
         updated(state, k++, SPEED_DT);
     } while (state->correction_tuning.interval[0] == 0
-             || state->interval_time + SPEED_DT < state->params.correction_period);
+             || state->interval_time + SPEED_DT < state->sample_tuning.interval_end[0]);
     return k;
 }
 
