@@ -193,7 +193,8 @@ def c_kernel_table_declarations(kernels_by_name):
             "/* The kernels of `attitude` with `scheme`; NULL where the scheme does not exist for the form, or is not",
             " * built in: compiled with -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_... and/or",
             " * -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_..., this file refers to one combination's kernels only (a",
-            " * firmware linked with --gc-sections keeps those alone). */",
+            " * firmware linked with --gc-sections keeps those alone). With -DSEPAHRS_NO_MAG_CALIBRATION the",
+            " * calibration kernels are not referred to (calibrate NULL: sepahrs_init refuses mag_calibration). */",
             "const sepahrs_filter_kernels *sepahrs_filter_kernels_of(sepahrs_attitude attitude, sepahrs_scheme scheme);",
             "", "/* SEPAHRS_MODEL_HASH of the generated sources this file was compiled from. */",
             "const char *sepahrs_model_hash(void);", ""]
@@ -205,11 +206,14 @@ def c_kernel_table_code():
     out = ["#ifdef SEPAHRS_ONLY_ATTITUDE", "#define IS_BUILT_ATTITUDE(attitude) ((attitude) == SEPAHRS_ONLY_ATTITUDE)",
            "#else", "#define IS_BUILT_ATTITUDE(attitude) 1", "#endif", "#ifdef SEPAHRS_ONLY_SCHEME",
            "#define IS_BUILT_SCHEME(scheme) ((scheme) == SEPAHRS_ONLY_SCHEME)", "#else",
-           "#define IS_BUILT_SCHEME(scheme) 1", "#endif", "",
+           "#define IS_BUILT_SCHEME(scheme) 1", "#endif", "#ifdef SEPAHRS_NO_MAG_CALIBRATION",
+           "#define CALIBRATION_KERNEL(kernel) 0", "#else", "#define CALIBRATION_KERNEL(kernel) kernel", "#endif", "",
            "const sepahrs_filter_kernels *sepahrs_filter_kernels_of(sepahrs_attitude attitude, sepahrs_scheme scheme)",
            "{"]
     for form, scheme in filter_combinations():
         names = [f"sepahrs_{pattern.format(form=form, scheme=scheme)}" for pattern in FILTER_ROLES.values()]
+        names = [f"CALIBRATION_KERNEL({name})" if role == "calibrate" else name
+                 for role, name in zip(FILTER_ROLES, names)]
         out += [f"    static const sepahrs_filter_kernels {form}_{scheme} = {{", "        " + ",\n        ".join(names),
                 "    };"]
     for form, scheme in filter_combinations():

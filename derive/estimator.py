@@ -21,7 +21,7 @@ from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector)
 from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
-from .gyroscope import attitude_stepped, bounded_step, clipped_rate, step_rotation
+from .gyroscope import attitude_stepped, bounded_step, clipped_rate, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
                               coefficients_updated, converged, identity_entries, initial_covariance, no_calibration,
@@ -38,15 +38,20 @@ BIAS_ERROR_MAX = 0.00873
 
 MOTION = Layout("motion", "the part of the estimator's state that every sample changes: what the step carries", (
     Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
+    Part("quaternion", 4, "-", "the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the "
+         "attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every "
+         "kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to "
+         "it to rounding)"),
     Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output, in the body frame of the last sample"),
     Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate"),
     Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
     Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction"),
     Part("interval_acc_count", 1, "-", "their count"),
-    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction, calibrated "
-         "and carried into the body frame of the last sample"),
+    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the "
+         "heading is aligned), as read"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
-    Part("mag_raw", 3, "mag units", "that sample as read, uncalibrated and not carried (for the calibration)"),
+    Part("mag_latest_rotation", 3, "rad", "the sum of the step rotation vectors since that sample, by whose "
+         "rotation the correction carries it into its own sample's frame (latest_mag)"),
     Part("tilt_time", 1, "s", "time since the tilt was (re)started, counted at the corrections"),
 ))
 MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
@@ -118,6 +123,14 @@ def attitude_of(form, vector):
 def attitude_entries(form, attitude):
     """MOTION's `attitude` of an attitude (a quaternion in entries 0-3, the rest 0)."""
     return ca.reshape(attitude, 9, 1) if form == "dcm" else ca.vertcat(attitude, ca.SX.zeros(5))
+
+
+def attitude_parts(form, attitude):
+    """MOTION's `attitude` of an attitude set anew (not by a step), and in the quaternion form its `quaternion`
+    (the DCM's quaternion the runtime sets after the kernel, by the one quaternion_from_dcm kernel: one copy of
+    its code in a firmware, not one per kernel)."""
+    parts = dict(attitude=attitude_entries(form, attitude))
+    return parts if form == "dcm" else dict(parts, quaternion=attitude)
 
 
 def dcm_of(form, attitude):
@@ -233,7 +246,7 @@ def reset(form, p):
     reference the given field unless it is estimated, the magnetometer's calibration none yet (W = I, h = 0)
     with its initial uncertainty, and the calibrated field's norm the given field's (0 if estimated)."""
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
-    return (zeros(MOTION, attitude=attitude_entries(form, identity(form))),
+    return (zeros(MOTION, **dict(attitude_parts(form, identity(form)), quaternion=identity("quaternion"))),
             zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(), calibration_coefficients=no_calibration(),
                   field_norm=norm_without_overflow(reference),
                   calibration_covariance=initial_covariance(p.mag_calibration_hard_iron_std,
@@ -259,7 +272,7 @@ def started(form, p, sample, motion, memory):
     acc_valid = accel_valid(s["acc"], p.acc_max) * (1 - clipped_now)
     before = dcm_of(form, attitude_of(form, m["attitude"]))
     attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
-    motion = zeros(MOTION, attitude=attitude_entries(form, attitude), acc_lowpass=s["acc"])
+    motion = zeros(MOTION, **attitude_parts(form, attitude), acc_lowpass=s["acc"])
     memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
                             heading_time=0)
     return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
@@ -280,7 +293,7 @@ def heading_aligned(form, p, sample, motion, memory):
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
     reference = ca.if_else(p.estimate_field, field, given_field(p))
     field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], norm_without_overflow(mag))
-    return (MOTION.updated(motion, attitude=attitude_entries(form, attitude)),
+    return (MOTION.updated(motion, **attitude_parts(form, attitude)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
                            disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm),
             outcome(valid, MAG_REJECTED=1 - valid))
@@ -289,10 +302,11 @@ def heading_aligned(form, p, sample, motion, memory):
 # ---------------------------------------------------------------- every sample: the gyroscope channel
 
 def predicted(form, p, tuning, sample, motion, memory):
-    """(motion, outcome) after one sample: the exact step of the bias-corrected rate (GYR_SATURATED where it is
+    """(motion, outcome) after one sample: the exact step of the bias-corrected rate, of the attitude and of the
+    quaternion the getters read (GYR_SATURATED where it is
     clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
-    interval's sums, and the latest magnetometer sample: this one's, calibrated, once the heading is aligned, else
-    the one before carried into this sample's frame. Gyroscope and accelerometer only for the tilt. Invalid
+    interval's sums, and the latest magnetometer sample: this one's once the heading is aligned, else the one
+    before with the step's rotation added to its carry. Gyroscope and accelerometer only for the tilt. Invalid
     (SAMPLE_REJECTED) if the low-pass overflows."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
     phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
@@ -301,14 +315,15 @@ def predicted(form, p, tuning, sample, motion, memory):
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
     y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
     kept = s["mag_valid"] * r["heading_aligned"]
+    attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)
+    quaternion = attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm" else attitude
     motion = MOTION.join(
-        attitude=attitude_entries(form, attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq,
-                                                         rotation)),
+        attitude=attitude_entries(form, attitude), quaternion=quaternion,
         acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
         interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
-        mag_latest=ca.if_else(kept, calibrated(s["mag"], r["hard_iron"], r["soft_iron"]), rotation @ m["mag_latest"]),
+        mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
-        mag_raw=ca.if_else(kept, s["mag"], m["mag_raw"]), tilt_time=m["tilt_time"])
+        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi), tilt_time=m["tilt_time"])
     valid = finite_sum([y, v])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
@@ -403,6 +418,16 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_tim
             (heading_bias, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
 
 
+def latest_mag(motion, memory):
+    """The interval's latest magnetometer sample, calibrated and carried into the frame of the interval's last
+    sample by the rotation of its summed step rotations (exact for a turn about a fixed axis, to second order
+    in the angle otherwise; the identity, exactly, when that sample has its own; angles beyond
+    SERIES_MAX_ANGLE scaled down to it)."""
+    m, r = MOTION.split(motion), MEMORY.split(memory)
+    carry, angle_sq, _ = within_series_range(m["mag_latest_rotation"])
+    return step_rotation(carry, angle_sq) @ calibrated(m["mag_latest"], r["hard_iron"], r["soft_iron"])
+
+
 def mag_calibrated(form, p, tuning, motion, memory):
     """(memory, outcome): the online magnetometer calibration's step (with mag_calibration; the runtime runs it
     after a valid correction, on the motion state of before it: the interval's latest raw sample, used if it had
@@ -412,10 +437,10 @@ def mag_calibrated(form, p, tuning, motion, memory):
     channel on the calibrated field. Invalid (SAMPLE_REJECTED, memory kept) if it is not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     up = up_of(form, attitude_of(form, m["attitude"]))
-    mag_valid = m["mag_latest_valid"] * mag_informative(up, m["mag_latest"], p.mag_min_horizontal)
+    mag_valid = m["mag_latest_valid"] * mag_informative(up, latest_mag(motion, memory), p.mag_min_horizontal)
     theta, covariance, last, _ = coefficients_updated(
         r["calibration_coefficients"], r["calibration_covariance"], r["calibration_last"], r["field_norm"],
-        m["mag_raw"], mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
+        m["mag_latest"], mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
         p.mag_calibration_drift, t["interval"])
     hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
     take = plausible * converged(covariance, p.mag_calibration_std_max)
@@ -448,11 +473,11 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
         form, p, sample_tuning, t, attitude_hat, r["bias"], (m["acc_lowpass"], m["acc_lowpass_rate"]),
         (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
-        form, scheme, p, t, attitude_hat, tilted, rest[3], m["interval_rotation"], m["mag_latest"],
+        form, scheme, p, t, attitude_hat, tilted, rest[3], m["interval_rotation"], latest_mag(motion, memory),
         m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_bias"], r["heading_time"], r["calibration_state"]))
-    motion = interval_restarted(MOTION.updated(motion, attitude=attitude_entries(form, attitude),
+    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude),
                                                tilt_time=m["tilt_time"] + t["interval"]))
     memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3],
                             field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
@@ -468,4 +493,5 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
 def interval_restarted(motion):
     """The motion state with an empty correction interval: its sums zero, no magnetometer sample."""
     return MOTION.updated(motion, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
-                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0, mag_raw=ca.SX.zeros(3))
+                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0,
+                          mag_latest_rotation=ca.SX.zeros(3))

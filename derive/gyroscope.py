@@ -15,16 +15,22 @@ def clipped_rate(gyr, gyr_saturation):
     return ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)), largest > gyr_saturation
 
 
-def bounded_step(gyr, bias, dt, gyr_saturation):
-    """(phi, angle_sq, saturated) of a step: the rotation vector phi = (gyr - bias) dt with gyr clipped to
-    +-gyr_saturation [rad/s], scaled down where its angle exceeds SERIES_MAX_ANGLE (a gap while turning: the
-    kernels' series hold up to there); angle_sq = |phi|^2; saturated is 1 if the clip or the scaling changed it."""
-    rate, clipped = clipped_rate(gyr, gyr_saturation)
-    phi = (rate - bias) * dt
+def within_series_range(phi):
+    """(phi, angle_sq, scaled): the rotation vector phi scaled down where its angle exceeds SERIES_MAX_ANGLE
+    (the kernels' series hold up to there), angle_sq = |phi|^2 after it, and scaled 1 if it was."""
     angle_sq = ca.dot(phi, phi)
     # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
     scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))
-    return phi * scale, angle_sq * (scale * scale), ca.fmax(clipped, angle_sq > SERIES_MAX_ANGLE**2)
+    return phi * scale, angle_sq * (scale * scale), angle_sq > SERIES_MAX_ANGLE**2
+
+
+def bounded_step(gyr, bias, dt, gyr_saturation):
+    """(phi, angle_sq, saturated) of a step: the rotation vector (gyr - bias) dt with gyr clipped to
+    +-gyr_saturation [rad/s], within_series_range (a gap while turning); saturated is 1 if the clip or the
+    scaling changed it."""
+    rate, clipped = clipped_rate(gyr, gyr_saturation)
+    phi, angle_sq, scaled = within_series_range((rate - bias) * dt)
+    return phi, angle_sq, ca.fmax(clipped, scaled)
 
 
 def step_rotation(phi, angle_sq):

@@ -2,8 +2,7 @@
 import casadi as ca
 
 from .frames import quaternion_from_rotation_vector, quaternion_product, skew
-from .numerics import (COS_HALF, ONE_MINUS_COS_OVER_ANGLE_SQ, SIN_HALF_OVER_ANGLE, SIN_OVER_ANGLE,
-                       half_angle_terms, series)
+from .numerics import SIN_HALF_OVER_ANGLE, half_angle_terms, series
 
 
 def body_rate_matrix(gyr):
@@ -22,9 +21,17 @@ def dcm_step_first_order(C, gyr, dt):
 
 
 def rodrigues_rotation(phi, sin_over_angle, one_minus_cos_over_angle_sq):
-    """exp(-[phi x]) = I + (sin t / t) K + ((1 - cos t) / t^2) K^2, K = -[phi x], t = |phi|."""
-    K = -skew(phi)
-    return ca.SX.eye(3) + sin_over_angle * K + one_minus_cos_over_angle_sq * (K @ K)
+    """exp(-[phi x]) = I + a K + b K^2 with K = -[phi x], a = sin t / t, b = (1 - cos t) / t^2, t = |phi|,
+    entry by entry from K^2 = phi phi^T - t^2 I (23 operations, not the 45 of the matrix products)."""
+    a, b = sin_over_angle, one_minus_cos_over_angle_sq
+    b_phi, a_phi = b * phi, a * phi
+    diagonal = 1 - b_phi[0] * phi[0] - b_phi[1] * phi[1] - b_phi[2] * phi[2]
+    rows = [[diagonal + b_phi[i] * phi[i] if i == j else None for j in range(3)] for i in range(3)]
+    # K[i, j] = -K[j, i] = +-phi[k]: K = [[0, phi2, -phi1], [-phi2, 0, phi0], [phi1, -phi0, 0]]
+    for i, j, k, sign in ((0, 1, 2, 1), (0, 2, 1, -1), (1, 2, 0, 1)):
+        symmetric = b_phi[i] * phi[j]
+        rows[i][j], rows[j][i] = symmetric + sign * a_phi[k], symmetric - sign * a_phi[k]
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
 def rotation_step(gyr, dt):
@@ -35,10 +42,18 @@ def rotation_step(gyr, dt):
     return rodrigues_rotation(phi, 2 * sin_half * cos_half * inverse_angle, 2 * (sin_half * inverse_angle) ** 2)
 
 
+def half_angle_series(angle_sq):
+    """(cos(t/2), sin(t/2) / t) of t^2 = angle_sq (t <= SERIES_MAX_ANGLE): the second by its Taylor series,
+    the first from it as sqrt(1 - sin^2(t/2)); both exact to rounding, no library call but the square root."""
+    sin_half_over_angle = series(angle_sq, SIN_HALF_OVER_ANGLE)
+    return ca.sqrt(1 - sin_half_over_angle * sin_half_over_angle * angle_sq), sin_half_over_angle
+
+
 def rotation_of_vector_series(phi, angle_sq):
-    """exp(-[phi x]) with Rodrigues' coefficients as Taylor series in t^2 = angle_sq = |phi|^2: exact to
-    rounding for t <= SERIES_MAX_ANGLE, no square root, no library call."""
-    return rodrigues_rotation(phi, series(angle_sq, SIN_OVER_ANGLE), series(angle_sq, ONE_MINUS_COS_OVER_ANGLE_SQ))
+    """exp(-[phi x]) for t^2 = angle_sq = |phi|^2 (t <= SERIES_MAX_ANGLE) from half_angle_series:
+    sin t / t = 2 (sin(t/2) / t) cos(t/2), (1 - cos t) / t^2 = 2 (sin(t/2) / t)^2."""
+    cos_half, sin_half_over_angle = half_angle_series(angle_sq)
+    return rodrigues_rotation(phi, 2 * sin_half_over_angle * cos_half, 2 * sin_half_over_angle * sin_half_over_angle)
 
 
 def rotation_step_series(gyr, dt):
@@ -63,9 +78,9 @@ def dcm_step_series(C, gyr, dt):
 
 
 def quaternion_turned_series(q, phi, angle_sq):
-    """q (x) Exp(phi) with cos(t/2) and sin(t/2) / t as Taylor series in t^2 = angle_sq = |phi|^2
-    (t <= SERIES_MAX_ANGLE)."""
-    return quaternion_product(q, ca.vertcat(series(angle_sq, COS_HALF), series(angle_sq, SIN_HALF_OVER_ANGLE) * phi))
+    """q (x) Exp(phi) by half_angle_series of t^2 = angle_sq = |phi|^2 (t <= SERIES_MAX_ANGLE)."""
+    cos_half, sin_half_over_angle = half_angle_series(angle_sq)
+    return quaternion_product(q, ca.vertcat(cos_half, sin_half_over_angle * phi))
 
 
 def quaternion_step_series(q, gyr, dt):

@@ -77,7 +77,8 @@ SINE_OVER_ARGUMENT = tuple((-1) ** n / factorial(2 * n + 1) for n in range(13))
 SIN_OVER_ANGLE = SINE_OVER_ARGUMENT[:SERIES_TERMS]
 ONE_MINUS_COS_OVER_ANGLE_SQ = tuple((-1) ** n / factorial(2 * n + 2) for n in range(SERIES_TERMS))
 COS_HALF = tuple((-1) ** n / (4 ** n * factorial(2 * n)) for n in range(SERIES_TERMS))
-SIN_HALF_OVER_ANGLE = tuple((-1) ** n / (2 * 4 ** n * factorial(2 * n + 1)) for n in range(SERIES_TERMS))
+# sin(t/2) / t to 7 terms: the first omitted, (t/2)^14 / (2 15!), is below 3e-17 for t <= SERIES_MAX_ANGLE.
+SIN_HALF_OVER_ANGLE = tuple((-1) ** n / (2 * 4 ** n * factorial(2 * n + 1)) for n in range(7))
 
 
 def series(x, coefficients):

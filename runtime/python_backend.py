@@ -11,7 +11,7 @@ OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED, GYR_SATURATED, RESTARTED = (i
     "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED", "GYR_SATURATED", "RESTARTED"))
 HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
 INTERVAL_END = LAYOUTS["sample_tuning"]["interval_end"][0]
-ATTITUDE = LAYOUTS["motion"]["attitude"]
+ATTITUDE, QUATERNION = LAYOUTS["motion"]["attitude"], LAYOUTS["motion"]["quaternion"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 HARD_IRON, SOFT_IRON = LAYOUTS["memory"]["hard_iron"], LAYOUTS["memory"]["soft_iron"]
 
@@ -59,6 +59,13 @@ class PythonBackend:
             self.memory = state[1] if len(state) > 1 else self.memory
         return int(status), bool(valid)
 
+    def quaternion_set(self):
+        """After a kernel that set the attitude (not by a step): the DCM's quaternion the getters read (the
+        quaternion form's kernels set it themselves)."""
+        if self.params.attitude == "dcm":
+            self.motion[slice(*span(QUATERNION))] = np.ravel(
+                kernels.sepahrs_quaternion_from_dcm(part(self.motion, ATTITUDE))).tolist()
+
     def initialisation_flag(self):
         return OK if self.initialised else NOT_INITIALISED
 
@@ -75,6 +82,7 @@ class PythonBackend:
         if not valid:
             self.motion = kernels.sepahrs_filter_interval_restarted(self.motion)
             return status
+        self.quaternion_set()
         if p.mag_calibration:  # on the interval just corrected: the motion of before
             memory, (calibration_status, calibration_valid) = self.kernels["calibrate"](
                 p, self.correction_tuning, before, self.memory)
@@ -85,7 +93,9 @@ class PythonBackend:
 
     def heading_aligned(self, sample):
         """The heading's alignment by the sample's magnetometer, about the estimated up."""
-        return self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))[0]
+        status, _ = self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))
+        self.quaternion_set()
+        return status
 
     def started(self, sample):
         """The attitude (re)started at the sample (the first, or the first after a gap), then the heading aligned
@@ -93,6 +103,7 @@ class PythonBackend:
         status, valid = self.adopted(self.kernels["start"](self.params, sample, self.motion, self.memory))
         if not valid:
             return status, False
+        self.quaternion_set()
         status |= RESTARTED if self.initialised else OK
         self.initialised = True
         self.unobserved_time = self.interval_time = 0.0
@@ -153,10 +164,7 @@ class PythonBackend:
         return quaternions, status
 
     def quaternion(self):
-        attitude = part(self.motion, ATTITUDE)
-        if self.params.attitude == "dcm":
-            return np.ravel(kernels.sepahrs_quaternion_from_dcm(attitude))
-        return np.array(attitude[0:4])
+        return np.array(part(self.motion, QUATERNION))
 
     def dcm(self):
         attitude = part(self.motion, ATTITUDE)

@@ -191,12 +191,12 @@ class Trial:
         attitude = self["C_hat"].reshape(-1, order="F") if self.form == "dcm" else np.concatenate(
             [self["q_hat"], np.zeros(5)])
         return self._layout("motion", {
-            "attitude": lambda: attitude,
+            "attitude": lambda: attitude, "quaternion": lambda: self["q_hat"],
             "acc_lowpass": lambda: self["acc"], "acc_lowpass_rate": lambda: rng.normal(0.0, 0.05, 3),
             "interval_rotation": lambda: rng.normal(0.0, 0.02, 3) * count,
             "interval_acc": lambda: count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count),
             "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
-            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_raw": lambda: self["mag"] + rng.normal(0, 0.02, 3),
+            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3),
             "tilt_time": lambda: rng.uniform(0.0, 20.0, 1)})
 
     def _memory(self):

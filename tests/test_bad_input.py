@@ -66,6 +66,8 @@ def filter_step(est, gyr, acc, mag):
     motion, memory, _ = kernels["correct"](p, sample_tuning, K.sepahrs_filter_correction_tuning(p, DT), motion,
                                            layout_vector(est, "memory"))
     attitude = np.array(motion[0:9]).reshape(3, 3, order="F") if p.attitude == "dcm" else np.array(motion[0:4])
+    start, size = LAYOUTS["motion"]["quaternion"]
+    motion[start:start + size] = quaternion_of(p.attitude, attitude)  # the runtime's, after a correction
     offset = LAYOUTS["memory"]["bias"][0]
     return quaternion_of(p.attitude, attitude), np.array(memory[offset:offset + 3]), np.array(motion + memory)
 
@@ -321,6 +323,7 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     calibration_variances = np.diag([s**2] * 5 + [h**2] * 3 + [(h**2 + s) ** 2])
     reset = {  # the state of reset: identity attitude, no magnetometer calibration with its prior, the rest zero
         "attitude": np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0],
+        "quaternion": [1.0, 0.0, 0.0, 0.0],
         "soft_iron": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "calibration_coefficients": [0.0] * 8 + [-1.0],
         "calibration_covariance": calibration_variances[np.triu_indices(9)]}
     for name, value in est.state.items():

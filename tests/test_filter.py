@@ -245,7 +245,8 @@ def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count
         np.testing.assert_array_equal(part_of(memory_next, "memory", "gyr_lp"), gyr_lp)
         np.testing.assert_array_equal(part_of(memory_next, "memory", "acc_lp"), acc_lp)
         assert part_of(memory_next, "memory", "rest_time")[0] == 0.0
-    for name in ("interval_rotation", "interval_acc", "interval_acc_count", "mag_latest", "mag_latest_valid"):
+    for name in ("interval_rotation", "interval_acc", "interval_acc_count", "mag_latest", "mag_latest_valid",
+                 "mag_latest_rotation"):
         np.testing.assert_array_equal(part_of(motion_next, "motion", name), 0.0, err_msg=name)
 
 

@@ -137,7 +137,8 @@ typedef struct {
 /* The kernels of `attitude` with `scheme`; NULL where the scheme does not exist for the form, or is not
  * built in: compiled with -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_... and/or
  * -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_..., this file refers to one combination's kernels only (a
- * firmware linked with --gc-sections keeps those alone). */
+ * firmware linked with --gc-sections keeps those alone). With -DSEPAHRS_NO_MAG_CALIBRATION the
+ * calibration kernels are not referred to (calibrate NULL: sepahrs_init refuses mag_calibration). */
 const sepahrs_filter_kernels *sepahrs_filter_kernels_of(sepahrs_attitude attitude, sepahrs_scheme scheme);
 
 /* SEPAHRS_MODEL_HASH of the generated sources this file was compiled from. */

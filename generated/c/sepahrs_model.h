@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "9d39ae6b69234a86"
+#define SEPAHRS_MODEL_HASH "4e4361530c7195fd"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -58,17 +58,18 @@ typedef enum {
 /* sepahrs_motion: the part of the estimator's state that every sample changes: what the step carries. */
 typedef struct {
     sepahrs_real attitude[9];           /* the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 */
+    sepahrs_real quaternion[4];         /* the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to it to rounding) */
     sepahrs_real acc_lowpass[3];        /* m/s^2, the accelerometer low-pass output, in the body frame of the last sample */
     sepahrs_real acc_lowpass_rate[3];   /* m/s^3, the low-pass output's rate */
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
     sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction */
     sepahrs_real interval_acc_count[1]; /* their count */
-    sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction, calibrated and carried into the body frame of the last sample */
+    sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction (once the heading is aligned), as read */
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
-    sepahrs_real mag_raw[3];            /* mag units, that sample as read, uncalibrated and not carried (for the calibration) */
+    sepahrs_real mag_latest_rotation[3]; /* rad, the sum of the step rotation vectors since that sample, by whose rotation the correction carries it into its own sample's frame (latest_mag) */
     sepahrs_real tilt_time[1];          /* s, time since the tilt was (re)started, counted at the corrections */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 30
+#define SEPAHRS_MOTION_SIZE 34
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */

@@ -48,6 +48,16 @@ static sepahrs_status adopted(sepahrs_state *state, const sepahrs_outcome *outco
     return (sepahrs_status)outcome->status[0];
 }
 
+/* After a kernel that set the attitude (not by a step): the DCM's quaternion the getters read (the quaternion
+ * form's kernels set it themselves). */
+static void quaternion_set(sepahrs_state *state)
+{
+    sepahrs_motion *current = &state->motion[state->current_motion];
+    if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
+        sepahrs_quaternion_from_dcm(current->attitude, current->quaternion);
+    }
+}
+
 /* A kernel's memory alone, written into the spare memory, becomes the estimate's if it is a valid state. */
 static sepahrs_status adopted_memory(sepahrs_state *state, const sepahrs_outcome *outcome)
 {
@@ -79,7 +89,8 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
         return SEPAHRS_ERROR_PARAMS;
     }
     state->kernels = sepahrs_filter_kernels_of(params->attitude, params->scheme);
-    if (state->kernels == NULL) {
+    if (state->kernels == NULL || (params->mag_calibration && state->kernels->calibrate == NULL)) {
+        state->kernels = NULL;
         return SEPAHRS_ERROR_PARAMS;
     }
     state->kernels->reset(params, &state->motion[0], &state->memory[0]);
@@ -104,6 +115,7 @@ static sepahrs_status corrected(sepahrs_state *state)
         state->current_motion = !state->current_motion;
         return status;
     }
+    quaternion_set(state);
     if (state->params.mag_calibration) { /* on the interval just corrected: the motion of before, now the spare */
         state->kernels->calibrate(&state->params, &state->correction_tuning, spare_motion(state), memory(state),
                                   spare_memory(state), &outcome);
@@ -117,9 +129,12 @@ static sepahrs_status corrected(sepahrs_state *state)
 static sepahrs_status heading_aligned(sepahrs_state *state, const sepahrs_sample *sample)
 {
     sepahrs_outcome outcome;
+    sepahrs_status status;
     state->kernels->align_heading(&state->params, sample, motion(state), memory(state), spare_motion(state),
                                   spare_memory(state), &outcome);
-    return adopted(state, &outcome, 1);
+    status = adopted(state, &outcome, 1);
+    quaternion_set(state);
+    return status;
 }
 
 /* The attitude (re)started at the sample (the first, or the first after a gap), then the heading aligned if it
@@ -133,6 +148,7 @@ static int started(sepahrs_state *state, const sepahrs_sample *sample, sepahrs_s
     if (outcome.valid[0] == 0) {
         return 0;
     }
+    quaternion_set(state);
     *status |= state->initialised ? SEPAHRS_RESTARTED : SEPAHRS_OK;
     state->initialised = 1;
     state->unobserved_time = 0;
@@ -230,13 +246,8 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
 
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4])
 {
-    if (state->kernels == NULL) {
-        memcpy(quaternion, IDENTITY_QUATERNION, sizeof IDENTITY_QUATERNION);
-    } else if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
-        sepahrs_quaternion_from_dcm(motion(state)->attitude, quaternion);
-    } else {
-        memcpy(quaternion, motion(state)->attitude, 4 * sizeof *quaternion);
-    }
+    const sepahrs_real *kept = state->kernels != NULL ? motion(state)->quaternion : IDENTITY_QUATERNION;
+    memcpy(quaternion, kept, 4 * sizeof *quaternion);
 }
 
 void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9])
