@@ -30,6 +30,7 @@ SOURCES = (RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c")
 BUILD_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
 real = ctypes.c_double
 real_pointer = ctypes.POINTER(real)
+address = ctypes.c_void_p  # an array's data address (ndarray.ctypes.data): cheaper to get and pass than a typed pointer
 status_type = ctypes.c_uint32
 
 
@@ -110,8 +111,7 @@ def library():
         "sepahrs_params_problem": (ctypes.c_char_p, [params]),
         "sepahrs_init": (status_type, [state, params]),
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
-        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, real_pointer, real_pointer, real_pointer,
-                                               real_pointer, real_pointer, ctypes.POINTER(status_type)]),
+        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 6]),
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
         "sepahrs_get_euler": (None, [state, real_pointer]),
@@ -129,6 +129,16 @@ def library():
         function = getattr(lib, name)
         function.restype, function.argtypes = restype, argtypes
     return lib
+
+
+@functools.cache
+def per_sample_update():
+    """sepahrs_update without argtypes, for `CBackend.update`: its arguments are already ctypes objects of the
+    declared types (the state, three double[3] or None, a c_double), which ctypes passes as they are; the
+    argtypes' conversions would cost ~0.8 us of a 1.4 us call."""
+    function = library()["sepahrs_update"]
+    function.restype = status_type
+    return function
 
 
 def c_params(params):
@@ -157,9 +167,9 @@ def init_status(params):
     return library().sepahrs_init(new_state(), ctypes.byref(c_params(params)))
 
 
-def _pointer(array):
-    """A float64 C-contiguous array as double*, or NULL for None."""
-    return None if array is None else array.ctypes.data_as(real_pointer)
+def _address(array):
+    """The data address of a C-contiguous array, or NULL for None."""
+    return None if array is None else array.ctypes.data
 
 
 def _vector(values):
@@ -174,18 +184,25 @@ class CBackend:
         self.state = new_state()
         if library().sepahrs_init(self.state, ctypes.byref(c_params(params))) != 0:
             raise ValueError(f"the C runtime rejected the parameter {library().sepahrs_params_problem(c_params(params))}")
+        self._update = per_sample_update()
+        self._sample = (real * 3)(), (real * 3)(), (real * 3)(), real()  # update's gyr, acc, mag, dt
 
     def update(self, gyr, acc, mag, dt):
         """One sample (3 floats each, mag None if missing, dt float s) -> int status."""
-        return library().sepahrs_update(self.state, _vector(gyr), _vector(acc), _vector(mag), dt)
+        gyr_in, acc_in, mag_in, dt_in = self._sample
+        gyr_in[:] = gyr
+        acc_in[:] = acc
+        if mag is not None:
+            mag_in[:] = mag
+        dt_in.value = dt
+        return self._update(self.state, gyr_in, acc_in, None if mag is None else mag_in, dt_in)
 
     def run(self, gyr, acc, mag, dt):
         """N samples through sepahrs_update_batch -> (quaternions (N, 4), status (N,))."""
         n = len(gyr)
         quaternions = np.empty((n, 4))
         status = np.empty(n, dtype=np.uint32)
-        library().sepahrs_update_batch(self.state, n, _pointer(gyr), _pointer(acc), _pointer(mag), _pointer(dt),
-                                       _pointer(quaternions), status.ctypes.data_as(ctypes.POINTER(status_type)))
+        library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, status)))
         return quaternions, status.astype(np.int64)
 
     def _got(self, getter, size):

@@ -12,6 +12,7 @@ roll] in rad. Units: gyroscope rad/s, accelerometer m/s^2, magnetometer any unit
 documented in runtime/c/sepahrs.h; both backends implement it identically.
 """
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -21,7 +22,8 @@ from .params import checked_params
 
 __all__ = ["Estimator", "Result", "Status"]
 
-REJECTED = Status(sum(REJECTIONS))
+REJECTED = sum(REJECTIONS)  # the rejection flags, as an int (cheap to test once per sample)
+FLOAT64 = np.dtype(np.float64)
 
 
 def rejection_reasons(status):
@@ -42,12 +44,17 @@ def _backend_class(name):
 def dcms_from_quaternions(q):
     """C = R(q)^T for each row [w x y z] (frames.dcm_from_quaternion, vectorised)."""
     w, x, y, z = np.asarray(q, dtype=float).T
-    R = np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
-    return np.swapaxes(R, -1, -2)
+    C = np.empty(np.shape(w) + (3, 3))
+    C[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    C[..., 0, 1] = 2 * (x * y + w * z)
+    C[..., 0, 2] = 2 * (x * z - w * y)
+    C[..., 1, 0] = 2 * (x * y - w * z)
+    C[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    C[..., 1, 2] = 2 * (y * z + w * x)
+    C[..., 2, 0] = 2 * (x * z + w * y)
+    C[..., 2, 1] = 2 * (y * z - w * x)
+    C[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return C
 
 
 def eulers_from_dcms(C):
@@ -58,18 +65,28 @@ def eulers_from_dcms(C):
     return np.stack([heading, pitch, roll], axis=-1)
 
 
+def read_only(array):
+    """`array`, made read-only."""
+    array.flags.writeable = False
+    return array
+
+
 @dataclass(frozen=True)
 class Result:
-    """The attitude after each sample of a run, and each sample's status flags."""
+    """The attitude after each sample of a run, and each sample's status flags. The DCMs and Euler angles are
+    computed from the quaternions on first access; all four arrays of a run are read-only."""
     quaternion: np.ndarray   # (N, 4) [w x y z], body -> ENU
-    dcm: np.ndarray          # (N, 3, 3) C_{n->b}
-    euler: np.ndarray        # (N, 3) [heading, pitch, roll], rad
     status: np.ndarray       # (N,) int, Status flags
 
-    @classmethod
-    def from_quaternions(cls, quaternion, status):
-        dcm = dcms_from_quaternions(quaternion)
-        return cls(quaternion=quaternion, dcm=dcm, euler=eulers_from_dcms(dcm), status=status)
+    @cached_property
+    def dcm(self):
+        """(N, 3, 3) C_{n->b}."""
+        return read_only(dcms_from_quaternions(self.quaternion))
+
+    @cached_property
+    def euler(self):
+        """(N, 3) [heading, pitch, roll], rad."""
+        return read_only(eulers_from_dcms(self.dcm))
 
 
 def _rows(values, name, n=None):
@@ -82,11 +99,28 @@ def _rows(values, name, n=None):
 
 
 def _vector(values, name):
-    """values as a list of 3 floats."""
+    """values as a list of 3 floats: those of a (3,) float64 array or of a list or tuple of 3 floats directly,
+    anything else through NumPy's conversion (ValueError naming `name` unless of shape (3,))."""
+    kind = type(values)
+    if kind is np.ndarray:
+        if values.dtype is FLOAT64 and values.shape == (3,):
+            return values.tolist()
+    elif (kind is list or kind is tuple) and len(values) == 3:
+        x, y, z = values
+        if type(x) is float and type(y) is float and type(z) is float:
+            return [x, y, z]
     array = np.asarray(values, dtype=float)
     if array.shape != (3,):
         raise ValueError(f"{name} must have 3 components, got shape {array.shape}")
     return array.tolist()
+
+
+def _per_sample(value, n):
+    """value (a scalar or an array broadcasting to (n,)) as a float64 C-contiguous (n,) array."""
+    value = np.asarray(value, dtype=np.float64)
+    if value.ndim == 0:
+        return np.full(n, value)
+    return np.ascontiguousarray(value if value.shape == (n,) else np.broadcast_to(value, (n,)))
 
 
 class Estimator:
@@ -121,10 +155,12 @@ class Estimator:
         """One sample: gyr (3,) rad/s, acc (3,) m/s^2, mag (3,) or None, dt s. Returns the int Status flags."""
         if dt is None:
             raise ValueError("dt [s] is required")
-        args = (_vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag"), float(dt))
+        gyr, acc, mag = _vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag")
         snapshot = self._state.snapshot() if self.strict else None
-        status = self._state.update(*args)
-        self._checked(np.array([status]), snapshot)
+        status = self._state.update(gyr, acc, mag, float(dt))
+        if self.strict and status & REJECTED:
+            self._refuse(0, status, snapshot)
+        self.samples += 1
         self._last_timestamp = None
         return status
 
@@ -139,16 +175,20 @@ class Estimator:
         dt = self._intervals(len(gyr), dt, timestamps)
         snapshot = self._state.snapshot() if self.strict else None
         quaternion, status = self._state.run(gyr, acc, mag, dt)
-        self._checked(status, snapshot)
+        if self.strict:
+            rejected = np.flatnonzero(status & REJECTED)
+            if rejected.size:
+                self._refuse(int(rejected[0]), int(status[rejected[0]]), snapshot)
+        self.samples += len(status)
         self._last_timestamp = None if timestamps is None else float(np.asarray(timestamps)[-1])
-        return Result.from_quaternions(quaternion, status)
+        return Result(read_only(quaternion), read_only(status))
 
     def _intervals(self, n, dt, timestamps):
         """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""
         if (dt is None) == (timestamps is None):
             raise ValueError("give exactly one of dt and timestamps")
         if dt is not None:
-            return np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=np.float64), (n,)))
+            return _per_sample(dt, n)
         t = np.asarray(timestamps, dtype=np.float64)
         if t.shape != (n,):
             raise ValueError(f"timestamps must have shape ({n},), got {t.shape}")
@@ -157,15 +197,10 @@ class Estimator:
         previous = self._last_timestamp if self._last_timestamp is not None else 2 * t[0] - t[1]
         return np.diff(t, prepend=previous)
 
-    def _checked(self, status, snapshot):
-        """Counts the samples; in strict mode raises on the first rejected one after restoring `snapshot`."""
-        rejected = np.flatnonzero(status & int(REJECTED))
-        if self.strict and rejected.size:
-            self._state.restore(snapshot)
-            first = int(rejected[0])
-            raise ValueError(f"sample {self.samples + first}: {rejection_reasons(int(status[first]))} "
-                             f"(status {Status(int(status[first]))!r})")
-        self.samples += len(status)
+    def _refuse(self, index, status, snapshot):
+        """Restores `snapshot` and raises the ValueError of the call's rejected sample `index` (strict mode)."""
+        self._state.restore(snapshot)
+        raise ValueError(f"sample {self.samples + index}: {rejection_reasons(status)} (status {Status(status)!r})")
 
     @property
     def quaternion(self):

@@ -3,7 +3,8 @@ is exact, the separated schemes keep the tilt out of the magnetometer's reach ov
 the tunings follow the documented formulas, and both backends take the parameters of the one table."""
 import functools
 import math
-from dataclasses import replace
+import re
+from dataclasses import FrozenInstanceError, replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -111,6 +112,49 @@ def test_update_per_sample_equals_run(backend):
         np.testing.assert_array_equal(value, other.state[name], err_msg=name)
 
 
+def vector_forms():
+    """Ways of passing the same 3 values to update: (label, conversion of a (3,) float64 row)."""
+    return [("array row", lambda v: v), ("list", lambda v: v.tolist()), ("tuple", lambda v: tuple(v.tolist())),
+            ("strided array", lambda v: np.repeat(v, 2)[::2]), ("big-endian array", lambda v: v.astype(">f8")),
+            ("list of NumPy floats", list), ("object array", lambda v: v.astype(object))]
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("label,form", vector_forms(), ids=[label for label, _ in vector_forms()])
+def test_update_takes_any_form_of_3_numbers_alike(backend, label, form):
+    data = recording(30.0)
+    reference, other = Estimator(backend=backend), Estimator(backend=backend)
+    for k in range(400):
+        mag = None if k % 7 == 0 else data.mag[k]
+        expected = reference.update(data.gyr[k], data.acc[k], mag, dt=data.dt[k])
+        status = other.update(form(data.gyr[k]), form(data.acc[k]), None if mag is None else form(mag), dt=data.dt[k])
+        assert type(status) is int and status == expected, (label, k)
+    assert other.samples == 400
+    for name, value in reference.state.items():
+        np.testing.assert_array_equal(other.state[name], value, err_msg=name)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_update_converts_integers_and_numeric_strings_as_numpy_does(backend):
+    a, b = Estimator(backend=backend), Estimator(backend=backend)
+    assert a.update([0, 0, 0], [1, 2, 9], [0, 19, -47], dt=0.01) == b.update(
+        [0.0, 0.0, 0.0], ["1", "2.0", "9"], (0.0, 19.0, -47.0), dt=0.01)
+    np.testing.assert_array_equal(a.quaternion, b.quaternion)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("name", ["gyr", "acc", "mag"])
+@pytest.mark.parametrize("value,shape", [([1.0, 2.0], "(2,)"), ((1.0, 2.0, 3.0, 4.0), "(4,)"), (np.ones(4), "(4,)"),
+                                         ([[1.0], [2.0], [3.0]], "(3, 1)"), (np.ones((3, 1)), "(3, 1)"),
+                                         (np.ones((1, 3)), "(1, 3)"), (1.0, "()"), ([], "(0,)")])
+def test_update_refuses_a_vector_of_another_shape_naming_it(backend, name, value, shape):
+    est = Estimator(backend=backend)
+    vectors = {"gyr": [0.0, 0.0, 0.0], "acc": [0.0, 0.0, G], "mag": [0.0, H, Z], name: value}
+    with pytest.raises(ValueError, match=re.escape(f"{name} must have 3 components, got shape {shape}")):
+        est.update(vectors["gyr"], vectors["acc"], vectors["mag"], dt=DT)
+    assert est.samples == 0 and not est.initialised
+
+
 @pytest.mark.parametrize("scheme,attitude", COMBINATIONS)
 def test_estimate_tracks_the_truth(scheme, attitude):
     """After a still phase (the bias is learned there) through motion and a magnet's pass. In motion only the
@@ -141,6 +185,20 @@ def test_dcm_stays_orthonormal(backend, scheme):
 def test_quaternion_stays_unit(backend, scheme):
     res = run(backend, scheme, "quaternion", recording(100.0))
     assert np.max(np.abs(np.linalg.norm(res.quaternion, axis=1) - 1)) <= 1e-12
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_the_quaternion_read_is_the_dcm_s_to_rounding(backend, scheme):
+    """The DCM form carries the getters' quaternion with its attitude between corrections: after every sample it
+    is the DCM's (up to the sign) to rounding, and unit."""
+    data = recording(100.0)
+    est = Estimator(scheme=scheme, attitude="dcm", backend=backend)
+    for k in range(3_000):
+        est.update(data.gyr[k], data.acc[k], data.mag[k], dt=data.dt[k])
+        q, of_dcm = est.quaternion, np.ravel(K.sepahrs_quaternion_from_dcm(est.dcm.ravel(order="F")))
+        assert min(np.max(np.abs(q - of_dcm)), np.max(np.abs(q + of_dcm))) <= 1e-13, k
+        assert abs(np.dot(q, q) - 1) <= 1e-14, k
 
 
 # ---------------------------------------------------------------- alignment (8)-(9)
@@ -463,6 +521,32 @@ def test_result_conversions_match_the_kernels():
     for k in range(len(q)):
         assert np.max(np.abs(dcm[k] - K.sepahrs_dcm_from_quaternion(q[k]))) <= 1e-15
         assert np.max(np.abs(euler[k] - np.ravel(K.sepahrs_euler_from_dcm(dcm[k])))) <= 1e-14
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_result_derives_dcm_and_euler_on_first_access_and_is_read_only(backend):
+    data = recording(30.0)
+    res = Estimator(backend=backend).run(data.gyr[:500], data.acc[:500], data.mag[:500], dt=data.dt[:500])
+    assert "dcm" not in vars(res) and "euler" not in vars(res)
+    np.testing.assert_array_equal(res.euler, eulers_from_dcms(dcms_from_quaternions(res.quaternion)))
+    np.testing.assert_array_equal(res.dcm, dcms_from_quaternions(res.quaternion))
+    assert res.dcm is res.dcm and res.euler is res.euler
+    assert [getattr(res, name).shape for name in ("quaternion", "dcm", "euler", "status")] == [
+        (500, 4), (500, 3, 3), (500, 3), (500,)]
+    assert res.status.dtype == np.int64
+    for name in ("quaternion", "dcm", "euler", "status"):
+        assert not getattr(res, name).flags.writeable, name
+        with pytest.raises(FrozenInstanceError):
+            setattr(res, name, None)
+
+
+def test_dcms_from_quaternions_takes_one_quaternion_or_many():
+    q = np.array([[0.9, 0.1, -0.3, 0.2], [0.5, 0.5, 0.5, 0.5]])
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    C = dcms_from_quaternions(q)
+    assert C.shape == (2, 3, 3) and C.flags.c_contiguous
+    np.testing.assert_array_equal(dcms_from_quaternions(q[1]), C[1])
+    np.testing.assert_array_equal(dcms_from_quaternions(q.tolist()), C)
 
 
 @pytest.mark.parametrize("attitude", ATTITUDES)
