@@ -5,9 +5,9 @@
 For each correction_period P (s), every other parameter at its default:
 - the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
   C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
-- instructions per sepahrs_update (dcm/orthogonal) under callgrind, as bench/speed.py counts them:
-  bench/speed_driver.c built with -DCORRECTION_PERIOD=P, on its 100 Hz samples and on the same
-  samples at BROAD's 285.7 Hz (dt = 0.0035 s).
+- instructions per sepahrs_update (dcm/orthogonal, double) under callgrind, as bench/speed.py counts them:
+  bench/speed_driver.c with correction_period=P on speed.py's samples (the first 20,000 of its default
+  BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s (285.7 Hz).
 Prints a markdown table; progress on stderr. Needs valgrind for the instruction columns.
 """
 import argparse
@@ -20,7 +20,7 @@ from sepahrs.tools.broad import load_trials
 from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
 from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
-from speed import BROAD_DT, driver_arguments, per_update, sepahrs_driver  # bench/speed.py
+from speed import DEFAULT_TRIAL, RATES, driver_command, per_update, recording, samples_file, sepahrs_driver
 
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
 
@@ -31,10 +31,11 @@ def broad_means(trials, period):
     return mean_figures([trial_figures(estimate(trial), trial) for trial in trials])
 
 
-def instructions_per_update(build, period, dt):
-    """Instructions per sepahrs_update of the defaults with this correction_period, samples of dt (None: 0.01 s)."""
-    driver = sepahrs_driver(build, dt, period)
-    return None if driver is None else per_update([str(driver)] + driver_arguments("dcm", "orthogonal") + ["update"])
+def instructions_per_update(driver, samples, period, rate):
+    """Instructions per sepahrs_update of the defaults with this correction_period at a rate of speed.RATES, or
+    None without the driver."""
+    return None if driver is None else per_update(driver_command(driver, samples, RATES[rate],
+                                                                 options={"correction_period": period}))
 
 
 def main(argv=None):
@@ -48,10 +49,12 @@ def main(argv=None):
         print("multirate: valgrind not found: no instruction counts", file=sys.stderr)
     rows = []
     with tempfile.TemporaryDirectory() as build:
+        driver = sepahrs_driver(Path(build)) if counting else None
+        samples = samples_file(Path(build), *recording(DEFAULT_TRIAL)[:3])
         for period in args.periods:
             print(f"multirate: correction_period {period} s", file=sys.stderr)
             figures = broad_means(trials, period)
-            counts = [instructions_per_update(Path(build), period, dt) if counting else None for dt in (None, BROAD_DT)]
+            counts = [instructions_per_update(driver, samples, period, rate) for rate in ("100 Hz", "285.7 Hz")]
             rows.append((period, figures, counts))
     print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update (dcm/orthogonal, callgrind, "
           "double, -O2)\n")

@@ -1,31 +1,34 @@
 /*
- * N updates of VQF (C++, double, full version with rest detection, motion bias estimation and
- * magnetic disturbance rejection) on the samples of speed_samples.h; counted like speed_driver.c.
- * Usage: vqf_driver N
+ * N updates of VQF (C++, double, the full version with rest detection, motion bias estimation and magnetic
+ * disturbance rejection; default parameters, VQF(DT)) for instruction counting, as speed_driver.c.
+ * Usage: vqf_driver N SAMPLES DT update|quaternion   (speed_run.h; quaternion: getQuat9D after every update).
+ * Sources: the installed vqf package's cpp/vqf.cpp (bench/peers.py).
  */
-#include <cstdio>
-#include <cstdlib>
-
-#include "speed_samples.h"
+#include "speed_run.h"
 #include "vqf.hpp"
 
-static double gyr[3 * SPEED_SAMPLES], acc[3 * SPEED_SAMPLES], mag[3 * SPEED_SAMPLES];
+static volatile double quaternion_sink[4];
 
 int main(int argc, char **argv)
 {
-    if (argc != 2) {
-        std::fprintf(stderr, "usage: %s N\n", argv[0]);
+    speed_run run;
+    if (!speed_run_of(argc, argv, &run) || argc != 5) {
+        fprintf(stderr, "usage: %s " SPEED_RUN_USAGE "\n", argv[0]);
         return 2;
     }
-    long n = std::atol(argv[1]);
-    speed_samples(gyr, acc, mag);
-    VQF vqf(SPEED_DT);
-    for (long k = 0; k < n; ++k) {
-        int s = static_cast<int>(k % SPEED_SAMPLES);
-        vqf.update(gyr + 3 * s, acc + 3 * s, mag + 3 * s);
-    }
+    VQF vqf(run.dt);
     double q[4];
+    for (long k = 0; k < run.updates; ++k) {
+        double *sample = run.samples + SAMPLE_VALUES * (k % run.count);
+        vqf.update(sample, sample + 3, sample + 6);
+        if (run.reads_quaternion) {
+            vqf.getQuat9D(q);
+            for (int i = 0; i < 4; ++i) {
+                quaternion_sink[i] = q[i];
+            }
+        }
+    }
     vqf.getQuat9D(q);
-    std::printf("%.6f %.6f %.6f %.6f\n", q[0], q[1], q[2], q[3]);
+    printf("%.6f %.6f %.6f %.6f\n", q[0], q[1], q[2], q[3]);
     return 0;
 }

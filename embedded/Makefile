@@ -1,5 +1,6 @@
 # Cortex-M4F cross build of the runtime and its QEMU test programs (issue 6).
-#   make                         libsepahrs_m4f.a, the minimal firmware and the size/stack report
+#   make                         libsepahrs_m4f.a, the minimal firmware and the size/stack report (with x-io
+#                                Fusion's update beside it: its sources fetched by bench/peers.py)
 #   make replay SAMPLES=dir      replay.elf (QEMU) and replay_host (gcc) for dir/replay_samples.h
 #   make BUILD=/tmp/x ...        another build folder (default: build/ here)
 # Needs arm-none-eabi-gcc with newlib (Debian: gcc-arm-none-eabi libnewlib-arm-none-eabi).
@@ -58,8 +59,9 @@ $(BUILD)/libsepahrs_m4f.a: $(LIB_OBJECTS)
 
 # The estimator's kernels built for the default estimator only (sepahrs_filter.h: SEPAHRS_ONLY_*: its kernel
 # table refers to the DCM's orthogonal kernels alone), in its own folder (its .su stays out of the report's
-# frames): the minimal firmware's.
-ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL
+# frames): the minimal firmware's, without the online magnetometer calibration (off by default).
+ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL \
+                -DSEPAHRS_NO_MAG_CALIBRATION
 ONLY_FILTER := $(BUILD)/only/sepahrs_filter_dcm_orthogonal.o
 $(ONLY_FILTER): $(GENERATED)/sepahrs_filter_float.c $(GENERATED)/sepahrs_filter.h $(GENERATED)/sepahrs_model.h \
                 | $(BUILD)
@@ -83,7 +85,19 @@ $(BUILD)/all_functions.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUIL
 $(BUILD)/paper_orthogonal.elf: $(HERE)/paper_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) -L$(BUILD) -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@
 
-report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o
+# x-io Fusion's 9D update beside sepahrs' for the report (fusion_update.c), built with the same flags in its own
+# folder (its .su stay out of sepahrs' frames). Its C core comes from bench/peers.py (the imufusion 1.3.3 sdist,
+# fetched into a cache, never committed); without it (offline) nothing is built and the report reads n/a.
+FUSION_BUILD := $(BUILD)/fusion
+$(FUSION_BUILD)/fusion_update.elf: $(HERE)/fusion_update.c $(BOARD_OBJECTS) $(HERE)/../bench/peers.py
+	mkdir -p $(FUSION_BUILD)
+	if sources=$$($(PYTHON) $(HERE)/../bench/peers.py fusion); then \
+	  $(ARM_CC) $(ARM_CFLAGS) -c $$sources/FusionAhrs.c -o $(FUSION_BUILD)/FusionAhrs.o && \
+	  $(ARM_CC) $(ARM_CFLAGS) -I$$sources $< $(FUSION_BUILD)/FusionAhrs.o $(BOARD_OBJECTS) -lm $(ARM_LDFLAGS) -o $@; \
+	fi
+
+report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o \
+        $(FUSION_BUILD)/fusion_update.elf
 	$(PYTHON) $(HERE)/report.py --build $(BUILD) --cross $(CROSS)
 
 # REPLAY_DEFINES: e.g. -DREPLAY_ONLY=0 -DREPLAY_LIMIT=100 -DREPLAY_QUIET; REPLAY_NAME names the outputs.

@@ -16,6 +16,10 @@ The full estimator on the orthogonal DCM path (sepahrs_update: input checks, bia
 issue 5; and sepahrs_get_quaternion, what the minimal firmware calls per sample) is reported against the same
 figures, without failing.
 
+Beside x-io Fusion: .text and worst-case stack of FusionAhrsUpdate and FusionAhrsGetQuaternion in
+DIR/fusion/fusion_update.elf (the Makefile builds it with the same flags from bench/peers.py's sources, Fusion's
+own code from DIR/fusion/FusionAhrs.o), the same method; n/a when it was not built, and never a failure.
+
 Worst-case stack method:
   frames: the .su files (-fstack-usage) of our objects (OBJECTS); for library functions (newlib's libm,
   memcpy, ...), which come without .su, the prologue of their disassembly in the linked program
@@ -61,11 +65,13 @@ DOUBLE_MATHS = {
 # single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
 FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
 # The 9D orthogonal DCM update (issue 6): budgets, and the kernels an indirect call of the full estimator's update
-# may reach on its path: the DCM's orthogonal table without reset, which sepahrs_init alone calls.
+# may reach on its path: the DCM's orthogonal table without reset, which sepahrs_init alone calls, and without
+# the magnetometer calibration, which the minimal firmware leaves out (SEPAHRS_NO_MAG_CALIBRATION; its kernel's
+# size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
 ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
-                                   if role != "reset")
+                                   if role not in ("reset", "calibrate"))
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
@@ -294,6 +300,52 @@ def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel
     }
 
 
+# x-io Fusion's 9D update beside sepahrs' path (Makefile: fusion_update.c and Fusion's FusionAhrs.c from
+# bench/peers.py, the same flags; not built without the sources, then the report reads n/a).
+FUSION_BUILD = "fusion"
+FUSION_ROOTS = ("FusionAhrsUpdate", "FusionAhrsGetQuaternion")  # what fusion_update.c calls per sample
+
+
+def fusion_update(build, cross):
+    """.text of what FUSION_ROOTS may reach in fusion_update.elf, Fusion's (FusionAhrs.o) and the library's, and
+    the worst-case stack of FusionAhrsUpdate (None, with the reason, if it cannot be bounded); None if the
+    program was not built."""
+    folder = build / FUSION_BUILD
+    elf = folder / "fusion_update.elf"
+    if not elf.is_file():
+        return None
+    graph = disassembly(cross, elf)
+    frames = {name: node["frame"] for name, node in graph.items()}
+    frames.update(su_frames(folder))
+    sizes = symbol_sizes(cross, elf)
+    own = defined_functions(cross, folder / "FusionAhrs.o")
+    functions = set().union(*(reachable(root, graph, {}) for root in FUSION_ROOTS))
+    try:
+        depth, path = worst_stack(FUSION_ROOTS[0], graph, frames, {})
+    except ValueError as error:
+        depth, path = None, (str(error),)
+    return {"text": sum(sizes.get(f, 0) for f in functions & own),
+            "text_library": sum(sizes.get(f, 0) for f in functions - own), "stack": depth, "stack_path": path,
+            "functions": sorted(((sizes.get(f, 0), f) for f in functions), reverse=True)}
+
+
+def print_fusion_update(result):
+    """sepahrs' per-sample path and Fusion's, side by side."""
+    ortho, fusion = result["orthogonal_dcm"], result["fusion_update"]
+    print("\n== beside x-io Fusion 1.3.3 (fusion_update.c: x-io's settings, the same flags, --gc-sections; bytes)")
+    print("| per-sample path | .text (own code) | .text (library) | worst-case stack |\n|---|---:|---:|---:|")
+    print(f"| sepahrs: {' + '.join(PATH_ROOTS)}, orthogonal DCM | {ortho['text_runtime_and_kernels']} "
+          f"| {ortho['text_by_origin'].get('library', 0)} | {ortho['stack']} |")
+    if fusion is None:
+        print(f"| x-io Fusion: {' + '.join(FUSION_ROOTS)} | n/a | n/a | n/a |\n(not built: no Fusion sources from "
+              "bench/peers.py)")
+        return
+    print(f"| x-io Fusion: {' + '.join(FUSION_ROOTS)} | {fusion['text']} | {fusion['text_library']} "
+          f"| {'n/a' if fusion['stack'] is None else fusion['stack']} |")
+    print("Fusion's functions: " + ", ".join(f"{f} {s}" for s, f in fusion["functions"])
+          + f"; deepest: {' -> '.join(fusion['stack_path'])}")
+
+
 def report(build, cross):
     objects = [build / name for name in OBJECTS]
     result = {"forbidden": forbidden_symbols(cross, objects), "sections": section_sizes(cross, objects),
@@ -319,6 +371,7 @@ def report(build, cross):
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
+    result["fusion_update"] = fusion_update(build, cross)
     return result
 
 
@@ -350,12 +403,16 @@ def print_report(result):
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
+    calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
+    print(f"with mag_calibration (built without SEPAHRS_NO_MAG_CALIBRATION): + {calibrate} "
+          f"{dict((f, s) for s, f in result['kernel_sizes']).get(calibrate, 'n/a')} B")
     print(f"\n== linked minimal firmware (the default estimator, kernels built with SEPAHRS_ONLY_*, --gc-sections):"
           f" .text {result['linked_text']} B; its kernel tables hold {', '.join(result['minimal_firmware_targets'])}")
     print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))
     print("\n== double-precision / soft-float symbols referenced by the float objects")
     for name, symbols in result["forbidden"].items():
         print(f"{name:28} {', '.join(symbols) if symbols else 'none'}")
+    print_fusion_update(result)
 
 
 def main():

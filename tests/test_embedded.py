@@ -132,9 +132,10 @@ def test_orthogonal_update_stack_budget(arm_report):
 
 
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
-    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME, the generated filter file's kernel table holds the
-    DCM's orthogonal kernels alone (the library build's tables hold every form's and scheme's)."""
-    orthogonal_dcm = set(FILTER_KERNELS[("dcm", "orthogonal")].values())
+    """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME and SEPAHRS_NO_MAG_CALIBRATION, the generated filter
+    file's kernel table holds the DCM's orthogonal kernels alone, without the calibration (the library build's
+    tables hold every form's and scheme's)."""
+    orthogonal_dcm = {name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items() if role != "calibrate"}
     assert arm_report["minimal_firmware_targets"] == sorted(orthogonal_dcm)
     every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
     assert arm_report["indirect_targets"] == sorted(every)
@@ -150,7 +151,7 @@ def test_orthogonal_dcm_path_is_the_update_s_kernels_and_the_getter(arm_report):
     functions = {name for _, name in path["functions"]}
     assert report.ORTHOGONAL_DCM_KERNELS | {"sepahrs_update", "sepahrs_filter_sample_tuning",
                                             "sepahrs_filter_correction_tuning", "sepahrs_filter_interval_restarted",
-                                            "sepahrs_get_quaternion", "sepahrs_quaternion_from_dcm"} <= functions
+                                            "sepahrs_get_quaternion"} <= functions
     assert kernels["reset"] not in functions
     assert path["stack"] >= path["stack_without_library"] > 0
 
