@@ -90,9 +90,9 @@ def need(tool):
 
 
 def make(precision, build):
-    """Builds libsepahrs.a and the example with the Makefile's strict flags (-Werror)."""
+    """Builds libsepahrs.a and the example with the Makefile's strict flags, warnings as errors (WERROR=1)."""
     need("make")
-    return subprocess.run(["make", "-C", str(RUNTIME_C), f"PRECISION={precision}", f"BUILD={build}"],
+    return subprocess.run(["make", "-C", str(RUNTIME_C), f"PRECISION={precision}", f"BUILD={build}", "WERROR=1"],
                           check=True, capture_output=True, text=True)
 
 
@@ -128,7 +128,8 @@ def test_make_builds_warning_free_and_the_example_tracks_the_truth(precision, tm
 @pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
 def test_cmake_builds_warning_free(precision, tmp_path):
     need("cmake")
-    subprocess.run(["cmake", "-S", str(RUNTIME_C), "-B", str(tmp_path), f"-DSEPAHRS_PRECISION={precision}"],
+    subprocess.run(["cmake", "-S", str(RUNTIME_C), "-B", str(tmp_path), f"-DSEPAHRS_PRECISION={precision}",
+                    "-DSEPAHRS_WERROR=ON"],
                    check=True, capture_output=True, text=True)
     result = subprocess.run(["cmake", "--build", str(tmp_path)], check=True, capture_output=True, text=True)
     assert "warning:" not in result.stdout + result.stderr
@@ -180,17 +181,23 @@ int main(void)
             printf("%d %d %u\n", a, k, (unsigned)sepahrs_init(&s, &p));
         }
     }
+    sepahrs_default_params(&p);
+    p.mag_calibration = 1;
+    printf("calibration %u\n", (unsigned)sepahrs_init(&s, &p));
     return 0;
 }
 """
 
 
-def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler):
+@pytest.mark.parametrize("calibration", [True, False], ids=["with_calibration", "no_mag_calibration"])
+def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler, calibration):
     """generated/c/sepahrs_filter_double.c with -DSEPAHRS_ONLY_ATTITUDE=DCM -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL: a
     program linked with --gc-sections keeps the DCM's orthogonal kernels alone, and sepahrs_init accepts that
-    combination only."""
+    combination only; with -DSEPAHRS_NO_MAG_CALIBRATION also the calibration kernel is gone, and sepahrs_init
+    refuses mag_calibration."""
     need("nm")
     defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
+    defines += [] if calibration else ["-DSEPAHRS_NO_MAG_CALIBRATION"]
     flags = [*kernel_loader.strict_flags("double"), "-ffunction-sections", "-fdata-sections", f"-I{RUNTIME_C}",
              f"-I{GENERATED_C}"]
     source = tmp_path / "only.c"
@@ -203,11 +210,13 @@ def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler):
                     "-Wl,--gc-sections", "-o", str(program)], check=True)
     every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
     linked = set(subprocess.run(["nm", str(program)], capture_output=True, text=True, check=True).stdout.split())
-    assert linked & every == set(FILTER_KERNELS[("dcm", "orthogonal")].values())
-    accepted = {tuple(map(int, line.split()[:2])) for line in subprocess.run(
-        [str(program)], capture_output=True, text=True, check=True).stdout.splitlines()
-        if int(line.split()[2]) == Status.OK}
+    built = {name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items() if calibration or role != "calibrate"}
+    assert linked & every == built
+    *combinations, calibration_line = subprocess.run([str(program)], capture_output=True, text=True,
+                                                     check=True).stdout.splitlines()
+    accepted = {tuple(map(int, line.split()[:2])) for line in combinations if int(line.split()[2]) == Status.OK}
     assert accepted == {(0, 2)}  # attitudes[0], schemes[2]: DCM, ORTHOGONAL
+    assert int(calibration_line.split()[1]) == (Status.OK if calibration else Status.ERROR_PARAMS)
 
 
 @pytest.mark.parametrize("source", [RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c"], ids=lambda p: p.name)

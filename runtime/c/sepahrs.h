@@ -11,7 +11,9 @@
  * include path. To link one filter instead of five (a firmware with --gc-sections), compile
  * the generated file with -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM (or _QUATERNION) and/or
  * -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL (or another); sepahrs_init then refuses the
- * other forms and schemes with SEPAHRS_ERROR_PARAMS.
+ * other forms and schemes with SEPAHRS_ERROR_PARAMS. -DSEPAHRS_NO_MAG_CALIBRATION on the
+ * generated file leaves the online magnetometer calibration out (its kernel is the largest;
+ * sepahrs_init then refuses mag_calibration = 1 with SEPAHRS_ERROR_PARAMS).
  *
  * Conventions (as in the paper and the generated kernels):
  *   n = ENU (east, magnetic north, up), b = sensor axes.
@@ -25,10 +27,11 @@
  *   unit (the field reference H, Z in the same unit), dt s.
  *
  * The filter (derive/estimator.py) is multi-rate. Every sample runs the form's prediction kernel:
- * the exact step of the bias-corrected rate, the accelerometer low-pass in the gyro-propagated
- * frame, the interval's sums, and the magnetometer sample kept (or the latest one carried into
- * this sample's frame). Once the time since the last correction reaches correction_period, that
- * sample also runs the scheme's correction kernel on the interval: the accelerometer channel (rest
+ * the exact step of the bias-corrected rate (of the DCM and of the quaternion the getter reads),
+ * the accelerometer low-pass in the gyro-propagated frame, the interval's sums, and the
+ * magnetometer sample kept (or the sum of the step rotations since the latest one, by which the
+ * correction carries it into its own sample's frame). Once the time since the last correction
+ * reaches correction_period, that sample also runs the scheme's correction kernel on the interval: the accelerometer channel (rest
  * detection and gating on the interval's means, the gyroscope bias, the accelerometer stage (14)
  * toward the low-pass aimed at the middle of the next interval), then the magnetometer channel
  * (a turn about up by the heading bias over the interval, and at rest by the interval's gyro
@@ -79,6 +82,12 @@
 #ifndef SEPAHRS_H
 #define SEPAHRS_H
 
+/* The version, pyproject.toml's (tests/test_packaging.py checks they agree). */
+#define SEPAHRS_VERSION_MAJOR 0
+#define SEPAHRS_VERSION_MINOR 2
+#define SEPAHRS_VERSION_PATCH 0
+#define SEPAHRS_VERSION "0.2.0"
+
 #include <stddef.h>
 
 #include "sepahrs_filter.h" /* the generated model: sepahrs_real, parameters, status flags, layouts, kernels */
@@ -120,7 +129,9 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
                                     const sepahrs_real *mag, const sepahrs_real *dt,
                                     sepahrs_real *out_quaternion, sepahrs_status *out_status);
 
-/* The attitude as a quaternion [w x y z] (body -> ENU). */
+/* The attitude as a quaternion [w x y z] (body -> ENU): a copy of the state's. In the DCM form it is set from
+ * the DCM (w >= 0) by the corrections and carried with it by each step: the DCM's to rounding (the sign may
+ * turn between corrections). */
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4]);
 
 /* The attitude as the DCM C_{n->b}, column-major. */

@@ -1,0 +1,11 @@
+# find_package(sepahrs): the installed precisions' targets, sepahrs::sepahrs (double) and sepahrs::sepahrs_float.
+file(GLOB _sepahrs_targets "${CMAKE_CURRENT_LIST_DIR}/sepahrs-*-targets.cmake")
+if(NOT _sepahrs_targets)
+  set(sepahrs_FOUND FALSE)
+  set(sepahrs_NOT_FOUND_MESSAGE "no sepahrs targets in ${CMAKE_CURRENT_LIST_DIR}")
+endif()
+foreach(_sepahrs_file IN LISTS _sepahrs_targets)
+  include(${_sepahrs_file})
+endforeach()
+unset(_sepahrs_targets)
+unset(_sepahrs_file)

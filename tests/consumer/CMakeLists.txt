@@ -1,0 +1,17 @@
+# A user's project (.ci/consumer.sh): runtime/c/example.c (EXAMPLE) built against sepahrs, installed
+# (find_package; CMAKE_PREFIX_PATH) or as a subdirectory (-DSEPAHRS_SOURCE=.../runtime/c).
+cmake_minimum_required(VERSION 3.13)
+project(sepahrs_consumer C)
+set(SEPAHRS_PRECISION double CACHE STRING "double or float")
+set(SEPAHRS_VERSION "" CACHE STRING "the version find_package asks for (empty: any)")
+if(SEPAHRS_SOURCE)
+  add_subdirectory(${SEPAHRS_SOURCE} sepahrs)
+else()
+  find_package(sepahrs ${SEPAHRS_VERSION} REQUIRED)
+endif()
+add_executable(consumer ${EXAMPLE})
+if(SEPAHRS_PRECISION STREQUAL "float")
+  target_link_libraries(consumer PRIVATE sepahrs::sepahrs_float)
+else()
+  target_link_libraries(consumer PRIVATE sepahrs::sepahrs)
+endif()
