@@ -1,13 +1,28 @@
 """The estimator's parameters by name: the generated `Params` (derive/parameters.py, docs/parameters.md)
 built from keyword arguments, each value converted to its parameter's type or refused with its name."""
+import numbers
+
+import numpy as np
+
 from sepahrs.generated.python.model import CHOICES, PARAMETERS, PRESETS, SCHEMES_OF_FORM, Params, params_problem
 
-__all__ = ["ATTITUDES", "PAPER_MODE", "PRESETS", "Params", "SCHEMES", "SCHEMES_OF_FORM", "checked_params", "coerced"]
+__all__ = ["ATTITUDES", "PAPER_MODE", "PRESETS", "Params", "SCHEMES", "SCHEMES_OF_FORM", "checked_params", "coerced",
+           "number"]
 
 ATTITUDES, SCHEMES = CHOICES["attitude"], CHOICES["scheme"]
 PAPER_MODE = PRESETS["paper_mode"]
 
 TRUE_WORDS, FALSE_WORDS = ("true", "yes", "on", "1"), ("false", "no", "off", "0")
+BOOLEANS = (bool, np.bool_)
+
+
+def number(text):
+    """float(text) for the text of a decimal number, nan or inf (spaces around it allowed); ValueError for
+    what else float() takes: underscores between digits ("9_0.81"), non-ASCII digits."""
+    stripped = text.strip()
+    if "_" in stripped or not stripped.isascii():
+        raise ValueError(f"could not convert string to float: {text!r}")
+    return float(stripped)
 
 
 def coerced(name, value):
@@ -19,17 +34,30 @@ def coerced(name, value):
             raise ValueError(f"{name} must be one of {', '.join(CHOICES[kind])}, not {value!r}")
         return value
     if kind == "bool":
-        if isinstance(value, str) and value.strip().lower() in TRUE_WORDS + FALSE_WORDS:
-            return value.strip().lower() in TRUE_WORDS
-        if isinstance(value, (bool, int)) and value in (0, 1):
-            return bool(value)
-        raise ValueError(f"{name} is a boolean (true/false, yes/no, on/off, 1/0), not {value!r}")
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ValueError(f"{name} is a real number, not {value!r}")
-    try:
+        return boolean(name, value)
+    return real(name, value)
+
+
+def boolean(name, value):
+    """value as a bool: True/False, 1/0, or one of their words in any case; ValueError naming `name` otherwise."""
+    if isinstance(value, str) and value.strip().lower() in TRUE_WORDS + FALSE_WORDS:
+        return value.strip().lower() in TRUE_WORDS
+    if isinstance(value, BOOLEANS + (numbers.Integral,)) and value in (0, 1):
+        return bool(value)
+    raise ValueError(f"{name} is a boolean (true/false, yes/no, on/off, 1/0), not {value!r}")
+
+
+def real(name, value):
+    """value as a float: a real number (NumPy's too, not a bool) or its text (`number`); ValueError naming `name`
+    otherwise."""
+    if isinstance(value, str):
+        try:
+            return number(value)
+        except ValueError:
+            pass
+    elif isinstance(value, numbers.Real) and not isinstance(value, BOOLEANS):
         return float(value)
-    except ValueError:
-        raise ValueError(f"{name} is a real number, not {value!r}") from None
+    raise ValueError(f"{name} is a real number, not {value!r}")
 
 
 def checked_params(**arguments):
@@ -43,4 +71,3 @@ def checked_params(**arguments):
     if problem:
         raise ValueError(problem)
     return params
-

@@ -142,7 +142,7 @@ def test_columns_may_come_in_any_order_and_others_are_ignored(tmp_path):
      "in.csv:4: column 'gy': 'abc' is not a number"),
     ((HEADER, "0.00,0.01,,0.03,0.1,0.2,9.8,1.0,18.0,-46.0"), "in.csv:2: column 'gy': empty field"),
     ((HEADER, ROW, "0.01,0.01,0.02,0.03,0.1,0.2,9.8,1.0,18.0,x1"), "in.csv:3: column 'mz': 'x1' is not a number"),
-    ((HEADER, ROW, "", ROW), "in.csv:4: column 't': time 0 s is not after the previous sample's 0 s"),
+    ((HEADER, ROW, "", ROW), "in.csv:4: column 't': time 0.0 s is not after the previous sample's 0.0 s"),
     ((HEADER, "0.5" + ROW[4:], "0.4" + ROW[4:]), "in.csv:3: column 't': time 0.4 s is not after"),
     ((HEADER, "nan" + ROW[4:], "0.4" + ROW[4:]), "in.csv:2: column 't': time nan is not finite"),
 ])

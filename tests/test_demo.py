@@ -30,8 +30,14 @@ def demo(tmp_path_factory):
     out, printed = tmp_path_factory.mktemp("demo"), io.StringIO()
     with contextlib.redirect_stdout(printed):
         assert sepahrs("demo", "--out", out, "--duration", DURATION, "--seed", 3) == 0
-    rows = [line.split() for line in printed.getvalue().splitlines() if line.startswith(("dcm/", "quaternion/", "default:"))]
-    return {row[0]: [float(x) for x in row[1:]] for row in rows}, out
+    return table_rows(printed.getvalue()), out
+
+
+def table_rows(printed):
+    """{scheme: [9 numbers]} of the printed markdown table."""
+    rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in printed.splitlines()
+            if line.startswith(("| dcm/", "| quaternion/", "| default:"))]
+    return {row[0]: [float(x) for x in row[1:]] for row in rows}
 
 
 def test_table_has_a_row_per_run_with_rmse_with_and_without_magnet_and_tilt_change(demo):

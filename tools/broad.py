@@ -11,12 +11,13 @@ CSV is the input format of `sepahrs run`, read by tools/csv_io.read_sensor_csv: 
 header naming `t,gx,gy,gz,ax,ay,az,mx,my,mz` (s, rad/s, m/s², any magnetic unit; empty
 mag fields = missing sample; mx,my,mz may be left out). Optional extra columns
 `ref_w,ref_x,ref_y,ref_z` (reference quaternion, body -> ENU) and `movement` (0/1;
-default all 1) make a CSV recording evaluable like a BROAD trial. The rate is
-1 / median time step.
+default all 1) make a CSV recording evaluable like a BROAD trial; each sample's dt is its
+step from the timestamps (as in `sepahrs run`), the rate (for information) 1 / median step.
 
-Every malformed input raises ValueError naming the file and the field.
+Every malformed or unreadable input raises ValueError naming the file (and the field), also
+when the reader it needs (SciPy for .mat, h5py for .hdf5: the [data] extra) is not installed.
 """
-import csv
+import importlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -38,6 +39,7 @@ class Trial:
     quat_ref (N, 4) [w x y z] body -> ENU, NaN where unknown, or None (no reference).
     movement (N,) bool: samples over which errors are computed.
     rate: sampling rate, Hz. groups: names of the trials.json groups holding the trial.
+    t (N,) s: the recorded timestamps (CSV), or None: the samples are 1 / rate apart (BROAD).
     """
     name: str
     path: Path
@@ -48,11 +50,22 @@ class Trial:
     movement: np.ndarray
     rate: float
     groups: tuple = ()
+    t: np.ndarray | None = None
 
     @property
     def dt(self):
         """Sampling period, s."""
         return 1.0 / self.rate
+
+    @property
+    def timing(self):
+        """Estimator.run's timing keyword: {"timestamps": t} for recorded timestamps, else {"dt": 1 / rate}."""
+        return {"dt": self.dt} if self.t is None else {"timestamps": self.t}
+
+    @property
+    def times(self):
+        """(N,) s since the first sample."""
+        return np.arange(len(self.movement)) * self.dt if self.t is None else self.t - self.t[0]
 
 
 def load_trials(paths, groups_file=None):
@@ -108,29 +121,37 @@ def trial_groups(name, groups_file):
     try:
         info = json.loads(groups_file.read_text())
         return tuple(info["trials"].get(name, {}).get("groups", ()))
-    except (json.JSONDecodeError, KeyError, AttributeError) as error:
+    except (ValueError, KeyError, AttributeError, TypeError) as error:  # ValueError: not JSON, or not UTF-8
         raise ValueError(f"{groups_file}: not a BROAD trials.json ({error})") from error
+
+
+def reader_module(name, path):
+    """The module `name` that reads `path`'s format; ValueError naming the file if it is not installed."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        package = name.partition(".")[0]
+        raise ValueError(f"{path}: reading {path.suffix} files needs {package}: pip install 'sepahrs[data]'") from None
 
 
 def read_mat(path):
     """Trial fields from a BROAD .mat file (MATLAB 5, scipy.io.loadmat)."""
-    from scipy.io import loadmat
-    from scipy.io.matlab import MatReadError
+    loadmat = reader_module("scipy.io", path).loadmat
     try:
         data = loadmat(path)
-    except (MatReadError, ValueError, OSError, NotImplementedError) as error:
-        raise ValueError(f"{path}: cannot read as a MATLAB file ({error})") from error
+    except Exception as error:  # a damaged file fails SciPy's reader in many ways (IndexError, TypeError, ...)
+        raise ValueError(f"{path}: cannot read as a MATLAB file ({type(error).__name__}: {error})") from None
     return broad_fields(path, data)
 
 
 def read_hdf5(path):
     """Trial fields from a BROAD .hdf5 file (the same names as datasets in the root)."""
-    import h5py
+    h5py = reader_module("h5py", path)
     try:
         with h5py.File(path, "r") as f:
             data = {name: f[name][()] for name in BROAD_FIELDS if isinstance(f.get(name), h5py.Dataset)}
-    except OSError as error:
-        raise ValueError(f"{path}: cannot read as HDF5 ({error})") from error
+    except Exception as error:  # as read_mat's
+        raise ValueError(f"{path}: cannot read as HDF5 ({type(error).__name__}: {error})") from None
     return broad_fields(path, data)
 
 
@@ -152,7 +173,7 @@ def broad_fields(path, data):
 
 def checked_array(path, field, value, n, columns):
     """`value` as a float array of shape (n, columns), else ValueError naming file and field."""
-    array = np.asarray(value, dtype=float)
+    array = numeric_array(path, field, value)
     if array.shape != (n, columns):
         raise ValueError(f"{path}: field {field} has shape {array.shape}, expected ({n}, {columns})")
     return np.ascontiguousarray(array)
@@ -163,7 +184,7 @@ def checked_movement(path, field, value, n):
     array = np.asarray(value)
     if array.ndim > 2 or array.size != n or (array.ndim == 2 and 1 not in array.shape):
         raise ValueError(f"{path}: field {field} has shape {array.shape}, expected ({n},) or ({n}, 1)")
-    flat = array.reshape(n).astype(float)
+    flat = numeric_array(path, field, array.reshape(n))
     if not np.all((flat == 0.0) | (flat == 1.0)):
         raise ValueError(f"{path}: field {field} must hold only 0/1 (false/true)")
     return flat.astype(bool)
@@ -171,39 +192,31 @@ def checked_movement(path, field, value, n):
 
 def checked_rate(path, field, value):
     """The sampling rate as a positive finite float, Hz."""
-    array = np.asarray(value, dtype=float)
+    array = numeric_array(path, field, value)
     if array.size != 1 or not np.isfinite(array.item()) or array.item() <= 0.0:
         raise ValueError(f"{path}: field {field} must be one positive number (Hz), got {array!r}")
     return float(array.item())
+
+
+def numeric_array(path, field, value):
+    """`value` as a float array, else ValueError naming file and field (e.g. text or a struct in a .mat)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{path}: field {field} is not numeric ({error})") from None
 
 
 def read_csv(path):
     """Trial fields from a CSV recording: the `sepahrs run` input format (tools/csv_io.py) plus
     optional reference columns ref_w,ref_x,ref_y,ref_z and movement (see the module docstring)."""
     from sepahrs.tools.csv_io import read_sensor_csv
-    samples = read_sensor_csv(path)
-    extra = csv_extra_columns(path, CSV_REFERENCE + ("movement",))
+    samples = read_sensor_csv(path, extra=CSV_REFERENCE + ("movement",))
     n = len(samples.t)
-    movement = (checked_movement(path, "movement", extra["movement"], n) if "movement" in extra
+    movement = (checked_movement(path, "movement", samples.extra["movement"], n) if "movement" in samples.extra
                 else np.ones(n, dtype=bool))
     return {"gyr": samples.gyr, "acc": samples.acc, "mag": samples.mag,
-            "quat_ref": reference_columns(path, extra), "movement": movement,
-            "rate": rate_from_timestamps(path, samples.t)}
-
-
-def csv_extra_columns(path, names):
-    """{name: float array} of those of `names` the CSV header has (blank lines skipped, empty = NaN)."""
-    with open(path, newline="") as f:
-        rows = [row for row in csv.reader(f) if any(map(str.strip, row))]
-    header = [name.strip() for name in rows[0]]
-    columns = {}
-    for name in (n for n in names if n in header):
-        k = header.index(name)
-        try:
-            columns[name] = np.array([float(row[k].strip() or "nan") for row in rows[1:]])
-        except ValueError as error:
-            raise ValueError(f"{path}: column {name}: {error}") from None
-    return columns
+            "quat_ref": reference_columns(path, samples.extra), "movement": movement,
+            "rate": rate_from_timestamps(path, samples.t), "t": samples.t}
 
 
 def reference_columns(path, extra):

@@ -1,6 +1,7 @@
 """`sepahrs run FILE.csv`: the estimator on a CSV recording, attitude out as CSV.
 
-Input format (one sample per line, comma separated):
+Input format (one sample per line, comma separated, UTF-8 with or without a BOM; FILE.csv `-`
+reads standard input):
 
     t,gx,gy,gz,ax,ay,az,mx,my,mz
     0.00,0.011,-0.002,0.030,0.12,-0.05,9.80,3.1,18.7,-46.8
@@ -19,37 +20,48 @@ Input format (one sample per line, comma separated):
   the sample's magnetometer reading as missing (heading then follows the gyroscope).
   Without these columns the estimator runs without magnetometer (6D: heading from the
   gyroscope only).
-- Blank lines are skipped.
+- Numbers are decimal (1.5, -2e-3, nan, inf); blank lines are skipped.
 
-A malformed file (no header, a wrong number of fields, text that is not a number, time
-not increasing) is refused with an error naming the line and column, exit code 2.
+A malformed file (not UTF-8, no header, a wrong number of fields, text that is not a
+number, an unterminated quote, time not increasing) is refused with an error naming the
+file, line and column, exit code 2, and no output file is left behind: the output is
+written to a temporary file beside it, renamed only once the whole input has run. The
+file is read, run and written in chunks, so memory stays bounded for any length.
 
-Output (to -o OUT.csv, or standard output), one line per input sample:
+Output (to -o OUT.csv, or standard output for none or `-`; never the input file), one line
+per input sample, every number at full precision (it reads back exactly):
 
     t,qw,qx,qy,qz,heading_deg,pitch_deg,roll_deg,status
 
 q = [qw qx qy qz] rotates body -> ENU (scalar first); heading (clockwise from magnetic
 north), pitch (about body X) and roll (about body Y) in degrees, the paper's eq. (2);
-status = the estimator's flags (sepahrs.runtime.Status: 1 acc rejected, 2 mag rejected,
-4 mag missing, 8 gyro saturated, 16 sample rejected, 32 not initialised, 128 mag
-disturbed, 256 at rest).
+status = the sum of the estimator's flags, sepahrs.runtime.Status:
 """
 import argparse
 import contextlib
 import csv
+import itertools
+import os
 import sys
-from dataclasses import dataclass
+import tempfile
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from sepahrs.runtime import Estimator, Params, Status
-from sepahrs.runtime.params import ATTITUDES, SCHEMES
+from sepahrs.runtime.params import ATTITUDES, PARAMETERS, SCHEMES, coerced, number
+from sepahrs.tools.console import add_param_argument, parsed_params
 
 TIME = "t"
 GYR = ("gx", "gy", "gz")
 ACC = ("ax", "ay", "az")
 MAG = ("mx", "my", "mz")
 OUTPUT_HEADER = ("t", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg", "status")
+STANDARD_STREAM = "-"
+CHUNK_ROWS = 65536  # samples read, run and written at a time (at least 2: a first chunk of one is the recording)
+ALIASES = ("tau_acc", "tau_mag")  # parameters with an option of their own (--tau-acc X as --param tau_acc=X)
 
 
 class CsvFormatError(ValueError):
@@ -63,62 +75,186 @@ class CsvFormatError(ValueError):
 
 @dataclass(frozen=True)
 class SensorSamples:
-    """The samples of a CSV recording."""
+    """The samples of a CSV recording (or of a chunk of it)."""
     t: np.ndarray         # (N,) s
     gyr: np.ndarray       # (N, 3) rad/s
     acc: np.ndarray       # (N, 3) m/s²
     mag: np.ndarray       # (N, 3) any unit, NaN rows = missing, or None without mag columns
+    extra: dict = field(default_factory=dict)  # {name: (N,)} of the other columns asked for, NaN where empty
 
 
 def add_arguments(parser):
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = __doc__.split("\n", 2)[2]
-    parser.add_argument("file", metavar="FILE.csv", help="input recording (format below)")
-    parser.add_argument("-o", "--output", metavar="OUT.csv", help="output file (default: standard output)")
+    parser.epilog = __doc__.split("\n", 2)[2] + status_legend()
+    parser.add_argument("file", metavar="FILE.csv", help="input recording (format below); - for standard input")
+    parser.add_argument("-o", "--output", metavar="OUT.csv",
+                        help="output file (default, or -: standard output)")
     parser.add_argument("--scheme", choices=SCHEMES, default=Params.scheme,
                         help=f"correction scheme (default {Params.scheme}; columns needs --attitude dcm)")
     parser.add_argument("--attitude", choices=ATTITUDES, default=Params.attitude,
                         help=f"attitude form integrated by the estimator (default {Params.attitude})")
-    parser.add_argument("--tau-acc", type=float, default=Params.tau_acc, metavar="X",
-                        help=f"accelerometer low-pass time constant, s (default {Params.tau_acc:g}; 0: none)")
-    parser.add_argument("--tau-mag", type=float, default=Params.tau_mag, metavar="Y",
-                        help=f"magnetometer correction time constant, s (default {Params.tau_mag:g})")
+    add_param_argument(parser)
+    for name, metavar in zip(ALIASES, "XY"):
+        parser.add_argument("--" + name.replace("_", "-"), dest=name, metavar=metavar,
+                            help=f"the same as --param {name}={metavar} ({PARAMETERS[name][1]}, default "
+                                 f"{getattr(Params, name):g})")
+
+
+def status_legend():
+    """A line per status flag: its value and name."""
+    return "".join(f"{int(flag):7d} {flag.name}\n" for flag in Status if flag)
 
 
 def main(args):
+    path = "<stdin>" if args.file == STANDARD_STREAM else args.file
     try:
-        samples = read_sensor_csv(args.file)
-        estimator = Estimator(scheme=args.scheme, attitude=args.attitude, tau_acc=args.tau_acc, tau_mag=args.tau_mag)
-        result = estimator.run(samples.gyr, samples.acc, samples.mag, timestamps=samples.t)
-        with output_file(args.output) as out:
-            write_attitude_csv(out, samples.t, result)
+        estimator = Estimator(**run_params(args))
+        check_output_is_not_input(args.file, args.output)
+        with input_stream(args.file) as stream, output_stream(args.output) as out:
+            written, counts = write_attitude_csv(out, attitude_runs(estimator, sensor_chunks(path, stream)))
     except (OSError, ValueError) as error:
         print(f"sepahrs run: error: {error}", file=sys.stderr)
         return 2
-    print(f"sepahrs run: {status_summary(result.status)}", file=sys.stderr)
+    print(f"sepahrs run: {status_summary(written, counts)}", file=sys.stderr)
     return 0
 
 
-def output_file(path):
-    """A context manager giving the file `path` opened for writing, or standard output if `path` is None."""
-    return open(path, "w", newline="") if path else contextlib.nullcontext(sys.stdout)
+def run_params(args):
+    """The Estimator's parameters of the options: --scheme, --attitude, the aliases, then every --param."""
+    aliases = {name: coerced(name, getattr(args, name)) for name in ALIASES if getattr(args, name) is not None}
+    return {"scheme": args.scheme, "attitude": args.attitude, **aliases, **parsed_params(args.param)}
 
 
-def read_sensor_csv(path):
-    """SensorSamples of the CSV file at `path` (format in the module docstring); CsvFormatError if malformed."""
-    with open(path, newline="") as f:
-        reader = csv.reader(f)
-        rows = [(reader.line_num, row) for row in reader if any(map(str.strip, row))]  # line_num: row's last line
-    if not rows:
+def check_output_is_not_input(input_path, output_path):
+    """ValueError if the output file is the input file (the same path, or a link to it)."""
+    if STANDARD_STREAM in (input_path, output_path) or output_path is None:
+        return
+    source, target = Path(input_path), Path(output_path)
+    if source.resolve() == target.resolve() or (source.exists() and target.exists() and source.samefile(target)):
+        raise ValueError(f"{output_path}: the output file is the input file; give another -o")
+
+
+def input_stream(path):
+    """A context manager giving the input as a binary stream: the file `path`, or standard input for '-'."""
+    return contextlib.nullcontext(sys.stdin.buffer) if path == STANDARD_STREAM else open(path, "rb")
+
+
+@contextlib.contextmanager
+def output_stream(path):
+    """A context manager giving a text stream for the output: standard output for None or '-', else a temporary
+    file beside `path` that replaces `path` once the block ends without error and is removed otherwise."""
+    if path in (None, STANDARD_STREAM):
+        yield sys.stdout
+        return
+    target = Path(path).resolve()
+    try:
+        handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
+    except OSError as error:
+        raise OSError(f"cannot write {path}: {error.strerror}") from None
+    try:
+        with open(handle, "w", newline="") as out:
+            yield out
+        os.chmod(temporary, new_file_mode())
+        try:
+            os.replace(temporary, target)
+        except OSError as error:
+            raise OSError(f"cannot write {path}: {error.strerror}") from None
+    except BaseException:
+        os.unlink(temporary)
+        raise
+
+
+def new_file_mode():
+    """The permissions open() gives a new file: 0o666 less the umask."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+def attitude_runs(estimator, chunks):
+    """(t, Result) of the estimator run on each chunk of SensorSamples in turn, each dt from the timestamps. A
+    recording of one sample, which only initialises the attitude, runs with a dt of 1 s, or dt_max if less."""
+    for k, samples in enumerate(chunks):
+        if k == 0 and len(samples.t) == 1:
+            timing = {"dt": min(1.0, estimator.params.dt_max)}
+        else:
+            timing = {"timestamps": samples.t}
+        yield samples.t, estimator.run(samples.gyr, samples.acc, samples.mag, **timing)
+
+
+def read_sensor_csv(path, extra=()):
+    """SensorSamples of the CSV file at `path` (format in the module docstring), with the columns of `extra` the
+    header names (empty = NaN) in .extra; CsvFormatError if malformed."""
+    with open(path, "rb") as stream:
+        chunks = list(sensor_chunks(path, stream, extra))
+
+    def joined(parts):
+        return None if parts[0] is None else np.concatenate(parts)
+
+    return SensorSamples(t=joined([c.t for c in chunks]), gyr=joined([c.gyr for c in chunks]),
+                         acc=joined([c.acc for c in chunks]), mag=joined([c.mag for c in chunks]),
+                         extra={name: joined([c.extra[name] for c in chunks]) for name in chunks[0].extra})
+
+
+def sensor_chunks(path, stream, extra=()):
+    """SensorSamples of the CSV text of file `path` read from the binary `stream`, CHUNK_ROWS samples at a time
+    (with `extra` as read_sensor_csv); CsvFormatError at the first malformed line."""
+    records = csv_records(path, text_lines(path, stream))
+    first = next(records, None)
+    if first is None:
         raise CsvFormatError(path, 1, "empty file, expected a header line " + ",".join((TIME,) + GYR + ACC + MAG))
-    header = header_names(path, *rows[0])
-    if len(rows) == 1:
-        raise CsvFormatError(path, rows[0][0], "header only, no samples")
-    used = [(name, header.index(name)) for name in (TIME,) + GYR + ACC + (MAG if MAG[0] in header else ())]
-    values = np.array([row_values(path, line, row, len(header), used) for line, row in rows[1:]])
-    check_time_increases(path, values[:, 0], [line for line, _ in rows[1:]])
-    return SensorSamples(t=values[:, 0], gyr=values[:, 1:4], acc=values[:, 4:7],
-                         mag=missing_as_nan(values[:, 7:10]) if len(used) > 7 else None)
+    header = header_names(path, *first)
+    names = (TIME,) + GYR + ACC + (MAG if MAG[0] in header else ()) + tuple(n for n in extra if n in header)
+    used = [(name, header.index(name)) for name in names]
+    previous = -np.inf  # s, the time of the sample before the chunk
+    while True:
+        lines, values = chunk_values(path, records, len(header), used)
+        if not lines:
+            break
+        check_time_increases(path, values[:, 0], lines, previous)
+        previous = values[-1, 0]
+        yield SensorSamples(t=values[:, 0], gyr=values[:, 1:4], acc=values[:, 4:7],
+                            mag=missing_as_nan(values[:, 7:10]) if MAG[0] in names else None,
+                            extra={name: values[:, k] for k, name in enumerate(names) if name in extra})
+    if previous == -np.inf:  # no sample came
+        raise CsvFormatError(path, first[0], "header only, no samples")
+
+
+def text_lines(path, stream):
+    """The lines of the binary `stream` of file `path` as text: UTF-8, a BOM at the start dropped; CsvFormatError
+    at a line that is not UTF-8."""
+    for line_number, raw in enumerate(stream, 1):
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as error:
+            raise CsvFormatError(path, line_number, f"byte 0x{raw[error.start]:02x} (the line's byte {error.start + 1})"
+                                 " is not UTF-8 (save the file as UTF-8)") from None
+        yield line.removeprefix("\ufeff") if line_number == 1 else line
+
+
+def csv_records(path, lines):
+    """(line, fields) of each record of CSV text `lines` that is not blank, at the line it starts on; CsvFormatError
+    for a record csv cannot read (a field over its size limit, text after a closing quote) or that runs over
+    lines (a quote left open)."""
+    reader = csv.reader(lines, strict=True)
+    start = 1
+    while True:
+        try:
+            row = next(reader, None)
+        except csv.Error as error:
+            raise CsvFormatError(path, start, f"{error}{quote_hint(start, reader.line_num)}") from None
+        if row is None:
+            return
+        if reader.line_num > start:
+            raise CsvFormatError(path, start, f"a quoted field runs on{quote_hint(start, reader.line_num)}")
+        if any(map(str.strip, row)):
+            yield start, row
+        start = reader.line_num + 1
+
+
+def quote_hint(start, end):
+    """' to line N (an unterminated quote?)' for a record read from line `start` to `end`; '' for one line."""
+    return f" to line {end} (an unterminated quote?)" if end > start else ""
 
 
 def header_names(path, line, header):
@@ -140,12 +276,22 @@ def header_names(path, line, header):
 
 
 def looks_numeric(text):
-    """True if `text` reads as a float (used to tell a missing header from a malformed one)."""
+    """True if `text` reads as a number (used to tell a missing header from a malformed one)."""
     try:
-        float(text)
+        number(text)
     except ValueError:
         return False
     return True
+
+
+def chunk_values(path, records, width, used):
+    """(lines, (n, len(used)) floats) of the next CHUNK_ROWS `records` (line, fields) of a `width`-field header
+    (none left: n = 0): the `used` (name, position) fields of each, in that order; CsvFormatError if malformed."""
+    lines, values = [], []
+    for line, row in itertools.islice(records, CHUNK_ROWS):
+        lines.append(line)
+        values.append(row_values(path, line, row, width, used))
+    return lines, np.array(values).reshape(len(values), len(used))
 
 
 def row_values(path, line, row, width, used):
@@ -156,25 +302,29 @@ def row_values(path, line, row, width, used):
 
 
 def field_value(path, line, name, text):
-    """float(text); empty is NaN for a magnetometer column and an error elsewhere; non-numbers are errors."""
-    text = text.strip()
-    if not text and name in MAG:
-        return np.nan
+    """The number in `text` (runtime.params.number: decimal, no underscores); empty is NaN except in the time,
+    gyroscope and accelerometer columns, where it is an error, as is anything that is not a number."""
     try:
-        return float(text)
+        return number(text)
     except ValueError:
-        raise CsvFormatError(path, line, f"{text!r} is not a number" if text else "empty field", column=name) from None
+        pass
+    text = text.strip()
+    if not text and name not in (TIME,) + GYR + ACC:
+        return np.nan
+    raise CsvFormatError(path, line, f"{text!r} is not a number" if text else "empty field", column=name)
 
 
-def check_time_increases(path, t, lines):
-    """CsvFormatError at the first timestamp that is not finite or not after the previous one."""
+def check_time_increases(path, t, lines, previous):
+    """CsvFormatError at the first timestamp that is not finite or not after the one before (for the first: the
+    time `previous`, s)."""
     finite = np.isfinite(t)
-    increasing = np.concatenate([[True], t[1:] > t[:-1]])
-    bad = np.flatnonzero(~(finite & increasing))
+    before = np.concatenate([[previous], t[:-1]])
+    bad = np.flatnonzero(~(finite & (t > before)))
     if bad.size:
         k = bad[0]
-        message = (f"time {t[k]} is not finite" if not finite[k]
-                   else f"time {t[k]:.9g} s is not after the previous sample's {t[k - 1]:.9g} s")
+        time, time_before = float(t[k]), float(before[k])
+        message = (f"time {time!r} is not finite" if not finite[k]
+                   else f"time {time!r} s is not after the previous sample's {time_before!r} s")
         raise CsvFormatError(path, lines[k], message, column=TIME)
 
 
@@ -190,20 +340,33 @@ def write_sensor_csv(path, t, gyr, acc, mag=None):
     columns = [np.asarray(t)[:, None], gyr, acc] + ([] if mag is None else [mag])
     with open(path, "w", newline="") as f:
         f.write(",".join((TIME,) + GYR + ACC + (() if mag is None else MAG)) + "\n")
-        for row in np.hstack(columns):
-            f.write(",".join(repr(float(x)) for x in row) + "\n")
+        for row in np.hstack(columns).tolist():
+            f.write(",".join(map(repr, row)) + "\n")
 
 
-def write_attitude_csv(out, t, result):
-    """Write the estimator's result (quaternion, Euler angles, status per sample) as the output CSV to file `out`."""
-    out.write(",".join(OUTPUT_HEADER) + "\n")
-    euler_deg = np.degrees(result.euler)
-    for t_k, q, euler, status in zip(t, result.quaternion, euler_deg, result.status):
-        out.write(",".join(f"{x:.12g}" for x in (t_k, *q, *euler)) + f",{int(status)}\n")
+def write_attitude_csv(out, runs):
+    """Write the output CSV of `runs`, (t, Result) per chunk, to file `out`, the header with the first chunk (so an
+    input refused at once writes nothing); returns (samples written, {flag name: samples carrying it})."""
+    samples, counts = 0, Counter()
+    for t, result in runs:
+        out.write(("" if samples else ",".join(OUTPUT_HEADER) + "\n") + attitude_lines(t, result))
+        samples += len(t)
+        counts.update(flag_counts(result.status))
+    return samples, counts
 
 
-def status_summary(status):
-    """'N samples; k with MAG_MISSING, ...': how many samples carry each status flag."""
-    counts = [(flag.name, int(np.count_nonzero(np.asarray(status) & flag))) for flag in Status if flag]
-    flagged = [f"{count} with {name}" for name, count in counts if count]
-    return f"{len(status)} samples" + ("; " + ", ".join(flagged) if flagged else ", all OK")
+def attitude_lines(t, result):
+    """The output CSV's lines of one chunk: time, quaternion and Euler angles (deg) at full precision, status."""
+    values = np.column_stack([t, result.quaternion, np.degrees(result.euler)]).tolist()
+    return "".join(f"{','.join(map(repr, row))},{status}\n" for row, status in zip(values, result.status.tolist()))
+
+
+def flag_counts(status):
+    """{flag name: how many of the samples' `status` carry it} for every status flag."""
+    return {flag.name: int(np.count_nonzero(status & flag)) for flag in Status if flag}
+
+
+def status_summary(samples, counts):
+    """'N samples; k with MAG_MISSING, ...' from the count of samples carrying each status flag."""
+    flagged = [f"{count} with {name}" for name, count in counts.items() if count]
+    return f"{samples} samples" + ("; " + ", ".join(flagged) if flagged else ", all OK")

@@ -9,8 +9,8 @@ same motion and the same noise). The table gives the tilt (inclination) and head
 in degrees with BROAD's metric (tools/metrics.py) over the disturbed samples and over
 the rest, and the tilt change: the largest angle between the up vectors estimated with
 and without the magnet, zero (to rounding) for the separated schemes and degrees for
-`unseparated`. A PNG of the errors against time and the recording as CSV (the input of
-`sepahrs run`) are written to --out.
+`unseparated`. A PNG of the errors against time (if matplotlib is installed; without it a
+note says so) and the recording as CSV (the input of `sepahrs run`) are written to --out.
 """
 import sys
 from dataclasses import replace
@@ -20,6 +20,7 @@ import numpy as np
 
 from sepahrs.runtime import Estimator
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
+from sepahrs.tools.console import markdown_table, progress
 from sepahrs.tools.csv_io import write_sensor_csv
 from sepahrs.tools.metrics import error_angles, rmse
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
@@ -51,23 +52,25 @@ def main(args):
     except OSError as error:
         return failed(f"cannot create --out {args.out}: {error}")
     settings = demo_settings(args.duration, args.seed)
-    progress("simulating")
+    steps = 1 + len(RUNS)
+    progress(0, steps, "simulating")
     recordings = {"with": simulate(settings), "without": simulate(without_disturbance(settings))}
     errors = {}
     for i, (name, params) in enumerate(RUNS.items()):
-        progress(f"running {name} ({i + 1}/{len(RUNS)})")
+        progress(1 + i, steps, f"running {name}")
         errors[name] = {case: run_errors(recordings[case], params, args.backend) for case in CASES}
+    progress(steps, steps, "done")
     recording = recordings["with"]
     print(scenario(recording))
     print(table(errors, recording.disturbed))
     write_sensor_csv(args.out / "recording.csv", recording.t, recording.gyr, recording.acc, recording.mag)
     print(f"\nwrote {args.out / 'recording.csv'} (try: sepahrs run {args.out / 'recording.csv'})")
     if not args.no_plot:
-        progress("plotting")
         try:
             plot(args.out / "demo.png", recording, errors)
         except ImportError:
-            return failed("demo.png needs matplotlib (pip install 'sepahrs[plot]'); or use --no-plot")
+            print("no demo.png: the plot needs matplotlib (pip install 'sepahrs[plot]')")
+            return 0
         print(f"wrote {args.out / 'demo.png'}")
     return 0
 
@@ -82,11 +85,6 @@ def demo_settings(duration, seed):
     """SimulationSettings of the demo: defaults, with one MagnetPass over EPISODE of `duration` [s]."""
     magnet = replace(MagnetPass(), t_start=EPISODE[0] * duration, t_end=EPISODE[1] * duration)
     return SimulationSettings(duration=duration, seed=seed, magnets=(magnet,))
-
-
-def progress(message):
-    """Report a step on standard error (the table goes to standard output)."""
-    print(f"sepahrs demo: {message} ...", file=sys.stderr, flush=True)
 
 
 def run_errors(recording, params, backend):
@@ -125,22 +123,19 @@ def scenario(recording):
             f"(Earth: {np.hypot(settings.field_h, settings.field_z):.0f} µT).\n"
             f"Disturbed samples (magnet field > {100 * settings.disturbance_threshold:g}% of the Earth field): "
             f"{recording.disturbed.sum() / recording.rate:.1f} s. RMSE in degrees (BROAD's metric), "
-            "'in' over the disturbed samples, 'out' over the rest.\n"
-            "Tilt change: the largest angle between the up vectors estimated with and without the magnet.\n"
+            "'in' over the disturbed samples, 'out' over the rest;\n"
+            "M: as recorded, R: the same recording (motion and noise) with the magnet removed.\n"
+            "Max tilt change: the largest angle between the up vectors estimated with and without the magnet.\n"
             "Schemes run as the paper's filter (no low-pass, bias or rejection); the default estimator adds them.\n")
 
 
 def table(errors, disturbed):
     """The comparison table: per run, RMSE in/out with and without the magnet, and the largest tilt change."""
-    labels = ["tilt in", "tilt out", "head in", "head out"]
-    lines = [f"{'':22s}{'with the magnet':^36s}   {'magnet removed (same noise)':^36s}   {'tilt change':>11s}",
-             f"{'scheme':22s}" + "".join(f"{label:>9s}" for label in labels) + "   "
-             + "".join(f"{label:>9s}" for label in labels) + f"   {'max, deg':>11s}"]
-    for name, by_case in errors.items():
-        with_magnet, without = (rmse_inside_outside(by_case[case], disturbed) for case in CASES)
-        lines.append(f"{name:22s}" + "".join(f"{x:9.3f}" for x in with_magnet) + "   "
-                     + "".join(f"{x:9.3f}" for x in without) + f"   {largest_tilt_change(by_case):11.2g}")
-    return "\n".join(lines)
+    headings = (["scheme"] + [f"{error} {where} {case}" for case in "MR" for error in ERRORS for where in ("in", "out")]
+                + ["max tilt change"])
+    rows = [[name] + [f"{x:.3f}" for case in CASES for x in rmse_inside_outside(by_case[case], disturbed)]
+            + [f"{largest_tilt_change(by_case):.2g}"] for name, by_case in errors.items()]
+    return markdown_table(headings, rows)
 
 
 def disturbed_intervals(t, disturbed):
