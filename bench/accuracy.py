@@ -2,7 +2,8 @@
 
     python bench/accuracy.py [PATH...] [--jobs 2] [--plot FILE.png] [--json FILE.json] [--only NAME ...]
 
-PATH: BROAD files or folders (default ../shared/data/broad beside the repo). Prints markdown
+PATH: BROAD files or folders (default the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the
+repo where present; tools/data_paths.py). Prints markdown
 tables (mean over trials of the total/heading/inclination RMSE in degrees, and per group),
 checks the published estimators against the reference figures of the data README, and
 exits 1 if VQF with default parameters misses them by more than 0.05 deg (that check
@@ -22,7 +23,8 @@ NWU); the attribute is set after construction instead, to ENU. Fusion takes gyro
 and acceleration in g. Every estimator starts from its own initialisation; no heading
 offset is removed.
 
-Data: BROAD, D. Laidig, M. Caruso, A. Cereatti, T. Seel, Data 6(7):72, 2021, CC BY 4.0.
+Data: BROAD, D. Laidig, M. Caruso, A. Cereatti, T. Seel, Data 6(7):72, 2021, CC BY 4.0: the trials' .mat files
+and trials.json of data_mat/ in https://github.com/dlaidig/broad.
 """
 import argparse
 import functools
@@ -35,16 +37,18 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.tools.broad import load_trial, recording_files
+from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
                                       trial_figures)
 from sepahrs.tools.metrics import quaternion_product
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
 
-DEFAULT_DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "broad"
+DEFAULT_DATA = broad_folder()  # None without BROAD: then PATH is required (broad_paths)
+DEFAULT_HELP = "the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the repo where present"
 STANDARD_GRAVITY = 9.81  # m/s^2, to give Fusion its accelerometer in g
 NWU_TO_ENU = np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])  # +90 deg about up
 
-# Mean total / heading / inclination RMSE (deg) on the 13 trials, from shared/data/README.md.
+# Mean total / heading / inclination RMSE (deg) on the 13 trials, from the subset's README (../shared/data/README.md).
 REFERENCE = {
     "VQF default": (2.54, 2.43, 0.64),
     "VQF basic": (3.71, 3.50, 0.98),
@@ -202,10 +206,19 @@ def write_chart(path, summaries):
     plt.close(figure)
 
 
+def broad_paths(parser, paths):
+    """The command line's PATHs, else [the BROAD folder]; a usage error saying where BROAD is found if neither."""
+    if paths:
+        return paths
+    if DEFAULT_DATA is None:
+        parser.error(f"no PATH and no BROAD folder: give PATH or {WHERE}")
+    return [DEFAULT_DATA]
+
+
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA], metavar="PATH",
-                        help="BROAD files or folders (default ../shared/data/broad beside the repo)")
+    parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
+                        help=f"BROAD files or folders (default {DEFAULT_HELP})")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="run only these estimators (names as printed)")
     parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG bar chart of the means")
@@ -213,7 +226,9 @@ def parse_args(argv):
     parser.add_argument("--cross-validated", action="store_true",
                         help="also print the cross-validated figures of bench/tune.py's protocol (dcm/orthogonal; "
                              "~10 min the first time, then from its cache)")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.paths = broad_paths(parser, args.paths)
+    return args
 
 
 def cross_validated_table(paths, jobs):

@@ -4,8 +4,9 @@ soft-iron matrix, the filter calibrating online (mag_calibration on), against th
 
     python bench/calibration.py [PATH...] [--param K=V ...] [--json FILE] [--plot FILE.png]
 
-PATH: BROAD files or folders (default ../shared/data/broad beside the repo). The distortion, m' = S m + h in
-body axes, is HARD_IRON (20 µT) and SOFT_IRON (scales 0.9-1.1, off-diagonal 2-4 %) below. For each trial:
+PATH: BROAD files or folders (default the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the
+repo where present). The distortion, m' = S m + h in body axes, is HARD_IRON (20 µT) and SOFT_IRON (scales
+0.9-1.1, off-diagonal 2-4 %) below. For each trial:
 - converged after: the time from the start until the calibration's estimate has converged
   (Estimator.mag_calibration["converged"], read every CHUNK s; the calibration in use follows it from then
   on), or "never" if the trial does not turn the sensor through enough orientations;
@@ -31,7 +32,7 @@ from sepahrs.tools.broad import recording_files
 from sepahrs.tools.evaluate import json_safe, parsed_params, progress
 from sepahrs.tools.metrics import error_angles
 
-from accuracy import DEFAULT_DATA, cached_trial  # bench/accuracy.py, beside this script
+from accuracy import DEFAULT_HELP, broad_paths, cached_trial  # bench/accuracy.py, beside this script
 
 HARD_IRON = np.array([12.0, -12.0, 10.0]) * (20.0 / np.linalg.norm([12.0, -12.0, 10.0]))  # µT, |h| = 20
 SOFT_IRON = np.array([[1.08, 0.03, -0.02], [0.03, 0.92, 0.04], [-0.02, 0.04, 1.01]])  # S, symmetric
@@ -131,11 +132,14 @@ def write_plot(path, series):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA])
+    parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
+                        help=f"BROAD files or folders (default {DEFAULT_HELP})")
     parser.add_argument("--param", action="append", default=[], metavar="K=V", help="an estimator parameter")
     parser.add_argument("--json", type=Path, help="write the rows to this file")
     parser.add_argument("--plot", type=Path, help="write the heading errors over time to this PNG")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    args.paths = broad_paths(parser, args.paths)
+    return args
 
 
 def main(argv=None):

@@ -1,6 +1,6 @@
 """Float against double: the C runtime in both precisions on the BROAD trials and on 10^7 simulated updates.
 
-Usage: python3 bench/float_accuracy.py [--broad ../shared/data/broad] [--updates 10000000] [--attitude dcm]
+Usage: python3 bench/float_accuracy.py [--broad FOLDER] [--updates 10000000] [--attitude dcm]
                                       [--scheme orthogonal] [--mode default|no-lowpass|paper]
 Compiles runtime/c/sepahrs.c + generated/c/sepahrs_filter_{float,double}.c + embedded/accuracy_shim.c
 into two shared libraries with the system compiler ($CC, else cc) in a temporary folder, and drives both through
@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.tools.broad import load_trials
+from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles, rmse_degrees
 from sepahrs.runtime.params import ATTITUDES, SCHEMES
 from sepahrs.tools.simulate import SimulationSettings, simulate
@@ -128,13 +129,16 @@ def long_run(libs, updates, scheme, attitude, mode):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--broad", type=Path, default=ROOT.parent / "shared" / "data" / "broad",
-                        help="folder of BROAD .mat trials (default ../shared/data/broad)")
+    parser.add_argument("--broad", type=Path, default=broad_folder(),
+                        help="folder of BROAD .mat trials (default the BROAD folder: $SEPAHRS_BROAD, else "
+                             "../shared/data/broad beside the repo where present)")
     parser.add_argument("--updates", type=int, default=10_000_000, help="simulated updates (default 10^7; 0: skip)")
     parser.add_argument("--scheme", default="orthogonal", choices=SCHEMES)
     parser.add_argument("--attitude", default="dcm", choices=ATTITUDES)
     parser.add_argument("--mode", default="default", choices=MODES, help="parameter set (default: the defaults)")
     args = parser.parse_args()
+    if args.broad is None:
+        parser.error(f"no --broad and no BROAD folder: {WHERE}")
     with tempfile.TemporaryDirectory() as tmp:
         libs = {p: library(Path(tmp), p) for p in ("double", "float")}
         worst = broad_table(libs, args.broad, args.scheme, args.attitude, args.mode)

@@ -19,7 +19,7 @@ from pathlib import Path
 from sepahrs.tools.broad import load_trials
 from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
-from accuracy import DEFAULT_DATA  # bench/accuracy.py, beside this script
+from accuracy import DEFAULT_HELP, broad_paths  # bench/accuracy.py, beside this script
 from speed import DEFAULT_TRIAL, RATES, driver_command, per_update, recording, samples_file, sepahrs_driver
 
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
@@ -40,10 +40,11 @@ def instructions_per_update(driver, samples, period, rate):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA], help="BROAD recordings or folders")
+    parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
+                        help=f"BROAD recordings or folders (default {DEFAULT_HELP})")
     parser.add_argument("--periods", nargs="+", type=float, default=PERIODS, help="correction periods, s")
     args = parser.parse_args(argv)
-    trials = load_trials(args.paths)
+    trials = load_trials(broad_paths(parser, args.paths))
     counting = shutil.which("valgrind") is not None
     if not counting:
         print("multirate: valgrind not found: no instruction counts", file=sys.stderr)

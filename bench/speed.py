@@ -2,9 +2,9 @@
 
     python bench/speed.py [--trial FILE.mat] [--repeat 5] [--no-callgrind] [--json FILE]
 
-Data: the BROAD trial --trial (default 32_disturbed_attached_magnet_1cm in ../shared/data/broad beside the
-repo), else, when it is absent, a simulated 10 min recording at 100 Hz with a magnet passing (tools/simulate.py;
-the output says so).
+Data: the BROAD trial --trial (default 32_disturbed_attached_magnet_1cm in the BROAD folder: $SEPAHRS_BROAD,
+else ../shared/data/broad beside the repo where present), else, when it is absent, a simulated 10 min recording
+at 100 Hz with a magnet passing (tools/simulate.py; the output says so).
 
 Instructions per update (valgrind --tool=callgrind; skipped by --no-callgrind or without valgrind): the first
 N = 20,000 samples of the recording are written once to a file of float64 rows (gyr rad/s, acc m/s^2, mag) in the
@@ -50,11 +50,13 @@ import numpy as np
 
 import peers  # bench/peers.py, beside this script
 from sepahrs.runtime.params import ATTITUDES
+from sepahrs.tools.data_paths import WHERE, broad_folder
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 GENERATED_C, RUNTIME_C = ROOT / "generated" / "c", ROOT / "runtime" / "c"
-DEFAULT_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
+TRIAL = "32_disturbed_attached_magnet_1cm.mat"
+DEFAULT_TRIAL = broad_folder() / TRIAL if broad_folder() else None
 COUNTED_UPDATES = 20_000  # N of the callgrind runs (N and 2N), and the samples counted on
 PYTHON_SAMPLES = 2000
 BACKENDS = ("c", "python")  # Estimator's, timed one sample per call
@@ -95,14 +97,15 @@ def note(message):
 
 def recording(trial):
     """(gyr, acc, mag, dt, description) of the BROAD trial if present, else of a simulated recording."""
-    if trial.is_file():
+    if trial is not None and trial.is_file():
         from sepahrs.tools.broad import load_trial
         t = load_trial(trial)
         return t.gyr, t.acc, t.mag, t.dt, f"BROAD {t.name} ({len(t.gyr)} samples at {t.rate:.1f} Hz)"
     from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
-    note(f"{trial} not found: simulated data instead")
+    missing = f"{trial} not found" if trial is not None else "no BROAD folder"
+    note(f"{missing} ({WHERE}): simulated data instead")
     r = simulate(SimulationSettings(duration=600.0, magnets=(MagnetPass(),)))
-    return r.gyr, r.acc, r.mag, 1.0 / r.rate, f"simulated ({len(r.gyr)} samples at {r.rate:g} Hz; {trial} not found)"
+    return r.gyr, r.acc, r.mag, 1.0 / r.rate, f"simulated ({len(r.gyr)} samples at {r.rate:g} Hz; {missing})"
 
 
 def samples_file(build, gyr, acc, mag):
@@ -403,7 +406,8 @@ def python_table(timings):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL, help="BROAD .mat file counted and timed on")
+    parser.add_argument("--trial", type=Path, default=DEFAULT_TRIAL,
+                        help=f"BROAD .mat file counted and timed on (default {TRIAL} in the BROAD folder)")
     parser.add_argument("--repeat", type=int, default=5, help="timed runs per measurement; the best is kept")
     parser.add_argument("--no-callgrind", action="store_true", help="skip the instruction counts")
     parser.add_argument("--json", type=Path, help="also write every number to this file")

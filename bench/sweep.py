@@ -31,7 +31,7 @@ from sepahrs.tools.broad import recording_files
 from sepahrs.tools.evaluate import METRICS, parsed_params, progress, sepahrs_estimate, trial_figures
 from sepahrs.runtime.params import Params
 
-from accuracy import DEFAULT_DATA, SEPAHRS, cached_trial  # bench/accuracy.py, beside this script
+from accuracy import DEFAULT_HELP, SEPAHRS, broad_paths, cached_trial  # bench/accuracy.py, beside this script
 
 TAU_ACC = (1.0, 2.0, 3.0, 4.0, 5.0)  # s, accelerometer low-pass
 TAU_MAG = (9.0, 15.0, 20.0, 30.0)  # s, magnetometer stage
@@ -111,8 +111,8 @@ def described(setting, means):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA], metavar="PATH",
-                        help="BROAD files or folders (default ../shared/data/broad beside the repo)")
+    parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
+                        help=f"BROAD files or folders (default {DEFAULT_HELP})")
     parser.add_argument("--tau-acc", nargs="+", type=float, default=TAU_ACC,
                         help="grid of the accelerometer low-pass time constant, s (default 1 2 3 4 5)")
     parser.add_argument("--tau-mag", nargs="+", type=float, default=TAU_MAG,
@@ -127,6 +127,7 @@ def parse_args(argv):
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every mean as JSON")
     args = parser.parse_args(argv)
+    args.paths = broad_paths(parser, args.paths)
     args.line = LINES if args.line is None else [(name, tuple(map(float, values))) for name, *values in args.line]
     return args
 

@@ -5,7 +5,8 @@ on a recording it was not chosen on.
                          [--scheme orthogonal] [--attitude dcm] [--param K=V ...] [--margin DEG] [--jobs 1]
                          [--cache FILE] [--json FILE] [--plot FILE.png] [--vqf]
 
-PATH: BROAD files or folders with their trials.json (default ../shared/data/broad beside the repo).
+PATH: BROAD files or folders with their trials.json (default the BROAD folder: $SEPAHRS_BROAD, else
+../shared/data/broad beside the repo where present).
 
 Families. A family is a set of free parameters, each with a grid of values, e.g. "tau_acc=1,2,3
 tau_mag=10,20" ("" frees none); every other parameter is at its default (docs/parameters.md) or fixed by
@@ -87,7 +88,7 @@ from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params, coerced
 from sepahrs.tools.broad import GROUPS_FILE, recording_files, trial_groups
 from sepahrs.tools.evaluate import METRICS, json_safe, parsed_params, progress, sepahrs_estimate
 
-from accuracy import DEFAULT_DATA, all_figures, missing_packages  # bench/accuracy.py, beside this script
+from accuracy import DEFAULT_HELP, all_figures, broad_paths, missing_packages  # bench/accuracy.py, beside this script
 from sweep import run_task  # bench/sweep.py: one setting on one trial
 
 TAU_ACC = (1.0, 2.0, 3.0, 4.0, 5.0)  # s, accelerometer low-pass
@@ -197,7 +198,7 @@ def data_paths(paths):
         return [str(f) for p in paths for f in recording_files(Path(p))]
     except ValueError as error:
         raise ValueError(f"{error}; give PATH, a folder of BROAD .mat files with its {GROUPS_FILE} "
-                         f"(default {DEFAULT_DATA})") from None
+                         f"(default {DEFAULT_HELP})") from None
 
 
 def trial_name(path):
@@ -520,9 +521,8 @@ def write_plot(path, trials, bars):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("paths", nargs="*", type=Path, default=[DEFAULT_DATA], metavar="PATH",
-                        help="BROAD files or folders with their trials.json (default ../shared/data/broad "
-                             "beside the repo)")
+    parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
+                        help=f"BROAD files or folders with their trials.json (default {DEFAULT_HELP})")
     parser.add_argument("--family", action="append", metavar="SPEC",
                         help='a family: free parameters and their grids, "NAME=V,V,... NAME=V,...", values in the '
                              'parameter\'s unit (docs/parameters.md, e.g. s for tau_*); "" is the defaults alone; '
@@ -551,6 +551,7 @@ def parse_args(argv):
                              "in-sample, nested LOTO CV held out")
     parser.add_argument("--vqf", action="store_true", help="also run VQF with default parameters (package vqf)")
     args = parser.parse_args(argv)
+    args.paths = broad_paths(parser, args.paths)
     if args.margin is not None and not args.margin >= 0:
         parser.error("--margin must be >= 0 deg")
     if args.jobs < 1:

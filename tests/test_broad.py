@@ -1,9 +1,9 @@
 """BROAD loaders, the dataset's error metric, and `sepahrs evaluate`.
 
 Loader and metric tests use small synthetic files written to a temporary folder. The
-real-data test evaluates one BROAD trial from ../shared/data/broad (beside the repo)
-and compares with the figures recorded in docs/results.md; it is skipped, saying so,
-when the data is absent.
+real-data test evaluates one BROAD trial from the BROAD folder ($SEPAHRS_BROAD, else
+../shared/data/broad beside the repo where present) and compares with the figures recorded
+in docs/results.md; it is skipped, saying so, when the data is absent.
 """
 import json
 import re
@@ -16,9 +16,10 @@ from scipy.io import loadmat, savemat
 from scipy.spatial.transform import Rotation
 
 from sepahrs.tools import broad, evaluate, metrics
+from sepahrs.tools.data_paths import WHERE, broad_folder
 
 REPO = Path(__file__).resolve().parents[1]
-BROAD_DATA = REPO / ".." / "shared" / "data" / "broad"
+BROAD_DATA = broad_folder()
 RESULTS = REPO / "docs" / "results.md"
 RATE = 100.0  # Hz, synthetic trials
 G, H, Z = 9.81, 18.9, -46.9  # m/s^2, uT: synthetic Earth at rest
@@ -356,7 +357,7 @@ def test_evaluate_plot_writes_pngs(tmp_path, capsys):
     write_trials_json(tmp_path, {"rest": ["all_trials"]})
     code, out, err = run_cli(["evaluate", str(tmp_path / "rest.mat"), "--plot", str(tmp_path / "img")], capsys)
     assert code == 0, err
-    assert "| rest |" in out and "| all_trials |" in out
+    assert re.search(r"^\| rest +\|", out, flags=re.M) and re.search(r"^\| all_trials +\|", out, flags=re.M)
     for name in ("rest.png", "groups.png"):
         assert (tmp_path / "img" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -375,9 +376,10 @@ def recorded_regression():
 def test_one_broad_trial_matches_docs_results(capsys, tmp_path):
     """The recorded trial, from its .mat and from an .hdf5 copy written here, gives the figures of docs/results.md."""
     recorded = recorded_regression()
-    path = BROAD_DATA / f"{recorded['trial']}.mat"
-    if not path.is_file():
-        pytest.skip(f"BROAD data not found at {BROAD_DATA.resolve()} (needs ../shared/data/broad beside the repo)")
+    path = BROAD_DATA / f"{recorded['trial']}.mat" if BROAD_DATA else None
+    if path is None or not path.is_file():
+        pytest.skip(f"BROAD trial {recorded['trial']}.mat not found in the BROAD folder ({BROAD_DATA or 'none'}): "
+                    f"{WHERE}")
     write_hdf5(tmp_path / f"{recorded['trial']}.hdf5",
                {k: v for k, v in loadmat(path).items() if not k.startswith("__") and k != "info"})
     options = ["--json", "--scheme", recorded["scheme"], "--attitude", recorded["attitude"]]

@@ -1,7 +1,7 @@
 """Independent SymPy re-derivations of the paper's equations, checked against the CasADi
 models and the generated kernels.
 
-The formulas here are written from the paper (`shared/spec/paper.md`), not converted
+The formulas here are written from the paper (`docs/paper.md`), not converted
 from derive/. They are compared numerically at random inputs with every implementation
 (CasADi, generated NumPy, generated C double) and, for kernels without guards, also
 symbolically: the CasADi Function is walked instruction by instruction into SymPy and the

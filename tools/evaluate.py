@@ -1,13 +1,15 @@
-"""`sepahrs evaluate PATH...`: accuracy on recordings with a reference, with BROAD's metric.
+"""`sepahrs evaluate [PATH...]`: accuracy on recordings with a reference, with BROAD's metric.
 
-Runs the estimator (C backend) on each trial with dt = 1 / sampling rate and prints, per
-trial and per group, the total, heading and inclination RMSE in degrees over the
-`movement` samples, NaN reference samples ignored (tools/metrics.py). A group's figure
-is the mean over its trials present; "mean" is the mean over all trials. Groups come
-from the trials.json beside the files (BROAD's list). No heading offset is removed.
+Runs the estimator (C backend) on each trial, with dt = 1 / sampling rate (BROAD) or each
+sample's step from the timestamps (CSV, as `sepahrs run` does), and prints, per trial and
+per group, the total, heading and inclination RMSE in degrees over the `movement` samples,
+NaN reference samples ignored (tools/metrics.py). A group's figure is the mean over its
+trials present; "mean" is the mean over all trials. Groups come from the trials.json
+beside the files (BROAD's list). No heading offset is removed. A file that cannot be read
+is named in the error, exit code 2.
 
-The helpers (sepahrs_estimate, trial_figures, summary, json_safe, bar_chart, progress)
-are shared with bench/accuracy.py and bench/sweep.py.
+The helpers (sepahrs_estimate, trial_figures, summary, json_safe, bar_chart, and parsed_params and progress
+from tools/console.py) are shared with the benches.
 """
 import json
 import math
@@ -16,25 +18,24 @@ from pathlib import Path
 
 import numpy as np
 
-from sepahrs.generated.python.model import PARAMETERS
 from sepahrs.runtime import Estimator
-from sepahrs.runtime.params import ATTITUDES, SCHEMES, coerced
+from sepahrs.runtime.params import ATTITUDES, SCHEMES
 from sepahrs.tools.broad import load_trials
+from sepahrs.tools.console import add_param_argument, markdown_table, parsed_params, progress
+from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles, rmse, rmse_degrees
 
 METRICS = ("total", "heading", "inclination")
 
 
 def add_arguments(parser):
-    parser.add_argument("paths", nargs="+", metavar="PATH",
-                        help="BROAD .mat/.hdf5 or CSV recordings, or folders of them")
+    parser.add_argument("paths", nargs="*", metavar="PATH",
+                        help="BROAD .mat/.hdf5 or CSV recordings, or folders of them (default: the BROAD folder, "
+                             "$SEPAHRS_BROAD or ../shared/data/broad beside the repository)")
     parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
                         help="correction scheme (default orthogonal; columns needs --attitude dcm)")
     parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
-    parser.add_argument("--param", action="append", default=[], metavar="K=V",
-                        help="an estimator parameter (docs/parameters.md), e.g. tau_acc=3, or estimate_field=false"
-                             " with field_horizontal=18.9 and field_up=-46.9, or use_raw_gains=true with gain_acc=0.01"
-                             " and gain_mag=0.01; booleans true/false, yes/no, on/off or 1/0; repeatable")
+    add_param_argument(parser)
     parser.add_argument("--no-mag", action="store_true", help="ignore the magnetometer (6D estimation)")
     parser.add_argument("--json", action="store_true",
                         help='print {"trials": ..., "groups": ..., "mean": ...} as JSON instead of tables')
@@ -42,18 +43,26 @@ def add_arguments(parser):
                         help="write per-trial error-against-time PNGs and a bar chart of the groups to DIR")
 
 
+def default_folder():
+    """The BROAD folder when no PATH is given (ValueError saying where to get it if there is none)."""
+    folder = broad_folder()
+    if folder is None:
+        raise ValueError(f"no PATH given and no BROAD folder found: give a PATH or {WHERE}")
+    return folder
+
+
 def main(args):
     try:
         params = parsed_params(args.param)
         estimate = sepahrs_estimate(args.scheme, args.attitude, params, use_mag=not args.no_mag)
-        trials = load_trials(args.paths)
+        trials = load_trials(args.paths or [default_folder()])
         check_references(trials)
         errors = {}
         for i, trial in enumerate(trials):
             progress(i, len(trials), trial.name)
             errors[trial.name] = error_angles(estimate(trial), trial.quat_ref)
         progress(len(trials), len(trials), "done")
-    except ValueError as error:
+    except (OSError, ValueError) as error:
         print(f"sepahrs evaluate: {error}", file=sys.stderr)
         return 2
     figures = {trial.name: masked_rmse_degrees(errors[trial.name], trial.movement) for trial in trials}
@@ -62,25 +71,6 @@ def main(args):
     if args.plot:
         write_plots(args.plot, trials, errors, result)
     return 0
-
-
-def parsed_params(pairs):
-    """{"tau_acc": 3.0, "estimate_field": False, ...} from ["tau_acc=3", "estimate_field=false", ...]: each value
-    converted to its parameter's type (runtime.params.coerced); ValueError naming the pair and the parameter
-    for a malformed pair, an unknown name or a value not of its parameter's type."""
-    params = {}
-    for pair in pairs:
-        name, sep, text = pair.partition("=")
-        name = name.strip()
-        if not sep or not name:
-            raise ValueError(f"--param {pair!r}: expected K=V, e.g. tau_acc=3")
-        if name not in PARAMETERS:
-            raise ValueError(f"--param {pair!r}: unknown estimator parameter {name!r}; known: {', '.join(PARAMETERS)}")
-        try:
-            params[name] = coerced(name, text.strip())
-        except ValueError as error:
-            raise ValueError(f"--param {pair!r}: {error}") from None
-    return params
 
 
 def sepahrs_estimate(scheme, attitude, params, use_mag=True):
@@ -98,7 +88,7 @@ def sepahrs_estimate(scheme, attitude, params, use_mag=True):
 
     def estimate(trial):
         mag = trial.mag if use_mag else None
-        return new_estimator().run(trial.gyr, trial.acc, mag, dt=trial.dt).quaternion
+        return new_estimator().run(trial.gyr, trial.acc, mag, **trial.timing).quaternion
     return estimate
 
 
@@ -145,27 +135,17 @@ def json_safe(value):
 def report(result):
     """Markdown tables of a summary: per trial, per group, mean."""
     rows = [(name, figures) for name, figures in result["trials"].items()]
-    parts = [markdown_table("trial", rows)]
+    parts = [figures_table("trial", rows)]
     if result["groups"]:
-        parts.append(markdown_table("group", list(result["groups"].items())))
-    parts.append(markdown_table("", [("mean over trials", result["mean"])]))
+        parts.append(figures_table("group", list(result["groups"].items())))
+    parts.append(figures_table("", [("mean over trials", result["mean"])]))
     return "\n\n".join(parts)
 
 
-def markdown_table(title, rows):
+def figures_table(title, rows):
     """A markdown table `title | total | heading | inclination` (deg, 2 decimals) of (label, figures) rows."""
-    lines = [f"| {title} | total (deg) | heading (deg) | inclination (deg) |", "|---|---:|---:|---:|"]
-    lines += [f"| {label} | " + " | ".join(f"{figures[m]:.2f}" for m in METRICS) + " |" for label, figures in rows]
-    return "\n".join(lines)
-
-
-def progress(done, total, label, stream=None, width=30):
-    """Draw `[#####.....] done/total label` on one line of `stream` (default stderr); a newline when done == total."""
-    stream = stream or sys.stderr
-    filled = width * done // max(total, 1)
-    end = "\n" if done >= total else ""
-    stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {label[:40]:<40}{end}")
-    stream.flush()
+    headings = [title, "total (deg)", "heading (deg)", "inclination (deg)"]
+    return markdown_table(headings, [[label] + [f"{figures[m]:.2f}" for m in METRICS] for label, figures in rows])
 
 
 def write_plots(folder, trials, errors, result):
@@ -187,7 +167,7 @@ def write_plots(folder, trials, errors, result):
 
 def error_time_figure(plt, trial, errors, figures):
     """Figure of the total/heading/inclination error (deg) against time; grey = outside `movement`."""
-    t = np.arange(len(trial.movement)) * trial.dt
+    t = trial.times
     figure, axes = plt.subplots(figsize=(8, 3))
     for name in METRICS:
         axes.plot(t, np.degrees(errors[name]), linewidth=0.7, label=f"{name} (RMSE {figures[name]:.2f})")
