@@ -2,9 +2,10 @@
 
     python bench/separation.py [PATH...]
 
-PATH: BROAD files or folders (default the magnet trials 28, 30, 32, 34 in ../shared/data/broad
-beside the repo). Every scheme runs with the default parameters and with the paper's filter
-(runtime/params.py PAPER_MODE), each with the magnetometer (9D) and without (6D), C backend.
+PATH: BROAD files or folders (default the magnet trials 28, 30, 32, 34 in the BROAD folder: $SEPAHRS_BROAD,
+else ../shared/data/broad beside the repo where present). Every scheme runs with the default parameters and
+with the paper's filter (runtime/params.py PAPER_MODE), each with the magnetometer (9D) and without (6D), C
+backend.
 Prints a markdown table of the inclination RMSE (deg, BROAD's metric over `movement`) per
 trial and mode, their means, and the largest distance between the up vectors (the DCM's third
 column, unit vectors) of the 9D and 6D runs over all samples and trials. A separated scheme
@@ -18,11 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.tools.broad import recording_files
-from sepahrs.runtime.estimator import dcms_from_quaternions
+from sepahrs.runtime.rotations import dcms_from_quaternions
 from sepahrs.tools.evaluate import sepahrs_estimate, trial_figures
 from sepahrs.runtime.params import PAPER_MODE
 
-from accuracy import DEFAULT_DATA, SEPAHRS, cached_trial  # bench/accuracy.py, beside this script
+from accuracy import SEPAHRS, broad_paths, cached_trial  # bench/accuracy.py, beside this script
 
 MAGNET_TRIALS = ("28_", "30_", "32_", "34_")  # file name prefixes: stationary magnet, magnet attached to the IMU
 MODES = (("defaults", {}), ("paper's filter", PAPER_MODE))
@@ -65,9 +66,11 @@ def table(trials):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
-                        help="BROAD files or folders (default the magnet trials of ../shared/data/broad)")
+                        help="BROAD files or folders (default the magnet trials of the BROAD folder: "
+                             "$SEPAHRS_BROAD, else ../shared/data/broad beside the repo where present)")
     args = parser.parse_args(argv)
-    files = [f for p in args.paths for f in recording_files(p)] if args.paths else magnet_files(DEFAULT_DATA)
+    files = ([f for p in args.paths for f in recording_files(p)] if args.paths
+             else magnet_files(broad_paths(parser, args.paths)[0]))
     trials = [cached_trial(str(f)) for f in files]
     print(f"Inclination RMSE (deg) with (9D) and without (6D) the magnetometer; {len(trials)} trials.\n")
     print(table(trials))

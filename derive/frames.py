@@ -42,6 +42,34 @@ def euler_from_dcm(C):
     return ca.vertcat(heading, pitch, roll)
 
 
+# The rotation ENU -> frame of each output frame, as a quaternion: R(q) maps ENU coordinates to the frame's.
+# NED: half a turn about (east + north) / sqrt(2); NWU: a quarter turn clockwise about up.
+FRAME_QUATERNIONS = {
+    "ned": (0.0, 0.5 ** 0.5, 0.5 ** 0.5, 0.0),
+    "nwu": (0.5 ** 0.5, 0.0, 0.0, -(0.5 ** 0.5)),
+}
+
+
+def quaternion_in_frame(q, frame):
+    """The quaternion body -> ENU q as body -> `frame` (a FRAME_QUATERNIONS key): q_frame (x) q."""
+    return quaternion_product(ca.DM(FRAME_QUATERNIONS[frame]), q)
+
+
+def dcm_in_frame(C, frame):
+    """C_{ENU->b} as C_{frame->b}: C R(q_frame)^T."""
+    return C @ rotation_from_quaternion(ca.DM(FRAME_QUATERNIONS[frame])).T
+
+
+def euler_zyx_from_quaternion(q):
+    """[roll, pitch, yaw] (rad) of a unit quaternion body -> frame, the aerospace ZYX convention: R(q) =
+    Rz(yaw) Ry(pitch) Rx(roll); roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2] (atan2 on both sides)."""
+    R = rotation_from_quaternion(q)
+    roll = ca.atan2(R[2, 1], R[2, 2])
+    pitch = ca.atan2(-R[2, 0], safe_sqrt(R[2, 1] ** 2 + R[2, 2] ** 2))
+    yaw = ca.atan2(R[1, 0], R[0, 0])
+    return ca.vertcat(roll, pitch, yaw)
+
+
 def rotation_from_quaternion(q):
     """R(q), body -> ENU, for a unit quaternion [w x y z]."""
     w, x, y, z = q[0], q[1], q[2], q[3]

@@ -17,8 +17,12 @@ from . import emit_c, emit_docs, emit_model, emit_python
 from .banner import banner
 from .kernels import GROUPS, all_kernels
 
-SOURCE_TREE = Path(__file__).resolve().parent.parent
+PACKAGE = Path(__file__).resolve().parent.parent  # derive/'s parent: the source tree, or the installed package
+SOURCE_TREE = PACKAGE
 HASH_PLACEHOLDER = "@MODEL_HASH@"
+# The hand-written C the library is compiled from with the generated filter: in the model hash too, so a library
+# built from another runtime is stale as one built from another model (edit them, then `sepahrs generate`).
+RUNTIME_SOURCES = ("runtime/c/sepahrs.c", "runtime/c/sepahrs.h")
 TITLES = {
     "filter": "the estimator's kernels and what a firmware needs of the model (the getters' conversions)",
     "paper": "the paper's equations: frames (2), kinematics (3), position sensors (5)-(9), stages (14)-(15), "
@@ -50,8 +54,8 @@ def generated_files():
             files[f"generated/c/{base}_{precision}.c"] = _c_banner(f"{TITLES[group]}; {precision} precision") + \
                 emit_c.group_source(base, members, precision, source_extra)
         files[f"generated/python/{group}.py"] = emit_python.python_module(TITLES[group], members)
-    model_hash = source_hash({rel: text for rel, text in files.items() if "sepahrs_model.h" in rel
-                              or "sepahrs_filter" in rel})
+    compiled = {rel: text for rel, text in files.items() if "sepahrs_model.h" in rel or "sepahrs_filter" in rel}
+    model_hash = source_hash({**compiled, **{rel: (PACKAGE / rel).read_text() for rel in RUNTIME_SOURCES}})
     files["generated/c/sepahrs_model.h"] = files["generated/c/sepahrs_model.h"].replace(HASH_PLACEHOLDER, model_hash)
     files["generated/python/model.py"] = banner("#", "", "the model's declarations") + emit_model.python_model(model_hash)
     files["generated/python/arithmetic.py"] = emit_python.arithmetic_module()
@@ -64,7 +68,8 @@ def generated_files():
 
 
 def source_hash(files):
-    """A short hash of the filter's C sources: the C library reports it, the Python backends compare."""
+    """A short hash of the C the library is compiled from (the filter's generated C and RUNTIME_SOURCES): the C
+    library reports it, the Python backends compare."""
     digest = hashlib.sha256()
     for rel in sorted(files):
         digest.update(rel.encode() + b"\0" + files[rel].encode() + b"\0")

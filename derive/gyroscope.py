@@ -15,9 +15,15 @@ def clipped_rate(gyr, gyr_saturation):
     return ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)), largest > gyr_saturation
 
 
+# Largest |component| of a step's rotation vector [rad] before its scaling: its square cannot overflow, in float
+# either, so a huge step (an unbounded gyr_saturation or dt_max) still scales to SERIES_MAX_ANGLE, not to 0.
+ROTATION_COMPONENT_MAX = 1e6
+
+
 def within_series_range(phi):
     """(phi, angle_sq, scaled): the rotation vector phi scaled down where its angle exceeds SERIES_MAX_ANGLE
     (the kernels' series hold up to there), angle_sq = |phi|^2 after it, and scaled 1 if it was."""
+    phi = ca.fmax(-ROTATION_COMPONENT_MAX, ca.fmin(ROTATION_COMPONENT_MAX, phi))
     angle_sq = ca.dot(phi, phi)
     # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
     scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))

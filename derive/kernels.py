@@ -29,7 +29,7 @@ SHAPES = {
     "C": (3, 3), "C_hat": (3, 3), "C_next": (3, 3), "q": (4, 1), "q_hat": (4, 1), "q_next": (4, 1),
     "gyr": (3, 1), "acc": (3, 1), "mag": (3, 1), "dt": (1, 1),
     "K_a": (3, 3), "K_m": (3, 3), "g": (1, 1), "H": (1, 1), "Z": (1, 1),
-    "euler": (3, 1), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
+    "euler": (3, 1), "rpy": (3, 1), "q_frame": (4, 1), "C_frame": (3, 3), "r": (3, 1), "p": (3, 1), "r_b": (3, 1), "p_b": (3, 1),
     "r_n": (3, 1), "p_n": (3, 1), "acc_error": (3, 1), "mag_error": (3, 1),
     "interval": (1, 1), "hard_iron": (3, 1), "W": (3, 3), "uncertainty": (1, 1), "converged": (1, 1), "C_0": (3, 3), "angles": (3, 1), "field": (2, 1), "C_a": (3, 3), "C_m": (3, 3), "dC_cor": (3, 3),
     "up_per_acc": (3, 3), "up_per_mag": (3, 3), "heading_per_acc": (1, 3), "heading_per_mag": (1, 3),
@@ -99,7 +99,13 @@ def frame_kernels():
         Kernel("dcm_from_quaternion", ("q",), ("C",), frames.dcm_from_quaternion, "C = R(q)^T", "filter"),
         Kernel("quaternion_from_dcm", ("C",), ("q",), frames.quaternion_from_dcm, "the unit quaternion of R = C^T, "
                "w >= 0", "filter"),
-    ]
+        Kernel("euler_zyx_from_quaternion", ("q",), ("rpy",), frames.euler_zyx_from_quaternion,
+               "[roll, pitch, yaw] (rad), aerospace ZYX, of a quaternion body -> frame", "filter"),
+    ] + [kernel for frame in frames.FRAME_QUATERNIONS for kernel in (
+        Kernel(f"quaternion_in_{frame}", ("q",), ("q_frame",), lambda q, frame=frame: frames.quaternion_in_frame(q, frame),
+               f"a quaternion body -> ENU as body -> {frame.upper()}", "filter"),
+        Kernel(f"dcm_in_{frame}", ("C",), ("C_frame",), lambda C, frame=frame: frames.dcm_in_frame(C, frame),
+               f"C_{{ENU->b}} as C_{{{frame.upper()}->b}}", "filter"))]
 
 
 # The filter kernels of one attitude form and scheme by role (the runtimes pick them once, at init).

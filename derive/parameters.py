@@ -34,7 +34,10 @@ SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal"), (
     "method 2: the horizontal field corrects the heading only"))
 ATTITUDE = Choice("attitude", ("dcm", "quaternion"), (
     "the direction-cosine matrix C_{n->b}", "the quaternion [w x y z], body -> ENU"))
-CHOICES = (SCHEME, ATTITUDE)
+FRAME = Choice("frame", ("enu", "ned", "nwu"), (
+    "east, north, up (the paper's, and the filter's own)", "north, east, down (aerospace)",
+    "north, west, up"))
+CHOICES = (SCHEME, ATTITUDE, FRAME)
 assert all(set(schemes) <= set(SCHEME.values) for schemes in SCHEMES_OF_FORM.values())
 
 
@@ -73,6 +76,10 @@ PARAMETERS = (
     Parameter("scheme", SCHEME.name, "orthogonal", "-", "", "correction scheme of the 9D update", "form and scheme"),
     Parameter("attitude", ATTITUDE.name, "dcm", "-", "", "form the state is kept and integrated in; columns needs "
               "the DCM", "form and scheme"),
+    Parameter("frame", FRAME.name, "enu", "-", "", "navigation frame of the outputs: the quaternion body -> frame, "
+              "the DCM C_{frame->b} and the ZYX Euler angles are given in it (the filter runs in ENU; the paper's "
+              "Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)",
+              "form and scheme"),
     _real("tau_acc", 3.0, "s", "[0, inf)", "time constant of the accelerometer's 2nd-order low-pass (Butterworth "
           "damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) "
           "disables it: then each correction sees only the interval's last sample, so use correction_period = 0",
@@ -169,9 +176,10 @@ PARAMETERS = (
           "below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)", CHECKS),
     _real("dt_max", 1.0, "s", "(0, inf]", "largest accepted dt (inf: off)", CHECKS),
     _real("gap_time", 0.5, "s", "(0, inf]", "a run this long of rejected samples (with a valid dt, or dt > dt_max) "
-          "or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude "
-          "from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; "
-          "inf: never)", CHECKS),
+          "or saturated gyroscope samples is a gap, and so is one sample whose dt is this long (a jump in the "
+          "timestamps; keep it above the sample interval): the next sample with a valid accelerometer (the jump's "
+          "own) restarts the attitude from it and its magnetometer, keeping what the filter learned (bias, field, "
+          "heading bias) (RESTARTED; inf: never)", CHECKS),
     _real("correction_period", 0.1, "s", "[0, inf)", "the corrections run on the sample nearest to this time since "
           "the last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as "
           "accurate as every sample on BROAD at a third of the instructions", RATE),

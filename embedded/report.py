@@ -46,7 +46,7 @@ from sepahrs.generated.python.model import FILTER_KERNELS
 # The functions a firmware calls (sepahrs.h and the model's parameter functions); Makefile PUBLIC keeps them.
 PUBLIC = ("sepahrs_default_params", "sepahrs_paper_mode_params", "sepahrs_params_problem", "sepahrs_init",
           "sepahrs_update", "sepahrs_update_batch", "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler",
-          "sepahrs_get_bias", "sepahrs_get_field", "sepahrs_get_motion", "sepahrs_get_memory",
+          "sepahrs_get_euler_zyx", "sepahrs_get_bias", "sepahrs_get_field", "sepahrs_get_motion", "sepahrs_get_memory",
           "sepahrs_is_initialised", "sepahrs_state_size")
 RUNTIME_OBJECT = "sepahrs.o"
 FILTER_OBJECT = "sepahrs_filter_float.o"

@@ -111,10 +111,11 @@ def library():
         "sepahrs_params_problem": (ctypes.c_char_p, [params]),
         "sepahrs_init": (status_type, [state, params]),
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
-        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 6]),
+        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 7]),
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
         "sepahrs_get_euler": (None, [state, real_pointer]),
+        "sepahrs_get_euler_zyx": (None, [state, real_pointer]),
         "sepahrs_get_bias": (None, [state, real_pointer]),
         "sepahrs_get_field": (ctypes.c_int, [state, real_pointer]),
         "sepahrs_get_mag_calibration": (ctypes.c_int, [state, real_pointer, real_pointer, real_pointer]),
@@ -198,12 +199,12 @@ class CBackend:
         return self._update(self.state, gyr_in, acc_in, None if mag is None else mag_in, dt_in)
 
     def run(self, gyr, acc, mag, dt):
-        """N samples through sepahrs_update_batch -> (quaternions (N, 4), status (N,))."""
+        """N samples through sepahrs_update_batch -> (quaternions (N, 4), biases (N, 3), status (N,))."""
         n = len(gyr)
-        quaternions = np.empty((n, 4))
+        quaternions, biases = np.empty((n, 4)), np.empty((n, 3))
         status = np.empty(n, dtype=np.uint32)
-        library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, status)))
-        return quaternions, status.astype(np.int64)
+        library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, biases, status)))
+        return quaternions, biases, status.astype(np.int64)
 
     def _got(self, getter, size):
         out = (real * size)()
@@ -218,6 +219,9 @@ class CBackend:
 
     def euler(self):
         return self._got(library().sepahrs_get_euler, 3)
+
+    def euler_zyx(self):
+        return self._got(library().sepahrs_get_euler_zyx, 3)
 
     def estimated_bias(self):
         return self._got(library().sepahrs_get_bias, 3)

@@ -3,22 +3,27 @@
     est = Estimator(scheme="orthogonal", attitude="dcm", backend="c")
     status = est.update(gyr, acc, mag, dt=0.01)       # one sample
     res = est.run(gyr, acc, mag, dt=0.01)             # N x 3 arrays; or timestamps=t
-    res.quaternion, res.dcm, res.euler, res.status   # per sample; est.bias: the gyro bias estimate
+    res.quaternion, res.dcm, res.euler, res.euler_zyx, res.bias, res.status   # per sample
+    res.rest, res.mag_disturbed, res.restarted                                # the flags by name
 
-Frames: n = ENU (east, magnetic north, up), b = sensor axes; quaternions [w x y z]
-rotate body -> ENU (as BROAD); dcm = C_{n->b} = R(q)^T; euler = (2) [heading, pitch,
-roll] in rad. Units: gyroscope rad/s, accelerometer m/s^2, magnetometer any unit
+Frames: n = the params' frame, ENU (east, magnetic north, up) by default, or NED or NWU
+(frame="ned"); b = sensor axes; quaternions [w x y z] rotate body -> n (ENU as BROAD);
+dcm = C_{n->b} = R(q)^T; euler = (2) [heading, pitch, roll] in rad, the paper's (whatever the
+frame); euler_zyx = [roll, pitch, yaw] in rad, aerospace ZYX in the frame. Units: gyroscope rad/s, accelerometer m/s^2, magnetometer any unit
 (field in the same unit), dt s. The handling of bad input is that of the C runtime,
 documented in runtime/c/sepahrs.h; both backends implement it identically.
 """
+import functools
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
+from sepahrs.generated.python import filter as filter_kernels
 from sepahrs.generated.python.model import LAYOUTS, REJECTIONS, Status
 
 from .params import checked_params
+from .rotations import dcms_from_quaternions, eulers_from_dcms, eulers_zyx_from_quaternions
 
 __all__ = ["Estimator", "Result", "Status"]
 
@@ -41,52 +46,64 @@ def _backend_class(name):
     raise ValueError(f"backend must be 'c' or 'python', not {name!r}")
 
 
-def dcms_from_quaternions(q):
-    """C = R(q)^T for each row [w x y z] (frames.dcm_from_quaternion, vectorised)."""
-    w, x, y, z = np.asarray(q, dtype=float).T
-    C = np.empty(np.shape(w) + (3, 3))
-    C[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    C[..., 0, 1] = 2 * (x * y + w * z)
-    C[..., 0, 2] = 2 * (x * z - w * y)
-    C[..., 1, 0] = 2 * (x * y - w * z)
-    C[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    C[..., 1, 2] = 2 * (y * z + w * x)
-    C[..., 2, 0] = 2 * (x * z + w * y)
-    C[..., 2, 1] = 2 * (y * z - w * x)
-    C[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return C
-
-
-def eulers_from_dcms(C):
-    """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised)."""
-    heading = np.arctan2(C[:, 1, 0], C[:, 1, 1])
-    pitch = np.arctan2(C[:, 1, 2], np.sqrt(C[:, 1, 0] ** 2 + C[:, 1, 1] ** 2))
-    roll = np.arctan2(-C[:, 0, 2], C[:, 2, 2])
-    return np.stack([heading, pitch, roll], axis=-1)
-
-
 def read_only(array):
     """`array`, made read-only."""
     array.flags.writeable = False
     return array
 
 
+@functools.cache
+def rotation_to_enu(frame):
+    """(3, 3) R with C_{ENU->b} = C_{frame->b} R, from the generated conversion (dcm_in_<frame>(I) = R^T)."""
+    if frame == "enu":
+        return np.eye(3)
+    return np.asarray(getattr(filter_kernels, f"sepahrs_dcm_in_{frame}")(np.eye(3))).T
+
+
 @dataclass(frozen=True)
 class Result:
-    """The attitude after each sample of a run, and each sample's status flags. The DCMs and Euler angles are
-    computed from the quaternions on first access; all four arrays of a run are read-only."""
-    quaternion: np.ndarray   # (N, 4) [w x y z], body -> ENU
+    """The attitude after each sample of a run, the gyroscope bias and each sample's status flags, in the
+    estimator's frame (params.frame). The DCMs, Euler angles and flags by name are computed on first access;
+    every array of a run is read-only."""
+    quaternion: np.ndarray   # (N, 4) [w x y z], body -> frame
+    bias: np.ndarray         # (N, 3) rad/s, the estimated gyroscope bias after each sample
     status: np.ndarray       # (N,) int, Status flags
+    frame: str = "enu"
+    quaternion_6d: np.ndarray = None  # (N, 4) the same run without the magnetometer (Estimator(with_6d=True))
 
     @cached_property
     def dcm(self):
-        """(N, 3, 3) C_{n->b}."""
+        """(N, 3, 3) C_{frame->b}."""
         return read_only(dcms_from_quaternions(self.quaternion))
 
     @cached_property
     def euler(self):
-        """(N, 3) [heading, pitch, roll], rad."""
-        return read_only(eulers_from_dcms(self.dcm))
+        """(N, 3) the paper's [heading, pitch, roll], rad (of the ENU DCM, whatever the frame)."""
+        return read_only(eulers_from_dcms(self.dcm @ rotation_to_enu(self.frame)))
+
+    @cached_property
+    def euler_zyx(self):
+        """(N, 3) aerospace [roll, pitch, yaw], rad: R(q) = Rz(yaw) Ry(pitch) Rx(roll), body -> frame."""
+        return read_only(eulers_zyx_from_quaternions(self.quaternion))
+
+    def flagged(self, flag):
+        """(N,) bool: the samples whose status carries `flag` (a Status)."""
+        return read_only((self.status & int(flag)) != 0)
+
+    @cached_property
+    def rest(self):
+        """(N,) bool: at rest by the accelerometer channel's detector (Status.AT_REST)."""
+        return self.flagged(Status.AT_REST)
+
+    @cached_property
+    def mag_disturbed(self):
+        """(N,) bool: the field monitor sees a magnetic disturbance (Status.MAG_DISTURBED)."""
+        return self.flagged(Status.MAG_DISTURBED)
+
+    @cached_property
+    def restarted(self):
+        """(N,) bool: the filter restarted after a gap at this sample (Status.RESTARTED)."""
+        return self.flagged(Status.RESTARTED)
 
 
 def _rows(values, name, n=None):
@@ -141,14 +158,24 @@ class Estimator:
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
                     reason, and the estimator is left as before the call (MAG_REJECTED: at a correction, for
                     the interval's latest magnetometer sample)
+    with_6d         False (default); True: a second filter runs on the same samples without the magnetometer,
+                    whose quaternion is `quaternion_6d` and each Result's (as VQF's quat6D; with a separated
+                    scheme its tilt is the 9D one's, bit for bit with the DCM); twice the cost
     """
 
-    def __init__(self, backend="c", strict=False, **params):
+    def __init__(self, backend="c", strict=False, with_6d=False, **params):
         self.params = checked_params(**params)
         self.backend = backend
         self.strict = strict
+        self.with_6d = with_6d
+        self.reset()
+
+    def reset(self):
+        """Back to the state before the first sample (the parameters kept)."""
+        backend = _backend_class(self.backend)
         self.samples = 0             # samples processed so far: the index strict mode reports
-        self._state = _backend_class(backend)(self.params)
+        self._state = backend(self.params)
+        self._state_6d = backend(self.params) if self.with_6d else None
         self._last_timestamp = None  # s, of the previous run(timestamps=...), for its first dt
 
     def update(self, gyr, acc, mag=None, dt=None):
@@ -160,6 +187,8 @@ class Estimator:
         status = self._state.update(gyr, acc, mag, float(dt))
         if self.strict and status & REJECTED:
             self._refuse(0, status, snapshot)
+        if self._state_6d is not None:
+            self._state_6d.update(gyr, acc, None, float(dt))
         self.samples += 1
         self._last_timestamp = None
         return status
@@ -174,14 +203,15 @@ class Estimator:
         mag = None if mag is None else _rows(mag, "mag", len(gyr))
         dt = self._intervals(len(gyr), dt, timestamps)
         snapshot = self._state.snapshot() if self.strict else None
-        quaternion, status = self._state.run(gyr, acc, mag, dt)
+        quaternion, bias, status = self._state.run(gyr, acc, mag, dt)
         if self.strict:
             rejected = np.flatnonzero(status & REJECTED)
             if rejected.size:
                 self._refuse(int(rejected[0]), int(status[rejected[0]]), snapshot)
+        quaternion_6d = None if self._state_6d is None else read_only(self._state_6d.run(gyr, acc, None, dt)[0])
         self.samples += len(status)
         self._last_timestamp = None if timestamps is None else float(np.asarray(timestamps)[-1])
-        return Result(read_only(quaternion), read_only(status))
+        return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame, quaternion_6d)
 
     def _intervals(self, n, dt, timestamps):
         """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""
@@ -204,18 +234,28 @@ class Estimator:
 
     @property
     def quaternion(self):
-        """(4,) [w x y z], body -> ENU."""
+        """(4,) [w x y z], body -> the params' frame."""
         return self._state.quaternion()
 
     @property
+    def quaternion_6d(self):
+        """(4,) the same of the filter without the magnetometer (with_6d=True; else None)."""
+        return None if self._state_6d is None else self._state_6d.quaternion()
+
+    @property
     def dcm(self):
-        """(3, 3) C_{n->b}."""
+        """(3, 3) C_{n->b}, n the params' frame."""
         return self._state.dcm()
 
     @property
     def euler(self):
-        """(3,) [heading, pitch, roll], rad."""
+        """(3,) the paper's [heading, pitch, roll], rad."""
         return self._state.euler()
+
+    @property
+    def euler_zyx(self):
+        """(3,) aerospace [roll, pitch, yaw], rad, ZYX in the params' frame."""
+        return self._state.euler_zyx()
 
     @property
     def initialised(self):

@@ -142,6 +142,8 @@ class PythonBackend:
         mag_valid = mag is not None and is_finite_vector(mag)
         sample = list(gyr) + list(acc) + (list(mag) if mag_valid else [0.0, 0.0, 0.0]) + [float(mag_valid), dt]
         status = OK if mag_valid else MAG_MISSING
+        if self.initialised and dt >= self.params.gap_time:  # a jump in the timestamps: a gap itself
+            self.unobserved_time += dt
         if not self.initialised:
             return status | self.started(sample)[0] | self.initialisation_flag()
         if self.unobserved_time >= self.params.gap_time:
@@ -152,28 +154,41 @@ class PythonBackend:
         return status | self.filtered(sample)
 
     def run(self, gyr, acc, mag, dt):
-        """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), status (N,))."""
+        """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), biases (N, 3),
+        status (N,))."""
         n = len(gyr)
-        quaternions = np.empty((n, 4))
+        quaternions, biases = np.empty((n, 4)), np.empty((n, 3))
         status = np.empty(n, dtype=np.int64)
         gyr, acc, dt = gyr.tolist(), acc.tolist(), dt.tolist()
         mag = [None] * n if mag is None else mag.tolist()
         for k in range(n):
             status[k] = self.update(gyr[k], acc[k], mag[k], dt[k])
             quaternions[k] = self.quaternion()
-        return quaternions, status
+            biases[k] = self.estimated_bias()
+        return quaternions, biases, status
 
     def quaternion(self):
-        return np.array(part(self.motion, QUATERNION))
+        quaternion = part(self.motion, QUATERNION)
+        if self.params.frame == "enu":
+            return np.array(quaternion)
+        return np.ravel(getattr(kernels, f"sepahrs_quaternion_in_{self.params.frame}")(quaternion))
 
-    def dcm(self):
+    def dcm_in_enu(self):
         attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":
             return np.array(attitude).reshape(3, 3, order="F")
         return np.asarray(kernels.sepahrs_dcm_from_quaternion(attitude[0:4]))
 
+    def dcm(self):
+        if self.params.frame == "enu":
+            return self.dcm_in_enu()
+        return np.asarray(getattr(kernels, f"sepahrs_dcm_in_{self.params.frame}")(self.dcm_in_enu()))
+
     def euler(self):
-        return np.ravel(kernels.sepahrs_euler_from_dcm(self.dcm()))
+        return np.ravel(kernels.sepahrs_euler_from_dcm(self.dcm_in_enu()))
+
+    def euler_zyx(self):
+        return np.ravel(kernels.sepahrs_euler_zyx_from_quaternion(self.quaternion()))
 
     def estimated_bias(self):
         return np.array(part(self.memory, BIAS))

@@ -474,12 +474,44 @@ def test_c_updates_after_a_failed_init_return_the_params_error():
 def test_a_step_beyond_one_radian_is_limited_to_it_and_flagged(backend, attitude):
     """|gyr - bias| dt above 1 rad (the kernels' series range; a gap while turning) is scaled to 1 rad and
     flagged GYR_SATURATED; 0.9 rad passes unchanged. Corrections off, so the step alone turns the estimate."""
-    no_correction = dict(tau_acc_stage=math.inf, tau_mag=math.inf, tau_bias=math.inf, rest_min_time=math.inf)
-    for step, turned, flagged in ((2.0, 1.0, True), (0.9, 0.9, False)):
-        est = aligned_estimator(backend, attitude, **no_correction)
+    no_correction = dict(tau_acc_stage=math.inf, tau_mag=math.inf, tau_bias=math.inf, rest_min_time=math.inf,
+                         gap_time=math.inf)  # dt 0.5 s is no jump here
+    # 1e160 rad/s with gyr_saturation = inf: the rotation vector's square would overflow, and still 1 rad
+    for step, turned, flagged, saturation in ((2.0, 1.0, True, 34.9), (0.9, 0.9, False, 34.9),
+                                              (1e160, 1.0, True, math.inf)):
+        est = aligned_estimator(backend, attitude, gyr_saturation=saturation, **no_correction)
         before = est.dcm
         status = est.update([0.0, 0.0, step / 0.5], ACC0, MAG0, dt=0.5)
         assert bool(status & Status.GYR_SATURATED) == flagged, status
         relative = est.dcm @ before.T
         angle = math.acos(max(-1.0, min(1.0, (np.trace(relative) - 1) / 2)))
         assert abs(angle - turned) <= 1e-12, (step, angle)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_jump_in_the_timestamps_is_a_gap(backend):
+    """A sample whose dt is gap_time or more restarts the attitude at it (RESTARTED): the tilt from its
+    accelerometer alone, not a 0.5 s integration of its gyroscope reading; shorter steps do not."""
+    est = aligned_estimator(backend, correction_period=0.1)
+    for _ in range(50):
+        est.update(ZERO, ACC0, MAG0, dt=DT)
+    assert not est.update([0.0, 0.0, 0.5], ACC0, MAG0, dt=0.4) & Status.RESTARTED
+    status = est.update([2.0, 0.0, 0.0], ACC0, MAG0, dt=0.5)
+    assert status & Status.RESTARTED, status
+    np.testing.assert_allclose(est.dcm[:, 2], ACC0 / np.linalg.norm(ACC0), atol=1e-12)  # the tilt from acc
+
+
+def test_getters_of_a_state_never_initialised_give_the_identity():
+    """A zeroed sepahrs_state that never went through sepahrs_init: identity attitude in every getter, zero
+    bias, no field, and updates refused."""
+    lib = c_backend.library()
+    state = c_backend.new_state()
+    vector = c_backend.real * 3
+    assert lib.sepahrs_update(state, vector(*GYR), vector(*ACC0), vector(*MAG0), DT) == Status.ERROR_PARAMS
+    q, C, euler, rpy, bias, field = ((c_backend.real * n)() for n in (4, 9, 3, 3, 3, 2))
+    for getter, out in ((lib.sepahrs_get_quaternion, q), (lib.sepahrs_get_dcm, C), (lib.sepahrs_get_euler, euler),
+                        (lib.sepahrs_get_euler_zyx, rpy), (lib.sepahrs_get_bias, bias)):
+        getter(state, out)
+    assert list(q) == [1.0, 0.0, 0.0, 0.0] and list(C) == list(np.eye(3).ravel())
+    assert list(euler) == [0.0] * 3 and list(rpy) == [0.0] * 3 and list(bias) == [0.0] * 3
+    assert lib.sepahrs_get_field(state, field) == 0 and not lib.sepahrs_is_initialised(state)

@@ -5,7 +5,6 @@ import functools
 import math
 import re
 from dataclasses import FrozenInstanceError, replace
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,14 +13,15 @@ import pytest
 from sepahrs.generated.python import filter as K
 from sepahrs.generated.python.model import CHOICES, PARAMETERS
 from sepahrs.runtime import Estimator, Status, c_backend
-from sepahrs.runtime.estimator import dcms_from_quaternions, eulers_from_dcms
+from sepahrs.runtime.rotations import dcms_from_quaternions, eulers_from_dcms
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, Params, checked_params
 from sepahrs.tools.broad import load_trial
+from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
-ROOT = Path(__file__).resolve().parents[1]
-BROAD_TRIAL = ROOT / ".." / "shared" / "data" / "broad" / "32_disturbed_attached_magnet_1cm.mat"
+BROAD_FOLDER = broad_folder()
+BROAD_TRIAL = BROAD_FOLDER / "32_disturbed_attached_magnet_1cm.mat" if BROAD_FOLDER else None
 COMBINATIONS = [("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
                 ("unseparated", "quaternion"), ("orthogonal", "quaternion")]
 SEPARATED = [("columns", "dcm"), ("orthogonal", "dcm"), ("orthogonal", "quaternion")]
@@ -325,8 +325,9 @@ def test_multi_rate_heading_follows_a_magnetometer_slower_than_the_corrections(b
     assert errors["every 7th"] < 1.0 and abs(errors["every 7th"] - errors["every sample"]) < 0.2, errors
 
 
-@pytest.mark.skipif(not BROAD_TRIAL.is_file(),
-                    reason=f"BROAD trial not found at {BROAD_TRIAL.resolve()} (needs ../shared/data/broad beside the repo)")
+@pytest.mark.skipif(BROAD_TRIAL is None or not BROAD_TRIAL.is_file(),
+                    reason=f"BROAD trial 32_disturbed_attached_magnet_1cm.mat not found in the BROAD folder "
+                           f"({BROAD_FOLDER or 'none'}): {WHERE}")
 @pytest.mark.parametrize("correction_period", [0.0, 0.05], ids=["every sample", "multi-rate"])
 @pytest.mark.parametrize("scheme,attitude", SEPARATED)
 def test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet(scheme, attitude, correction_period):

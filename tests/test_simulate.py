@@ -7,8 +7,8 @@ from scipy.spatial.transform import Rotation
 
 from sepahrs.generated.python import paper
 from sepahrs.tools.metrics import quaternion_product
-from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions,
-                                      product_of_floats, simulate, unit, without_disturbance)
+from sepahrs.tools.simulate import (MagnetPass, SimulationSettings, dipole_field, magnet_positions, simulate,
+                                      without_disturbance)
 
 ROUNDING = 1e-12
 
@@ -115,16 +115,6 @@ def test_still_intervals_stop_the_constant_rotation_too():
     assert inside.sum() > 900 and np.all(recording.gyr[inside] == 0.0)
     turning = np.linalg.norm(recording.gyr - plain.gyr, axis=1)[1:][recording.t[1:] < 8.0]
     assert np.allclose(turning, 5 * DEG, rtol=1e-12)  # |C ω_n| before the ramp
-
-
-def test_the_per_sample_product_and_norm_agree_with_numpy_to_the_bit():
-    """The integration loop's float arithmetic replaces metrics.quaternion_product and q / np.linalg.norm(q): the
-    same operations in the same order, so the default recordings are the ones of the vectorised code."""
-    rng = np.random.default_rng(5)
-    for p, q in rng.normal(size=(2000, 2, 4)):
-        product = product_of_floats(p.tolist(), q.tolist())
-        assert np.array_equal(product, quaternion_product(p, q))
-        assert np.array_equal(unit(product), np.asarray(product) / np.linalg.norm(product))
 
 
 def test_zero_options_leave_the_recording_identical():

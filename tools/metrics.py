@@ -11,21 +11,7 @@ that sample; `rmse` ignores NaN samples, and is NaN when no sample is left.
 """
 import numpy as np
 
-
-def quaternion_product(p, q):
-    """Hamilton product p ⊗ q of [w x y z] quaternions, shapes (4,) or (N, 4), broadcast."""
-    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
-    pw, px, py, pz = np.moveaxis(p, -1, 0)
-    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
-    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
-                     pw * qx + px * qw + py * qz - pz * qy,
-                     pw * qy - px * qz + py * qw + pz * qx,
-                     pw * qz + px * qy - py * qx + pz * qw], axis=-1)
-
-
-def quaternion_conjugate(q):
-    """[w -x -y -z]: the inverse of a unit quaternion, shape (4,) or (N, 4)."""
-    return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
+from sepahrs.runtime.rotations import quaternion_conjugate, quaternion_product
 
 
 def normalised(q):

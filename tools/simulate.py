@@ -37,10 +37,11 @@ child of `numpy.random.SeedSequence(seed)`: a recording is a function of its set
 and changing one sensor's noise level or the magnets leaves every other stream as it was.
 Every option's default leaves the recording exactly (to the bit) as it was without it.
 """
-import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from sepahrs.runtime.rotations import dcms_from_quaternions, quaternion_conjugate, quaternion_product
 
 MU0_OVER_4PI = 1e-7          # T·m/A, magnetic constant over 4π
 MICROTESLA_PER_TESLA = 1e6   # the simulated magnetometer reads µT
@@ -188,27 +189,9 @@ def quaternion_exponential(rotation_vector):
     return np.concatenate([np.cos(0.5 * angle), vector], axis=-1)
 
 
-def product_of_floats(p, q):
-    """p ⊗ q of two [w x y z] sequences of 4 floats, as a list: the per-sample loop's fast product. It does
-    metrics.quaternion_product's operations in its order, so the two agree to the bit."""
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return [pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw]
-
-
-def unit(q):
-    """(4,) q / |q| of 4 floats, |q| = sqrt(q·q) as np.linalg.norm computes it (so to the bit)."""
-    q = np.array(q)
-    return q / math.sqrt(q.dot(q))
-
-
 def rotated_to_body(q, vector_n):
-    """(3,) v_b = C v_n = q* ⊗ [0, v_n] ⊗ q for the body -> ENU quaternion q (4 floats)."""
-    conjugate = [q[0], -q[1], -q[2], -q[3]]
-    return np.array(product_of_floats(product_of_floats(conjugate, [0.0, *vector_n]), q)[1:])
+    """(3,) v_b = C v_n = q* ⊗ [0, v_n] ⊗ q for the body -> ENU quaternion q (4,)."""
+    return quaternion_product(quaternion_product(quaternion_conjugate(q), [0.0, *vector_n]), q)[1:]
 
 
 def integrated_quaternions(q0, body_rates, rates_n, dt):
@@ -220,24 +203,13 @@ def integrated_quaternions(q0, body_rates, rates_n, dt):
     rotating_in_n = np.any(rates_n)
     q = np.empty_like(steps)
     q[0] = np.asarray(q0, dtype=float) / np.linalg.norm(q0)
-    previous = q[0].tolist()
     for k in range(1, len(q)):
         if rotating_in_n:
-            rates[k] += rotated_to_body(previous, rates_n[k])
+            rates[k] += rotated_to_body(q[k - 1], rates_n[k])
             steps[k] = quaternion_exponential(rates[k] * dt)
-        q[k] = unit(product_of_floats(previous, steps[k].tolist()))  # unit: removes rounding drift of the norm only
-        previous = q[k].tolist()
+        product = quaternion_product(q[k - 1], steps[k])
+        q[k] = product / np.linalg.norm(product)  # removes the rounding drift of the norm only
     return q, rates
-
-
-def dcm_from_quaternions(q):
-    """(N, 3, 3) C_{n->b} = R(q)^T of (N, 4) body -> ENU quaternions."""
-    w, x, y, z = np.moveaxis(np.asarray(q), -1, 0)
-    rotation = np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)], axis=-2)
-    return np.swapaxes(rotation, -1, -2)
 
 
 def in_body(dcm, vectors_n):
@@ -342,7 +314,7 @@ def simulate(settings=SimulationSettings()):
     random_rates = rotation.value(t - 0.5 * dt) * envelope
     rates_n = envelope * np.asarray(settings.constant_rotation, dtype=float)  # still intervals stop it too
     quaternions, body_rates = integrated_quaternions(settings.initial_quaternion, random_rates, rates_n, dt)
-    dcm = dcm_from_quaternions(quaternions)
+    dcm = dcms_from_quaternions(quaternions)
     e, de, dde = (v[:, None] for v in still_envelope(settings, t))
     position = e * translation.double_integral(t)
     linear_acceleration = e * translation.value(t) + 2.0 * de * translation.integral(t) \

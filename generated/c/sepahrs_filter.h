@@ -30,6 +30,26 @@ void sepahrs_dcm_from_quaternion(const sepahrs_real q[4], sepahrs_real C[9]);
  * (C[9]) -> (q[4]) */
 void sepahrs_quaternion_from_dcm(const sepahrs_real C[9], sepahrs_real q[4]);
 
+/* euler_zyx_from_quaternion: [roll, pitch, yaw] (rad), aerospace ZYX, of a quaternion body -> frame.
+ * (q[4]) -> (rpy[3]) */
+void sepahrs_euler_zyx_from_quaternion(const sepahrs_real q[4], sepahrs_real rpy[3]);
+
+/* quaternion_in_ned: a quaternion body -> ENU as body -> NED.
+ * (q[4]) -> (q_frame[4]) */
+void sepahrs_quaternion_in_ned(const sepahrs_real q[4], sepahrs_real q_frame[4]);
+
+/* dcm_in_ned: C_{ENU->b} as C_{NED->b}.
+ * (C[9]) -> (C_frame[9]) */
+void sepahrs_dcm_in_ned(const sepahrs_real C[9], sepahrs_real C_frame[9]);
+
+/* quaternion_in_nwu: a quaternion body -> ENU as body -> NWU.
+ * (q[4]) -> (q_frame[4]) */
+void sepahrs_quaternion_in_nwu(const sepahrs_real q[4], sepahrs_real q_frame[4]);
+
+/* dcm_in_nwu: C_{ENU->b} as C_{NWU->b}.
+ * (C[9]) -> (C_frame[9]) */
+void sepahrs_dcm_in_nwu(const sepahrs_real C[9], sepahrs_real C_frame[9]);
+
 /* filter_sample_tuning: the prediction's tuning for samples of dt.
  * (dt) -> (sample_tuning)
  * reads params->tau_acc, correction_period */

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "4e4361530c7195fd"
+#define SEPAHRS_MODEL_HASH "a855d25471029dc7"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -52,6 +52,13 @@ typedef enum {
     SEPAHRS_ATTITUDE_DCM = 0,       /* the direction-cosine matrix C_{n->b} */
     SEPAHRS_ATTITUDE_QUATERNION = 1, /* the quaternion [w x y z], body -> ENU */
 } sepahrs_attitude;
+
+/* frame */
+typedef enum {
+    SEPAHRS_FRAME_ENU = 0,          /* east, north, up (the paper's, and the filter's own) */
+    SEPAHRS_FRAME_NED = 1,          /* north, east, down (aerospace) */
+    SEPAHRS_FRAME_NWU = 2,          /* north, west, up */
+} sepahrs_frame;
 
 /* The filter's vectors (derive/estimator.py): the kernels take and return them whole. Each is a
  * struct of sepahrs_real arrays, laid out exactly as the vector (no padding: checked below). */
@@ -161,6 +168,10 @@ typedef struct {
     sepahrs_scheme scheme;
     /* form the state is kept and integrated in; columns needs the DCM; default dcm */
     sepahrs_attitude attitude;
+    /* navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the ZYX Euler
+     * angles are given in it (the filter runs in ENU; the paper's Euler angles and the field reference [H,
+     * Z], horizontal and up, do not depend on it); default enu */
+    sepahrs_frame frame;
     /* accelerometer */
     /* s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff
      * sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it:
@@ -295,9 +306,10 @@ typedef struct {
     /* s, (0, inf]; largest accepted dt (inf: off); default 1 */
     sepahrs_real dt_max;
     /* s, (0, inf]; a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated
-     * gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude from it
-     * and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf:
-     * never); default 0.5 */
+     * gyroscope samples is a gap, and so is one sample whose dt is this long (a jump in the timestamps; keep
+     * it above the sample interval): the next sample with a valid accelerometer (the jump's own) restarts the
+     * attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias)
+     * (RESTARTED; inf: never); default 0.5 */
     sepahrs_real gap_time;
     /* multi-rate */
     /* s, [0, inf); the corrections run on the sample nearest to this time since the last correction (the

@@ -8,12 +8,13 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "4e4361530c7195fd"
+MODEL_HASH = "a855d25471029dc7"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
     'scheme': ('unseparated', 'columns', 'orthogonal'),
     'attitude': ('dcm', 'quaternion'),
+    'frame': ('enu', 'ned', 'nwu'),
 }
 SCHEMES_OF_FORM = {'dcm': ('unseparated', 'columns', 'orthogonal'), 'quaternion': ('unseparated', 'orthogonal')}
 
@@ -25,6 +26,9 @@ class Params:
     form and scheme:
       scheme: correction scheme of the 9D update; default orthogonal
       attitude: form the state is kept and integrated in; columns needs the DCM; default dcm
+      frame: navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the
+          ZYX Euler angles are given in it (the filter runs in ENU; the paper's Euler angles and the field
+          reference [H, Z], horizontal and up, do not depend on it); default enu
     accelerometer:
       tau_acc: s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping,
           cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt)
@@ -127,9 +131,10 @@ class Params:
           2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off); default 34.9
       dt_max: s, (0, inf]; largest accepted dt (inf: off); default 1
       gap_time: s, (0, inf]; a run this long of rejected samples (with a valid dt, or dt > dt_max) or
-          saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the
-          attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias)
-          (RESTARTED; inf: never); default 0.5
+          saturated gyroscope samples is a gap, and so is one sample whose dt is this long (a jump in the
+          timestamps; keep it above the sample interval): the next sample with a valid accelerometer (the
+          jump's own) restarts the attitude from it and its magnetometer, keeping what the filter learned
+          (bias, field, heading bias) (RESTARTED; inf: never); default 0.5
     multi-rate:
       correction_period: s, [0, inf); the corrections run on the sample nearest to this time since the
           last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as
@@ -137,6 +142,7 @@ class Params:
     """
     scheme: str = 'orthogonal'
     attitude: str = 'dcm'
+    frame: str = 'enu'
     tau_acc: float = 3.0
     tau_acc_stage: float = 0.01
     acc_rejection: float = math.inf
@@ -187,6 +193,7 @@ class Params:
 PARAMETERS = {
     'scheme': ('scheme', '-', '', 'correction scheme of the 9D update'),
     'attitude': ('attitude', '-', '', 'form the state is kept and integrated in; columns needs the DCM'),
+    'frame': ('frame', '-', '', "navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the ZYX Euler angles are given in it (the filter runs in ENU; the paper's Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)"),
     'tau_acc': ('real', 's', '[0, inf)', "time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it: then each correction sees only the interval's last sample, so use correction_period = 0"),
     'tau_acc_stage': ('real', 's', '(0, inf]', 'accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3'),
     'acc_rejection': ('real', '-', '(0, inf]', "| |a| / g - 1 | of the interval's mean accelerometer beyond which the accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so linear acceleration no longer averages out and the tilt is biased)"),
@@ -229,7 +236,7 @@ PARAMETERS = {
     'mag_min_horizontal': ('real', '-', '[0, 1)', 'smallest sine of the angle between magnetometer and up vector (5.7 deg): a magnetometer closer to up has no heading information and is rejected'),
     'gyr_saturation': ('real', 'rad/s', '(0, inf]', "gyroscope components beyond are clipped and flagged; just below 2000 deg/s, so a 2000 deg/s gyroscope's pinned readings are flagged (inf: off)"),
     'dt_max': ('real', 's', '(0, inf]', 'largest accepted dt (inf: off)'),
-    'gap_time': ('real', 's', '(0, inf]', 'a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated gyroscope samples is a gap: the next sample with a valid accelerometer restarts the attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf: never)'),
+    'gap_time': ('real', 's', '(0, inf]', "a run this long of rejected samples (with a valid dt, or dt > dt_max) or saturated gyroscope samples is a gap, and so is one sample whose dt is this long (a jump in the timestamps; keep it above the sample interval): the next sample with a valid accelerometer (the jump's own) restarts the attitude from it and its magnetometer, keeping what the filter learned (bias, field, heading bias) (RESTARTED; inf: never)"),
     'correction_period': ('real', 's', '[0, inf)', 'the corrections run on the sample nearest to this time since the last correction (the first that reaches it less half a sample; 0: every sample); 10 Hz is as accurate as every sample on BROAD at a third of the instructions'),
 }
 
@@ -245,6 +252,8 @@ def params_problem(p):
         return f"scheme must be one of unseparated, columns, orthogonal, not {p.scheme!r}"
     if not (p.attitude in CHOICES['attitude']):
         return f"attitude must be one of dcm, quaternion, not {p.attitude!r}"
+    if not (p.frame in CHOICES['frame']):
+        return f"frame must be one of enu, ned, nwu, not {p.frame!r}"
     if not (p.tau_acc >= 0.0 and p.tau_acc < math.inf):
         return f"tau_acc must be in [0, inf) s, got {p.tau_acc!r}"
     if not (p.tau_acc_stage > 0.0):
@@ -376,6 +385,7 @@ class CParams(ctypes.Structure):
     _fields_ = [
         ('scheme', ctypes.c_int),
         ('attitude', ctypes.c_int),
+        ('frame', ctypes.c_int),
         ('tau_acc', ctypes.c_double),
         ('tau_acc_stage', ctypes.c_double),
         ('acc_rejection', ctypes.c_double),

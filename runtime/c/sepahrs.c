@@ -214,6 +214,9 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     }
     sample.dt[0] = dt;
     status = sample.mag_valid[0] != 0 ? SEPAHRS_OK : SEPAHRS_MAG_MISSING;
+    if (state->initialised && dt >= state->params.gap_time) { /* a jump in the timestamps: a gap itself */
+        state->unobserved_time += dt;
+    }
     if (!state->initialised) {
         started(state, &sample, &status);
         return status | initialisation_flag(state);
@@ -225,8 +228,8 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
 }
 
 sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
-                                    const sepahrs_real *mag, const sepahrs_real *dt,
-                                    sepahrs_real *out_quaternion, sepahrs_status *out_status)
+                                    const sepahrs_real *mag, const sepahrs_real *dt, sepahrs_real *out_quaternion,
+                                    sepahrs_real *out_bias, sepahrs_status *out_status)
 {
     sepahrs_status any = SEPAHRS_OK;
     size_t k;
@@ -236,6 +239,9 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
         if (out_quaternion != NULL) {
             sepahrs_get_quaternion(state, out_quaternion + 4 * k);
         }
+        if (out_bias != NULL) {
+            sepahrs_get_bias(state, out_bias + 3 * k);
+        }
         if (out_status != NULL) {
             out_status[k] = status;
         }
@@ -244,13 +250,27 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
     return any;
 }
 
+/* The conversions of the outputs from ENU into each frame, by sepahrs_frame (ENU's: none). */
+typedef struct {
+    void (*quaternion)(const sepahrs_real q[4], sepahrs_real q_frame[4]);
+    void (*dcm)(const sepahrs_real C[9], sepahrs_real C_frame[9]);
+} frame_conversions;
+static const frame_conversions FRAMES[3] = {
+    {NULL, NULL}, {sepahrs_quaternion_in_ned, sepahrs_dcm_in_ned}, {sepahrs_quaternion_in_nwu, sepahrs_dcm_in_nwu},
+};
+
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4])
 {
     const sepahrs_real *kept = state->kernels != NULL ? motion(state)->quaternion : IDENTITY_QUATERNION;
-    memcpy(quaternion, kept, 4 * sizeof *quaternion);
+    if (state->kernels == NULL || state->params.frame == SEPAHRS_FRAME_ENU) {
+        memcpy(quaternion, kept, 4 * sizeof *quaternion);
+    } else {
+        FRAMES[state->params.frame].quaternion(kept, quaternion);
+    }
 }
 
-void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9])
+/* The DCM C_{ENU->b}. */
+static void dcm_in_enu(const sepahrs_state *state, sepahrs_real dcm[9])
 {
     if (state->kernels == NULL) {
         memcpy(dcm, IDENTITY_DCM, sizeof IDENTITY_DCM);
@@ -261,11 +281,29 @@ void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9])
     }
 }
 
+void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9])
+{
+    sepahrs_real enu[9];
+    if (state->kernels == NULL || state->params.frame == SEPAHRS_FRAME_ENU) {
+        dcm_in_enu(state, dcm);
+    } else {
+        dcm_in_enu(state, enu);
+        FRAMES[state->params.frame].dcm(enu, dcm);
+    }
+}
+
 void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3])
 {
     sepahrs_real dcm[9];
-    sepahrs_get_dcm(state, dcm);
+    dcm_in_enu(state, dcm);
     sepahrs_euler_from_dcm(dcm, euler);
+}
+
+void sepahrs_get_euler_zyx(const sepahrs_state *state, sepahrs_real rpy[3])
+{
+    sepahrs_real quaternion[4];
+    sepahrs_get_quaternion(state, quaternion);
+    sepahrs_euler_zyx_from_quaternion(quaternion, rpy);
 }
 
 void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3])

@@ -20,7 +20,8 @@
  *   DCM C = C_{n->b} (v_b = C v_n), stored column-major: dcm[3*j + i] = C[i][j];
  *   its columns are east, north and up in body axes.
  *   Quaternion [w x y z], scalar first, rotating body -> ENU (v_n = R(q) v_b, as BROAD's
- *   reference); R(q) = C^T.
+ *   reference); R(q) = C^T. The getters give the quaternion, the DCM and the ZYX Euler angles in
+ *   params.frame instead: SEPAHRS_FRAME_NED (north, east, down) or _NWU (north, west, up).
  *   Euler angles (2): [heading A (clockwise from magnetic north), pitch (about body X), roll
  *   (about body Y)] in rad.
  *   Units: gyroscope rad/s, accelerometer m/s^2 (reads +g along up at rest), magnetometer any
@@ -61,7 +62,8 @@
  *     first sample and against the estimated up after the sample's step for a late alignment.
  *     Disturbances of the field (a magnet, iron) are the field monitor's: SEPAHRS_MAG_DISTURBED.
  *   - a gap: a run of gap_time s or more of samples rejected with a finite dt > 0 (a gyroscope not
- *     finite, dt > dt_max, a prediction that is not a valid state) or with the gyroscope saturated: the
+ *     finite, dt > dt_max, a prediction that is not a valid state) or with the gyroscope saturated, or
+ *     one sample with dt >= gap_time (a jump in the timestamps; gap_time must exceed the sample interval): the
  *     next sample with an accepted accelerometer restarts the attitude as at the first sample (the tilt
  *     from it alone, the heading of before the gap, then the magnetometer stage's fast start, see
  *     mag_fast_start) keeping the bias, the field monitor and the heading bias: SEPAHRS_RESTARTED.
@@ -123,22 +125,28 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
                               const sepahrs_real *mag, sepahrs_real dt);
 
 /* n samples, each as sepahrs_update: gyr, acc and mag are row-major n x 3 (mag NULL: all missing; a row
- * with a NaN: that sample missing), dt[n] s. Writes the quaternion after each sample to out_quaternion
- * (n x 4, row-major) and its status to out_status (n), each unless NULL. Returns the OR of the statuses. */
+ * with a NaN: that sample missing), dt[n] s. Writes after each sample the quaternion to out_quaternion
+ * (n x 4, row-major), the gyroscope bias to out_bias (n x 3, rad/s) and the status to out_status (n),
+ * each unless NULL. Returns the OR of the statuses. */
 sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
-                                    const sepahrs_real *mag, const sepahrs_real *dt,
-                                    sepahrs_real *out_quaternion, sepahrs_status *out_status);
+                                    const sepahrs_real *mag, const sepahrs_real *dt, sepahrs_real *out_quaternion,
+                                    sepahrs_real *out_bias, sepahrs_status *out_status);
 
 /* The attitude as a quaternion [w x y z] (body -> ENU): a copy of the state's. In the DCM form it is set from
  * the DCM (w >= 0) by the corrections and carried with it by each step: the DCM's to rounding (the sign may
  * turn between corrections). */
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4]);
 
-/* The attitude as the DCM C_{n->b}, column-major. */
+/* The attitude as the DCM C_{n->b}, column-major, n the params' frame. */
 void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9]);
 
-/* The attitude as Euler angles (2) [heading, pitch, roll], rad. */
+/* The attitude as the paper's Euler angles (2) [heading (clockwise from north), pitch (about body X), roll
+ * (about body Y)], rad, whatever the frame. */
 void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3]);
+
+/* The attitude as aerospace Euler angles [roll, pitch, yaw], rad, ZYX (R = Rz(yaw) Ry(pitch) Rx(roll), body ->
+ * the params' frame: with NED, yaw clockwise from north; roll about body x). */
+void sepahrs_get_euler_zyx(const sepahrs_state *state, sepahrs_real rpy[3]);
 
 /* The estimated gyroscope bias, rad/s (subtracted from the gyroscope before the prediction). */
 void sepahrs_get_bias(const sepahrs_state *state, sepahrs_real bias[3]);

@@ -102,7 +102,7 @@ static void checked_batch(checked_estimator *e, int k0, int mag_null, int output
         }
     }
     returned = sepahrs_update_batch(&e->state, BATCH, gyr, acc, mag_null ? NULL : mag, dt, outputs ? q : NULL,
-                                    outputs ? statuses : NULL);
+                                    NULL, outputs ? statuses : NULL);
     check_batch(e, BATCH, returned, outputs ? q : NULL, outputs ? statuses : NULL);
     ++calls;
 }
@@ -119,7 +119,7 @@ static void run_estimator(const sepahrs_params *params)
         checked_batch(&e, SAMPLES + BATCH * k, k % 2, k % 4 != 3);
     }
     checked_batch(&e, 0, 0, 1);
-    CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK || !is_configured(&e),
+    CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK || !is_configured(&e),
           "an empty batch changed something");
 }
 

@@ -240,7 +240,7 @@ static void batch_checked(checked_estimator *e, reader *r, size_t n, int mag_nul
         decoded_sample(r, gyr + 3 * k, acc + 3 * k, mag + 3 * k, dt + k);
         trace_sample("batch row", gyr + 3 * k, acc + 3 * k, mag_null ? NULL : mag + 3 * k, dt[k]);
     }
-    returned = sepahrs_update_batch(&e->state, n, gyr, acc, mag_null ? NULL : mag, dt, q, statuses);
+    returned = sepahrs_update_batch(&e->state, n, gyr, acc, mag_null ? NULL : mag, dt, q, NULL, statuses);
     trace_result(returned, &e->state);
     check_batch(e, n, returned, q, statuses);
 }

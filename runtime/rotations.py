@@ -1,0 +1,54 @@
+"""Rotations over arrays of samples, in NumPy: the quaternion product and the conversions the results and the
+tools need, vectorised (the per-sample forms are the model's kernels, derive/frames.py). Quaternions are
+[w x y z], scalar first, in the last axis."""
+import numpy as np
+
+
+def quaternion_product(p, q):
+    """Hamilton product p ⊗ q of [w x y z] quaternions, shapes (4,) or (N, 4), broadcast."""
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    pw, px, py, pz = np.moveaxis(p, -1, 0)
+    qw, qx, qy, qz = np.moveaxis(q, -1, 0)
+    return np.stack([pw * qw - px * qx - py * qy - pz * qz,
+                     pw * qx + px * qw + py * qz - pz * qy,
+                     pw * qy - px * qz + py * qw + pz * qx,
+                     pw * qz + px * qy - py * qx + pz * qw], axis=-1)
+
+
+def quaternion_conjugate(q):
+    """[w -x -y -z]: the inverse of a unit quaternion, shape (4,) or (N, 4)."""
+    return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def dcms_from_quaternions(q):
+    """C = R(q)^T for each row [w x y z] (frames.dcm_from_quaternion, vectorised), shape (..., 3, 3)."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    C = np.empty(np.shape(w) + (3, 3))
+    C[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    C[..., 0, 1] = 2 * (x * y + w * z)
+    C[..., 0, 2] = 2 * (x * z - w * y)
+    C[..., 1, 0] = 2 * (x * y - w * z)
+    C[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    C[..., 1, 2] = 2 * (y * z + w * x)
+    C[..., 2, 0] = 2 * (x * z + w * y)
+    C[..., 2, 1] = 2 * (y * z - w * x)
+    C[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return C
+
+
+def eulers_from_dcms(C):
+    """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised)."""
+    heading = np.arctan2(C[:, 1, 0], C[:, 1, 1])
+    pitch = np.arctan2(C[:, 1, 2], np.sqrt(C[:, 1, 0] ** 2 + C[:, 1, 1] ** 2))
+    roll = np.arctan2(-C[:, 0, 2], C[:, 2, 2])
+    return np.stack([heading, pitch, roll], axis=-1)
+
+
+def eulers_zyx_from_quaternions(q):
+    """[roll, pitch, yaw] in rad, aerospace ZYX, for each row [w x y z] (frames.euler_zyx_from_quaternion,
+    vectorised)."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    roll = np.arctan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+    pitch = np.arctan2(-2 * (x * z - w * y), np.hypot(2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
+    yaw = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
