@@ -21,7 +21,7 @@ from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector)
 from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
-from .gyroscope import attitude_stepped, bounded_step, clipped_rate, step_rotation, within_series_range
+from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
                               coefficients_updated, converged, identity_entries, initial_covariance, no_calibration,
@@ -90,6 +90,8 @@ SAMPLE_TUNING = Layout("sample_tuning", "what the prediction needs for samples o
     Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass"),
     Part("interval_end", 1, "s", "an interval closes on the first sample at which the time since the last "
          "correction reaches this"),
+    Part("rate_limit", 1, "rad/s", "the gyroscope's clip: gyr_saturation, or less where a step would overflow "
+         "(gyroscope.rate_limit)"),
 ))
 CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a correction interval T", (
     Part("interval", 1, "s", "the correction interval T these are for (0: none yet)"),
@@ -208,8 +210,10 @@ def interval_end(p, dt):
 
 
 def sample_tuning(p, dt):
-    """The prediction's tuning for samples of dt [s]: the low-pass coefficients and the interval's end."""
-    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt), interval_end=interval_end(p, dt))
+    """The prediction's tuning for samples of dt [s]: the low-pass coefficients, the interval's end and the
+    gyroscope's clip."""
+    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt), interval_end=interval_end(p, dt),
+                              rate_limit=rate_limit(p.gyr_saturation, dt))
 
 
 def correction_tuning(p, interval):
@@ -309,7 +313,7 @@ def predicted(form, p, tuning, sample, motion, memory):
     before with the step's rotation added to its carry. Gyroscope and accelerometer only for the tilt. Invalid
     (SAMPLE_REJECTED) if the low-pass overflows."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
-    phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], p.gyr_saturation)
+    phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], t["rate_limit"])
     rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))

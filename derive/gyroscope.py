@@ -15,26 +15,31 @@ def clipped_rate(gyr, gyr_saturation):
     return ca.fmax(-gyr_saturation, ca.fmin(gyr_saturation, gyr)), largest > gyr_saturation
 
 
-# Largest |component| of a step's rotation vector [rad] before its scaling: its square cannot overflow, in float
-# either, so a huge step (an unbounded gyr_saturation or dt_max) still scales to SERIES_MAX_ANGLE, not to 0.
+# Largest |component| of a step's rotation vector [rad]: its square cannot overflow, in float either, so a huge
+# step (an unbounded gyr_saturation or dt_max) still scales to SERIES_MAX_ANGLE, not to 0 (rate_limit).
 ROTATION_COMPONENT_MAX = 1e6
+
+
+def rate_limit(gyr_saturation, dt):
+    """The clip [rad/s] of the gyroscope for samples of dt: gyr_saturation, or less where a step's rotation
+    vector would exceed ROTATION_COMPONENT_MAX (such a step is scaled down to SERIES_MAX_ANGLE anyway)."""
+    return ca.fmin(gyr_saturation, ROTATION_COMPONENT_MAX / dt)
 
 
 def within_series_range(phi):
     """(phi, angle_sq, scaled): the rotation vector phi scaled down where its angle exceeds SERIES_MAX_ANGLE
     (the kernels' series hold up to there), angle_sq = |phi|^2 after it, and scaled 1 if it was."""
-    phi = ca.fmax(-ROTATION_COMPONENT_MAX, ca.fmin(ROTATION_COMPONENT_MAX, phi))
     angle_sq = ca.dot(phi, phi)
     # 1 (exactly) up to SERIES_MAX_ANGLE, SERIES_MAX_ANGLE / angle beyond: no select
     scale = SERIES_MAX_ANGLE / ca.sqrt(ca.fmax(angle_sq, SERIES_MAX_ANGLE**2))
     return phi * scale, angle_sq * (scale * scale), angle_sq > SERIES_MAX_ANGLE**2
 
 
-def bounded_step(gyr, bias, dt, gyr_saturation):
-    """(phi, angle_sq, saturated) of a step: the rotation vector (gyr - bias) dt with gyr clipped to
-    +-gyr_saturation [rad/s], within_series_range (a gap while turning); saturated is 1 if the clip or the
-    scaling changed it."""
-    rate, clipped = clipped_rate(gyr, gyr_saturation)
+def bounded_step(gyr, bias, dt, limit):
+    """(phi, angle_sq, saturated) of a step: the rotation vector (gyr - bias) dt with gyr clipped to +-limit
+    [rad/s] (rate_limit), within_series_range (a gap while turning); saturated is 1 if the clip or the scaling
+    changed it."""
+    rate, clipped = clipped_rate(gyr, limit)
     phi, angle_sq, scaled = within_series_range((rate - bias) * dt)
     return phi, angle_sq, ca.fmax(clipped, scaled)
 

@@ -224,7 +224,8 @@ class Trial:
 
     def _sample_tuning(self):
         return self._layout("sample_tuning", {"dt": lambda: self["dt"], "acc_lowpass": lambda: self._lowpass(),
-                                              "interval_end": lambda: self.gen.rng.uniform(0.0, 0.2, 1)})
+                                              "interval_end": lambda: self.gen.rng.uniform(0.0, 0.2, 1),
+                                              "rate_limit": lambda: [34.9]})
 
     def _correction_tuning(self):
         """The corrections' tuning, entry by entry in its documented units."""

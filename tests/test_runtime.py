@@ -364,7 +364,8 @@ def documented_tuning(params, dt, interval):
     k_rest = gain(p.tau_rest)
     ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
-    return {"dt": [dt], "acc_lowpass": lowpass, "interval_end": [p.correction_period - dt / 2]}, {
+    return {"dt": [dt], "acc_lowpass": lowpass, "interval_end": [p.correction_period - dt / 2],
+            "rate_limit": [min(p.gyr_saturation, 1e6 / dt)]}, {
         "interval": [interval], "k_acc": [k_acc], "k_mag": [k_mag], "k_heading_bias": [k_mag / p.tau_heading_bias],
         "k_mag_rest": [k_mag_rest], "k_heading_bias_rest": [k_mag_rest / p.tau_heading_bias_rest],
         "k_rest": [k_rest], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],

@@ -52,7 +52,7 @@ void sepahrs_dcm_in_nwu(const sepahrs_real C[9], sepahrs_real C_frame[9]);
 
 /* filter_sample_tuning: the prediction's tuning for samples of dt.
  * (dt) -> (sample_tuning)
- * reads params->tau_acc, correction_period */
+ * reads params->tau_acc, correction_period, gyr_saturation */
 void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt, sepahrs_sample_tuning *sample_tuning);
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
@@ -81,7 +81,7 @@ void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample
 
 /* filter_predict_dcm: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->gyr_saturation, acc_max */
+ * reads params->acc_max */
 void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_dcm: the online magnetometer calibration's step on an interval.
@@ -121,7 +121,7 @@ void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs
 
 /* filter_predict_quaternion: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->gyr_saturation, acc_max */
+ * reads params->acc_max */
 void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_quaternion: the online magnetometer calibration's step on an interval.

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "a855d25471029dc7"
+#define SEPAHRS_MODEL_HASH "6f0a0ada184f6194"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -120,8 +120,9 @@ typedef struct {
     sepahrs_real dt[1];                 /* s, the sample interval these are for (0: none yet) */
     sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass */
     sepahrs_real interval_end[1];       /* s, an interval closes on the first sample at which the time since the last correction reaches this */
+    sepahrs_real rate_limit[1];         /* rad/s, the gyroscope's clip: gyr_saturation, or less where a step would overflow (gyroscope.rate_limit) */
 } sepahrs_sample_tuning;
-#define SEPAHRS_SAMPLE_TUNING_SIZE 6
+#define SEPAHRS_SAMPLE_TUNING_SIZE 7
 typedef char sepahrs_sample_tuning_is_packed[sizeof(sepahrs_sample_tuning) == SEPAHRS_SAMPLE_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_correction_tuning: what the corrections need for a correction interval T. */

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "a855d25471029dc7"
+MODEL_HASH = "6f0a0ada184f6194"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -364,7 +364,7 @@ LAYOUTS = {
     'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1)},
     'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'acc_drift': (9, 3), 'rest_time': (12, 1), 'field_reference': (13, 2), 'field_candidate': (15, 2), 'candidate_time': (17, 1), 'disturbed_time': (18, 1), 'heading_aligned': (19, 1), 'heading_bias': (20, 3), 'heading_time': (23, 1), 'hard_iron': (24, 3), 'soft_iron': (27, 6), 'field_norm': (33, 1), 'calibration_coefficients': (34, 9), 'calibration_covariance': (43, 45), 'calibration_last': (88, 3), 'calibration_state': (91, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
-    'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1)},
+    'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1), 'rate_limit': (6, 1)},
     'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_mag_rest': (4, 1), 'k_heading_bias_rest': (5, 1), 'k_rest': (6, 1), 'k_rest_bias': (7, 1), 'rest_drift_th': (8, 1), 'k_bias': (9, 1), 'k_field_reference': (10, 1), 'mag_norm_th': (11, 1), 'mag_sin_dip_th': (12, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
