@@ -11,10 +11,11 @@ called alone); prints the tables and exits 1 if a check fails:
   - the float objects reference a double-precision maths function or a soft-float/double helper;
   - the worst-case stack of a public function cannot be bounded (recursion, unknown frame);
   - the 9D orthogonal update, sepahrs_update_dcm_orthogonal with everything it calls (library
-    included), exceeds the budgets of 4 KiB of .text or 256 B of stack.
-The full estimator on the orthogonal DCM path (sepahrs_update: input checks, bias, low-pass, field monitor:
-issue 5; and sepahrs_get_quaternion, what the minimal firmware calls per sample) is reported against the same
-figures, without failing.
+    included), exceeds the budgets of 4 KiB of .text or 256 B of stack;
+  - the full estimator on the orthogonal DCM path (sepahrs_update: input checks, bias, low-pass, field
+    monitor; and sepahrs_get_quaternion, what the minimal firmware calls per sample; the calibration left out,
+    SEPAHRS_NO_MAG_CALIBRATION, its kernel's size printed beside) exceeds its guard against growth,
+    PATH_GUARD_TEXT / PATH_GUARD_STACK (it is also printed against the 4 KiB / 256 B budgets, which it misses).
 
 Beside x-io Fusion: .text and worst-case stack of FusionAhrsUpdate and FusionAhrsGetQuaternion in
 DIR/fusion/fusion_update.elf (the Makefile builds it with the same flags from bench/peers.py's sources, Fusion's
@@ -70,6 +71,10 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
+# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it); issue 14
+# aims at BUDGET_TEXT + 2 KiB and BUDGET_STACK.
+PATH_GUARD_TEXT = 18 * 1024
+PATH_GUARD_STACK = 640
 ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
                                    if role not in ("reset", "calibrate"))
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
@@ -269,13 +274,19 @@ def paper_update(build, cross, su):
 
 
 def budget_problems(result):
-    """The budgets of the 9D orthogonal update that are exceeded, as messages."""
+    """The budgets of the 9D orthogonal update and the full estimator's path guards that are exceeded, as
+    messages."""
     paper = result["paper_update"]
     problems = []
     if paper["text"] > BUDGET_TEXT:
         problems.append(f"{PAPER_UPDATE}: .text {paper['text']} B > {BUDGET_TEXT} B")
     if paper["stack"] > BUDGET_STACK:
         problems.append(f"{PAPER_UPDATE}: stack {paper['stack']} B > {BUDGET_STACK} B")
+    path = result["orthogonal_dcm"]
+    if path["text_runtime_and_kernels"] > PATH_GUARD_TEXT:
+        problems.append(f"orthogonal DCM path: .text {path['text_runtime_and_kernels']} B > {PATH_GUARD_TEXT} B")
+    if path["stack"] > PATH_GUARD_STACK:
+        problems.append(f"orthogonal DCM path: stack {path['stack']} B > {PATH_GUARD_STACK} B")
     return problems
 
 
@@ -370,6 +381,8 @@ def report(build, cross):
     result["orthogonal_dcm"] = orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions)
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
+    calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
+    result["calibration_kernel"] = symbol_sizes(cross, build / "all_functions.elf").get(calibrate)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
     result["fusion_update"] = fusion_update(build, cross)
     return result
@@ -396,16 +409,19 @@ def print_report(result):
     print(f"\n== the full estimator, orthogonal DCM: {' and '.join(PATH_ROOTS)} with the indirect calls narrowed to "
           + ", ".join(ortho["targets"]))
     text = ortho["text_runtime_and_kernels"]
-    print(f".text runtime + kernels on the path: {text} B (within {BUDGET_TEXT}: "
+    print(f".text runtime + kernels on the path: {text} B (guard {PATH_GUARD_TEXT}: "
+          f"{'met' if text <= PATH_GUARD_TEXT else 'NOT met'}; within {BUDGET_TEXT}: "
           f"{'yes' if text <= BUDGET_TEXT else 'no'}); by origin: {ortho['text_by_origin']}")
     within = "yes" if ortho["stack"] <= BUDGET_STACK else "no"
-    print(f"stack of sepahrs_update: {ortho['stack']} B (within {BUDGET_STACK}: {within});"
+    guard = "met" if ortho["stack"] <= PATH_GUARD_STACK else "NOT met"
+    print(f"stack of sepahrs_update: {ortho['stack']} B (guard {PATH_GUARD_STACK}: {guard}; within {BUDGET_STACK}: "
+          f"{within});"
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
     calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
     print(f"with mag_calibration (built without SEPAHRS_NO_MAG_CALIBRATION): + {calibrate} "
-          f"{dict((f, s) for s, f in result['kernel_sizes']).get(calibrate, 'n/a')} B")
+          f"{result['calibration_kernel']} B")
     print(f"\n== linked minimal firmware (the default estimator, kernels built with SEPAHRS_ONLY_*, --gc-sections):"
           f" .text {result['linked_text']} B; its kernel tables hold {', '.join(result['minimal_firmware_targets'])}")
     print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))

@@ -16,24 +16,15 @@ import pytest
 from scipy.io import savemat
 
 import sepahrs as package
-from sepahrs import cli
 from sepahrs.runtime import Estimator, Status
 from sepahrs.tools import broad, console, csv_io, demo, evaluate
 from sepahrs.tools.csv_io import read_sensor_csv, write_sensor_csv
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
+from cli_helpers import HEADER, ROW, sepahrs
+
+
 REPO = Path(__file__).resolve().parents[1]
-HEADER = "t,gx,gy,gz,ax,ay,az,mx,my,mz"
-ROW = "0.00,0.01,0.02,0.03,0.1,0.2,9.8,1.0,18.0,-46.0"
-
-
-def sepahrs(*argv):
-    """Exit code of the command line `sepahrs argv...` (an uncaught exception fails the test)."""
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main([str(a) for a in argv])
-    return exit_info.value.code
-
-
 @pytest.fixture(scope="module")
 def recording():
     return simulate(SimulationSettings(duration=20.0, seed=11))

@@ -4,21 +4,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sepahrs import cli
 from sepahrs.runtime import Estimator, Status
 from sepahrs.tools.csv_io import OUTPUT_HEADER, CsvFormatError, read_sensor_csv, write_sensor_csv
 from sepahrs.tools.metrics import error_angles
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
-HEADER = "t,gx,gy,gz,ax,ay,az,mx,my,mz"
-ROW = "0.00,0.01,0.02,0.03,0.1,0.2,9.8,1.0,18.0,-46.0"
-
-
-def sepahrs(*argv):
-    """Exit code of the command line `sepahrs argv...`."""
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main([str(a) for a in argv])
-    return exit_info.value.code
+from cli_helpers import HEADER, ROW, sepahrs
 
 
 @pytest.fixture(scope="module")

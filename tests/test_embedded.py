@@ -131,6 +131,16 @@ def test_orthogonal_update_stack_budget(arm_report):
     assert 0 < paper["stack"] <= report.BUDGET_STACK, f"{paper['stack']} B > {report.BUDGET_STACK} B"
 
 
+def test_full_estimator_path_within_its_guard(arm_report):
+    """The full estimator's orthogonal DCM path (update and quaternion getter, the calibration left out) does not
+    grow past its guard, and the calibration kernel it leaves out is reported."""
+    path = arm_report["orthogonal_dcm"]
+    assert path["text_runtime_and_kernels"] <= report.PATH_GUARD_TEXT, path["text_runtime_and_kernels"]
+    assert path["stack"] <= report.PATH_GUARD_STACK, path["stack"]
+    assert arm_report["calibration_kernel"] > 0
+    assert report.budget_problems(arm_report) == []
+
+
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
     """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME and SEPAHRS_NO_MAG_CALIBRATION, the generated filter
     file's kernel table holds the DCM's orthogonal kernels alone, without the calibration (the library build's

@@ -1,0 +1,14 @@
+"""What the command-line tests share: a minimal sensor CSV and running `sepahrs` in-process."""
+import pytest
+
+from sepahrs import cli
+
+HEADER = "t,gx,gy,gz,ax,ay,az,mx,my,mz"
+ROW = "0.00,0.01,0.02,0.03,0.1,0.2,9.8,1.0,18.0,-46.0"
+
+
+def sepahrs(*argv):
+    """Exit code of the command line `sepahrs argv...` (an uncaught exception fails the test)."""
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main([str(a) for a in argv])
+    return exit_info.value.code
