@@ -33,7 +33,7 @@ per input sample, every number at full precision (it reads back exactly):
 
     t,qw,qx,qy,qz,heading_deg,pitch_deg,roll_deg,status
 
-q = [qw qx qy qz] rotates body -> ENU (scalar first); heading (clockwise from magnetic
+q = [qw qx qy qz] rotates body -> ENU (scalar first; -> NED or NWU with --param frame=ned or nwu); heading (clockwise from magnetic
 north), pitch (about body X) and roll (about body Y) in degrees, the paper's eq. (2);
 status = the sum of the estimator's flags, sepahrs.runtime.Status:
 """
