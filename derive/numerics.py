@@ -32,12 +32,16 @@ def safe_sqrt(x):
     return ca.sqrt(ca.fabs(x))
 
 
+# The largest float: a norm beyond it (of components near it) is clipped to it, so it stays finite in float.
+LARGEST_NORM = 3.4028234663852886e38
+
+
 def norm_without_overflow(v):
     """|v| without overflow or underflow of the squares (in float they overflow from |v| ~ 1.8e19): the largest
-    component factored out; 0 for v = 0; branch-free."""
+    component factored out; 0 for v = 0; at most LARGEST_NORM; branch-free."""
     largest = ca.mmax(ca.fabs(v))
     scaled = v / ca.fmax(largest, TINY_NORM)
-    return largest * ca.sqrt(ca.dot(scaled, scaled))
+    return ca.fmin(largest * ca.sqrt(ca.dot(scaled, scaled)), LARGEST_NORM)
 
 
 def reciprocal_or_zero(d):

@@ -304,7 +304,8 @@ def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
     """Inputs on which libFuzzer found a failing property (tests/fuzz/crashes/), replayed with every check on:
     dcm_not_orthonormal_after_init left |C^T C - I| = 0.11 until the runtime checked all of C^T C = I;
     field_norm_overflow_at_reset (float) left the memory's field norm inf when a given field_horizontal of
-    3.4e38 was squared."""
+    3.4e38 was squared; field_norm_beyond_float_at_reset (float) when the norm of a given field of 3e38 along
+    both axes is itself beyond the largest float."""
     sanitizers_available(host_folder)
     replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
     files = sorted((FUZZ / "crashes").iterdir())

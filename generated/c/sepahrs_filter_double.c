@@ -945,6 +945,8 @@ static void filter_reset_dcm_body(const casadi_real **arg, casadi_real **res)
   a3=(a3+a2);
   a3=sqrt(a3);
   a0=(a0*a3);
+  a3=3.4028234663852886e+38;
+  a0=casadi_fmin(a0,a3);
   res[1][33]=a0;
   res[1][34]=a1;
   res[1][35]=a1;
@@ -3403,6 +3405,8 @@ static void filter_align_heading_dcm_body(const casadi_real **arg, casadi_real *
   a05=(a05+a04);
   a05=sqrt(a05);
   a07=(a07*a05);
+  a05=3.4028234663852886e+38;
+  a07=casadi_fmin(a07,a05);
   a33=(a33?a07:0);
   a13=(a13+a33);
   res[1][33]=a13;
@@ -7417,6 +7421,8 @@ static void filter_reset_quaternion_body(const casadi_real **arg, casadi_real **
   a3=(a3+a2);
   a3=sqrt(a3);
   a0=(a0*a3);
+  a3=3.4028234663852886e+38;
+  a0=casadi_fmin(a0,a3);
   res[1][33]=a0;
   res[1][34]=a1;
   res[1][35]=a1;
@@ -10055,6 +10061,8 @@ static void filter_align_heading_quaternion_body(const casadi_real **arg, casadi
   a05=(a05+a04);
   a05=sqrt(a05);
   a07=(a07*a05);
+  a05=3.4028234663852886e+38;
+  a07=casadi_fmin(a07,a05);
   a37=(a37?a07:0);
   a13=(a13+a37);
   res[1][33]=a13;

@@ -816,6 +816,8 @@ def sepahrs_filter_reset_dcm(params):
     w3 = (w3 + w2)
     w3 = _sqrt(w3)
     w0 = (w0 * w3)
+    w3 = 3.4028234663852886e+38
+    w0 = _fmin(w0, w3)
     out1[33] = w0
     out1[34] = w1
     out1[35] = w1
@@ -3222,6 +3224,8 @@ def sepahrs_filter_align_heading_dcm(params, sample, motion, memory):
     w5 = (w5 + w4)
     w5 = _sqrt(w5)
     w7 = (w7 * w5)
+    w5 = 3.4028234663852886e+38
+    w7 = _fmin(w7, w5)
     w33 = (w7 if w33 else 0.0)
     w13 = (w13 + w33)
     out1[33] = w13
@@ -7115,6 +7119,8 @@ def sepahrs_filter_reset_quaternion(params):
     w3 = (w3 + w2)
     w3 = _sqrt(w3)
     w0 = (w0 * w3)
+    w3 = 3.4028234663852886e+38
+    w0 = _fmin(w0, w3)
     out1[33] = w0
     out1[34] = w1
     out1[35] = w1
@@ -9699,6 +9705,8 @@ def sepahrs_filter_align_heading_quaternion(params, sample, motion, memory):
     w5 = (w5 + w4)
     w5 = _sqrt(w5)
     w7 = (w7 * w5)
+    w5 = 3.4028234663852886e+38
+    w7 = _fmin(w7, w5)
     w37 = (w7 if w37 else 0.0)
     w13 = (w13 + w37)
     out1[33] = w13

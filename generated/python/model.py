@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "6f0a0ada184f6194"
+MODEL_HASH = "8b3e6bca44142295"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
