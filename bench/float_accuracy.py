@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.tools.broad import load_trials
+from sepahrs.tools.console import add_form_arguments
 from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles, rmse_degrees
 from sepahrs.runtime.params import ATTITUDES, SCHEMES
@@ -133,8 +134,7 @@ def main():
                         help="folder of BROAD .mat trials (default the BROAD folder: $SEPAHRS_BROAD, else "
                              "../shared/data/broad beside the repo where present)")
     parser.add_argument("--updates", type=int, default=10_000_000, help="simulated updates (default 10^7; 0: skip)")
-    parser.add_argument("--scheme", default="orthogonal", choices=SCHEMES)
-    parser.add_argument("--attitude", default="dcm", choices=ATTITUDES)
+    add_form_arguments(parser)
     parser.add_argument("--mode", default="default", choices=MODES, help="parameter set (default: the defaults)")
     args = parser.parse_args()
     if args.broad is None:

@@ -1,13 +1,12 @@
 /*
  * N updates of x-io Fusion (C, float: FusionAhrsUpdate with gyroscope, accelerometer and magnetometer) for
- * instruction counting, as speed_driver.c. Settings: x-io's recommended ones (Fusion's README and example),
- * the ENU convention of sepahrs: gain 0.5, gyroscope range 2000 deg/s, acceleration and magnetic rejection
- * 10 deg, rejection timeout 5 s, sample rate 1 / DT. The samples are converted at load to Fusion's units
+ * instruction counting, as speed_driver.c. Settings: x-io's recommended ones (fusion_settings.h) at a sample
+ * rate of 1 / DT. The samples are converted at load to Fusion's units
  * (deg/s, g; the magnetometer's unit is free).
  * Usage: fusion_driver N SAMPLES DT update|quaternion   (speed_run.h; quaternion: FusionAhrsGetQuaternion after
  * every update). Sources: Fusion's FusionAhrs.c (bench/peers.py).
  */
-#include "FusionAhrs.h"
+#include "fusion_settings.h"
 #include "speed_run.h"
 
 #define DEGREES_PER_RADIAN 57.29577951308232
@@ -30,21 +29,6 @@ static FusionVector *converted(const speed_run *run)
     return samples;
 }
 
-/* x-io's recommended settings at a sample rate of 1 / dt, ENU. */
-static FusionAhrsSettings settings_of(double dt)
-{
-    const FusionAhrsSettings settings = {
-        .sampleRate = (float)(1.0 / dt),
-        .convention = FusionConventionEnu,
-        .gain = 0.5f,
-        .gyroscopeRange = 2000.0f,
-        .accelerationRejection = 10.0f,
-        .magneticRejection = 10.0f,
-        .rejectionTimeout = 5.0f,
-    };
-    return settings;
-}
-
 int main(int argc, char **argv)
 {
     speed_run run;
@@ -62,7 +46,7 @@ int main(int argc, char **argv)
     if (samples == NULL) {
         return 2;
     }
-    settings = settings_of(run.dt);
+    settings = fusion_recommended_settings((float)(1.0 / run.dt));
     FusionAhrsInitialise(&ahrs);
     FusionAhrsSetSettings(&ahrs, &settings);
     for (k = 0; k < run.updates; ++k) {

@@ -37,7 +37,7 @@ from typing import Callable, NamedTuple
 import numpy as np
 
 from sepahrs.runtime.estimator import Estimator
-from sepahrs.runtime.params import ATTITUDES, SCHEMES
+from sepahrs.tools.console import add_form_arguments
 from sepahrs.tools.evaluate import parsed_params, progress
 from sepahrs.tools.metrics import error_angles, error_quaternion, inclination_error
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
@@ -372,9 +372,7 @@ def selected_cases(texts):
 
 def parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
-                        help="correction scheme (default orthogonal)")
-    parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
+    add_form_arguments(parser)
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
                         help="an estimator parameter (docs/parameters.md), e.g. tau_mag=30; repeatable")
     parser.add_argument("--case", action="append", default=[], metavar="TEXT",

@@ -84,8 +84,9 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.generated.python.model import MODEL_HASH, PARAMETERS
-from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params, coerced
+from sepahrs.runtime.params import Params, coerced
 from sepahrs.tools.broad import GROUPS_FILE, recording_files, trial_groups
+from sepahrs.tools.console import add_form_arguments
 from sepahrs.tools.evaluate import METRICS, json_safe, parsed_params, progress, sepahrs_estimate
 
 from accuracy import DEFAULT_HELP, all_figures, broad_paths, missing_packages  # bench/accuracy.py, beside this script
@@ -533,9 +534,7 @@ def parse_args(argv):
     parser.add_argument("--mag-family", action="append", metavar="SPEC",
                         help="channel by channel: a family of the magnetometer channel's parameters (chosen by the "
                              "heading error, with the accelerometer channel's pick); repeatable")
-    parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
-                        help="correction scheme (default orthogonal)")
-    parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
+    add_form_arguments(parser)
     parser.add_argument("--param", action="append", default=[], metavar="K=V",
                         help="a parameter fixed for every family (as in sepahrs evaluate), e.g. tau_bias=inf; "
                              "repeatable")

@@ -90,11 +90,12 @@ $(BUILD)/paper_orthogonal.elf: $(HERE)/paper_orthogonal.c $(BOARD_OBJECTS) $(BUI
 # folder (its .su stay out of sepahrs' frames). Its C core comes from bench/peers.py (the imufusion 1.3.3 sdist,
 # fetched into a cache, never committed); without it (offline) nothing is built and the report reads n/a.
 FUSION_BUILD := $(BUILD)/fusion
-$(FUSION_BUILD)/fusion_update.elf: $(HERE)/fusion_update.c $(BOARD_OBJECTS) $(HERE)/../bench/peers.py
+$(FUSION_BUILD)/fusion_update.elf: $(HERE)/fusion_update.c $(HERE)/../bench/fusion_settings.h $(BOARD_OBJECTS) \
+                                  $(HERE)/../bench/peers.py
 	mkdir -p $(FUSION_BUILD)
 	if sources=$$($(PYTHON) $(HERE)/../bench/peers.py fusion); then \
 	  $(ARM_CC) $(ARM_CFLAGS) -c $$sources/FusionAhrs.c -o $(FUSION_BUILD)/FusionAhrs.o && \
-	  $(ARM_CC) $(ARM_CFLAGS) -I$$sources $< $(FUSION_BUILD)/FusionAhrs.o $(BOARD_OBJECTS) -lm $(ARM_LDFLAGS) -o $@; \
+	  $(ARM_CC) $(ARM_CFLAGS) -I$$sources -I$(HERE)/../bench $< $(FUSION_BUILD)/FusionAhrs.o $(BOARD_OBJECTS) -lm $(ARM_LDFLAGS) -o $@; \
 	fi
 
 report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o \

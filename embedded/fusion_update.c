@@ -4,22 +4,14 @@
  * and FusionAhrsGetQuaternion per sample, fed from volatile "sensor registers" (deg/s, g, any unit). Linked with
  * --gc-sections for the report's comparison (report.py); Fusion's sources come from bench/peers.py (Makefile).
  */
-#include "FusionAhrs.h"
+#include "fusion_settings.h"
 
 volatile float sensor_gyr[3], sensor_acc[3], sensor_mag[3], output_quaternion[4];
 
 int main(void)
 {
     static FusionAhrs ahrs;
-    const FusionAhrsSettings settings = {
-        .sampleRate = 100.0f,
-        .convention = FusionConventionEnu,
-        .gain = 0.5f,
-        .gyroscopeRange = 2000.0f,
-        .accelerationRejection = 10.0f,
-        .magneticRejection = 10.0f,
-        .rejectionTimeout = 5.0f,
-    };
+    const FusionAhrsSettings settings = fusion_recommended_settings(100.0f);
     FusionVector gyr, acc, mag;
     FusionQuaternion q;
     int i, k;

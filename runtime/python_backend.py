@@ -93,8 +93,9 @@ class PythonBackend:
 
     def heading_aligned(self, sample):
         """The heading's alignment by the sample's magnetometer, about the estimated up."""
-        status, _ = self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))
-        self.quaternion_set()
+        status, valid = self.adopted(self.kernels["align_heading"](self.params, sample, self.motion, self.memory))
+        if valid:
+            self.quaternion_set()
         return status
 
     def started(self, sample):

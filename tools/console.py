@@ -3,7 +3,15 @@ line on standard error, and tables (markdown, aligned for the terminal)."""
 import sys
 
 from sepahrs.generated.python.model import PARAMETERS
-from sepahrs.runtime.params import coerced
+from sepahrs.runtime.params import ATTITUDES, SCHEMES, Params, coerced
+
+
+def add_form_arguments(parser):
+    """--scheme and --attitude: the correction scheme and the attitude form, the defaults' unless given."""
+    parser.add_argument("--scheme", choices=SCHEMES, default=Params.scheme,
+                        help=f"correction scheme (default {Params.scheme}; columns needs --attitude dcm)")
+    parser.add_argument("--attitude", choices=ATTITUDES, default=Params.attitude,
+                        help=f"attitude form integrated by the estimator (default {Params.attitude})")
 
 
 def add_param_argument(parser):

@@ -51,8 +51,8 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.runtime import Estimator, Params, Status
-from sepahrs.runtime.params import ATTITUDES, PARAMETERS, SCHEMES, coerced, number
-from sepahrs.tools.console import add_param_argument, parsed_params
+from sepahrs.runtime.params import PARAMETERS, coerced, number
+from sepahrs.tools.console import add_form_arguments, add_param_argument, parsed_params
 
 TIME = "t"
 GYR = ("gx", "gy", "gz")
@@ -89,10 +89,7 @@ def add_arguments(parser):
     parser.add_argument("file", metavar="FILE.csv", help="input recording (format below); - for standard input")
     parser.add_argument("-o", "--output", metavar="OUT.csv",
                         help="output file (default, or -: standard output)")
-    parser.add_argument("--scheme", choices=SCHEMES, default=Params.scheme,
-                        help=f"correction scheme (default {Params.scheme}; columns needs --attitude dcm)")
-    parser.add_argument("--attitude", choices=ATTITUDES, default=Params.attitude,
-                        help=f"attitude form integrated by the estimator (default {Params.attitude})")
+    add_form_arguments(parser)
     add_param_argument(parser)
     for name, metavar in zip(ALIASES, "XY"):
         parser.add_argument("--" + name.replace("_", "-"), dest=name, metavar=metavar,

@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.runtime import Estimator
-from sepahrs.runtime.params import ATTITUDES, SCHEMES
 from sepahrs.tools.broad import load_trials
-from sepahrs.tools.console import add_param_argument, markdown_table, parsed_params, progress
+from sepahrs.tools.console import add_form_arguments, add_param_argument, markdown_table, parsed_params, progress
 from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles, rmse, rmse_degrees
 
@@ -32,9 +31,7 @@ def add_arguments(parser):
     parser.add_argument("paths", nargs="*", metavar="PATH",
                         help="BROAD .mat/.hdf5 or CSV recordings, or folders of them (default: the BROAD folder, "
                              "$SEPAHRS_BROAD or ../shared/data/broad beside the repository)")
-    parser.add_argument("--scheme", choices=SCHEMES, default="orthogonal",
-                        help="correction scheme (default orthogonal; columns needs --attitude dcm)")
-    parser.add_argument("--attitude", choices=ATTITUDES, default="dcm", help="attitude form (default dcm)")
+    add_form_arguments(parser)
     add_param_argument(parser)
     parser.add_argument("--no-mag", action="store_true", help="ignore the magnetometer (6D estimation)")
     parser.add_argument("--json", action="store_true",

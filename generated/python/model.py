@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "8b3e6bca44142295"
+MODEL_HASH = "df3c30740a1a37a6"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -133,7 +133,9 @@ static sepahrs_status heading_aligned(sepahrs_state *state, const sepahrs_sample
     state->kernels->align_heading(&state->params, sample, motion(state), memory(state), spare_motion(state),
                                   spare_memory(state), &outcome);
     status = adopted(state, &outcome, 1);
-    quaternion_set(state);
+    if (outcome.valid[0] != 0) {
+        quaternion_set(state);
+    }
     return status;
 }
 
