@@ -124,11 +124,14 @@ def c_model_header(model_hash):
         out += [f"}} sepahrs_{layout.name};", f"#define SEPAHRS_{layout.name.upper()}_SIZE {layout.size}",
                 f"typedef char sepahrs_{layout.name}_is_packed[sizeof(sepahrs_{layout.name}) == "
                 f"SEPAHRS_{layout.name.upper()}_SIZE * sizeof(sepahrs_real) ? 1 : -1];", ""]
-    out += ["/* Every filter the model builds, as X(attitude, scheme) entries: the combinations of form and scheme. */",
-            "#define SEPAHRS_FOR_EACH_FILTER(X) \\"]
-    out += [f"    X(SEPAHRS_ATTITUDE_{form.upper()}, SEPAHRS_SCHEME_{scheme.upper()})"
-            + (" \\" if k < len(filter_combinations()) - 1 else "") for k, (form, scheme) in enumerate(filter_combinations())]
-    out += [""]
+    filters = filter_combinations()
+    out += ["/* One filter the model builds: its correction scheme and the form of its state. */",
+            "typedef struct {", "    sepahrs_scheme scheme;", "    sepahrs_attitude attitude;", "} sepahrs_filter_kind;",
+            "/* Every filter the model builds, in its order, as the initialiser of a sepahrs_filter_kind array. */",
+            "#define SEPAHRS_FILTER_KINDS { \\"]
+    out += [f"    {{SEPAHRS_SCHEME_{scheme.upper()}, SEPAHRS_ATTITUDE_{form.upper()}}}"
+            + ("," if k < len(filters) - 1 else "") + " \\" for k, (form, scheme) in enumerate(filters)]
+    out += ["}", f"#define SEPAHRS_FILTER_COUNT {len(filters)}", ""]
     out += ["/* Parameters (derive/parameters.py, docs/parameters.md): unit, valid range, meaning, default.",
             " * sepahrs_default_params sets the defaults; a time constant tau gives the factor 1 - exp(-T / tau) per",
             " * correction interval T. */", "typedef struct {"]

@@ -26,7 +26,7 @@ from sepahrs.generated.python.model import FILTER_KERNELS
 from . import replay_samples
 
 HERE = Path(__file__).resolve().parent
-# replay.c's index of the default estimator (the model's order of filters, SEPAHRS_FOR_EACH_FILTER).
+# replay.c's index of the default estimator (the model's order of filters, SEPAHRS_FILTER_KINDS).
 DEFAULT_FILTER = list(FILTER_KERNELS).index(("dcm", "orthogonal"))
 QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
         "-serial", "none"]

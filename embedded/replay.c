@@ -36,13 +36,7 @@
 #endif
 
 /* Every filter of the model, in its order (generated/python/model.py FILTER_KERNELS). */
-#define COMBINATION(attitude, scheme) {scheme, attitude},
-static const struct {
-    sepahrs_scheme scheme;
-    sepahrs_attitude attitude;
-} COMBINATIONS[] = {SEPAHRS_FOR_EACH_FILTER(COMBINATION)};
-#undef COMBINATION
-#define COMBINATION_COUNT (sizeof COMBINATIONS / sizeof COMBINATIONS[0])
+static const sepahrs_filter_kind COMBINATIONS[SEPAHRS_FILTER_COUNT] = SEPAHRS_FILTER_KINDS;
 
 /* Appends the hex digits of the bits of x (8 for float, 16 for double) and a separator. */
 static char *put_hex(char *out, uint64_t bits, int digits, char separator)
@@ -105,7 +99,7 @@ int main(void)
     replayed(REPLAY_ONLY);
 #else
     size_t c;
-    for (c = 0; c < COMBINATION_COUNT; ++c) {
+    for (c = 0; c < SEPAHRS_FILTER_COUNT; ++c) {
         replayed(c);
     }
 #endif

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "df3c30740a1a37a6"
+#define SEPAHRS_MODEL_HASH "5bb870304ae1fb7b"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -152,13 +152,20 @@ typedef struct {
 #define SEPAHRS_OUTCOME_SIZE 2
 typedef char sepahrs_outcome_is_packed[sizeof(sepahrs_outcome) == SEPAHRS_OUTCOME_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
-/* Every filter the model builds, as X(attitude, scheme) entries: the combinations of form and scheme. */
-#define SEPAHRS_FOR_EACH_FILTER(X) \
-    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_UNSEPARATED) \
-    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_COLUMNS) \
-    X(SEPAHRS_ATTITUDE_DCM, SEPAHRS_SCHEME_ORTHOGONAL) \
-    X(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_UNSEPARATED) \
-    X(SEPAHRS_ATTITUDE_QUATERNION, SEPAHRS_SCHEME_ORTHOGONAL)
+/* One filter the model builds: its correction scheme and the form of its state. */
+typedef struct {
+    sepahrs_scheme scheme;
+    sepahrs_attitude attitude;
+} sepahrs_filter_kind;
+/* Every filter the model builds, in its order, as the initialiser of a sepahrs_filter_kind array. */
+#define SEPAHRS_FILTER_KINDS { \
+    {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_DCM}, \
+    {SEPAHRS_SCHEME_COLUMNS, SEPAHRS_ATTITUDE_DCM}, \
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_DCM}, \
+    {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_QUATERNION}, \
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_QUATERNION} \
+}
+#define SEPAHRS_FILTER_COUNT 5
 
 /* Parameters (derive/parameters.py, docs/parameters.md): unit, valid range, meaning, default.
  * sepahrs_default_params sets the defaults; a time constant tau gives the factor 1 - exp(-T / tau) per

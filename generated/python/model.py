@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "df3c30740a1a37a6"
+MODEL_HASH = "5bb870304ae1fb7b"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

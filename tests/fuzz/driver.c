@@ -18,13 +18,7 @@
 #define BATCH 32
 
 /* Every filter of the model, in its order (generated/python/model.py FILTER_KERNELS). */
-#define COMBINATION(attitude, scheme) {scheme, attitude},
-static const struct {
-    sepahrs_scheme scheme;
-    sepahrs_attitude attitude;
-} COMBINATIONS[] = {SEPAHRS_FOR_EACH_FILTER(COMBINATION)};
-#undef COMBINATION
-#define COMBINATION_COUNT (sizeof COMBINATIONS / sizeof COMBINATIONS[0])
+static const sepahrs_filter_kind COMBINATIONS[SEPAHRS_FILTER_COUNT] = SEPAHRS_FILTER_KINDS;
 
 static unsigned long calls;
 
@@ -150,7 +144,7 @@ int main(void)
     sepahrs_state state;
     size_t c;
     int which;
-    for (c = 0; c < COMBINATION_COUNT; ++c) {
+    for (c = 0; c < SEPAHRS_FILTER_COUNT; ++c) {
         sepahrs_default_params(&params);
         params.scheme = COMBINATIONS[c].scheme;
         params.attitude = COMBINATIONS[c].attitude;
