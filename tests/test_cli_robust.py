@@ -117,9 +117,37 @@ def test_a_write_error_part_way_leaves_no_partial_output(tmp_path, recording):
     run = subprocess.run([sys.executable, "-c", "from sepahrs.cli import main; main()", "run",
                           str(tmp_path / "in.csv"), "-o", str(tmp_path / "out.csv")],
                          preexec_fn=limited, capture_output=True, text=True, timeout=120)
-    assert run.returncode == 2 and "File too large" in run.stderr and "Traceback" not in run.stderr
+    assert run.returncode == 2 and "Traceback" not in run.stderr
+    assert f"sepahrs run: error: cannot write {tmp_path / 'out.csv'}: File too large" in run.stderr
     assert sorted(os.listdir(tmp_path)) == ["in.csv", "out.csv"]
     assert (tmp_path / "out.csv").read_text() == "previous output\n"
+
+
+def run_in_subprocess(path, stdout):
+    """The `sepahrs run path` process, its standard output to `stdout`, its standard error piped."""
+    return subprocess.Popen([sys.executable, "-c", "from sepahrs.cli import main; main()", "run", str(path)],
+                            stdout=stdout, stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (Linux)")
+def test_a_full_standard_output_is_named(tmp_path):
+    (tmp_path / "in.csv").write_text("\n".join([HEADER] + data_rows(3)) + "\n")
+    with open("/dev/full", "w") as full:
+        run = run_in_subprocess(tmp_path / "in.csv", full)
+        _, error = run.communicate(timeout=120)
+    assert run.returncode == 2
+    assert error == "sepahrs run: error: cannot write standard output: No space left on device\n"
+
+
+def test_a_reader_that_leaves_early_ends_the_run_quietly(tmp_path):
+    """`sepahrs run FILE | head -1`: the second chunk's output meets a closed pipe; the run ends as cat does, status
+    141 (128 + SIGPIPE), nothing on standard error."""
+    (tmp_path / "in.csv").write_text("\n".join([HEADER] + data_rows(csv_io.CHUNK_ROWS + 10)) + "\n")
+    run = run_in_subprocess(tmp_path / "in.csv", subprocess.PIPE)
+    assert run.stdout.readline().startswith("t,qw,")
+    run.stdout.close()
+    assert run.wait(timeout=120) == csv_io.BROKEN_PIPE_STATUS == 141
+    assert run.stderr.read() == ""
 
 
 def test_a_malformed_line_after_the_first_chunks_leaves_no_output(tmp_path, capsys, monkeypatch):

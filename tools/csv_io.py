@@ -60,6 +60,7 @@ ACC = ("ax", "ay", "az")
 MAG = ("mx", "my", "mz")
 OUTPUT_HEADER = ("t", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg", "status")
 STANDARD_STREAM = "-"
+BROKEN_PIPE_STATUS = 141  # 128 + SIGPIPE: a shell's status of a command whose reader left
 CHUNK_ROWS = 65536  # samples read, run and written at a time (at least 2: a first chunk of one is the recording)
 ALIASES = ("tau_acc", "tau_mag")  # parameters with an option of their own (--tau-acc X as --param tau_acc=X)
 
@@ -109,6 +110,9 @@ def main(args):
         check_output_is_not_input(args.file, args.output)
         with input_stream(args.file) as stream, output_stream(args.output) as out:
             written, counts = write_attitude_csv(out, attitude_runs(estimator, sensor_chunks(path, stream)))
+    except BrokenPipeError:  # the reader of standard output stopped (sepahrs run FILE | head): end as cat does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
+        return BROKEN_PIPE_STATUS
     except (OSError, ValueError) as error:
         print(f"sepahrs run: error: {error}", file=sys.stderr)
         return 2
@@ -141,7 +145,9 @@ def output_stream(path):
     """A context manager giving a text stream for the output: standard output for None or '-', else a temporary
     file beside `path` that replaces `path` once the block ends without error and is removed otherwise."""
     if path in (None, STANDARD_STREAM):
-        yield sys.stdout
+        out = NamedOutput(sys.stdout, "standard output")
+        yield out
+        out.flush()
         return
     target = Path(path).resolve()
     try:
@@ -149,8 +155,11 @@ def output_stream(path):
     except OSError as error:
         raise OSError(f"cannot write {path}: {error.strerror}") from None
     try:
-        with open(handle, "w", newline="") as out:
+        out = NamedOutput(open(handle, "w", newline=""), path)
+        try:
             yield out
+        finally:
+            out.close()
         os.chmod(temporary, new_file_mode())
         try:
             os.replace(temporary, target)
@@ -159,6 +168,31 @@ def output_stream(path):
     except BaseException:
         os.unlink(temporary)
         raise
+
+
+class NamedOutput:
+    """A text stream whose write errors name it ("cannot write OUT.csv: No space left on device"); a broken pipe
+    stays a BrokenPipeError, for main to end quietly."""
+
+    def __init__(self, stream, name):
+        self.stream, self.name = stream, name
+
+    def write(self, text):
+        return self.named_errors(self.stream.write, text)
+
+    def flush(self):
+        self.named_errors(self.stream.flush)
+
+    def close(self):
+        self.named_errors(self.stream.close)
+
+    def named_errors(self, operation, *arguments):
+        try:
+            return operation(*arguments)
+        except BrokenPipeError:
+            raise
+        except OSError as error:
+            raise OSError(f"cannot write {self.name}: {error.strerror}") from None
 
 
 def new_file_mode():
