@@ -72,12 +72,9 @@ $(BUILD)/minimal_orthogonal.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(BUILD)/sepahrs.o $(ONLY_FILTER) -lm $(ARM_LDFLAGS) \
 	  -Wl,-Map=$(BUILD)/minimal_orthogonal.map -o $@
 
-# The same program with the whole library, keeping every public function (-u): the call graph of the stack
-# analysis (report.py PUBLIC).
-PUBLIC := sepahrs_default_params sepahrs_paper_mode_params sepahrs_params_problem sepahrs_init sepahrs_update \
-          sepahrs_update_batch sepahrs_get_quaternion sepahrs_get_dcm sepahrs_get_euler sepahrs_get_euler_zyx \
-          sepahrs_get_bias sepahrs_get_field sepahrs_get_motion sepahrs_get_memory sepahrs_is_initialised \
-          sepahrs_state_size
+# The same program with the whole library, keeping every public function (-u; those the public headers declare,
+# report.py --public): the call graph of the stack analysis.
+$(BUILD)/all_functions.elf: PUBLIC = $(or $(shell $(PYTHON) $(HERE)/report.py --public),$(error report.py --public listed no function))
 $(BUILD)/all_functions.elf: $(HERE)/minimal_orthogonal.c $(BOARD_OBJECTS) $(BUILD)/libsepahrs_m4f.a
 	$(ARM_CC) $(ARM_CFLAGS) $< $(BOARD_OBJECTS) $(addprefix -Wl$(comma)-u$(comma),$(PUBLIC)) -L$(BUILD) \
 	  -lsepahrs_m4f -lm $(ARM_LDFLAGS) -o $@

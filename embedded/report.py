@@ -44,11 +44,10 @@ from pathlib import Path
 
 from sepahrs.generated.python.model import FILTER_KERNELS
 
-# The functions a firmware calls (sepahrs.h and the model's parameter functions); Makefile PUBLIC keeps them.
-PUBLIC = ("sepahrs_default_params", "sepahrs_paper_mode_params", "sepahrs_params_problem", "sepahrs_init",
-          "sepahrs_update", "sepahrs_update_batch", "sepahrs_get_quaternion", "sepahrs_get_dcm", "sepahrs_get_euler",
-          "sepahrs_get_euler_zyx", "sepahrs_get_bias", "sepahrs_get_field", "sepahrs_get_motion", "sepahrs_get_memory",
-          "sepahrs_is_initialised", "sepahrs_state_size")
+REPO = Path(__file__).resolve().parents[1]
+# The headers whose functions a firmware calls: the runtime's and the model's parameter functions.
+PUBLIC_HEADERS = (REPO / "runtime" / "c" / "sepahrs.h", REPO / "generated" / "c" / "sepahrs_model.h")
+PROTOTYPE = re.compile(r"^[a-z][\w ]*[\s*](sepahrs_\w+)\(", re.MULTILINE)  # a declaration at file scope
 RUNTIME_OBJECT = "sepahrs.o"
 FILTER_OBJECT = "sepahrs_filter_float.o"
 PAPER_OBJECT = "sepahrs_paper_float.o"
@@ -79,6 +78,12 @@ ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm",
                                    if role not in ("reset", "calibrate"))
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
+
+
+def public_functions():
+    """The functions the public headers declare, in their order: the call graph's roots, and what the Makefile
+    keeps in all_functions.elf (-u)."""
+    return tuple(name for header in PUBLIC_HEADERS for name in PROTOTYPE.findall(header.read_text()))
 
 
 def run(*command):
@@ -374,7 +379,7 @@ def report(build, cross):
     result["minimal_firmware_targets"] = sorted(kernel_table_entries(cross, build / MINIMAL_FILTER_OBJECT))
     sizes = symbol_sizes(cross, elf)
     result["stack"] = {}
-    for function in PUBLIC:
+    for function in public_functions():
         if function in graph:
             depth, path = worst_stack(function, graph, frames, targets)
             result["stack"][function] = {"bytes": depth, "path": path, "frame": frames[function]}
@@ -433,10 +438,17 @@ def print_report(result):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build", type=Path, required=True, help="build folder of embedded/Makefile")
+    parser.add_argument("--build", type=Path, help="build folder of embedded/Makefile")
+    parser.add_argument("--public", action="store_true", help="print the public functions (the Makefile's -u list) "
+                                                                "and exit")
     parser.add_argument("--cross", default="arm-none-eabi-", help="tool prefix (default arm-none-eabi-)")
     parser.add_argument("--json", type=Path, help="also write the report as JSON here")
     args = parser.parse_args()
+    if args.public:
+        print(" ".join(public_functions()))
+        return 0
+    if args.build is None:
+        parser.error("--build is required")
     try:
         result = report(args.build, args.cross)
     except ValueError as error:

@@ -99,7 +99,9 @@ def test_symbol_check_detects_double_maths(arm_build):
 
 
 def test_every_public_function_has_a_bounded_stack(arm_report):
-    assert set(arm_report["stack"]) == set(report.PUBLIC)
+    public = report.public_functions()
+    assert {"sepahrs_init", "sepahrs_update", "sepahrs_set_mag_calibration", "sepahrs_default_params"} <= set(public)
+    assert set(arm_report["stack"]) == set(public)
     for function, entry in arm_report["stack"].items():
         assert entry["path"][0] == function and entry["bytes"] >= entry["frame"], (function, entry)
     update = arm_report["stack"]["sepahrs_update"]
