@@ -183,12 +183,13 @@ class Estimator:
         if dt is None:
             raise ValueError("dt [s] is required")
         gyr, acc, mag = _vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag")
+        dt = float(dt)
         snapshot = self._state.snapshot() if self.strict else None
-        status = self._state.update(gyr, acc, mag, float(dt))
+        status = self._state.update(gyr, acc, mag, dt)
         if self.strict and status & REJECTED:
             self._refuse(0, status, snapshot)
         if self._state_6d is not None:
-            self._state_6d.update(gyr, acc, None, float(dt))
+            self._state_6d.update(gyr, acc, None, dt)
         self.samples += 1
         self._last_timestamp = None
         return status
