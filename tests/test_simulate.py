@@ -121,8 +121,8 @@ def test_zero_options_leave_the_recording_identical():
     settings = replace(short(), gyr_bias_walk=1e-3, still=((2.0, 3.5),), magnets=(MagnetPass(t_start=1.0, t_end=4.0),))
     plain = simulate(settings)
     zeros = simulate(replace(settings, constant_rotation=(0.0, 0.0, 0.0), gyr_bias_drift=(0.0, 0.0, 0.0),
-                             gyr_bias_steps=((2.0, (0.0, 0.0, 0.0)),)))
-    for name in ("gyr", "acc", "mag", "quaternion_true", "dcm_true", "gyr_bias", "position"):
+                             gyr_bias_steps=((2.0, (0.0, 0.0, 0.0)),), body_fields=((1.0, 2.0, (0.0, 0.0, 0.0)),)))
+    for name in ("gyr", "acc", "mag", "quaternion_true", "dcm_true", "gyr_bias", "position", "mag_disturbance"):
         assert np.array_equal(getattr(plain, name), getattr(zeros, name)), name
 
 
@@ -131,6 +131,17 @@ def test_accelerometer_at_rest_reads_g_along_up():
     recording = simulate(noise_free(short(replace(settings, translation_rms=0.0))))
     assert np.max(np.abs(recording.acc - settings.g * recording.dcm_true[:, :, 2])) < ROUNDING
     assert np.max(np.abs(recording.position)) == 0.0
+
+
+def test_translation_above_the_nyquist_rate_keeps_its_rms_and_aliases():
+    settings = replace(noise_free(short(duration=60.0)), rotation_rms=0.0, translation_rms=10.0,
+                       translation_band=(60.0, 80.0))  # sampled at 100 Hz: seen at 20-40 Hz
+    recording = simulate(settings)
+    linear = recording.acc - [0.0, 0.0, settings.g]  # the attitude stays the identity
+    assert np.sqrt(np.mean(np.sum(linear ** 2, axis=1))) == pytest.approx(10.0, rel=0.05)
+    power = np.abs(np.fft.rfft(linear, axis=0)) ** 2
+    frequency = np.fft.rfftfreq(len(linear), 1.0 / settings.rate)
+    assert power[(frequency >= 20.0) & (frequency <= 40.0)].sum() > 0.99 * power.sum()
 
 
 def test_accelerometer_adds_the_second_derivative_of_the_position():
@@ -157,6 +168,22 @@ def test_magnetometer_applies_soft_and_hard_iron():
     recording = simulate(settings)
     field_b = np.einsum("nij,j->ni", recording.dcm_true, [0.0, settings.field_h, settings.field_z])
     assert np.max(np.abs(recording.mag - (field_b @ soft.T + hard))) < ROUNDING
+
+
+def test_body_field_adds_a_field_fixed_in_body_axes_during_its_episode():
+    field_b = (30.0, -20.0, 10.0)  # µT
+    settings = replace(noise_free(short()), mag_hard_iron=(3.0, -2.0, 5.0), body_fields=((1.0, 4.0, field_b),),
+                       mag_soft_iron=((1.1, 0.05, 0.0), (0.05, 0.9, 0.02), (0.0, 0.02, 1.03)))
+    attached, clean = simulate(settings), simulate(without_disturbance(settings))
+    present = (attached.t >= 1.0) & (attached.t <= 4.0)
+    assert np.max(np.abs((attached.mag - clean.mag)[present] - field_b)) < ROUNDING  # after the soft iron, as h
+    assert np.array_equal(attached.mag[~present], clean.mag[~present])
+    field_n = np.einsum("nji,j->ni", attached.dcm_true, field_b)  # C^T b
+    assert np.max(np.abs(attached.mag_disturbance[present] - field_n[present])) < ROUNDING
+    assert np.all(attached.mag_disturbance[~present] == 0.0)
+    assert np.array_equal(attached.disturbed, present)
+    for name in ("gyr", "acc", "quaternion_true", "position"):
+        assert np.array_equal(getattr(attached, name), getattr(clean, name)), name
 
 
 def test_dipole_field_on_axis_and_on_the_equator():
@@ -272,7 +299,9 @@ def test_sample_times_and_rate():
     (dict(magnets=(MagnetPass(t_start=3.0, t_end=3.0),)), "magnet 0"),
     (dict(initial_quaternion=(0.0, 0.0, 0.0, 0.0)), "initial_quaternion"),
     (dict(constant_rotation=(0.0, 1.0)), "constant_rotation"), (dict(gyr_bias_drift=(1.0,)), "gyr_bias_drift"),
-    (dict(gyr_bias_steps=((1.0, (0.0, 0.1)),)), "gyr_bias_steps 0")])
+    (dict(gyr_bias_steps=((1.0, (0.0, 0.1)),)), "gyr_bias_steps 0"),
+    (dict(body_fields=((2.0, 2.0, (0.0, 0.0, 1.0)),)), "body field 0: t_end"),
+    (dict(body_fields=((1.0, 2.0, (0.0, 1.0)),)), "body field 0: the field")])
 def test_settings_out_of_range_are_refused_by_name(change, message):
     with pytest.raises(ValueError, match=message):
         simulate(replace(SimulationSettings(), **change))

@@ -25,12 +25,14 @@ Truth model
 - Sensors (paper's "position sensors" plus gyros):
     gyr_k = ω_k + b_k + w_g,            b_k = b_0 + drift·t_k + steps before t_k + random walk
     acc_k = C_k (a_n + [0, 0, g]) + w_a  (specific force; at rest g·C[:, 2])
-    mag_k = S C_k (B_earth + B_dist) + h + w_m   (S soft iron, h hard iron)
+    mag_k = S C_k (B_earth + B_dist) + h + B_body + w_m   (S soft iron, h hard iron, B_body body fields)
   White noise is set by its density; the per-sample standard deviation is
   density·sqrt(rate).
 - Magnetic disturbance: magnets (point dipoles) carried past the sensor on straight
   lines in n, each present only during its [t_start, t_end]. The field of a dipole m
   at r (from the magnet to the sensor) is B = μ0/(4π) (3 r̂ (r̂·m) − m) / |r|³.
+  Body fields (optional): fields constant in body axes (a magnet attached to the sensor, a hard
+  iron that appears at t_start and goes at t_end), added to the magnetometer as the hard iron is.
 
 Every random stream (motion, each sensor's noise, the bias walk) comes from its own
 child of `numpy.random.SeedSequence(seed)`: a recording is a function of its settings,
@@ -82,6 +84,8 @@ class SimulationSettings:
     field_h: float = 18.964               # µT, horizontal Earth field H (Kyiv, as in the paper)
     field_z: float = -46.962              # µT, vertical (up) Earth field Z (negative: pointing down)
     magnets: tuple = ()                   # MagnetPass episodes of magnetic disturbance
+    body_fields: tuple = ()               # (t_start, t_end, (bx, by, bz)) s and µT: a field fixed in body axes present
+                                          # while t_start <= t <= t_end (a magnet attached to the sensor)
     still: tuple = ()                     # (t_start, t_end) s intervals in which the sensor is held still: rate
                                           # and linear acceleration exactly 0 (sorted, at least 2 still_ramp apart)
     still_ramp: float = 1.0               # s, the motion fades out before and back in after each still interval
@@ -110,12 +114,12 @@ class Recording:
     mag: np.ndarray              # (N, 3) µT, magnetometer
     quaternion_true: np.ndarray  # (N, 4) true attitude, body -> ENU, [w x y z]
     dcm_true: np.ndarray         # (N, 3, 3) true C_{n->b}
-    disturbed: np.ndarray        # (N,) bool, magnet field above the settings' disturbance_threshold
+    disturbed: np.ndarray        # (N,) bool, magnet and body field above the settings' disturbance_threshold
     still: np.ndarray            # (N,) bool, inside a still interval (rate and linear acceleration exactly 0)
     rate: float                  # Hz
     gyr_bias: np.ndarray         # (N, 3) rad/s, true gyroscope bias
     position: np.ndarray         # (N, 3) m, true sensor position in n
-    mag_disturbance: np.ndarray  # (N, 3) µT, field of the magnets at the sensor, in n
+    mag_disturbance: np.ndarray  # (N, 3) µT, field of the magnets at the sensor and of the body fields, in n
     settings: SimulationSettings = field(repr=False)
 
 
@@ -243,6 +247,17 @@ def disturbance_field(magnets, t, sensor_position):
     return total
 
 
+def with_body_fields(settings, t, dcm, mag, disturbance):
+    """(mag, disturbance): the magnetometer samples (N, 3) µT with each of the body_fields added in body axes while
+    present, and the disturbance in n (N, 3) µT with the same fields in n (C^T b) added."""
+    mag, disturbance = mag.copy(), disturbance.copy()
+    for t_start, t_end, field_b in settings.body_fields:
+        present = (t >= t_start) & (t <= t_end)
+        mag[present] += field_b
+        disturbance[present] += np.einsum("nji,j->ni", dcm[present], field_b)
+    return mag, disturbance
+
+
 def scheduled_biases(settings, t):
     """(N, 3) rad/s, the bias without its random walk: gyr_bias + gyr_bias_drift·t + the gyr_bias_steps up to t."""
     bias = np.asarray(settings.gyr_bias) + np.asarray(settings.gyr_bias_drift) * t[:, None]
@@ -284,6 +299,9 @@ def checked(settings):
                  "translation_band must be 0 < low <= high Hz"),
                 (np.linalg.norm(settings.initial_quaternion) > 0, "initial_quaternion must not be zero")]
     problems += [(m.t_end > m.t_start, f"magnet {i}: t_end must be > t_start") for i, m in enumerate(settings.magnets)]
+    problems += [check for i, (t_start, t_end, field_b) in enumerate(settings.body_fields)
+                 for check in ((t_end > t_start, f"body field {i}: t_end must be > t_start"),
+                               (np.shape(field_b) == (3,), f"body field {i}: the field must have 3 components"))]
     problems += [(np.shape(settings.constant_rotation) == (3,), "constant_rotation must have 3 components"),
                  (np.shape(settings.gyr_bias_drift) == (3,), "gyr_bias_drift must have 3 components")]
     problems += [(np.shape(jump) == (3,), f"gyr_bias_steps {i}: the jump must have 3 components")
@@ -319,16 +337,17 @@ def simulate(settings=SimulationSettings()):
     position = e * translation.double_integral(t)
     linear_acceleration = e * translation.value(t) + 2.0 * de * translation.integral(t) \
         + dde * translation.double_integral(t)
-    disturbance = disturbance_field(settings.magnets, t, position)
+    magnets = disturbance_field(settings.magnets, t, position)
     earth = earth_field(settings)
     biases = gyroscope_biases(settings, rng["gyr_bias_walk"], t)
+    mag_noise = white_noise(rng["mag_noise"], settings.mag_noise_density, settings.rate, count)
+    mag, disturbance = with_body_fields(settings, t, dcm, magnetometer(settings, dcm, earth + magnets, mag_noise), magnets)
     return Recording(
         t=t,
         gyr=body_rates + biases + white_noise(rng["gyr_noise"], settings.gyr_noise_density, settings.rate, count),
         acc=in_body(dcm, linear_acceleration + [0.0, 0.0, settings.g])
         + white_noise(rng["acc_noise"], settings.acc_noise_density, settings.rate, count),
-        mag=magnetometer(settings, dcm, earth + disturbance,
-                         white_noise(rng["mag_noise"], settings.mag_noise_density, settings.rate, count)),
+        mag=mag,
         quaternion_true=quaternions,
         dcm_true=dcm,
         disturbed=np.linalg.norm(disturbance, axis=1) > settings.disturbance_threshold * np.linalg.norm(earth),
@@ -342,6 +361,6 @@ def simulate(settings=SimulationSettings()):
 
 
 def without_disturbance(settings):
-    """The same settings (same seed, motion and noise) with the magnets removed."""
-    return replace(settings, magnets=())
+    """The same settings (same seed, motion and noise) with the magnets and the body fields removed."""
+    return replace(settings, magnets=(), body_fields=())
 
