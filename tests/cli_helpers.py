@@ -1,4 +1,7 @@
-"""What the command-line tests share: a minimal sensor CSV and running `sepahrs` in-process."""
+"""What the command-line tests share: a minimal sensor CSV, running `sepahrs` in-process and the command line of a
+`sepahrs` process."""
+import sys
+
 import pytest
 
 from sepahrs import cli
@@ -12,3 +15,8 @@ def sepahrs(*argv):
     with pytest.raises(SystemExit) as exit_info:
         cli.main([str(a) for a in argv])
     return exit_info.value.code
+
+
+def sepahrs_command(*argv, setup=""):
+    """The command line of a `sepahrs argv...` process of this Python, the statements `setup` run first."""
+    return [sys.executable, "-c", f"{setup}from sepahrs.cli import main; main()"] + [str(a) for a in argv]

@@ -1,11 +1,13 @@
 """The command line with bad input and real-world files (issue 15): `sepahrs run` streams in chunks, keeps every
-digit, never leaves a partial or overwritten file, reads BOMs and standard input, and reports each malformed input
-with file and line (exit 2, no traceback); `evaluate` likewise for unreadable recordings; parameters by name on both,
-strictly typed; `--version`; the help's status legend; the demo without matplotlib."""
+digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
+reads BOMs and standard input, and reports each malformed input with file and line (exit 2, no traceback);
+`evaluate` likewise for unreadable recordings; parameters by name on both, strictly typed; `--version`; the help's
+status legend; the demo without matplotlib."""
 import io
 import os
 import re
 import resource
+import stat
 import subprocess
 import sys
 from importlib.metadata import version
@@ -21,7 +23,7 @@ from sepahrs.tools import broad, console, csv_io, demo, evaluate
 from sepahrs.tools.csv_io import read_sensor_csv, write_sensor_csv
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
-from cli_helpers import HEADER, ROW, sepahrs
+from cli_helpers import HEADER, ROW, sepahrs, sepahrs_command
 
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,6 +40,11 @@ def output_values(path):
 def data_rows(count):
     """`count` valid data rows 0.01 s apart."""
     return [f"{0.01 * k!r}" + ROW[4:] for k in range(count)]
+
+
+def write_rows(path, count):
+    """Write a CSV input of `count` valid data rows (data_rows) to `path`."""
+    path.write_text("\n".join([HEADER] + data_rows(count)) + "\n")
 
 
 def refused(tmp_path, capsys, data, *options):
@@ -114,8 +121,7 @@ def test_a_write_error_part_way_leaves_no_partial_output(tmp_path, recording):
     def limited():
         resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
-    run = subprocess.run([sys.executable, "-c", "from sepahrs.cli import main; main()", "run",
-                          str(tmp_path / "in.csv"), "-o", str(tmp_path / "out.csv")],
+    run = subprocess.run(sepahrs_command("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv"),
                          preexec_fn=limited, capture_output=True, text=True, timeout=120)
     assert run.returncode == 2 and "Traceback" not in run.stderr
     assert f"sepahrs run: error: cannot write {tmp_path / 'out.csv'}: File too large" in run.stderr
@@ -125,13 +131,12 @@ def test_a_write_error_part_way_leaves_no_partial_output(tmp_path, recording):
 
 def run_in_subprocess(path, stdout):
     """The `sepahrs run path` process, its standard output to `stdout`, its standard error piped."""
-    return subprocess.Popen([sys.executable, "-c", "from sepahrs.cli import main; main()", "run", str(path)],
-                            stdout=stdout, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(sepahrs_command("run", path), stdout=stdout, stderr=subprocess.PIPE, text=True)
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (Linux)")
 def test_a_full_standard_output_is_named(tmp_path):
-    (tmp_path / "in.csv").write_text("\n".join([HEADER] + data_rows(3)) + "\n")
+    write_rows(tmp_path / "in.csv", 3)
     with open("/dev/full", "w") as full:
         run = run_in_subprocess(tmp_path / "in.csv", full)
         _, error = run.communicate(timeout=120)
@@ -142,12 +147,52 @@ def test_a_full_standard_output_is_named(tmp_path):
 def test_a_reader_that_leaves_early_ends_the_run_quietly(tmp_path):
     """`sepahrs run FILE | head -1`: the second chunk's output meets a closed pipe; the run ends as cat does, status
     141 (128 + SIGPIPE), nothing on standard error."""
-    (tmp_path / "in.csv").write_text("\n".join([HEADER] + data_rows(csv_io.CHUNK_ROWS + 10)) + "\n")
+    write_rows(tmp_path / "in.csv", csv_io.CHUNK_ROWS + 10)
     run = run_in_subprocess(tmp_path / "in.csv", subprocess.PIPE)
     assert run.stdout.readline().startswith("t,qw,")
     run.stdout.close()
     assert run.wait(timeout=120) == csv_io.BROKEN_PIPE_STATUS == 141
     assert run.stderr.read() == ""
+
+
+def test_a_fifo_output_is_written_straight_not_replaced_by_a_file(tmp_path):
+    write_rows(tmp_path / "in.csv", 10)
+    assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv") == 0
+    os.mkfifo(tmp_path / "fifo")
+    reader = os.open(tmp_path / "fifo", os.O_RDONLY | os.O_NONBLOCK)  # open, so the run's open for writing returns
+    try:
+        assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "fifo") == 0
+        received = os.read(reader, 1 << 20)  # the output (1.6 KB) is in the FIFO's buffer
+    finally:
+        os.close(reader)
+    assert received == (tmp_path / "out.csv").read_bytes()
+    assert stat.S_ISFIFO(os.stat(tmp_path / "fifo").st_mode)
+    assert sorted(os.listdir(tmp_path)) == ["fifo", "in.csv", "out.csv"]  # no temporary file left
+
+
+def test_a_device_output_stays_a_device(tmp_path):
+    """`-o /dev/null` as root made /dev/null a regular file; here a null device of our own, made with mknod."""
+    write_rows(tmp_path / "in.csv", 10)
+    try:
+        os.mknod(tmp_path / "null", 0o666 | stat.S_IFCHR, os.stat(os.devnull).st_rdev)
+    except (PermissionError, AttributeError):
+        pytest.skip("making a device needs root (and os.mknod)")
+    assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "null") == 0
+    assert stat.S_ISCHR(os.stat(tmp_path / "null").st_mode)
+    assert sorted(os.listdir(tmp_path)) == ["in.csv", "null"]
+
+
+def test_standard_input_may_not_be_the_output(tmp_path):
+    """`sepahrs run - -o in.csv < in.csv` replaced its input."""
+    write_rows(tmp_path / "in.csv", 10)
+    before = (tmp_path / "in.csv").read_bytes()
+    with open(tmp_path / "in.csv", "rb") as stdin:
+        run = subprocess.run(sepahrs_command("run", "-", "-o", tmp_path / "in.csv"), stdin=stdin,
+                             capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert run.stderr == (f"sepahrs run: error: {tmp_path / 'in.csv'}: the output file is the input file; give "
+                          "another -o\n")
+    assert (tmp_path / "in.csv").read_bytes() == before
 
 
 def test_a_malformed_line_after_the_first_chunks_leaves_no_output(tmp_path, capsys, monkeypatch):
@@ -162,6 +207,15 @@ def test_the_output_file_gets_the_permissions_of_a_new_file(tmp_path, recording)
     write_sensor_csv(tmp_path / "in.csv", recording.t, recording.gyr, recording.acc, recording.mag)
     assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv") == 0
     assert (tmp_path / "out.csv").stat().st_mode & 0o777 == csv_io.new_file_mode()
+
+
+def test_a_replaced_output_file_keeps_its_permissions(tmp_path, recording):
+    write_sensor_csv(tmp_path / "in.csv", recording.t, recording.gyr, recording.acc, recording.mag)
+    (tmp_path / "out.csv").write_text("previous output\n")
+    os.chmod(tmp_path / "out.csv", 0o750)  # never a new file's (0o666 less the umask)
+    assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv") == 0
+    assert stat.S_IMODE((tmp_path / "out.csv").stat().st_mode) == 0o750
+    assert (tmp_path / "out.csv").read_text().startswith(",".join(csv_io.OUTPUT_HEADER) + "\n")
 
 
 # ---------------------------------------------------------------- run: what real files hold

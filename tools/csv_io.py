@@ -25,11 +25,14 @@ reads standard input):
 A malformed file (not UTF-8, no header, a wrong number of fields, text that is not a
 number, an unterminated quote, time not increasing) is refused with an error naming the
 file, line and column, exit code 2, and no output file is left behind: the output is
-written to a temporary file beside it, renamed only once the whole input has run. The
-file is read, run and written in chunks, so memory stays bounded for any length.
+written to a temporary file beside it, renamed only once the whole input has run (with
+the permissions of the file it replaces); an output that is not a regular file (a device
+such as /dev/null, a FIFO) is written straight. The file is read, run and written in
+chunks, so memory stays bounded for any length.
 
-Output (to -o OUT.csv, or standard output for none or `-`; never the input file), one line
-per input sample, every number at full precision (it reads back exactly):
+Output (to -o OUT.csv, or standard output for none or `-`; never the input file, by any
+name or as standard input), one line per input sample, every number at full precision
+(it reads back exactly):
 
     t,qw,qx,qy,qz,heading_deg,pitch_deg,roll_deg,status
 
@@ -42,6 +45,7 @@ import contextlib
 import csv
 import itertools
 import os
+import stat
 import sys
 import tempfile
 from collections import Counter
@@ -127,11 +131,12 @@ def run_params(args):
 
 
 def check_output_is_not_input(input_path, output_path):
-    """ValueError if the output file is the input file (the same path, or a link to it)."""
-    if STANDARD_STREAM in (input_path, output_path) or output_path is None:
+    """ValueError if the output file is the input file (by any path or link; for input '-', the file standard
+    input reads). Only a regular file is replaced, so only a regular file is checked."""
+    if output_path in (None, STANDARD_STREAM) or not os.path.isfile(output_path):
         return
-    source, target = Path(input_path), Path(output_path)
-    if source.resolve() == target.resolve() or (source.exists() and target.exists() and source.samefile(target)):
+    source = os.fstat(0) if input_path == STANDARD_STREAM else os.stat(input_path)
+    if os.path.samestat(source, os.stat(output_path)):
         raise ValueError(f"{output_path}: the output file is the input file; give another -o")
 
 
@@ -142,29 +147,36 @@ def input_stream(path):
 
 @contextlib.contextmanager
 def output_stream(path):
-    """A context manager giving a text stream for the output: standard output for None or '-', else a temporary
-    file beside `path` that replaces `path` once the block ends without error and is removed otherwise."""
+    """A context manager giving a NamedOutput for the output, closed (standard output only flushed) when the block
+    ends: standard output for None or '-'; a file that is there and not a regular file (a device such as
+    /dev/null, a FIFO) written straight; else a temporary file beside `path` that replaces `path` once the block
+    ends without error and is removed otherwise."""
     if path in (None, STANDARD_STREAM):
         out = NamedOutput(sys.stdout, "standard output")
         yield out
         out.flush()
-        return
-    target = Path(path).resolve()
-    try:
-        handle, temporary = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".part")
-    except OSError as error:
-        raise OSError(f"cannot write {path}: {error.strerror}") from None
-    try:
-        out = NamedOutput(open(handle, "w", newline=""), path)
-        try:
+    elif os.path.exists(path) and not os.path.isfile(path):
+        with contextlib.closing(NamedOutput(named_errors(path, open, path, "w", newline=""), path)) as out:
             yield out
-        finally:
-            out.close()
-        os.chmod(temporary, new_file_mode())
-        try:
-            os.replace(temporary, target)
-        except OSError as error:
-            raise OSError(f"cannot write {path}: {error.strerror}") from None
+    else:
+        with replacing_output(path) as out:
+            yield out
+
+
+@contextlib.contextmanager
+def replacing_output(path):
+    """A context manager giving a NamedOutput on a temporary file beside `path` that replaces `path`, with the
+    permissions of the file it replaces (a new file's if none), once the block ends without error, and is removed
+    otherwise."""
+    target = Path(path).resolve()
+    mode = stat.S_IMODE(target.stat().st_mode) if target.is_file() else new_file_mode()
+    handle, temporary = named_errors(path, tempfile.mkstemp, dir=target.parent, prefix=f".{target.name}.",
+                                     suffix=".part")
+    try:
+        with contextlib.closing(NamedOutput(open(handle, "w", newline=""), path)) as out:
+            yield out
+        os.chmod(temporary, mode)
+        named_errors(path, os.replace, temporary, target)
     except BaseException:
         os.unlink(temporary)
         raise
@@ -178,21 +190,24 @@ class NamedOutput:
         self.stream, self.name = stream, name
 
     def write(self, text):
-        return self.named_errors(self.stream.write, text)
+        return named_errors(self.name, self.stream.write, text)
 
     def flush(self):
-        self.named_errors(self.stream.flush)
+        named_errors(self.name, self.stream.flush)
 
     def close(self):
-        self.named_errors(self.stream.close)
+        named_errors(self.name, self.stream.close)
 
-    def named_errors(self, operation, *arguments):
-        try:
-            return operation(*arguments)
-        except BrokenPipeError:
-            raise
-        except OSError as error:
-            raise OSError(f"cannot write {self.name}: {error.strerror}") from None
+
+def named_errors(name, operation, *arguments, **keywords):
+    """operation(*arguments, **keywords), an OSError of it raised as "cannot write NAME: reason" (a BrokenPipeError
+    as it is)."""
+    try:
+        return operation(*arguments, **keywords)
+    except BrokenPipeError:
+        raise
+    except OSError as error:
+        raise OSError(f"cannot write {name}: {error.strerror}") from None
 
 
 def new_file_mode():
