@@ -1,8 +1,8 @@
 """The command line with bad input and real-world files (issue 15): `sepahrs run` streams in chunks, keeps every
 digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
-reads BOMs and standard input, and reports each malformed input with file and line (exit 2, no traceback);
-`evaluate` likewise for unreadable recordings; parameters by name on both, strictly typed; `--version`; the help's
-status legend; the demo without matplotlib."""
+reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
+status 141 when its reader leaves; `evaluate` likewise for unreadable recordings; parameters by name on both,
+strictly typed; `--version`; the help's status legend; the demo without matplotlib."""
 import io
 import os
 import re
@@ -129,9 +129,16 @@ def test_a_write_error_part_way_leaves_no_partial_output(tmp_path, recording):
     assert (tmp_path / "out.csv").read_text() == "previous output\n"
 
 
-def run_in_subprocess(path, stdout):
-    """The `sepahrs run path` process, its standard output to `stdout`, its standard error piped."""
-    return subprocess.Popen(sepahrs_command("run", path), stdout=stdout, stderr=subprocess.PIPE, text=True)
+def run_in_subprocess(path, stdout, env=None):
+    """The `sepahrs run path` process, its standard output to `stdout`, its standard error piped; environment `env`
+    (None: this one)."""
+    return subprocess.Popen(sepahrs_command("run", path), stdout=stdout, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def environment(unbuffered):
+    """This process's environment with PYTHONUNBUFFERED=1 (python -u) if `unbuffered`, else without it."""
+    env = {name: value for name, value in os.environ.items() if name != "PYTHONUNBUFFERED"}
+    return {**env, "PYTHONUNBUFFERED": "1"} if unbuffered else env
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (Linux)")
@@ -152,6 +159,33 @@ def test_a_reader_that_leaves_early_ends_the_run_quietly(tmp_path):
     assert run.stdout.readline().startswith("t,qw,")
     run.stdout.close()
     assert run.wait(timeout=120) == csv_io.BROKEN_PIPE_STATUS == 141
+    assert run.stderr.read() == ""
+
+
+@pytest.mark.parametrize("unbuffered", [False, True], ids=["buffered", "PYTHONUNBUFFERED"])
+def test_a_reader_that_leaves_within_one_chunk_ends_the_run_with_status_141(tmp_path, unbuffered):
+    """`sepahrs run FILE | head -2` on 60,000 rows, one chunk whose output (9 MB) no pipe holds: under
+    PYTHONUNBUFFERED, sys.stdout lost the rest of the write the reader's leaving cut short, without an error, and
+    the run printed its summary and exited 0."""
+    write_rows(tmp_path / "in.csv", 60_000)
+    run = run_in_subprocess(tmp_path / "in.csv", subprocess.PIPE, environment(unbuffered))
+    assert run.stdout.readline().startswith("t,qw,") and run.stdout.readline().startswith("0.0,")
+    run.stdout.close()
+    assert run.wait(timeout=120) == csv_io.BROKEN_PIPE_STATUS
+    assert run.stderr.read() == ""
+
+
+@pytest.mark.parametrize("unbuffered", [False, True], ids=["buffered", "PYTHONUNBUFFERED"])
+def test_a_reader_gone_before_a_small_output_ends_the_run_with_status_141(tmp_path, unbuffered):
+    """10 rows, written at the final flush in one write that a pipe holds whole: a reader that leaves after 2 lines
+    leaves after that write succeeded (status 0, as cat's); one gone before it fails the write, status 141, and
+    Python's own flush at exit says nothing."""
+    write_rows(tmp_path / "in.csv", 10)
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    run = run_in_subprocess(tmp_path / "in.csv", write_end, environment(unbuffered))
+    os.close(write_end)
+    assert run.wait(timeout=120) == csv_io.BROKEN_PIPE_STATUS
     assert run.stderr.read() == ""
 
 

@@ -29,6 +29,8 @@ written to a temporary file beside it, renamed only once the whole input has run
 the permissions of the file it replaces); an output that is not a regular file (a device
 such as /dev/null, a FIFO) is written straight. The file is read, run and written in
 chunks, so memory stays bounded for any length.
+A reader of standard output that leaves early (`sepahrs run FILE | head`) ends the run
+quietly with status 141, as cat's.
 
 Output (to -o OUT.csv, or standard output for none or `-`; never the input file, by any
 name or as standard input), one line per input sample, every number at full precision
@@ -147,20 +149,31 @@ def input_stream(path):
 
 @contextlib.contextmanager
 def output_stream(path):
-    """A context manager giving a NamedOutput for the output, closed (standard output only flushed) when the block
-    ends: standard output for None or '-'; a file that is there and not a regular file (a device such as
-    /dev/null, a FIFO) written straight; else a temporary file beside `path` that replaces `path` once the block
-    ends without error and is removed otherwise."""
+    """A context manager giving a NamedOutput for the output, closed when the block ends: standard output for None
+    or '-'; a file that is there and not a regular file (a device such as /dev/null, a FIFO) written straight; else
+    a temporary file beside `path` that replaces `path` once the block ends without error and is removed
+    otherwise."""
     if path in (None, STANDARD_STREAM):
-        out = NamedOutput(sys.stdout, "standard output")
-        yield out
-        out.flush()
+        with contextlib.closing(NamedOutput(standard_output(), "standard output")) as out:
+            yield out
     elif os.path.exists(path) and not os.path.isfile(path):
         with contextlib.closing(NamedOutput(named_errors(path, open, path, "w", newline=""), path)) as out:
             yield out
     else:
         with replacing_output(path) as out:
             yield out
+
+
+def standard_output():
+    """Standard output as a buffered text stream of its own on file descriptor 1 (closing it leaves the descriptor
+    open): under python -u or PYTHONUNBUFFERED, sys.stdout loses the rest of a write that a reader leaving cuts
+    short, without an error. sys.stdout itself where it has no descriptor (a test's capture)."""
+    sys.stdout.flush()
+    try:
+        descriptor = sys.stdout.fileno()
+    except (OSError, ValueError):  # io.UnsupportedOperation
+        return sys.stdout
+    return open(descriptor, "w", newline="", closefd=False)
 
 
 @contextlib.contextmanager
@@ -184,7 +197,7 @@ def replacing_output(path):
 
 class NamedOutput:
     """A text stream whose write errors name it ("cannot write OUT.csv: No space left on device"); a broken pipe
-    stays a BrokenPipeError, for main to end quietly."""
+    stays a BrokenPipeError, for main to end quietly. Closing it leaves sys.stdout open, only flushed."""
 
     def __init__(self, stream, name):
         self.stream, self.name = stream, name
@@ -196,7 +209,7 @@ class NamedOutput:
         named_errors(self.name, self.stream.flush)
 
     def close(self):
-        named_errors(self.name, self.stream.close)
+        named_errors(self.name, self.stream.flush if self.stream is sys.stdout else self.stream.close)
 
 
 def named_errors(name, operation, *arguments, **keywords):
