@@ -1,8 +1,8 @@
 """The command line with bad input and real-world files (issue 15): `sepahrs run` streams in chunks, keeps every
 digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
 reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
-status 141 when its reader leaves; `evaluate` likewise for unreadable recordings; parameters by name on both,
-strictly typed; `--version`; the help's status legend; the demo without matplotlib."""
+status 141 when its reader leaves, shows its progress on a terminal; `evaluate` likewise for unreadable recordings;
+parameters by name on both, strictly typed; `--version`; the help's status legend; the demo without matplotlib."""
 import io
 import os
 import re
@@ -250,6 +250,73 @@ def test_a_replaced_output_file_keeps_its_permissions(tmp_path, recording):
     assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv") == 0
     assert stat.S_IMODE((tmp_path / "out.csv").stat().st_mode) == 0o750
     assert (tmp_path / "out.csv").read_text().startswith(",".join(csv_io.OUTPUT_HEADER) + "\n")
+
+
+# ---------------------------------------------------------------- run: progress on a terminal
+
+def stderr_on_a_terminal(*argv, setup=""):
+    """(exit status, standard error) of a `sepahrs argv...` process (cli_helpers.sepahrs_command) whose standard
+    error is a terminal (a pty), its line ends as written ("\\n", not the terminal's "\\r\\n")."""
+    controller, terminal = os.openpty()
+    run = subprocess.Popen(sepahrs_command(*argv, setup=setup), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                           stderr=terminal)
+    os.close(terminal)
+    written = b""
+    try:
+        while chunk := os.read(controller, 65536):
+            written += chunk
+    except OSError:  # EIO: the process closed the terminal (Linux)
+        pass
+    os.close(controller)
+    return run.wait(timeout=120), written.decode().replace("\r\n", "\n")
+
+
+def progress_bars(text):
+    """[(done, total)] of the progress lines of in.csv's bytes drawn in `text`, each once (not its redrawings)."""
+    bars = re.findall(r"\r\[[#.]{30}\] (\d+)/(\d+) bytes of in\.csv", text)
+    return list(dict.fromkeys((int(done), int(total)) for done, total in bars))
+
+
+SMALL_CHUNKS = "import sepahrs.tools.csv_io as csv_io; csv_io.CHUNK_ROWS = 20; "
+
+
+def test_run_shows_its_progress_on_a_terminal(tmp_path):
+    """300 k rows ran ~16 s in silence; now a progress line as evaluate's, of the bytes run, at the start and after
+    each chunk (here of 20 rows), the line ended before the summary."""
+    write_rows(tmp_path / "in.csv", 50)
+    status, error = stderr_on_a_terminal("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv", setup=SMALL_CHUNKS)
+    lines = (tmp_path / "in.csv").read_bytes().splitlines(keepends=True)
+    size, chunk_ends = sum(map(len, lines)), [sum(map(len, lines[:1 + rows])) for rows in (20, 40)]
+    assert status == 0
+    assert progress_bars(error) == [(0, size)] + [(end, size) for end in chunk_ends] + [(size, size)]
+    assert re.search(rf"{size}/{size} bytes of in\.csv *\nsepahrs run: 50 samples", error)
+
+
+def test_an_error_after_the_progress_line_starts_a_line_of_its_own(tmp_path):
+    rows = data_rows(50)
+    rows[44] = rows[44].replace("9.8", "9.8x")
+    (tmp_path / "in.csv").write_text("\n".join([HEADER] + rows) + "\n")
+    status, error = stderr_on_a_terminal("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv", setup=SMALL_CHUNKS)
+    assert status == 2 and len(progress_bars(error)) == 3  # the start, after the first chunk, after the second
+    assert re.search(r"bytes of in\.csv *\nsepahrs run: error: .*in\.csv:46: column 'az'", error)
+
+
+class Terminal(io.StringIO):
+    """A text stream that says it is a terminal."""
+
+    def isatty(self):
+        return True
+
+
+def test_the_progress_line_shows_only_on_a_terminal_for_an_input_of_known_size(tmp_path, monkeypatch):
+    (tmp_path / "in.csv").write_bytes(b"x" * 100)
+    read_end, write_end = os.pipe()
+    os.close(write_end)
+    with open(tmp_path / "in.csv", "rb") as file, os.fdopen(read_end, "rb") as pipe:
+        assert csv_io.progress_total(file) == 0  # standard error captured, no terminal
+        monkeypatch.setattr(sys, "stderr", Terminal())
+        assert csv_io.progress_total(file) == 100
+        assert csv_io.progress_total(pipe) == csv_io.progress_total(io.BytesIO(b"x")) == 0
 
 
 # ---------------------------------------------------------------- run: what real files hold

@@ -28,7 +28,8 @@ file, line and column, exit code 2, and no output file is left behind: the outpu
 written to a temporary file beside it, renamed only once the whole input has run (with
 the permissions of the file it replaces); an output that is not a regular file (a device
 such as /dev/null, a FIFO) is written straight. The file is read, run and written in
-chunks, so memory stays bounded for any length.
+chunks, so memory stays bounded for any length; while it runs, a progress line of the
+bytes run shows on standard error if that is a terminal and the input's size is known.
 A reader of standard output that leaves early (`sepahrs run FILE | head`) ends the run
 quietly with status 141, as cat's.
 
@@ -58,7 +59,7 @@ import numpy as np
 
 from sepahrs.runtime import Estimator, Params, Status
 from sepahrs.runtime.params import PARAMETERS, coerced, number
-from sepahrs.tools.console import add_form_arguments, add_param_argument, parsed_params
+from sepahrs.tools.console import add_form_arguments, add_param_argument, parsed_params, progress
 
 TIME = "t"
 GYR = ("gx", "gy", "gz")
@@ -114,8 +115,9 @@ def main(args):
     try:
         estimator = Estimator(**run_params(args))
         check_output_is_not_input(args.file, args.output)
-        with input_stream(args.file) as stream, output_stream(args.output) as out:
-            written, counts = write_attitude_csv(out, attitude_runs(estimator, sensor_chunks(path, stream)))
+        with input_stream(args.file) as stream, output_stream(args.output) as out, \
+                contextlib.closing(chunks_with_progress(sensor_chunks(path, stream), stream, path)) as chunks:
+            written, counts = write_attitude_csv(out, attitude_runs(estimator, chunks))
     except BrokenPipeError:  # the reader of standard output stopped (sepahrs run FILE | head): end as cat does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
         return BROKEN_PIPE_STATUS
@@ -239,6 +241,40 @@ def attitude_runs(estimator, chunks):
         else:
             timing = {"timestamps": samples.t}
         yield samples.t, estimator.run(samples.gyr, samples.acc, samples.mag, **timing)
+
+
+def chunks_with_progress(chunks, stream, path):
+    """The SensorSamples `chunks` read from binary `stream` of file `path`, with the progress line
+    (console.progress) of the bytes of `stream` run drawn at the start and after each chunk, if progress_total
+    gives a size; a line left unfinished (the chunks failed or their reader stopped) is ended."""
+    total = progress_total(stream)
+    if not total:
+        yield from chunks
+        return
+    label, done = f"bytes of {Path(path).name}", 0
+    progress(done, total, label)
+    try:
+        for samples in chunks:
+            yield samples
+            done = stream.tell()
+            if done < total:  # the whole is drawn, ending the line, once the chunks end
+                progress(done, total, label)
+    except BaseException:
+        sys.stderr.write("\n")
+        raise
+    progress(total, total, label)
+
+
+def progress_total(stream):
+    """The size in bytes of the input `stream` for the progress line: its file's, if standard error is a terminal
+    and `stream` reads a regular file; else 0 (no progress line)."""
+    if not sys.stderr.isatty():
+        return 0
+    try:
+        status = os.fstat(stream.fileno())
+    except (OSError, ValueError):  # io.UnsupportedOperation: a stream of no file
+        return 0
+    return status.st_size if stat.S_ISREG(status.st_mode) else 0
 
 
 def read_sensor_csv(path, extra=()):
