@@ -4,6 +4,8 @@ Output is byte-reproducible for a given derive/ and the pinned CasADi. Without -
 files go to the source tree of an editable install (`pip install -e .`); from any other
 install --out is needed. `--check` generates into memory and fails with a diff when the
 files in DIR (default: the source tree, or the installed package's generated/) differ.
+Exit status: 0 written or, with --check, current; 1 stale (--check); 2 when it cannot run
+(asked to write into an installed package, or CasADi or SymPy missing: sepahrs/cli.py).
 """
 import difflib
 import hashlib

@@ -1,7 +1,9 @@
 """The `sepahrs` command line: one subcommand per module, each with add_arguments(parser) and main(args).
 
 Only the chosen subcommand's module is imported, so `sepahrs demo` never loads
-CasADi; `generate` is the one command that needs derive/.
+CasADi; `generate` is the one command that needs derive/, and without CasADi or SymPy
+it exits 2 saying what to install (so `generate --check` tells "cannot check", 2, from
+"stale", 1).
 """
 import argparse
 import importlib
@@ -38,6 +40,7 @@ def main(argv=None):
     except ModuleNotFoundError as error:
         if error.name not in ("casadi", "sympy"):
             raise
-        sys.exit(f"sepahrs {chosen}: needs {error.name}, the model's: pip install 'sepahrs[derive]'")
+        print(f"sepahrs {chosen}: needs {error.name}, the model's: pip install 'sepahrs[derive]'", file=sys.stderr)
+        sys.exit(2)
     args = parser.parse_args(argv)
     sys.exit(importlib.import_module(COMMANDS[args.command][0]).main(args))

@@ -2,7 +2,8 @@
 digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
 reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
 status 141 when its reader leaves, shows its progress on a terminal; `evaluate` likewise for unreadable recordings;
-parameters by name on both, strictly typed; `--version`; the help's status legend; the demo without matplotlib."""
+parameters by name on both, strictly typed; `--version`; the help's status legend; `generate --check`'s statuses;
+the demo without matplotlib."""
 import io
 import os
 import re
@@ -447,6 +448,22 @@ def test_run_help_lists_every_status_flag(capsys):
     for flag in Status:
         if flag:
             assert f"{int(flag)} {flag.name}" in legend
+
+
+# ---------------------------------------------------------------- generate --check
+
+@pytest.mark.parametrize("module", ["casadi", "sympy"])
+def test_generate_check_that_cannot_check_exits_2_not_1_as_for_stale_files(module):
+    """Without CasADi or SymPy, `generate --check` exited 1, as for stale files; CI could not tell them apart."""
+    run = subprocess.run(sepahrs_command("generate", "--check", setup=f"import sys; sys.modules[{module!r}] = None; "),
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2
+    assert run.stderr == f"sepahrs generate: needs {module}, the model's: pip install 'sepahrs[derive]'\n"
+
+
+def test_generate_check_exits_1_for_stale_files(tmp_path, capsys):
+    assert sepahrs("generate", "--check", "--out", tmp_path) == 1  # an empty folder: every file missing
+    assert "stale" in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------- evaluate
