@@ -26,13 +26,15 @@ def number(text):
 
 
 def coerced(name, value):
-    """value as the type of parameter `name`: a choice by its name, a boolean strictly (True/False, 0/1,
-    "true"/"false", "yes"/"no", "on"/"off"), a real as float; ValueError naming the parameter otherwise."""
+    """value as the type of parameter `name`: a choice by its name in any case (lower-cased: "NED" is "ned"), a
+    boolean strictly (True/False, 0/1, "true"/"false", "yes"/"no", "on"/"off"), a real as float; ValueError naming
+    the parameter otherwise."""
     kind = PARAMETERS[name][0]
     if kind in CHOICES:
-        if value not in CHOICES[kind]:
+        choice = value.strip().lower() if isinstance(value, str) else value
+        if choice not in CHOICES[kind]:
             raise ValueError(f"{name} must be one of {', '.join(CHOICES[kind])}, not {value!r}")
-        return value
+        return choice
     if kind == "bool":
         return boolean(name, value)
     return real(name, value)

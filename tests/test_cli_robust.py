@@ -2,8 +2,8 @@
 digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
 reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
 status 141 when its reader leaves, shows its progress on a terminal; `evaluate` likewise for unreadable recordings;
-parameters by name on both, strictly typed; `--version`; the help's status legend; `generate --check`'s statuses;
-the demo without matplotlib."""
+parameters by name on both, strictly typed, choices in any case; `--version`; the help's status legend; `generate
+--check`'s statuses; the demo without matplotlib."""
 import io
 import os
 import re
@@ -420,6 +420,24 @@ def test_estimator_parameters_are_converted_strictly(name, value, accepted):
     assert converted == accepted and type(converted) is type(accepted)
 
 
+def test_choices_are_taken_in_any_case_as_their_lower_case_names():
+    """Estimator(frame="NED") was refused."""
+    params = Estimator(frame="NED", scheme="Orthogonal", attitude=" DCM ").params
+    assert (params.frame, params.scheme, params.attitude) == ("ned", "orthogonal", "dcm")
+
+
+def test_run_takes_choices_in_any_case(tmp_path, recording):
+    write_sensor_csv(tmp_path / "in.csv", recording.t, recording.gyr, recording.acc, recording.mag)
+    assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "lower.csv", "--scheme", "unseparated",
+                   "--attitude", "quaternion", "--param", "frame=ned") == 0
+    assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "upper.csv", "--scheme", "UNSEPARATED",
+                   "--attitude", "Quaternion", "--param", "frame=NED") == 0
+    expected = Estimator(scheme="unseparated", attitude="quaternion", frame="ned").run(
+        recording.gyr, recording.acc, recording.mag, timestamps=recording.t)
+    assert (tmp_path / "upper.csv").read_bytes() == (tmp_path / "lower.csv").read_bytes()
+    assert np.array_equal(output_values(tmp_path / "upper.csv")[:, 1:5], expected.quaternion)
+
+
 @pytest.mark.parametrize("arguments, error, message", [
     ({"mag_rejection": "nope"}, ValueError, "mag_rejection is a boolean"),
     ({"mag_rejection": 1.0}, ValueError, "mag_rejection is a boolean"),
@@ -427,6 +445,8 @@ def test_estimator_parameters_are_converted_strictly(name, value, accepted):
     ({"tau_acc": "9_0"}, ValueError, "tau_acc is a real number"),
     ({"tau_acc": np.True_}, ValueError, "tau_acc is a real number"),
     ({"field": 5}, TypeError, "unknown estimator parameter(s) field"),
+    ({"frame": "North"}, ValueError, "frame must be one of enu, ned, nwu, not 'North'"),
+    ({"frame": 1}, ValueError, "frame must be one of enu, ned, nwu, not 1"),
 ])
 def test_estimator_refuses_a_value_naming_its_parameter_and_type(arguments, error, message):
     with pytest.raises(error, match=re.escape(message)):
