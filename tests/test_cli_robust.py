@@ -3,11 +3,13 @@ digit, never leaves a partial or overwritten file (nor replaces a device or FIFO
 reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
 status 141 when its reader leaves, shows its progress on a terminal; `evaluate` likewise for unreadable recordings;
 parameters by name on both, strictly typed, choices in any case; `--version`; the help's status legend; `generate
---check`'s statuses; the demo without matplotlib."""
+--check`'s statuses; the demo without matplotlib, its folder ignored by git."""
+import argparse
 import io
 import os
 import re
 import resource
+import shutil
 import stat
 import subprocess
 import sys
@@ -539,6 +541,17 @@ def test_demo_without_matplotlib_prints_its_table_and_a_note_and_succeeds(tmp_pa
     out = capsys.readouterr().out
     assert "| dcm/orthogonal " in out and "the plot needs matplotlib" in out
     assert not (tmp_path / "demo.png").exists() and (tmp_path / "recording.csv").exists()
+
+
+@pytest.mark.skipif(shutil.which("git") is None or not (REPO / ".git").exists(), reason="needs git and a clone")
+def test_the_demos_default_folder_is_ignored_by_git():
+    """`sepahrs demo` in the checkout wrote sepahrs-demo/ there, untracked and not ignored."""
+    parser = argparse.ArgumentParser()
+    demo.add_arguments(parser)
+    folder = parser.parse_args([]).out
+    assert not folder.is_absolute()
+    run = subprocess.run(["git", "-C", REPO, "check-ignore", "-q", folder / "demo.png"], timeout=60)
+    assert run.returncode == 0
 
 
 def test_evaluate_and_demo_share_one_progress_line_and_one_table_formatter():
