@@ -80,6 +80,19 @@ def pushed_east(acceleration, t_start, t_end, recording):
     return as_recorded(recording)._replace(acc=acc)
 
 
+def tapped(t_start, t_end, recording):
+    """The samples with a tap every TAP_PERIOD s for t_start <= t < t_end: the accelerometer reads TAP_G (uniform,
+    drawn per tap) g more along a random direction in body axes for TAP_DURATION s (TAP_SEED: the same taps each
+    run)."""
+    rng = np.random.default_rng(TAP_SEED)
+    acc = recording.acc.copy()
+    for tap_at in np.arange(t_start, t_end, TAP_PERIOD):
+        direction = rng.standard_normal(3)
+        during = (recording.t >= tap_at) & (recording.t < tap_at + TAP_DURATION)
+        acc[during] += rng.uniform(*TAP_G) * recording.settings.g * direction / np.linalg.norm(direction)
+    return as_recorded(recording)._replace(acc=acc)
+
+
 @dataclass(frozen=True)
 class Case:
     """One row of the suite: a recording, what spoils its samples, and what the figures compare against."""
@@ -106,6 +119,16 @@ PARKED_MAGNET = (0.35, 0.0, 0.0)           # m east of the sensor, default momen
 HARD_IRON = (12.0, -12.0, 10.0)            # µT, |h| = 19.7 µT
 SOFT_IRON = ((1.08, 0.03, -0.02), (0.03, 0.92, 0.04), (-0.02, 0.04, 1.01))
 TUMBLING_RMS, TUMBLING_BAND = 1.0, (0.02, 0.2)  # rad/s, Hz: a slow random rotation that turns through every side
+AT_REST_UNTIL = 90.0                       # s, the "at rest, then motion" cases are held still until here
+PLACED = (30.0, 150.0)                     # s, the parked and the attached magnet's time near the sensor: placed in
+                                           # the "at rest then motion" cases at rest, still there as the motion starts
+EARTH_FIELD = math.hypot(MOTION.field_h, MOTION.field_z)  # µT, |B_earth| = 50.6 µT
+ATTACHED_DIRECTION = (2.0 / 3.0, -2.0 / 3.0, 1.0 / 3.0)  # body axes, the attached magnet's field
+ATTACHED_STRENGTHS = (0.1, 0.3, 1.0, 3.0)  # the attached magnet's field over EARTH_FIELD
+VIBRATIONS = ((1.0, (2.0, 5.0)), (3.0, (10.0, 30.0)), (3.0, (60.0, 80.0)), (10.0, (60.0, 80.0)))  # m/s² RMS, Hz
+                                           # (60-80 Hz: above the 50 Hz Nyquist rate, sampled as 20-40 Hz)
+TAPS = (100.0, 160.0)                      # s, the taps come in here (in 300 s of the default motion)
+TAP_PERIOD, TAP_DURATION, TAP_G, TAP_SEED = 1.0, 0.02, (5.0, 10.0), 0  # s, s, g: the taps' pulses
 
 
 def lasting(settings, duration):
@@ -133,6 +156,7 @@ def bias_cases():
     step = replace(motion, gyr_bias_steps=((300.0, (DEG, DEG, DEG)),))
     return [Case("bias 0.5°/s each axis", replace(motion, gyr_bias=(0.5 * DEG,) * 3)),
             Case("bias 2°/s each axis", replace(motion, gyr_bias=(2.0 * DEG,) * 3)),
+            Case("bias 0.5°/s z only", replace(motion, gyr_bias=(0.0, 0.0, 0.5 * DEG))),
             Case("bias 2°/s z only", replace(motion, gyr_bias=(0.0, 0.0, 2.0 * DEG))),
             Case("bias step +1°/s each axis at 300 s", step, event=(300.0, 300.0), undisturbed=motion),
             Case("bias drift 1°/s per 10 min each axis", replace(motion, gyr_bias_drift=(DEG / 600.0,) * 3))]
@@ -150,35 +174,62 @@ def input_cases():
     cases = [Case(name, motion, functools.partial(replaced, sensors, value, EVENT_AT, EVENT_AT + duration),
                   event=(EVENT_AT, EVENT_AT + duration)) for name, sensors, value, duration in bursts]
     sideways = functools.partial(pushed_east, 5.0 * MOTION.g, EVENT_AT, EVENT_AT + 5.0)
-    return cases + [Case("acc +5 g sideways 5 s", motion, sideways, event=(EVENT_AT, EVENT_AT + 5.0))]
+    taps = (f"taps {TAP_G[0]:g}-{TAP_G[1]:g} g {TAP_DURATION * 1e3:g} ms every {TAP_PERIOD:g} s "
+            f"for {TAPS[1] - TAPS[0]:g} s")
+    return cases + [Case("acc +5 g sideways 5 s", motion, sideways, event=(EVENT_AT, EVENT_AT + 5.0)),
+                    Case(taps, motion, functools.partial(tapped, *TAPS), event=TAPS)]
+
+
+def disturbance_case(name, settings, event):
+    """A case of a magnetic disturbance over `event`, against the same recording without it."""
+    return Case(name, settings, event=event, undisturbed=without_disturbance(settings))
 
 
 def magnet_cases():
-    """A magnet parked near the moving sensor for 1 s to 5 min."""
+    """A magnet parked near the moving sensor for 1 s to 5 min; one parked near the sensor at rest, there still as
+    the motion starts."""
     cases = []
     for label, duration in (("1 s", 1.0), ("10 s", 10.0), ("60 s", 60.0), ("5 min", 300.0)):
         magnet = MagnetPass(t_start=MAGNET_AT, t_end=MAGNET_AT + duration, start=PARKED_MAGNET, end=PARKED_MAGNET)
-        settings = replace(lasting(MOTION, 600.0), magnets=(magnet,))
-        cases.append(Case(f"magnet {label}", settings, event=(magnet.t_start, magnet.t_end),
-                          undisturbed=without_disturbance(settings)))
+        cases.append(disturbance_case(f"magnet {label}", replace(lasting(MOTION, 600.0), magnets=(magnet,)),
+                                      (magnet.t_start, magnet.t_end)))
+    magnet = MagnetPass(t_start=PLACED[0], t_end=PLACED[1], start=PARKED_MAGNET, end=PARKED_MAGNET)
+    at_rest = replace(lasting(MOTION, 600.0), still=((0.0, AT_REST_UNTIL),), magnets=(magnet,))
+    return cases + [disturbance_case("magnet at rest, then motion", at_rest, PLACED)]
+
+
+def attached_cases():
+    """A magnet attached to the sensor (a field fixed in body axes) of 0.1 to 3 times the Earth field, placed and
+    removed in motion, and placed at rest, there as the motion starts (AT_REST_UNTIL s) and removed in motion."""
+    cases = []
+    for strength in ATTACHED_STRENGTHS:
+        field_b = tuple(strength * EARTH_FIELD * axis for axis in ATTACHED_DIRECTION)
+        attached = replace(lasting(MOTION, 600.0), body_fields=((*PLACED, field_b),))
+        cases += [disturbance_case(f"attached magnet {strength:g}x in motion", attached, PLACED),
+                  disturbance_case(f"attached magnet {strength:g}x at rest, then motion",
+                                   replace(attached, still=((0.0, AT_REST_UNTIL),)), PLACED)]
     return cases
 
 
 def environment_cases():
-    """Vibration, and a magnetometer with hard and soft iron, with and without online calibration, under the
-    random motion (which shows the magnetometer from one side only: a cap of the ellipsoid, not enough for the
-    calibration to converge) and tumbling (every side)."""
-    vibration = replace(lasting(MOTION, 300.0), translation_rms=3.0, translation_band=(10.0, 30.0))
+    """Vibration (VIBRATIONS, in place of the default motion's translation; tools/simulate.py takes the acceleration
+    at the sample times, so above 50 Hz it aliases), and a magnetometer with hard and soft iron, with and without
+    online calibration, under the random motion (which shows the magnetometer from one side only: a cap of the
+    ellipsoid, not enough for the calibration to converge) and tumbling (every side)."""
+    vibrations = [Case(f"vibration {rms:g} m/s² {band[0]:g}-{band[1]:g} Hz",
+                       replace(lasting(MOTION, 300.0), translation_rms=rms, translation_band=band))
+                  for rms, band in VIBRATIONS]
     uncalibrated = replace(lasting(MOTION, 600.0), mag_hard_iron=HARD_IRON, mag_soft_iron=SOFT_IRON)
     tumbling = replace(uncalibrated, rotation_rms=TUMBLING_RMS, rotation_band=TUMBLING_BAND)
-    return [Case("vibration 3 m/s² 10-30 Hz", vibration),
-            Case("uncalibrated mag, calibration off", uncalibrated, params=(("mag_calibration", False),)),
-            Case("uncalibrated mag, calibration on", uncalibrated, params=(("mag_calibration", True),)),
-            Case("uncalibrated mag tumbling, calibration off", tumbling, params=(("mag_calibration", False),)),
-            Case("uncalibrated mag tumbling, calibration on", tumbling, params=(("mag_calibration", True),))]
+    return vibrations + [
+        Case("uncalibrated mag, calibration off", uncalibrated, params=(("mag_calibration", False),)),
+        Case("uncalibrated mag, calibration on", uncalibrated, params=(("mag_calibration", True),)),
+        Case("uncalibrated mag tumbling, calibration off", tumbling, params=(("mag_calibration", False),)),
+        Case("uncalibrated mag tumbling, calibration on", tumbling, params=(("mag_calibration", True),))]
 
 
-CASES = tuple(rotation_cases() + bias_cases() + input_cases() + magnet_cases() + environment_cases())
+CASES = tuple(rotation_cases() + bias_cases() + input_cases() + magnet_cases() + attached_cases()
+              + environment_cases())
 PLOTTED = ("rotation 10°/s horizontal +motion 9D", "gap 10 s", "magnet 60 s", "bias step +1°/s each axis at 300 s")
 
 
