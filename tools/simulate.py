@@ -84,8 +84,8 @@ class SimulationSettings:
     field_h: float = 18.964               # µT, horizontal Earth field H (Kyiv, as in the paper)
     field_z: float = -46.962              # µT, vertical (up) Earth field Z (negative: pointing down)
     magnets: tuple = ()                   # MagnetPass episodes of magnetic disturbance
-    body_fields: tuple = ()               # (t_start, t_end, (bx, by, bz)) s and µT: a field fixed in body axes present
-                                          # while t_start <= t <= t_end (a magnet attached to the sensor)
+    body_fields: tuple = ()               # (t_start, t_end, (bx, by, bz)) s and µT: a field fixed in body axes,
+                                          # present while t_start <= t <= t_end (a magnet attached to the sensor)
     still: tuple = ()                     # (t_start, t_end) s intervals in which the sensor is held still: rate
                                           # and linear acceleration exactly 0 (sorted, at least 2 still_ramp apart)
     still_ramp: float = 1.0               # s, the motion fades out before and back in after each still interval
@@ -341,7 +341,8 @@ def simulate(settings=SimulationSettings()):
     earth = earth_field(settings)
     biases = gyroscope_biases(settings, rng["gyr_bias_walk"], t)
     mag_noise = white_noise(rng["mag_noise"], settings.mag_noise_density, settings.rate, count)
-    mag, disturbance = with_body_fields(settings, t, dcm, magnetometer(settings, dcm, earth + magnets, mag_noise), magnets)
+    mag, disturbance = with_body_fields(settings, t, dcm, magnetometer(settings, dcm, earth + magnets, mag_noise),
+                                        magnets)
     return Recording(
         t=t,
         gyr=body_rates + biases + white_noise(rng["gyr_noise"], settings.gyr_noise_density, settings.rate, count),
