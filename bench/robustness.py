@@ -1,29 +1,43 @@
-"""Robustness of sepahrs on simulated recordings with known truth: one table row per case.
+"""Robustness of sepahrs beside VQF and x-io Fusion on simulated recordings with known truth: rows per case.
 
     python bench/robustness.py [--scheme orthogonal] [--attitude dcm] [--param K=V ...] [--case TEXT ...]
-                               [--json FILE] [--plot FILE.png]
+                               [--peers none|vqf|fusion|all] [--json FILE] [--plot FILE.png]
 
 A case is a simulated recording (tools/simulate.py, 100 Hz, 60-600 s) and a function that spoils its
-samples (a gap, a burst of bad values) before the C-backend estimator sees them: constant rotations about
+samples (a gap, a burst of bad values, taps) before the C-backend estimator sees them: constant rotations about
 the vertical and a horizontal axis (pure, and on top of the default random motion; with the magnetometer,
 9D, and about the vertical also without, 6D), gyro biases (constant, a step, a drift), gaps, bursts of
-invalid input, a magnet parked near the sensor, vibration and an uncalibrated magnetometer (CASES below).
+invalid input, accelerometer shocks (taps), a magnet parked near the moving sensor, or near the sensor at rest
+and still there as the motion starts, a magnet attached to the sensor (a field fixed in body axes, 0.1-3 times
+the Earth field, placed in motion or at rest), vibration (up to 10 m/s², also above the 50 Hz Nyquist rate,
+where it aliases) and an uncalibrated magnetometer (CASES below).
+The peers (bench/peer_filters.py: VQF with its default parameters, x-io Fusion with x-io's recommended settings)
+run on exactly the samples sepahrs sees, spoiled ones included, fed as a user would feed them: a sample without a
+finite gyroscope is skipped (the estimate held), a non-finite accelerometer or magnetometer sample is given as
+[0 0 0], which both take as no sample; 6D: VQF's quat6D, Fusion's update_no_magnetometer. Both give body -> ENU
+quaternions as sepahrs (peer_filters' docstring: how that was found), so the same figures apply.
 Every figure compares the filter with the recording's truth (tools/metrics.py: tilt = BROAD's inclination):
 - peak: the largest error after the first SETTLE s (the start-up alignment), deg;
 - steady: the RMS error over the last third of the recording (the last 200 s of 600 s), deg;
 - recovery, for a case with an event (a gap, a burst, a magnet, a bias step): the time from the event's
   end until the estimate stays, to the end of the recording, within RECOVERY["tilt"] / RECOVERY["heading"]
-  of the estimate of the undisturbed reference run (the same recording without the event: the same motion
-  and noise), and the bias within RECOVERY["bias"] of its value just before the event (if the event leaves
-  the true bias as it was); s, "not recovered" if still outside at the end, "—" without an event;
-- final bias error: |estimated - true gyro bias| at the end, deg/s.
+  of the estimate of the same filter's undisturbed reference run (the same recording without the event: the
+  same motion and noise), and the bias within RECOVERY["bias"] of its value just before the event (if the event
+  leaves the true bias as it was); s, "not recovered" if still outside at the end, "—" without an event (a bias
+  still converging at the event, as VQF's is for minutes from its start at 0, reads "not recovered" even where
+  it stays equal to the undisturbed run's);
+- final bias error: |estimated - true gyro bias| at the end, deg/s ("—" for Fusion: no bias estimate).
 6D rows show the heading's drift since SETTLE s instead of its error: without the magnetometer heading is
-unobservable and drifts, as expected. The whole suite takes about a minute with the C backend on one CPU.
+unobservable and drifts, as expected. The table has a line per filter of each case (sepahrs first).
+The whole suite (65 cases) takes 2-4 minutes on one CPU, almost all of it simulating the recordings (the
+constant rotations are integrated sample by sample in Python, ~2.5 min); the filters' runs take ~3 s for sepahrs
+(C backend), ~3 s for VQF (its compiled updateBatch) and ~8 s for Fusion (a Python loop over the samples).
 
---scheme, --attitude and --param K=V (docs/parameters.md; as `sepahrs evaluate`) set the filter;
---case TEXT keeps the cases whose name contains TEXT (repeatable); --json FILE writes every row's figures;
---plot FILE.png the tilt and heading errors against time of a few cases (PLOTTED). Progress on stderr.
-tests/test_robustness.py asserts the suite's properties on these same cases.
+--scheme, --attitude and --param K=V (docs/parameters.md; as `sepahrs evaluate`) set sepahrs' filter;
+--case TEXT keeps the cases whose name contains TEXT (repeatable); --peers the peers run (default all; one whose
+package is not installed is left out with a note); --json FILE writes every case's figures (the peers' under
+"peers"); --plot FILE.png sepahrs' tilt and heading errors against time of a few cases (PLOTTED). Progress on
+stderr. tests/test_robustness.py asserts the suite's properties (sepahrs') on these same cases.
 """
 import argparse
 import functools
@@ -41,6 +55,13 @@ from sepahrs.tools.console import add_form_arguments
 from sepahrs.tools.evaluate import parsed_params, progress
 from sepahrs.tools.metrics import error_angles, error_quaternion, inclination_error
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
+
+if __package__:  # imported as bench.robustness (tests/test_robustness.py)
+    from . import peer_filters
+else:  # run as a script: bench/ is on the path
+    import peer_filters
+
+SEPAHRS = "sepahrs"                        # the filter column of sepahrs' rows
 
 DEG = math.pi / 180.0                      # rad per degree
 SETTLE = 10.0                              # s, the peak errors and the 6D heading drift count from here
@@ -246,7 +267,7 @@ class Run:
     """A filter run over a recording's samples."""
     quaternion: np.ndarray                 # (N, 4) estimate after each sample, body -> ENU [w x y z]
     bias_index: np.ndarray                 # (M,) sample indices after which the bias was read
-    bias: np.ndarray                       # (M, 3) rad/s, the estimated bias then
+    bias: np.ndarray                       # (M, 3) rad/s, the estimated bias then; None: the filter has none
 
 
 @dataclass(frozen=True)
@@ -257,6 +278,7 @@ class Outcome:
     t: np.ndarray
     errors: dict                           # {"tilt", "heading"}: (N,) deg (6D heading: the drift since SETTLE)
     figures: dict
+    filter: str = SEPAHRS                  # SEPAHRS or a peer's label
 
 
 @functools.lru_cache(maxsize=None)
@@ -265,24 +287,43 @@ def recorded(settings):
     return simulate(settings)
 
 
-def filter_run(samples, filter_params, use_mag, rate):
+def bias_indices(count):
+    """(M,) the index of the last sample of each chunk of BIAS_PERIOD samples (of `count`): the bias is read there."""
+    return np.minimum(np.arange(BIAS_PERIOD, count + BIAS_PERIOD, BIAS_PERIOD), count) - 1
+
+
+def sepahrs_run(samples, filter_params, use_mag, rate):
     """The C-backend Estimator(**filter_params) over `samples` at `rate` Hz, in chunks of BIAS_PERIOD samples
     to read the bias; without the magnetometer if not use_mag."""
     estimator = Estimator(backend="c", **dict(filter_params))
-    quaternions, bias_index, bias = [], [], []
+    quaternions, bias = [], []
     for start in range(0, len(samples.gyr), BIAS_PERIOD):
         chunk = slice(start, start + BIAS_PERIOD)
         mag = samples.mag[chunk] if use_mag else None
         quaternions.append(estimator.run(samples.gyr[chunk], samples.acc[chunk], mag, dt=1.0 / rate).quaternion)
-        bias_index.append(min(start + BIAS_PERIOD, len(samples.gyr)) - 1)
         bias.append(estimator.bias)
-    return Run(np.concatenate(quaternions), np.array(bias_index), np.array(bias))
+    return Run(np.concatenate(quaternions), bias_indices(len(samples.gyr)), np.array(bias))
+
+
+def peer_run(peer, samples, use_mag, rate):
+    """The peer filter `peer` (bench/peer_filters.py) over `samples` at `rate` Hz, as a user feeds it; its bias
+    read where sepahrs' is (None if it has no bias estimate)."""
+    quaternion, bias = peer_filters.estimates(peer, samples.gyr, samples.acc, samples.mag if use_mag else None, rate)
+    index = bias_indices(len(quaternion))
+    return Run(quaternion, index, None if bias is None else bias[index])
+
+
+def filter_run(samples, filter_params, peer, use_mag, rate):
+    """sepahrs with `filter_params` (peer None) or the peer `peer` over `samples`."""
+    if peer is None:
+        return sepahrs_run(samples, filter_params, use_mag, rate)
+    return peer_run(peer, samples, use_mag, rate)
 
 
 @functools.lru_cache(maxsize=None)
-def reference_run(settings, filter_params, use_mag):
-    """The filter run over the unspoiled recording of `settings`: the reference of the recovery times."""
-    return filter_run(as_recorded(recorded(settings)), filter_params, use_mag, settings.rate)
+def reference_run(settings, filter_params, peer, use_mag):
+    """The filter's run over the unspoiled recording of `settings`: the reference of the recovery times."""
+    return filter_run(as_recorded(recorded(settings)), filter_params, peer, use_mag, settings.rate)
 
 
 def signed_heading(q_err):
@@ -315,19 +356,20 @@ def recovery_time(t, distance, threshold, t_end):
     return math.inf if last == len(t) - 1 else float(t[last + 1] - t_end)
 
 
-def recovery_times(case, run, recording, filter_params):
-    """{"tilt", "heading", "bias"}: the recovery times (s) of an event case (see the module docstring)."""
+def recovery_times(case, run, recording, filter_params, peer):
+    """{"tilt", "heading", "bias"}: the recovery times (s) of an event case (see the module docstring); no bias
+    time for a filter without a bias estimate."""
     t_start, t_end = case.event
-    reference = reference_run(case.undisturbed or case.settings, filter_params, case.use_mag)
+    reference = reference_run(case.undisturbed or case.settings, filter_params, peer, case.use_mag)
     distance = error_angles(run.quaternion, reference.quaternion)
     times = {"tilt": recovery_time(recording.t, np.degrees(distance["inclination"]), RECOVERY["tilt"], t_end),
              "heading": recovery_time(recording.t, np.degrees(distance["heading"]), RECOVERY["heading"], t_end)}
     before = np.searchsorted(run.bias_index, np.searchsorted(recording.t, t_start)) - 1  # last reading before
     bias_unchanged = np.array_equal(recording.gyr_bias[run.bias_index[before]], recording.gyr_bias[-1])
+    if run.bias is None or not bias_unchanged:
+        return {**times, "bias": None}
     bias_distance = np.degrees(np.linalg.norm(run.bias - run.bias[before], axis=1))
-    times["bias"] = (recovery_time(recording.t[run.bias_index], bias_distance, RECOVERY["bias"], t_end)
-                     if bias_unchanged else None)
-    return times
+    return {**times, "bias": recovery_time(recording.t[run.bias_index], bias_distance, RECOVERY["bias"], t_end)}
 
 
 def peak_and_steady(t, errors):
@@ -336,20 +378,22 @@ def peak_and_steady(t, errors):
     return float(np.max(errors[t >= SETTLE])), float(np.sqrt(np.mean(steady ** 2)))
 
 
-def evaluated(case, filter_params):
-    """The Outcome of `case` with the estimator parameters `filter_params` ((name, value), ...; the case's own
-    parameters added)."""
-    filter_params = tuple(sorted({**dict(filter_params), **dict(case.params)}.items()))
+def evaluated(case, filter_params, peer=None):
+    """The Outcome of `case` for sepahrs with the estimator parameters `filter_params` ((name, value), ...; the
+    case's own parameters added), or, given `peer` (a key of bench/peer_filters.py's PEERS), for that peer with its
+    own settings (filter_params unused) on the same samples."""
+    filter_params = () if peer else tuple(sorted({**dict(filter_params), **dict(case.params)}.items()))
     recording = recorded(case.settings)
-    run = filter_run(case.spoiled(recording), filter_params, case.use_mag, case.settings.rate)
+    run = filter_run(case.spoiled(recording), filter_params, peer, case.use_mag, case.settings.rate)
     errors = attitude_errors(run.quaternion, recording, case.use_mag)
     figures = {}
     for name in ("tilt", "heading"):
         figures[f"{name}_peak"], figures[f"{name}_steady"] = peak_and_steady(recording.t, errors[name])
-    recovery = recovery_times(case, run, recording, filter_params) if case.event else {}
+    recovery = recovery_times(case, run, recording, filter_params, peer) if case.event else {}
     figures.update({f"recovery_{name}": recovery.get(name) for name in RECOVERY})
-    figures["final_bias_error"] = float(np.degrees(np.linalg.norm(run.bias[-1] - recording.gyr_bias[-1])))
-    return Outcome(case, recording.t, errors, figures)
+    figures["final_bias_error"] = (None if run.bias is None else
+                                   float(np.degrees(np.linalg.norm(run.bias[-1] - recording.gyr_bias[-1]))))
+    return Outcome(case, recording.t, errors, figures, peer_filters.PEERS[peer].label if peer else SEPAHRS)
 
 
 # ---------------------------------------------------------------- report
@@ -372,30 +416,43 @@ def cell(value, key):
     return f"{value:.{decimals}f}"
 
 
-def table(outcomes):
-    """The markdown table: a row per case."""
-    lines = ["| case | " + " | ".join(title for _, title in COLUMNS) + " |", "|---|" + "---:|" * len(COLUMNS)]
-    lines += [f"| {o.case.name} | " + " | ".join(cell(o.figures[key], key) for key, _ in COLUMNS) + " |"
-              for o in outcomes]
+def table(rows):
+    """The markdown table: for each case (an item of `rows`: its Outcomes, sepahrs' first) a line per filter, the
+    case named on the first."""
+    lines = ["| case | filter | " + " | ".join(title for _, title in COLUMNS) + " |",
+             "|---|---|" + "---:|" * len(COLUMNS)]
+    lines += [f"| {o.case.name if i == 0 else ''} | {o.filter} | "
+              + " | ".join(cell(o.figures[key], key) for key, _ in COLUMNS) + " |"
+              for outcomes in rows for i, o in enumerate(outcomes)]
     return "\n".join(lines)
 
 
-def preamble(filter_params):
-    """The lines above the table: the filter and how each figure is measured."""
-    return (f"Filter: {dict(filter_params)}, C backend, 100 Hz. Peak: after the first {SETTLE:g} s; steady: RMS over "
-            f"the last third of the recording; recovery: from the event's end until the estimate stays within the "
-            f"threshold of the undisturbed run's (the same recording without the event), the bias within the "
-            f"threshold of its value before the event. 6D rows: heading = drift since {SETTLE:g} s (unobservable).")
+def preamble(filter_params, peers):
+    """The lines above the table: the filters and how each figure is measured."""
+    beside = (f" Beside it, on the same samples (bench/peer_filters.py; a sample without a finite gyroscope skipped, "
+              f"a non-finite accelerometer or magnetometer sample given as none): "
+              f"{', '.join(peer_filters.described(peer) for peer in peers)}." if peers else "")
+    return (f"Filter: sepahrs {dict(filter_params)}, C backend, 100 Hz.{beside} Peak: after the first {SETTLE:g} s; "
+            f"steady: RMS over the last third of the recording; recovery: from the event's end until the estimate "
+            f"stays within the threshold of the same filter's undisturbed run's (the same recording without the "
+            f"event), the bias within the threshold of its value before the event; —: no event, or no bias "
+            f"estimate (Fusion). 6D rows: heading = drift since {SETTLE:g} s (unobservable).")
 
 
-def json_rows(outcomes):
-    """[{"case": name, figure: value, ...}]: inf as "not recovered", no event as null."""
-    return [{"case": o.case.name, **{key: "not recovered" if value is not None and math.isinf(value) else value
-                                     for key, value in o.figures.items()}} for o in outcomes]
+def json_figures(figures):
+    """The figures for JSON: inf as "not recovered", none (no event, no bias estimate) as null."""
+    return {key: "not recovered" if value is not None and math.isinf(value) else value
+            for key, value in figures.items()}
+
+
+def json_rows(rows):
+    """[{"case": name, figure: value, ..., "peers": {label: {figure: value, ...}}}]: sepahrs' figures, the peers'."""
+    return [{"case": outcomes[0].case.name, **json_figures(outcomes[0].figures),
+             "peers": {o.filter: json_figures(o.figures) for o in outcomes[1:]}} for outcomes in rows]
 
 
 def write_plot(path, outcomes):
-    """PNG of the tilt and heading errors against time of the PLOTTED cases run (else of the first four)."""
+    """PNG of sepahrs' tilt and heading errors against time of the PLOTTED cases run (else of the first four)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -428,6 +485,8 @@ def parse_args(argv):
                         help="an estimator parameter (docs/parameters.md), e.g. tau_mag=30; repeatable")
     parser.add_argument("--case", action="append", default=[], metavar="TEXT",
                         help="run only the cases whose name contains TEXT; repeatable")
+    parser.add_argument("--peers", choices=("none", *peer_filters.PEERS, "all"), default="all",
+                        help="the peer filters run beside sepahrs (default all)")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every row's figures as JSON")
     parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG of the errors against time")
     return parser.parse_args(argv)
@@ -445,17 +504,20 @@ def main(argv=None):
     if not cases:
         print(f"robustness: no case name contains any of {args.case}", file=sys.stderr)
         return 2
-    outcomes = []
+    peers, notes = peer_filters.installed({"none": [], "all": list(peer_filters.PEERS)}.get(args.peers, [args.peers]))
+    for note in notes:
+        print(f"robustness: {note}", file=sys.stderr)
+    rows = []
     for done, case in enumerate(cases):
         progress(done, len(cases), case.name)
-        outcomes.append(evaluated(case, filter_params))
+        rows.append([evaluated(case, filter_params), *(evaluated(case, filter_params, peer) for peer in peers)])
     progress(len(cases), len(cases), "done")
-    print(preamble(filter_params) + "\n")
-    print(table(outcomes))
+    print(preamble(filter_params, peers) + "\n")
+    print(table(rows))
     if args.json:
-        args.json.write_text(json.dumps(json_rows(outcomes), indent=2, ensure_ascii=False) + "\n")
+        args.json.write_text(json.dumps(json_rows(rows), indent=2, ensure_ascii=False) + "\n")
     if args.plot:
-        write_plot(args.plot, outcomes)
+        write_plot(args.plot, [outcomes[0] for outcomes in rows])
     return 0
 
 
