@@ -1,12 +1,12 @@
 """The accelerometer channel (beyond the paper): validity, the low-pass in the gyro frame, the
-interval's means, rest detection, the gyro bias and the target of the accelerometer stage (14).
+interval's means, rest detection, the gyro bias's Kalman filter and the target of the accelerometer stage (14).
 
 Nothing here takes a magnetometer input: whatever the magnetometer sees cannot reach the
 tilt, the bias or the rest detector through this channel.
 """
 import casadi as ca
 
-from .numerics import TINY_SQUARED_NORM, clipped
+from .numerics import TINY_SQUARED_NORM, clipped, inverse_of_symmetric, symmetric_entries, symmetric_matrix
 from .position_sensors import up_column_from_accel
 
 # A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt.
@@ -101,9 +101,38 @@ def accel_rotation_error(up_hat, acc, g):
     return ca.cross(up_column_from_accel(acc, g), up_hat)
 
 
-def bias_estimated(bias, gyr_lp, at_rest, accel_error, acc_weight, k_bias, k_rest_bias, bias_clip):
-    """Gyro bias [rad/s]: the integral of the accelerometer's rotation error (k_bias per rad),
-    and at rest the low-passed rate itself (k_rest_bias); clipped to bias_clip."""
-    from_motion = bias - acc_weight * k_bias * accel_error
-    return clipped(ca.if_else(at_rest, low_passed(bias, gyr_lp, k_rest_bias), from_motion), bias_clip)
+def bias_measurement_lowpassed(M, M_rate, L, L_rate, bias, rotation, coefficients):
+    """(M, M_rate, L, L_rate) after a correction interval: the accelerometer's low-pass, run at the interval's
+    rate in the same gyro-propagated frame (carried by the interval's rotation), of the identity and of the
+    bias estimate. A constant body-frame rate error e turns the low-passed acc, and so the accelerometer
+    stage's correction, at the rate M e, not e: the body turned while the low-pass averaged (VQF's LP(R) and
+    LP(R b), here in body axes)."""
+    M, M_rate = lowpass_step(M, M_rate, ca.SX.eye(3), 1, rotation, coefficients)
+    L, L_rate = lowpass_step(L, L_rate, bias, 1, rotation, coefficients)
+    return M, M_rate, L, L_rate
 
+
+def bias_rate_error(correction, interval, up, M, L, bias):
+    """(error, H): the gyro bias as the accelerometer stage sees it over an interval [s]: the stage's turn
+    `correction` (rad, body axes) as a rate, -correction / T, plus the low-passed bias, both horizontal (P_h =
+    I - u u^T: a turn about up moves no accelerometer), against its model H b, H = P_h M. error = y - H bias."""
+    horizontal = ca.SX.eye(3) - up @ up.T
+    H = horizontal @ M
+    return -correction / interval + horizontal @ L - H @ bias, H
+
+
+def bias_covariance_grown(covariance, growth, variance_max):
+    """The bias covariance after an interval without information: each variance grown by `growth` while below
+    variance_max (the initial one): an unobserved bias is forgotten, but never beyond the prior."""
+    grown = [ca.if_else(covariance[k] < variance_max, covariance[k] + growth, covariance[k]) for k in range(3)]
+    return ca.vertcat(*grown, covariance[3:6])
+
+
+def bias_kalman_updated(bias, covariance, error, H, noise_variance, weight, bias_clip):
+    """(bias, covariance) after the Kalman measurement update y = H b + noise (variance noise_variance per
+    component) with the innovation `error` clipped to +-bias_clip; weight 0: no update. The bias stays within
+    +-bias_clip (0: no bias estimation). The covariance is [P11 P22 P33 P12 P13 P23] in (rad/s)^2."""
+    P = symmetric_matrix(covariance)
+    PHt = P @ H.T
+    K = (weight * PHt) @ inverse_of_symmetric(H @ PHt + noise_variance * ca.SX.eye(3))
+    return clipped(bias + K @ clipped(error, bias_clip), bias_clip), symmetric_entries(P - K @ PHt.T)

@@ -18,23 +18,26 @@ replace the state by a valid result: they hold no arithmetic of their own.
 import casadi as ca
 
 from . import status
-from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_estimated, interval_means,
+from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_covariance_grown,
+                            bias_kalman_updated, bias_measurement_lowpassed, bias_rate_error, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector)
 from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
-                              coefficients_updated, converged, identity_entries, initial_covariance, no_calibration,
-                              symmetric_matrix)
+                              coefficients_updated, converged, identity_entries, initial_covariance, no_calibration)
 from .magnetometer import field_components, heading_error, magnetic_disturbance, mag_informative
-from .numerics import clipped, norm_without_overflow, normalized_or, sine
+from .numerics import clipped, norm_without_overflow, normalized_or, sine, symmetric_matrix
 from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_from_accel
 from .schemes import ACCEL_STAGES, MAG_STAGES
 
 FORMS = ("dcm", "quaternion")
 # The accelerometer low-pass started on one sample settles in this many tau_acc (its error below 1 %).
 LOWPASS_SETTLING = 3.0
-BIAS_ERROR_MAX = 0.00873
+# The largest | |a| / g - 1 | of a sample the attitude (re)starts on.
+START_ACC_TOLERANCE = 0.2
+# The largest accelerometer stage's turn per interval [rad] (0.5 deg) that is a bias measurement.
+BIAS_CORRECTION_MAX = 0.00873
 
 MOTION = Layout("motion", "the part of the estimator's state that every sample changes: what the step carries", (
     Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
@@ -56,6 +59,12 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
 ))
 MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
     Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
+    Part("bias_covariance", 6, "(rad/s)^2", "its Kalman filter's covariance [P11 P22 P33 P12 P13 P23]"),
+    Part("bias_lowpass_matrix", 9, "-", "M: the accelerometer's low-pass of the identity in the gyro frame, by which "
+         "a body-frame rate error shows in the accelerometer stage (column-major)"),
+    Part("bias_lowpass_matrix_rate", 9, "1/s", "its rate"),
+    Part("bias_lowpass", 3, "rad/s", "L: the same low-pass of the bias estimate"),
+    Part("bias_lowpass_rate", 3, "rad/s^2", "its rate"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
     Part("acc_drift", 3, "m/s^2", "the rest detector's low-passed deviation of the accelerometer from acc_lp"),
@@ -65,8 +74,8 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("candidate_time", 1, "s", "how long the candidate has been consistent with itself"),
     Part("disturbed_time", 1, "s", "how long the field has been disturbed"),
     Part("heading_aligned", 1, "-", "1 once the heading is aligned by (8)-(9) with a magnetometer"),
-    Part("heading_bias", 3, "rad/s", "the gyroscope bias as the magnetometer sees it, in body axes (the "
-         "integral of its heading error along up); its component along up turns the heading at each correction"),
+    Part("heading_rate", 1, "rad/s", "the turn about up that the gyroscope misses as the magnetometer sees it (the "
+         "integral of its heading error): it turns the heading at each correction, the tilt kept"),
     Part("heading_time", 1, "s", "undisturbed magnetometer time since the heading was last (re)started"),
     Part("hard_iron", 3, "mag units", "the magnetometer's hard-iron offset h (calibrated field: W (m - h))"),
     Part("soft_iron", 6, "-", "the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23]"),
@@ -97,13 +106,14 @@ CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a
     Part("interval", 1, "s", "the correction interval T these are for (0: none yet)"),
     Part("k_acc", 1, "-", "accelerometer stage gain, K_a = k_acc I (14)"),
     Part("k_mag", 1, "-", "magnetometer stage gain, K_m = k_mag I (15)"),
-    Part("k_heading_bias", 1, "rad/s per rad", "heading-bias integral of the magnetometer's heading error"),
-    Part("k_mag_rest", 1, "-", "magnetometer stage gain at rest"),
-    Part("k_heading_bias_rest", 1, "rad/s per rad", "heading-bias integral at rest"),
+    Part("k_heading_bias", 1, "rad/s per rad", "heading-rate integral of the magnetometer's heading error"),
     Part("k_rest", 1, "-", "low-pass factor of the rest detector's signals"),
-    Part("k_rest_bias", 1, "-", "bias low-pass factor toward the rate at rest"),
     Part("rest_drift_th", 1, "m/s^2", "the rest detector's largest acc_drift"),
-    Part("k_bias", 1, "rad/s per rad", "bias integral of the accelerometer's rotation error"),
+    Part("bias_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer's low-pass at the interval's rate"),
+    Part("bias_growth", 1, "(rad/s)^2", "the bias variance's growth per interval, sigma_motion^2 T / t_forget"),
+    Part("bias_variance_max", 1, "(rad/s)^2", "the largest bias variance, bias_sigma_init^2"),
+    Part("bias_motion_noise", 1, "(rad/s)^2", "the variance of the accelerometer's bias measurement in motion"),
+    Part("bias_rest_noise", 1, "(rad/s)^2", "the variance of the bias measurement at rest (the rest rate)"),
     Part("k_field_reference", 1, "-", "low-pass factor of the field reference and candidate"),
     Part("mag_norm_th", 1, "-", "the field monitor's norm threshold (inf: off)"),
     Part("mag_sin_dip_th", 1, "-", "the sine of its dip threshold (inf: off)"),
@@ -112,6 +122,9 @@ OUTCOME = Layout("outcome", "a kernel's verdict on its result", (
     Part("status", 1, "-", "the status flags the kernel decided (the sum of their bits)"),
     Part("valid", 1, "-", "1 if the result is a valid state, to replace the old one"),
 ))
+# The bias filter's parts of MEMORY, in the order accelerometer_channel takes and returns them.
+BIAS_STATE = ("bias", "bias_covariance", "bias_lowpass_matrix", "bias_lowpass_matrix_rate", "bias_lowpass",
+              "bias_lowpass_rate")
 LAYOUTS = (MOTION, MEMORY, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
 
 
@@ -222,16 +235,27 @@ def correction_tuning(p, interval):
     k_acc = ca.if_else(p.use_raw_gains, p.gain_acc, gain_for(interval, p.tau_acc_stage))
     k_mag = ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag))
     k_rest = gain_for(interval, p.tau_rest)
-    k_mag_rest = ca.if_else(p.use_raw_gains, p.gain_mag, gain_for(interval, p.tau_mag_rest))
     dip_on = p.mag_rejection * (p.mag_dip_th < ca.pi / 2)
     return CORRECTION_TUNING.join(
-        interval=interval, k_acc=k_acc, k_mag=k_mag, k_heading_bias=k_mag / p.tau_heading_bias, k_mag_rest=k_mag_rest,
-        k_heading_bias_rest=k_mag_rest / p.tau_heading_bias_rest, k_rest=k_rest,
-        k_rest_bias=gain_for(interval, p.tau_rest_bias),
+        interval=interval, k_acc=k_acc, k_mag=k_mag, k_heading_bias=k_mag / p.tau_heading_bias, k_rest=k_rest,
         rest_drift_th=p.rest_tilt_rate_th * p.gravity * ramp_lag(interval, k_rest),
-        k_bias=k_acc / p.tau_bias, k_field_reference=gain_for(interval, p.tau_field_reference),
+        k_field_reference=gain_for(interval, p.tau_field_reference),
         mag_norm_th=ca.if_else(p.mag_rejection, p.mag_norm_th, ca.inf),
-        mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf))
+        mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf),
+        **bias_noises(p, interval))
+
+
+def bias_noises(p, interval):
+    """The bias filter's tuning for an interval of T s (VQF's): the variance grows by sigma_motion^2 over the
+    forgetting time, and each measurement's variance is the one for which a measurement every interval holds
+    the bias's std at bias_sigma_motion in motion (at bias_sigma_rest at rest): a steady Kalman filter whose
+    P = P + V, P = P W / (P + W) settles at P = s^2 has W = s^4 / V + s^2. The low-pass of the bias
+    measurement is the accelerometer's, at the interval's rate."""
+    growth = p.bias_sigma_motion**2 * interval / p.bias_forgetting_time
+    return dict(bias_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_growth=growth,
+                bias_variance_max=p.bias_sigma_init**2,
+                bias_motion_noise=p.bias_sigma_motion**4 / growth + p.bias_sigma_motion**2,
+                bias_rest_noise=p.bias_sigma_rest**4 / growth + p.bias_sigma_rest**2)
 
 
 # ---------------------------------------------------------------- the state before and at the first sample
@@ -245,13 +269,23 @@ def zeros(layout, **parts):
     return layout.join(**dict({part.name: ca.SX.zeros(part.size) for part in layout.parts}, **parts))
 
 
+def bias_lowpasses_started(bias):
+    """The bias measurement's low-passes at a (re)start, settled as the accelerometer's: M = I, L = bias."""
+    return dict(bias_lowpass_matrix=ca.reshape(ca.SX.eye(3), 9, 1), bias_lowpass_matrix_rate=ca.SX.zeros(9),
+                bias_lowpass=bias, bias_lowpass_rate=ca.SX.zeros(3))
+
+
 def reset(form, p):
-    """(motion, memory) before the first sample: identity attitude, everything else zero, the field monitor's
-    reference the given field unless it is estimated, the magnetometer's calibration none yet (W = I, h = 0)
-    with its initial uncertainty, and the calibrated field's norm the given field's (0 if estimated)."""
+    """(motion, memory) before the first sample: identity attitude, everything else zero, the bias's variance
+    its prior's, the field monitor's reference the given field unless it is estimated, the magnetometer's
+    calibration none yet (W = I, h = 0) with its initial uncertainty, and the calibrated field's norm the given
+    field's (0 if estimated)."""
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
+    bias_variance = p.bias_sigma_init**2
     return (zeros(MOTION, **dict(attitude_parts(form, identity(form)), quaternion=identity("quaternion"))),
-            zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(), calibration_coefficients=no_calibration(),
+            zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(),
+                  calibration_coefficients=no_calibration(), **bias_lowpasses_started(ca.SX.zeros(3)),
+                  bias_covariance=ca.vertcat(bias_variance, bias_variance, bias_variance, ca.SX.zeros(3)),
                   field_norm=norm_without_overflow(reference),
                   calibration_covariance=initial_covariance(p.mag_calibration_hard_iron_std,
                                                             p.mag_calibration_soft_iron_std)))
@@ -265,20 +299,24 @@ def north_guess(attitude_dcm, acc):
 
 
 def started(form, p, sample, motion, memory):
-    """(motion, memory, outcome) at a sample with a valid accelerometer, from the state before (reset's at the
+    """(motion, memory, outcome) at a sample with a valid accelerometer that reads gravity (|a| within
+    START_ACC_TOLERANCE of g: a bump or a spike at power-on is no tilt to start from; the next sample is tried),
+    from the state before (reset's at the
     first sample, the state of before a gap at a restart): the tilt by (8) from this sample alone with the
     heading of the state before, without integrating the gyroscope (the runtime then aligns the heading by
     heading_aligned if the sample has a magnetometer and the heading was never aligned); the filter at rest on
     the sample: low-pass output acc, rest detector on the clipped rate and acc; what the filter learned (bias,
-    field monitor, heading bias) kept, and the heading restarted (heading_time 0)."""
+    field monitor, heading rate) kept, the bias measurement's low-passes settled on the sample, and the heading
+    restarted (heading_time 0)."""
     s, m = SAMPLE.split(sample), MOTION.split(motion)
     rate, clipped_now = clipped_rate(s["gyr"], p.gyr_saturation)
-    acc_valid = accel_valid(s["acc"], p.acc_max) * (1 - clipped_now)
+    acc_valid = accel_accepted(s["acc"], p.gravity, accel_valid(s["acc"], p.acc_max), START_ACC_TOLERANCE)
+    acc_valid = acc_valid * (1 - clipped_now)
     before = dcm_of(form, attitude_of(form, m["attitude"]))
     attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
     motion = zeros(MOTION, **attitude_parts(form, attitude), acc_lowpass=s["acc"])
     memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
-                            heading_time=0)
+                            heading_time=0, **bias_lowpasses_started(MEMORY.split(memory)["bias"]))
     return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
 
 
@@ -334,11 +372,11 @@ def predicted(form, p, tuning, sample, motion, memory):
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
 
-def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias, lowpass, rest, means, tilt_time):
-    """(tilted attitude, bias, rest detector state, at_rest, acc_weight): rest detection and gating on the
-    interval's mean rate and acc, the bias (its integral from LOWPASS_SETTLING tau_acc after a (re)start on),
-    and the accelerometer stage (14) toward the low-passed acc aimed at the middle of the next interval. Takes
-    no magnetometer input."""
+def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias_state, rotation, lowpass, rest, means,
+                          tilt_time):
+    """(tilted attitude, bias state, rest detector state, at_rest, acc_weight): rest detection and gating on the
+    interval's mean rate and acc, the accelerometer stage (14) toward the low-passed acc aimed at the middle of
+    the next interval, and the gyro bias's Kalman filter (bias_estimated). Takes no magnetometer input."""
     interval, (rate_mean, acc_mean, acc_valid) = tuning["interval"], means
     detected = rest_detector(*rest, rate_mean, acc_mean, interval, tuning["k_rest"], p.rest_gyr_th, p.rest_acc_th,
                              tuning["rest_drift_th"], p.bias_clip)
@@ -346,29 +384,49 @@ def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias, lo
     at_rest = rest[3] >= p.rest_min_time
     acc_weight = accel_accepted(acc_mean, p.gravity, acc_valid, p.acc_rejection)
     target = lowpass_ahead(*lowpass, SAMPLE_TUNING.split(sample_tuning)["acc_lowpass"][3], interval / 2)
-    accel_error = accel_rotation_error(up_of(form, attitude_hat), target, p.gravity)
-    settled = tilt_time >= LOWPASS_SETTLING * p.tau_acc  # the low-pass of a (re)start still converging is no error
-    settled = settled * (ca.dot(accel_error, accel_error) < BIAS_ERROR_MAX**2)
-    bias = bias_estimated(bias, rest[0], at_rest, accel_error, settled * acc_weight, tuning["k_bias"],
-                          tuning["k_rest_bias"], p.bias_clip)
+    up = up_of(form, attitude_hat)
+    accel_error = accel_rotation_error(up, target, p.gravity)
+    bias_state = bias_estimated(p, tuning, bias_state, rotation, up, tuning["k_acc"] * accel_error,
+                                acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest, rest[0])
     K_a = tuning["k_acc"] * ca.SX.eye(3)
     tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
-    return tilted, bias, rest, at_rest, acc_weight
+    return tilted, bias_state, rest, at_rest, acc_weight
 
 
-def magnetometer_gains(scheme, p, tuning, rest_time, heading_time):
-    """(k_m, k_heading_bias): the magnetometer stage's gain factor and the heading bias's integral gain, in
-    motion or at rest (rest_time >= rest_min_time). With mag_fast_start k_m is the running mean's T / heading_time while that is larger (heading_time counts the
+def bias_estimated(p, tuning, bias_state, rotation, up, correction, motion_weight, at_rest, rest_rate):
+    """(bias, covariance, M, M_rate, L, L_rate) after an interval: the measurement's low-passes carried and
+    stepped, the covariance grown, then one Kalman update. At rest the measurement is the rest detector's
+    low-passed rate, on every axis. In motion it is the accelerometer stage's turn `correction` (rad) as a
+    rate, horizontal, through the low-pass's M (VQF's motion bias estimation, in body axes): as the body turns
+    every body axis is horizontal at some time, so all three are learned; not while the low-pass of a
+    (re)start still converges or the stage is gated (motion_weight 0), nor from a turn beyond
+    BIAS_CORRECTION_MAX (a disturbance of the accelerometer, not a bias)."""
+    bias, covariance, *lowpasses = bias_state
+    M, M_rate, L, L_rate = bias_measurement_lowpassed(ca.reshape(lowpasses[0], 3, 3), ca.reshape(lowpasses[1], 3, 3),
+                                                      *lowpasses[2:], bias, rotation, tuning["bias_lowpass"])
+    interval, c_rate = tuning["interval"], tuning["bias_lowpass"][3]
+    motion_error, H_motion = bias_rate_error(correction, interval, up, lowpass_ahead(M, M_rate, c_rate, interval / 2),
+                                             lowpass_ahead(L, L_rate, c_rate, interval / 2), bias)
+    motion_weight = motion_weight * (ca.dot(correction, correction) < BIAS_CORRECTION_MAX**2)
+    covariance = bias_covariance_grown(covariance, tuning["bias_growth"], tuning["bias_variance_max"])
+    bias, covariance = bias_kalman_updated(
+        bias, covariance, ca.if_else(at_rest, rest_rate - bias, motion_error), ca.if_else(at_rest, ca.SX.eye(3), H_motion),
+        ca.if_else(at_rest, tuning["bias_rest_noise"], tuning["bias_motion_noise"]), ca.fmax(at_rest, motion_weight),
+        p.bias_clip)
+    return bias, covariance, ca.reshape(M, 9, 1), ca.reshape(M_rate, 9, 1), L, L_rate
+
+
+def magnetometer_gain(scheme, p, tuning, heading_time):
+    """The magnetometer stage's gain factor k_m, the same at rest as in motion: a heading change the magnetometer
+    sees while the gyroscope says nothing turns is a disturbance or a bias, no reason to trust it more. With
+    mag_fast_start k_m is the running mean's T / heading_time while that is larger (heading_time counts the
     weighted interval just ended), but not for the unseparated schemes: their magnetometer also tilts, Z / H
     as much, unstable at such gains."""
-    at_rest = rest_time >= p.rest_min_time
-    k_mag = ca.if_else(at_rest, tuning["k_mag_rest"], tuning["k_mag"])
-    k_heading_bias = ca.if_else(at_rest, tuning["k_heading_bias_rest"], tuning["k_heading_bias"])
     if scheme == "unseparated":
-        return k_mag, k_heading_bias
+        return tuning["k_mag"]
     interval = tuning["interval"]
     averaging = p.mag_fast_start * (tuning["k_mag"] > 0) * interval / ca.fmax(heading_time, interval)
-    return ca.fmax(k_mag, averaging), k_heading_bias
+    return ca.fmax(tuning["k_mag"], averaging)
 
 
 def monitor_restarted(p, monitor, field, restart):
@@ -379,30 +437,30 @@ def monitor_restarted(p, monitor, field, restart):
     return tuple(ca.if_else(restart, new, old) for new, old in zip(restarted, monitor))
 
 
-def heading_turn(heading_bias, up, interval_rotation, at_rest, interval):
-    """The turn about up [rad] that ends an interval: the heading bias's part along up over the interval, and at
-    rest the interval's integrated rotation about up undone (at rest the heading holds: a zero angular-rate
-    update; a slow rotation about the vertical the rest detector takes for rest is the heading bias's to learn)."""
-    return ca.dot(heading_bias, up) * interval + at_rest * ca.dot(interval_rotation, up)
+def heading_turn(heading_rate, up, interval_rotation, at_rest, interval):
+    """The turn about up [rad] that ends an interval: the heading rate over the interval, and at rest the
+    interval's integrated rotation about up undone (at rest the heading holds: a zero angular-rate update; a
+    slow rotation about the vertical the rest detector takes for rest is the heading rate's to learn)."""
+    return heading_rate * interval + at_rest * ca.dot(interval_rotation, up)
 
 
 def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, interval_rotation, mag_latest,
                          mag_latest_valid, monitor, heading):
-    """(attitude, field monitor state, (heading_bias, heading_time, calibration_state), disturbed, mag_rejected):
+    """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected):
     the tilted attitude turned about up (heading_turn); the interval's latest magnetometer sample checked against
     the predicted up; the field monitor on the field seen in the tilted frame (restarted on it, with the heading,
     when a new calibration has just been taken); the scheme's magnetometer stage (15) weighted by the monitor,
-    with the fast start's gain; and the heading bias integrating the heading error it corrects, along up. Takes
+    with the fast start's gain; and the heading rate integrating the heading error it corrects. Takes
     no accelerometer input but the rest time, and every change it makes keeps the tilt (the separated schemes'
     stage, the turn)."""
-    heading_bias, heading_time, calibration_state = heading
+    heading_rate, heading_time, calibration_state = heading
     interval = tuning["interval"]
     informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
     mag_valid = mag_latest_valid * informative
     mag = ca.if_else(mag_valid, mag_latest, ca.SX.zeros(3))
     up = normalized_or(up_of(form, tilted), up_of(form, attitude_hat))
     at_rest = rest_time >= p.rest_min_time
-    turned = turned_about_up(form, tilted, heading_turn(heading_bias, up, interval_rotation, at_rest, interval))
+    turned = turned_about_up(form, tilted, heading_turn(heading_rate, up, interval_rotation, at_rest, interval))
     field = field_components(mag, up)
     recalibrated = mag_valid * (calibration_state == 1)  # a new magnetometer, as it were: restart on its field
     monitor = monitor_restarted(p, monitor, field, recalibrated)
@@ -412,14 +470,13 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_tim
         tuning["mag_norm_th"], tuning["mag_sin_dip_th"], p.new_field_time, p.max_rejection_time,
         p.long_rejection_weight)
     heading_time = heading_time + weight * interval
-    k_mag, k_heading_bias = magnetometer_gains(scheme, p, tuning, rest_time, heading_time)
-    K_m = (weight * k_mag) * ca.SX.eye(3)
+    K_m = (weight * magnetometer_gain(scheme, p, tuning, heading_time)) * ca.SX.eye(3)
     attitude = MAG_STAGES[form][scheme](attitude_hat, turned, mag, K_m, reference[0], reference[1])
     error = heading_error(up, dcm_of(form, turned)[:, 1], mag, reference[0])
-    heading_bias = clipped(heading_bias + (weight * k_heading_bias * error) * up, p.heading_bias_clip)
+    heading_rate = clipped(heading_rate + weight * tuning["k_heading_bias"] * error, p.heading_bias_clip)
     calibration_state = ca.if_else(recalibrated, 2, calibration_state)
     return (attitude, (reference, candidate, candidate_time, disturbed_time),
-            (heading_bias, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
+            (heading_rate, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
 
 
 def latest_mag(motion, memory):
@@ -473,21 +530,25 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     attitude_hat = attitude_of(form, m["attitude"])
     means = interval_means(m["interval_rotation"], m["interval_acc"], m["interval_acc_count"], r["bias"],
                            t["interval"])
-    tilted, bias, rest, at_rest, acc_weight = accelerometer_channel(
-        form, p, sample_tuning, t, attitude_hat, r["bias"], (m["acc_lowpass"], m["acc_lowpass_rate"]),
-        (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
+    carry, angle_sq, _ = within_series_range(m["interval_rotation"])
+    bias_state = tuple(r[name] for name in BIAS_STATE)
+    tilted, bias_state, rest, at_rest, acc_weight = accelerometer_channel(
+        form, p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq),
+        (m["acc_lowpass"], m["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means,
+        m["tilt_time"])
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
         form, scheme, p, t, attitude_hat, tilted, rest[3], m["interval_rotation"], latest_mag(motion, memory),
         m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
-        (r["heading_bias"], r["heading_time"], r["calibration_state"]))
+        (r["heading_rate"], r["heading_time"], r["calibration_state"]))
     motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude),
                                                tilt_time=m["tilt_time"] + t["interval"]))
-    memory = MEMORY.updated(memory, bias=bias, gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3],
-                            field_reference=monitor[0], field_candidate=monitor[1], candidate_time=monitor[2],
-                            disturbed_time=monitor[3], heading_bias=heading[0], heading_time=heading[1],
-                            calibration_state=heading[2])
-    valid = orthonormal(form, attitude, p.orthonormality_tolerance) * finite_sum([bias, *rest, *monitor, *heading])
+    memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), gyr_lp=rest[0], acc_lp=rest[1],
+                            acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
+                            candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],
+                            heading_time=heading[1], calibration_state=heading[2])
+    valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
+             * finite_sum([*bias_state, *rest, *monitor, *heading]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

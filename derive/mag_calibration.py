@@ -21,24 +21,13 @@ and only its raw samples drive this filter: the calibration can never tilt the e
 """
 import casadi as ca
 
-from .numerics import reciprocal_or_zero
+from .numerics import inverse_of_symmetric, reciprocal_or_zero, symmetric_entries, symmetric_matrix
 
 COEFFICIENTS = 9           # D (5: D11 D22 D12 D13 D23; D33 = -D11 - D22), b (3), c
 COVARIANCE = COEFFICIENTS * (COEFFICIENTS + 1) // 2   # the upper triangle, row by row
 # A sample further than this many standard deviations off the predicted ellipsoid is a disturbance,
 # not information: the filter skips it.
 INNOVATION_GATE = 3.0
-
-
-def symmetric_matrix(entries):
-    """The symmetric 3 x 3 matrix of [M11 M22 M33 M12 M13 M23]."""
-    e = entries
-    return ca.vertcat(ca.horzcat(e[0], e[3], e[4]), ca.horzcat(e[3], e[1], e[5]), ca.horzcat(e[4], e[5], e[2]))
-
-
-def symmetric_entries(M):
-    """[M11 M22 M33 M12 M13 M23] of a symmetric matrix."""
-    return ca.vertcat(M[0, 0], M[1, 1], M[2, 2], M[0, 1], M[0, 2], M[1, 2])
 
 
 def identity_entries():
@@ -106,19 +95,6 @@ def coefficients_updated(theta, covariance, last, field_norm, mag, mag_valid, no
     used = mag_valid * (field_norm > 0) * new * ca.fmax(inlier, 1 - converged(covariance, std_max))  # 0/1: either
     gain = used * P_phi / innovation_variance
     return theta + gain * innovation, covariance_upper(P - gain @ P_phi.T), ca.if_else(used, u, last), used
-
-
-def inverse_of_symmetric(M):
-    """M^-1 by the adjugate (0 where M is singular)."""
-    adjugate = ca.vertcat(
-        ca.horzcat(M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1], M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2],
-                   M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]),
-        ca.horzcat(M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2], M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0],
-                   M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]),
-        ca.horzcat(M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0], M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1],
-                   M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]))
-    determinant = M[0, 0] * adjugate[0, 0] + M[0, 1] * adjugate[1, 0] + M[0, 2] * adjugate[2, 0]
-    return adjugate * reciprocal_or_zero(determinant)
 
 
 # sqrt(1 + x) = sum SQRT_SERIES[n] x^n: five terms hold to 1e-5 for |x| <= 0.3 (soft iron within 30 %).

@@ -96,3 +96,27 @@ def series(x, coefficients):
 def sine(x):
     """sin x for |x| <= pi/2 by its Taylor series, exact to rounding; no library call."""
     return x * series(x * x, SINE_OVER_ARGUMENT)
+
+
+def symmetric_matrix(entries):
+    """The symmetric 3 x 3 matrix of [M11 M22 M33 M12 M13 M23]."""
+    e = entries
+    return ca.vertcat(ca.horzcat(e[0], e[3], e[4]), ca.horzcat(e[3], e[1], e[5]), ca.horzcat(e[4], e[5], e[2]))
+
+
+def symmetric_entries(M):
+    """[M11 M22 M33 M12 M13 M23] of a symmetric matrix."""
+    return ca.vertcat(M[0, 0], M[1, 1], M[2, 2], M[0, 1], M[0, 2], M[1, 2])
+
+
+def inverse_of_symmetric(M):
+    """M^-1 by the adjugate (0 where M is singular)."""
+    adjugate = ca.vertcat(
+        ca.horzcat(M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1], M[0, 2] * M[2, 1] - M[0, 1] * M[2, 2],
+                   M[0, 1] * M[1, 2] - M[0, 2] * M[1, 1]),
+        ca.horzcat(M[1, 2] * M[2, 0] - M[1, 0] * M[2, 2], M[0, 0] * M[2, 2] - M[0, 2] * M[2, 0],
+                   M[0, 2] * M[1, 0] - M[0, 0] * M[1, 2]),
+        ca.horzcat(M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0], M[0, 1] * M[2, 0] - M[0, 0] * M[2, 1],
+                   M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]))
+    determinant = M[0, 0] * adjugate[0, 0] + M[0, 1] * adjugate[1, 0] + M[0, 2] * adjugate[2, 0]
+    return adjugate * reciprocal_or_zero(determinant)

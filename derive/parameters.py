@@ -94,17 +94,13 @@ PARAMETERS = (
           "little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)", ACC),
     _real("tau_mag", 30.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
           "correction)", MAG, symbol="K_m"),
-    _real("tau_mag_rest", 5.0, "s", "(0, inf]", "the magnetometer stage's time constant while the accelerometer "
-          "channel sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: "
-          "the heading bias follows it tau_mag / tau_mag_rest times faster)", MAG, symbol="K_m"),
-    _real("tau_heading_bias", INF, "s", "(0, inf]", "heading bias: the magnetometer stage's heading error (rad) "
-          "integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose "
-          "part along up turns the heading at each correction (the tilt kept): a bias error about the vertical (a "
-          "rotation the rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the "
-          "loop critically (inf: off)", MAG),
-    _real("tau_heading_bias_rest", 20.0, "s", "(0, inf]", "the same at rest, k_mag_rest / tau_heading_bias_rest",
+    _real("tau_heading_bias", 120.0, "s", "(0, inf]", "heading rate: the magnetometer stage's heading error (rad) "
+          "integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each "
+          "correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector "
+          "took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 "
+          "tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)",
           MAG),
-    _real("heading_bias_clip", math.radians(4), "rad/s", "[0, inf]", "largest |heading bias component|: the rest "
+    _real("heading_bias_clip", math.radians(4), "rad/s", "[0, inf]", "largest |heading rate|: the rest "
           "detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias", MAG),
     _bool("mag_fast_start", True, "true: after the heading is (re)aligned the magnetometer stage averages: K_m = "
           "max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of "
@@ -115,8 +111,15 @@ PARAMETERS = (
           applies_if="use_raw_gains"),
     _real("gain_mag", 0.0, "-", "[0, 1]", "k_m of K_m = k_m I per correction, if use_raw_gains", MAG, symbol="K_m",
           applies_if="use_raw_gains"),
-    _real("tau_bias", 300.0, "s", "(0, inf]", "bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of "
-          "accelerometer error, for any correction interval (inf: no bias estimation in motion)", BIAS),
+    _real("bias_sigma_init", math.radians(0.5), "rad/s", "(0, inf)", "the gyro bias's prior std per axis (its "
+          "Kalman filter's initial and largest std)", BIAS),
+    _real("bias_forgetting_time", 100.0, "s", "(0, inf)", "time in which the bias's variance grows by "
+          "bias_sigma_motion^2: how fast the bias may wander (temperature)", BIAS),
+    _real("bias_sigma_motion", math.radians(0.1), "rad/s", "(0, inf)", "the bias's std in steady motion: sets the "
+          "accelerometer's bias measurement noise (a turn of the accelerometer stage per interval, as a rate, "
+          "horizontal, through the low-pass: VQF's motion bias estimation)", BIAS),
+    _real("bias_sigma_rest", math.radians(0.03), "rad/s", "(0, inf)", "the bias's std at rest: sets the rest "
+          "rate's measurement noise", BIAS),
     _real("bias_clip", math.radians(2), "rad/s", "[0, inf]", "largest |bias component| estimated (0: no bias "
           "estimation)", BIAS),
     _real("tau_rest", 0.5, "s", "(0, inf]", "low-pass of the rest detector's gyroscope and accelerometer", REST),
@@ -129,7 +132,6 @@ PARAMETERS = (
           "direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation "
           "about a horizontal axis is not rest. A rotation below it taken for rest goes into the bias and lags the "
           "tilt by about rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off)", REST),
-    _real("tau_rest_bias", 10.0, "s", "(0, inf]", "at rest the bias is low-passed toward the low-passed rate", REST),
     _bool("mag_calibration", False, "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated "
           "online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; "
           "sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the "
@@ -191,7 +193,7 @@ GROUPS = tuple(dict.fromkeys(p.group for p in PARAMETERS))
 PRESETS = {
     # The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
     # and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
-    "paper_mode": dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, tau_bias=INF, rest_min_time=INF,
+    "paper_mode": dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, bias_clip=0.0, rest_min_time=INF,
                        mag_rejection=False, tau_field_reference=INF, correction_period=0.0, tau_heading_bias=INF,
                        mag_fast_start=False),
 }

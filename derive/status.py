@@ -15,8 +15,9 @@ class Flag:
 
 FLAGS = (
     Flag("OK", 0, "the sample was used in full"),
-    Flag("ACC_REJECTED", 1, "accelerometer invalid (not finite, beyond acc_max, zero or overflowing), or the "
-         "interval's mean gated by acc_rejection: no accelerometer stage",
+    Flag("ACC_REJECTED", 1, "accelerometer invalid (not finite, beyond acc_max, zero or overflowing), the "
+         "interval's mean gated by acc_rejection: no accelerometer stage; or, before the start, not within 20 % of "
+         "g: no attitude started on it",
          "accelerometer rejected: not finite, beyond acc_max, zero or overflowing, or | |a| / g - 1 | > "
          "acc_rejection"),
     Flag("MAG_REJECTED", 2, "magnetometer zero or within asin(mag_min_horizontal) of the up vector: no "

@@ -140,16 +140,18 @@ class Trial:
             tau_acc=rng.choice([0.0, rng.uniform(0.5, 5.0)]), tau_acc_stage=rng.uniform(0.01, 3.0),
             acc_rejection=rng.choice([np.inf, rng.uniform(0.05, 0.5)]), acc_max=rng.uniform(50.0, 200.0),
             tau_mag=rng.uniform(1.0, 30.0), use_raw_gains=bool(rng.integers(2)), gain_acc=rng.uniform(0.0, 1.0),
-            gain_mag=rng.uniform(0.0, 1.0), tau_bias=rng.uniform(10.0, 500.0), bias_clip=rng.uniform(0.01, 0.1),
+            gain_mag=rng.uniform(0.0, 1.0), bias_clip=rng.uniform(0.01, 0.1),
             tau_rest=rng.uniform(0.1, 2.0), rest_gyr_th=rng.uniform(0.01, 0.5), rest_acc_th=rng.uniform(0.1, 1.0),
-            rest_min_time=rng.uniform(0.5, 3.0), tau_rest_bias=rng.uniform(1.0, 20.0),
+            rest_min_time=rng.uniform(0.5, 3.0), bias_sigma_init=rng.uniform(0.002, 0.02),
+            bias_forgetting_time=rng.uniform(10.0, 1000.0), bias_sigma_motion=rng.uniform(0.0005, 0.005),
+            bias_sigma_rest=rng.uniform(0.0002, 0.002),
             mag_rejection=bool(rng.integers(2)), mag_norm_th=rng.uniform(0.05, 0.3), mag_dip_th=rng.uniform(0.05, 2.0),
             tau_field_reference=rng.uniform(1.0, 20.0), new_field_time=rng.uniform(1.0, 30.0),
             max_rejection_time=rng.uniform(1.0, 60.0), long_rejection_weight=rng.uniform(0.0, 1.0),
             estimate_field=bool(rng.integers(2)), field_horizontal=self.H, field_up=self.Z, gravity=self.g,
             mag_min_horizontal=rng.uniform(0.0, 0.3), gyr_saturation=rng.uniform(2.0, 40.0),
-            dt_max=1.0, correction_period=rng.uniform(0.0, 0.2), tau_mag_rest=rng.uniform(1.0, 20.0),
-            tau_heading_bias=rng.choice([np.inf, rng.uniform(20.0, 400.0)]), tau_heading_bias_rest=rng.uniform(5.0, 80.0),
+            dt_max=1.0, correction_period=rng.uniform(0.0, 0.2),
+            tau_heading_bias=rng.choice([np.inf, rng.uniform(20.0, 400.0)]),
             heading_bias_clip=rng.uniform(0.01, 0.1), mag_fast_start=bool(rng.integers(2)),
             rest_tilt_rate_th=rng.uniform(0.0005, 0.01), gap_time=rng.uniform(0.1, 2.0),
             mag_calibration=bool(rng.integers(2)), mag_calibration_noise=rng.uniform(0.003, 0.05),
@@ -157,14 +159,15 @@ class Trial:
             mag_calibration_hard_iron_std=rng.uniform(0.1, 1.0), mag_calibration_soft_iron_std=rng.uniform(0.02, 0.2),
             mag_calibration_drift=rng.uniform(0.0, 1e-3))
 
-    def _lowpass(self):
+    def _lowpass(self, step="dt"):
         """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
-        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler; c_rate = 1 (v is dy/dt)."""
+        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler with the step self[step]; c_rate = 1 (v is
+        dy/dt)."""
         from scipy.signal import butter
 
         fc = np.sqrt(2) / (2 * np.pi * self["tau"])
         _, a = butter(2, 2 * np.pi * fc, analog=True)
-        return np.append(self["dt"] * np.array([1.0, a[2], a[1]]), 1.0)
+        return np.append(self[step] * np.array([1.0, a[2], a[1]]), 1.0)
 
     def _layout(self, name, parts):
         """A layout's vector from generators of its parts (generated/python/model.py LAYOUTS)."""
@@ -207,13 +210,24 @@ class Trial:
             "rest_time": lambda: rng.uniform(0.0, 3.0, 1), "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
             "field_candidate": lambda: field * rng.uniform(0.5, 1.5, 2), "candidate_time": lambda: rng.uniform(0.0, 5.0, 1),
             "disturbed_time": lambda: rng.uniform(0.0, 20.0, 1), "heading_aligned": lambda: rng.integers(0, 2, 1),
-            "acc_drift": lambda: rng.normal(0.0, 0.01, 3), "heading_bias": lambda: rng.normal(0.0, 0.005, 3),
+            "acc_drift": lambda: rng.normal(0.0, 0.01, 3), "heading_rate": lambda: rng.normal(0.0, 0.005, 1),
+            "bias_covariance": lambda: self._bias_covariance(),
+            "bias_lowpass_matrix": lambda: (np.eye(3) + rng.normal(0.0, 0.1, (3, 3))).ravel(order="F"),
+            "bias_lowpass_matrix_rate": lambda: rng.normal(0.0, 0.05, 9),
+            "bias_lowpass": lambda: rng.normal(0.0, 0.01, 3), "bias_lowpass_rate": lambda: rng.normal(0.0, 0.002, 3),
             "heading_time": lambda: rng.uniform(0.0, 30.0, 1), "hard_iron": lambda: rng.normal(0.0, 0.05, 3),
             "soft_iron": lambda: np.array([1, 1, 1, 0, 0, 0]) + rng.normal(0.0, 0.03, 6),
             "field_norm": lambda: np.hypot(self.H, self.Z) * rng.choice([0.0, rng.uniform(0.8, 1.2)], 1),
             "calibration_coefficients": lambda: np.array([0, 0, 0, 0, 0, 0, 0, 0, -1]) + rng.normal(0.0, 0.02, 9),
             "calibration_covariance": self._covariance, "calibration_last": lambda: rng.normal(0.0, 0.6, 3),
             "calibration_state": lambda: rng.integers(0, 3, 1)})
+
+    def _bias_covariance(self):
+        """[P11 P22 P33 P12 P13 P23] of a random 3 x 3 bias covariance of stds 0.0005 to 0.01 rad/s."""
+        rng = self.gen.rng
+        factor = rng.normal(0.0, 1.0, (3, 3)) * rng.uniform(0.0005, 0.01, 3)[:, None]
+        P = factor @ factor.T + 1e-10 * np.eye(3)
+        return np.array([P[0, 0], P[1, 1], P[2, 2], P[0, 1], P[0, 2], P[1, 2]])
 
     def _covariance(self):
         """The upper triangle (row by row) of a random 9 x 9 covariance of stds 0.001 to 0.3."""
@@ -230,12 +244,14 @@ class Trial:
     def _correction_tuning(self):
         """The corrections' tuning, entry by entry in its documented units."""
         rng = self.gen.rng
-        ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2), "k_rest_bias": (0.01, 0.1),
-                  "k_bias": (0.001, 0.01), "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
-                  "mag_sin_dip_th": (0.05, 0.3), "k_heading_bias": (0.0, 0.001), "k_mag_rest": (0.005, 0.1),
-                  "k_heading_bias_rest": (0.0, 0.005), "rest_drift_th": (0.001, 0.05)}
+        ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2),
+                  "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
+                  "mag_sin_dip_th": (0.05, 0.3), "k_heading_bias": (0.0, 0.001), "rest_drift_th": (0.001, 0.05),
+                  "bias_growth": (1e-10, 1e-8), "bias_variance_max": (1e-6, 1e-4), "bias_motion_noise": (1e-4, 1e-2),
+                  "bias_rest_noise": (1e-7, 1e-5)}
         parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
-        return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"]))
+        return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"],
+                                                      bias_lowpass=lambda: self._lowpass("interval")))
 
 
 class RandomInputs:

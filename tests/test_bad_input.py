@@ -321,9 +321,11 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     np.testing.assert_array_equal(est.dcm, np.eye(3))
     s, h = 2 * est.params.mag_calibration_soft_iron_std, est.params.mag_calibration_hard_iron_std
     calibration_variances = np.diag([s**2] * 5 + [h**2] * 3 + [(h**2 + s) ** 2])
-    reset = {  # the state of reset: identity attitude, no magnetometer calibration with its prior, the rest zero
+    bias_variance = est.params.bias_sigma_init**2
+    reset = {  # the state of reset: identity attitude, the bias's and the calibration's priors, the rest zero
         "attitude": np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0],
-        "quaternion": [1.0, 0.0, 0.0, 0.0],
+        "quaternion": [1.0, 0.0, 0.0, 0.0], "bias_covariance": [bias_variance] * 3 + [0.0] * 3,
+        "bias_lowpass_matrix": np.eye(3).ravel(),
         "soft_iron": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "calibration_coefficients": [0.0] * 8 + [-1.0],
         "calibration_covariance": calibration_variances[np.triu_indices(9)]}
     for name, value in est.state.items():
@@ -474,7 +476,7 @@ def test_c_updates_after_a_failed_init_return_the_params_error():
 def test_a_step_beyond_one_radian_is_limited_to_it_and_flagged(backend, attitude):
     """|gyr - bias| dt above 1 rad (the kernels' series range; a gap while turning) is scaled to 1 rad and
     flagged GYR_SATURATED; 0.9 rad passes unchanged. Corrections off, so the step alone turns the estimate."""
-    no_correction = dict(tau_acc_stage=math.inf, tau_mag=math.inf, tau_bias=math.inf, rest_min_time=math.inf,
+    no_correction = dict(tau_acc_stage=math.inf, tau_mag=math.inf, bias_clip=0.0, rest_min_time=math.inf,
                          gap_time=math.inf)  # dt 0.5 s is no jump here
     # 1e160 rad/s with gyr_saturation = inf: the rotation vector's square would overflow, and still 1 rad
     for step, turned, flagged, saturation in ((2.0, 1.0, True, 34.9), (0.9, 0.9, False, 34.9),

@@ -34,9 +34,9 @@ BIAS_TOLERANCE = 0.05  # deg/s per axis
 
 @pytest.mark.parametrize("scheme,attitude", SCHEMES)
 def test_gyro_bias_is_recovered_at_rest_and_kept_in_motion(scheme, attitude):
-    """120 s: still during 5-35 s, then motion. At rest the bias follows the low-passed rate
-    (tau_rest_bias = 10 s, so 30 s of rest bring it within 0.05 deg/s per axis); the 85 s of motion
-    that follow keep it there (the accelerometer observes the horizontal part only)."""
+    """120 s: still during 5-35 s, then motion. At rest the bias filter takes the low-passed rate
+    (bias_sigma_rest = 0.03 deg/s: 30 s of rest bring it within 0.05 deg/s per axis); the 85 s of motion
+    that follow keep it there (the accelerometer observes the horizontal part at each time)."""
     still = (5.0, 35.0)
     recording = simulate(SimulationSettings(duration=120.0, seed=1, gyr_bias=tuple(BIAS), still=(still,)))
     est = Estimator(scheme=scheme, attitude=attitude)

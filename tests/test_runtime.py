@@ -355,24 +355,25 @@ def documented_tuning(params, dt, interval):
     """The tunings by the formulas documented in docs/parameters.md: the low-pass for samples of dt, the gains and
     thresholds for a correction interval (k = 1 - exp(-T / tau))."""
     p = params
-    on = p.tau_acc > 2 * dt
-    lowpass = [dt, 2 * dt / p.tau_acc**2, 2 * dt / p.tau_acc, 1.0] if on else [1.0, 1.0, 1.0, 0.0]
+    lowpass = (lambda step: [step, 2 * step / p.tau_acc**2, 2 * step / p.tau_acc, 1.0] if p.tau_acc > 2 * step
+               else [1.0, 1.0, 1.0, 0.0])
     gain = (lambda tau: 1 - math.exp(-interval / tau))
     k_acc = p.gain_acc if p.use_raw_gains else gain(p.tau_acc_stage)
     k_mag = p.gain_mag if p.use_raw_gains else gain(p.tau_mag)
-    k_mag_rest = p.gain_mag if p.use_raw_gains else gain(p.tau_mag_rest)
     k_rest = gain(p.tau_rest)
+    growth = p.bias_sigma_motion**2 * interval / p.bias_forgetting_time  # the variance reaches s^2 in steady state
+    steady_noise = (lambda sigma: sigma**4 / growth + sigma**2)
     ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
-    return {"dt": [dt], "acc_lowpass": lowpass, "interval_end": [p.correction_period - dt / 2],
+    return {"dt": [dt], "acc_lowpass": lowpass(dt), "interval_end": [p.correction_period - dt / 2],
             "rate_limit": [min(p.gyr_saturation, 1e6 / dt)]}, {
         "interval": [interval], "k_acc": [k_acc], "k_mag": [k_mag], "k_heading_bias": [k_mag / p.tau_heading_bias],
-        "k_mag_rest": [k_mag_rest], "k_heading_bias_rest": [k_mag_rest / p.tau_heading_bias_rest],
-        "k_rest": [k_rest], "k_rest_bias": [gain(p.tau_rest_bias)], "k_bias": [k_acc / p.tau_bias],
-        "rest_drift_th": [p.rest_tilt_rate_th * p.gravity * ramp_lag],
+        "k_rest": [k_rest], "rest_drift_th": [p.rest_tilt_rate_th * p.gravity * ramp_lag],
         "k_field_reference": [gain(p.tau_field_reference)],
         "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
-        "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf]}
+        "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf], "bias_lowpass": lowpass(interval),
+        "bias_growth": [growth], "bias_variance_max": [p.bias_sigma_init**2],
+        "bias_motion_noise": [steady_noise(p.bias_sigma_motion)], "bias_rest_noise": [steady_noise(p.bias_sigma_rest)]}
 
 
 def by_part(vector, layout):
@@ -381,7 +382,7 @@ def by_part(vector, layout):
 
 
 TUNED_PARAMS = [dict(), dict(tau_acc=0.0), dict(tau_acc=0.02), dict(mag_rejection=False), dict(mag_dip_th=math.pi / 2),
-                dict(tau_bias=math.inf), dict(tau_field_reference=math.inf), dict(tau_acc_stage=math.inf),
+                dict(bias_forgetting_time=1e4), dict(tau_field_reference=math.inf), dict(tau_acc_stage=math.inf),
                 dict(use_raw_gains=True, gain_acc=0.2, gain_mag=0.01), dict(tau_heading_bias=80.0),
                 dict(rest_tilt_rate_th=math.inf), dict(tau_rest=math.inf)]
 
@@ -476,7 +477,7 @@ def test_paper_mode_gain_is_recomputed_when_dt_changes(backend):
 def test_raw_gains_equal_time_constants(backend, attitude):
     data = recording(20.0)
     k_acc, k_mag = 1 - math.exp(-DT / 0.01), 1 - math.exp(-DT / 20.0)
-    est_tau = Estimator(attitude=attitude, backend=backend, correction_period=0.0)  # raw gains are per correction
+    est_tau = Estimator(attitude=attitude, backend=backend, tau_mag=20.0, correction_period=0.0)  # raw: per correction
     est_raw = Estimator(attitude=attitude, use_raw_gains=True, gain_acc=k_acc, gain_mag=k_mag, backend=backend,
                         correction_period=0.0)
     tau = est_tau.run(data.gyr, data.acc, data.mag, dt=DT)
@@ -579,8 +580,8 @@ def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
         python_value = CHOICES[kind].index(getattr(p, name)) if kind in CHOICES else getattr(p, name)
         assert getattr(c, name) == python_value, name
     assert [name for name, _ in c._fields_] == list(PARAMETERS)
-    assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.tau_bias, p.bias_clip) == (
-        "orthogonal", "dcm", 3.0, 0.01, 30.0, 300.0, math.radians(2))
+    assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.bias_sigma_motion, p.bias_clip) == (
+        "orthogonal", "dcm", 3.0, 0.01, 30.0, math.radians(0.1), math.radians(2))
     assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th, p.correction_period) == (
         math.inf, 160.0, True, 0.1, math.radians(10), 0.1)
 
@@ -591,8 +592,9 @@ INVALID_PARAMS = [
     dict(tau_mag=-1.0), dict(tau_acc_stage=math.nan),
     dict(use_raw_gains=True, gain_acc=0.01, gain_mag=math.nan), dict(use_raw_gains=True, gain_acc=math.inf),
     dict(use_raw_gains=True, gain_acc=-0.01), dict(use_raw_gains=True, gain_mag=1.5),
-    dict(tau_bias=0.0), dict(bias_clip=-1e-3), dict(bias_clip=math.nan), dict(tau_rest=0.0), dict(rest_gyr_th=-1.0),
-    dict(rest_acc_th=math.nan), dict(rest_min_time=0.0), dict(tau_rest_bias=-1.0),
+    dict(bias_sigma_motion=0.0), dict(bias_forgetting_time=math.inf), dict(bias_sigma_init=math.nan),
+    dict(bias_clip=-1e-3), dict(bias_clip=math.nan), dict(tau_rest=0.0), dict(rest_gyr_th=-1.0),
+    dict(rest_acc_th=math.nan), dict(rest_min_time=0.0), dict(bias_sigma_rest=-1.0),
     dict(mag_norm_th=0.0), dict(mag_dip_th=0.0), dict(tau_field_reference=0.0), dict(new_field_time=0.0),
     dict(max_rejection_time=-1.0), dict(long_rejection_weight=1.5), dict(long_rejection_weight=math.nan),
     dict(estimate_field=False, field_horizontal=0.0, field_up=-40.0),
@@ -613,7 +615,7 @@ VALID_EDGE_PARAMS = [
     dict(use_raw_gains=True, gain_acc=1.0, gain_mag=1.0), dict(scheme="columns", attitude="dcm"),
     dict(use_raw_gains=False, gain_acc=math.nan, gain_mag=-1.0),  # the raw gains apply only with use_raw_gains
     dict(estimate_field=True, field_horizontal=-1.0),  # the given field applies only without estimate_field
-    dict(tau_bias=math.inf, bias_clip=0.0, rest_min_time=math.inf, rest_gyr_th=0.0, rest_acc_th=0.0),
+    dict(bias_clip=0.0, rest_min_time=math.inf, rest_gyr_th=0.0, rest_acc_th=0.0),
     dict(mag_norm_th=math.inf, mag_dip_th=math.inf, tau_field_reference=math.inf, new_field_time=math.inf),
     dict(max_rejection_time=0.0, long_rejection_weight=0.0), dict(max_rejection_time=math.inf), PAPER_MODE,
 ]

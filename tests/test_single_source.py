@@ -152,8 +152,7 @@ REORDERED = ('(PARAMS, "sample_tuning", "sample") + state, ("motion_next", "outc
 
 @pytest.mark.parametrize("change,error", [
     (lambda derive: edited(derive / "kernels.py", *REORDERED), r"(incompatible )?pointer type( mismatch)?"),
-    (lambda derive: (renamed(derive / "estimator.py", '"bias"', '"gyr_bias"'),
-                     renamed(derive / "estimator.py", "bias=bias", "gyr_bias=bias")), r"has no member named .bias."),
+    (lambda derive: renamed(derive / "estimator.py", '"bias"', '"gyr_bias"'), r"has no member named .bias."),
 ], ids=["the prediction's arguments reordered", "the memory's bias renamed"])
 def test_a_changed_kernel_interface_fails_the_c_build(tmp_path, compiler, change, error):
     """The runtime passes each kernel argument by its type (a struct per layout) and reads the state by part name:

@@ -157,7 +157,8 @@ def test_a_parameter_free_and_fixed_is_refused():
 
 
 def test_param_lines_paste_back():
-    assert tune.param_lines({"tau_bias": math.inf, "tau_mag": 20.0}) == "--param tau_bias=inf --param tau_mag=20"
+    assert tune.param_lines({"tau_heading_bias": math.inf, "tau_mag": 20.0}) == ("--param tau_heading_bias=inf "
+                                                                              "--param tau_mag=20")
     assert tune.param_lines({}) == "(the defaults)"
 
 

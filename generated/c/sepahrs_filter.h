@@ -57,7 +57,7 @@ void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt,
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
  * (interval) -> (correction_tuning)
- * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, tau_mag_rest, mag_rejection, mag_dip_th, tau_heading_bias, tau_heading_bias_rest, tau_rest_bias, rest_tilt_rate_th, gravity, tau_bias, tau_field_reference, mag_norm_th */
+ * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, mag_rejection, mag_dip_th, tau_heading_bias, rest_tilt_rate_th, gravity, tau_field_reference, mag_norm_th, bias_sigma_motion, bias_forgetting_time, tau_acc, bias_sigma_init, bias_sigma_rest */
 void sepahrs_filter_correction_tuning(const sepahrs_params *params, sepahrs_real interval, sepahrs_correction_tuning *correction_tuning);
 
 /* filter_interval_restarted: the motion state with an empty correction interval.
@@ -71,12 +71,12 @@ void sepahrs_filter_mag_calibration(const sepahrs_params *params, const sepahrs_
 
 /* filter_reset_dcm: the state before the first sample.
  * () -> (motion, memory)
- * reads params->estimate_field, field_horizontal, field_up, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
+ * reads params->estimate_field, field_horizontal, field_up, bias_sigma_init, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
 void sepahrs_filter_reset_dcm(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
 /* filter_start_dcm: the attitude (re)started at a sample, keeping what the filter learned.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->gyr_saturation, acc_max */
+ * reads params->gyr_saturation, gravity, acc_max */
 void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_predict_dcm: one sample's prediction.
@@ -111,12 +111,12 @@ void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const s
 
 /* filter_reset_quaternion: the state before the first sample.
  * () -> (motion, memory)
- * reads params->estimate_field, field_horizontal, field_up, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
+ * reads params->estimate_field, field_horizontal, field_up, bias_sigma_init, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
 void sepahrs_filter_reset_quaternion(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
 
 /* filter_start_quaternion: the attitude (re)started at a sample, keeping what the filter learned.
  * (sample, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->gyr_saturation, acc_max */
+ * reads params->gyr_saturation, gravity, acc_max */
 void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_predict_quaternion: one sample's prediction.

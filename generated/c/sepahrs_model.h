@@ -20,13 +20,13 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "5bb870304ae1fb7b"
+#define SEPAHRS_MODEL_HASH "e460d4a63d27b1e2"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
 enum {
     SEPAHRS_OK = 0,                 /* the sample was used in full */
-    SEPAHRS_ACC_REJECTED = 1,       /* accelerometer invalid (not finite, beyond acc_max, zero or overflowing), or the interval's mean gated by acc_rejection: no accelerometer stage */
+    SEPAHRS_ACC_REJECTED = 1,       /* accelerometer invalid (not finite, beyond acc_max, zero or overflowing), the interval's mean gated by acc_rejection: no accelerometer stage; or, before the start, not within 20 % of g: no attitude started on it */
     SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or within asin(mag_min_horizontal) of the up vector: no magnetometer stage */
     SEPAHRS_MAG_MISSING = 4,        /* magnetometer absent or not finite: no magnetometer stage */
     SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad */
@@ -82,6 +82,11 @@ typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_S
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
 typedef struct {
     sepahrs_real bias[3];               /* rad/s, the estimated gyroscope bias, subtracted before the prediction */
+    sepahrs_real bias_covariance[6];    /* (rad/s)^2, its Kalman filter's covariance [P11 P22 P33 P12 P13 P23] */
+    sepahrs_real bias_lowpass_matrix[9]; /* M: the accelerometer's low-pass of the identity in the gyro frame, by which a body-frame rate error shows in the accelerometer stage (column-major) */
+    sepahrs_real bias_lowpass_matrix_rate[9]; /* 1/s, its rate */
+    sepahrs_real bias_lowpass[3];       /* rad/s, L: the same low-pass of the bias estimate */
+    sepahrs_real bias_lowpass_rate[3];  /* rad/s^2, its rate */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
     sepahrs_real acc_drift[3];          /* m/s^2, the rest detector's low-passed deviation of the accelerometer from acc_lp */
@@ -91,7 +96,7 @@ typedef struct {
     sepahrs_real candidate_time[1];     /* s, how long the candidate has been consistent with itself */
     sepahrs_real disturbed_time[1];     /* s, how long the field has been disturbed */
     sepahrs_real heading_aligned[1];    /* 1 once the heading is aligned by (8)-(9) with a magnetometer */
-    sepahrs_real heading_bias[3];       /* rad/s, the gyroscope bias as the magnetometer sees it, in body axes (the integral of its heading error along up); its component along up turns the heading at each correction */
+    sepahrs_real heading_rate[1];       /* rad/s, the turn about up that the gyroscope misses as the magnetometer sees it (the integral of its heading error): it turns the heading at each correction, the tilt kept */
     sepahrs_real heading_time[1];       /* s, undisturbed magnetometer time since the heading was last (re)started */
     sepahrs_real hard_iron[3];          /* mag units, the magnetometer's hard-iron offset h (calibrated field: W (m - h)) */
     sepahrs_real soft_iron[6];          /* the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23] */
@@ -101,7 +106,7 @@ typedef struct {
     sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
     sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 92
+#define SEPAHRS_MEMORY_SIZE 120
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -130,18 +135,19 @@ typedef struct {
     sepahrs_real interval[1];           /* s, the correction interval T these are for (0: none yet) */
     sepahrs_real k_acc[1];              /* accelerometer stage gain, K_a = k_acc I (14) */
     sepahrs_real k_mag[1];              /* magnetometer stage gain, K_m = k_mag I (15) */
-    sepahrs_real k_heading_bias[1];     /* rad/s per rad, heading-bias integral of the magnetometer's heading error */
-    sepahrs_real k_mag_rest[1];         /* magnetometer stage gain at rest */
-    sepahrs_real k_heading_bias_rest[1]; /* rad/s per rad, heading-bias integral at rest */
+    sepahrs_real k_heading_bias[1];     /* rad/s per rad, heading-rate integral of the magnetometer's heading error */
     sepahrs_real k_rest[1];             /* low-pass factor of the rest detector's signals */
-    sepahrs_real k_rest_bias[1];        /* bias low-pass factor toward the rate at rest */
     sepahrs_real rest_drift_th[1];      /* m/s^2, the rest detector's largest acc_drift */
-    sepahrs_real k_bias[1];             /* rad/s per rad, bias integral of the accelerometer's rotation error */
+    sepahrs_real bias_lowpass[4];       /* [c_y, c_x, c_v, c_rate] of the accelerometer's low-pass at the interval's rate */
+    sepahrs_real bias_growth[1];        /* (rad/s)^2, the bias variance's growth per interval, sigma_motion^2 T / t_forget */
+    sepahrs_real bias_variance_max[1];  /* (rad/s)^2, the largest bias variance, bias_sigma_init^2 */
+    sepahrs_real bias_motion_noise[1];  /* (rad/s)^2, the variance of the accelerometer's bias measurement in motion */
+    sepahrs_real bias_rest_noise[1];    /* (rad/s)^2, the variance of the bias measurement at rest (the rest rate) */
     sepahrs_real k_field_reference[1];  /* low-pass factor of the field reference and candidate */
     sepahrs_real mag_norm_th[1];        /* the field monitor's norm threshold (inf: off) */
     sepahrs_real mag_sin_dip_th[1];     /* the sine of its dip threshold (inf: off) */
 } sepahrs_correction_tuning;
-#define SEPAHRS_CORRECTION_TUNING_SIZE 13
+#define SEPAHRS_CORRECTION_TUNING_SIZE 17
 typedef char sepahrs_correction_tuning_is_packed[sizeof(sepahrs_correction_tuning) == SEPAHRS_CORRECTION_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_outcome: a kernel's verdict on its result. */
@@ -200,20 +206,14 @@ typedef struct {
     /* s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction) (paper:
      * K_m); default 30 */
     sepahrs_real tau_mag;
-    /* s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel sees rest (a still
-     * heading, or a slow rotation about the vertical it cannot tell from rest: the heading bias follows it
-     * tau_mag / tau_mag_rest times faster) (paper: K_m); default 5 */
-    sepahrs_real tau_mag_rest;
-    /* s, (0, inf]; heading bias: the magnetometer stage's heading error (rad) integrates, k_mag /
-     * tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose part along up
-     * turns the heading at each correction (the tilt kept): a bias error about the vertical (a rotation the
-     * rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the loop
-     * critically (inf: off); default inf */
+    /* s, (0, inf]; heading rate: the magnetometer stage's heading error (rad) integrates, k_mag /
+     * tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the
+     * tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias,
+     * a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the
+     * loop critically; learned only while the field monitor trusts the field (inf: off); default 120 */
     sepahrs_real tau_heading_bias;
-    /* s, (0, inf]; the same at rest, k_mag_rest / tau_heading_bias_rest; default 20 */
-    sepahrs_real tau_heading_bias_rest;
-    /* rad/s, [0, inf]; largest |heading bias component|: the rest detector takes vertical rotations up to
-     * bias_clip + rest_gyr_th for a bias; default 0.0698132 */
+    /* rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical rotations up to bias_clip +
+     * rest_gyr_th for a bias; default 0.0698132 */
     sepahrs_real heading_bias_clip;
     /* true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s
      * of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's;
@@ -226,9 +226,18 @@ typedef struct {
     /* [0, 1]; k_m of K_m = k_m I per correction, if use_raw_gains (paper: K_m); default 0 */
     sepahrs_real gain_mag;
     /* gyroscope bias */
-    /* s, (0, inf]; bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of accelerometer error, for
-     * any correction interval (inf: no bias estimation in motion); default 300 */
-    sepahrs_real tau_bias;
+    /* rad/s, (0, inf); the gyro bias's prior std per axis (its Kalman filter's initial and largest std);
+     * default 0.00872665 */
+    sepahrs_real bias_sigma_init;
+    /* s, (0, inf); time in which the bias's variance grows by bias_sigma_motion^2: how fast the bias may
+     * wander (temperature); default 100 */
+    sepahrs_real bias_forgetting_time;
+    /* rad/s, (0, inf); the bias's std in steady motion: sets the accelerometer's bias measurement noise (a
+     * turn of the accelerometer stage per interval, as a rate, horizontal, through the low-pass: VQF's motion
+     * bias estimation); default 0.00174533 */
+    sepahrs_real bias_sigma_motion;
+    /* rad/s, (0, inf); the bias's std at rest: sets the rest rate's measurement noise; default 0.000523599 */
+    sepahrs_real bias_sigma_rest;
     /* rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default 0.0349066 */
     sepahrs_real bias_clip;
     /* rest detection */
@@ -245,8 +254,6 @@ typedef struct {
      * rotation below it taken for rest goes into the bias and lags the tilt by about rate x tau_acc: 0.15
      * deg/s x 3 s = 0.45 deg (inf: off); default 0.00261799 */
     sepahrs_real rest_tilt_rate_th;
-    /* s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10 */
-    sepahrs_real tau_rest_bias;
     /* magnetometer calibration */
     /* true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online from the norms of
      * its raw samples (recursive least squares on the ellipsoid they lie on; sepahrs_get_mag_calibration),

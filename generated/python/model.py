@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "5bb870304ae1fb7b"
+MODEL_HASH = "e460d4a63d27b1e2"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -46,17 +46,14 @@ class Params:
     magnetometer:
       tau_mag: s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)
           (paper: K_m); default 30
-      tau_mag_rest: s, (0, inf]; the magnetometer stage's time constant while the accelerometer channel
-          sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: the
-          heading bias follows it tau_mag / tau_mag_rest times faster) (paper: K_m); default 5
-      tau_heading_bias: s, (0, inf]; heading bias: the magnetometer stage's heading error (rad)
-          integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis,
-          whose part along up turns the heading at each correction (the tilt kept): a bias error about the
-          vertical (a rotation the rest detector took for a bias) leaves no steady heading error; about 4
-          tau_mag damps the loop critically (inf: off); default inf
-      tau_heading_bias_rest: s, (0, inf]; the same at rest, k_mag_rest / tau_heading_bias_rest; default 20
-      heading_bias_clip: rad/s, [0, inf]; largest |heading bias component|: the rest detector takes
-          vertical rotations up to bias_clip + rest_gyr_th for a bias; default 0.0698132
+      tau_heading_bias: s, (0, inf]; heading rate: the magnetometer stage's heading error (rad)
+          integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at
+          each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest
+          detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading
+          error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the
+          field (inf: off); default 120
+      heading_bias_clip: rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical
+          rotations up to bias_clip + rest_gyr_th for a bias; default 0.0698132
       mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
           max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of
           keeping the first sample's; default true
@@ -65,8 +62,15 @@ class Params:
       gain_acc: [0, 1]; k_a of K_a = k_a I per correction, if use_raw_gains (paper: K_a); default 0
       gain_mag: [0, 1]; k_m of K_m = k_m I per correction, if use_raw_gains (paper: K_m); default 0
     gyroscope bias:
-      tau_bias: s, (0, inf]; bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of
-          accelerometer error, for any correction interval (inf: no bias estimation in motion); default 300
+      bias_sigma_init: rad/s, (0, inf); the gyro bias's prior std per axis (its Kalman filter's initial
+          and largest std); default 0.00872665
+      bias_forgetting_time: s, (0, inf); time in which the bias's variance grows by bias_sigma_motion^2:
+          how fast the bias may wander (temperature); default 100
+      bias_sigma_motion: rad/s, (0, inf); the bias's std in steady motion: sets the accelerometer's bias
+          measurement noise (a turn of the accelerometer stage per interval, as a rate, horizontal, through
+          the low-pass: VQF's motion bias estimation); default 0.00174533
+      bias_sigma_rest: rad/s, (0, inf); the bias's std at rest: sets the rest rate's measurement noise;
+          default 0.000523599
       bias_clip: rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default
           0.0349066
     rest detection:
@@ -80,7 +84,6 @@ class Params:
           rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal
           axis is not rest. A rotation below it taken for rest goes into the bias and lags the tilt by about
           rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off); default 0.00261799
-      tau_rest_bias: s, (0, inf]; at rest the bias is low-passed toward the low-passed rate; default 10
     magnetometer calibration:
       mag_calibration: true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online
           from the norms of its raw samples (recursive least squares on the ellipsoid they lie on;
@@ -148,22 +151,22 @@ class Params:
     acc_rejection: float = math.inf
     acc_max: float = 160.0
     tau_mag: float = 30.0
-    tau_mag_rest: float = 5.0
-    tau_heading_bias: float = math.inf
-    tau_heading_bias_rest: float = 20.0
+    tau_heading_bias: float = 120.0
     heading_bias_clip: float = 0.06981317007977318
     mag_fast_start: bool = True
     use_raw_gains: bool = False
     gain_acc: float = 0.0
     gain_mag: float = 0.0
-    tau_bias: float = 300.0
+    bias_sigma_init: float = 0.008726646259971648
+    bias_forgetting_time: float = 100.0
+    bias_sigma_motion: float = 0.0017453292519943296
+    bias_sigma_rest: float = 0.0005235987755982988
     bias_clip: float = 0.03490658503988659
     tau_rest: float = 0.5
     rest_gyr_th: float = 0.03490658503988659
     rest_acc_th: float = 0.5
     rest_min_time: float = 1.5
     rest_tilt_rate_th: float = 0.002617993877991494
-    tau_rest_bias: float = 10.0
     mag_calibration: bool = False
     mag_calibration_noise: float = 0.01
     mag_calibration_spacing: float = 0.1
@@ -199,22 +202,22 @@ PARAMETERS = {
     'acc_rejection': ('real', '-', '(0, inf]', "| |a| / g - 1 | of the interval's mean accelerometer beyond which the accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so linear acceleration no longer averages out and the tilt is biased)"),
     'acc_max': ('real', 'm/s^2', '(0, inf]', 'largest |accelerometer component| of a valid sample (16 g and a little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)'),
     'tau_mag': ('real', 's', '(0, inf]', 'magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)'),
-    'tau_mag_rest': ('real', 's', '(0, inf]', "the magnetometer stage's time constant while the accelerometer channel sees rest (a still heading, or a slow rotation about the vertical it cannot tell from rest: the heading bias follows it tau_mag / tau_mag_rest times faster)"),
-    'tau_heading_bias': ('real', 's', '(0, inf]', "heading bias: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a gyroscope bias along the body's up axis, whose part along up turns the heading at each correction (the tilt kept): a bias error about the vertical (a rotation the rest detector took for a bias) leaves no steady heading error; about 4 tau_mag damps the loop critically (inf: off)"),
-    'tau_heading_bias_rest': ('real', 's', '(0, inf]', 'the same at rest, k_mag_rest / tau_heading_bias_rest'),
-    'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading bias component|: the rest detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias'),
+    'tau_heading_bias': ('real', 's', '(0, inf]', "heading rate: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)"),
+    'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading rate|: the rest detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias'),
     'mag_fast_start': ('bool', '-', '', "true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's"),
     'use_raw_gains': ('bool', '-', '', 'true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants'),
     'gain_acc': ('real', '-', '[0, 1]', 'k_a of K_a = k_a I per correction, if use_raw_gains'),
     'gain_mag': ('real', '-', '[0, 1]', 'k_m of K_m = k_m I per correction, if use_raw_gains'),
-    'tau_bias': ('real', 's', '(0, inf]', 'bias integral in motion: k_bias = k_a / tau_bias rad/s per rad of accelerometer error, for any correction interval (inf: no bias estimation in motion)'),
+    'bias_sigma_init': ('real', 'rad/s', '(0, inf)', "the gyro bias's prior std per axis (its Kalman filter's initial and largest std)"),
+    'bias_forgetting_time': ('real', 's', '(0, inf)', "time in which the bias's variance grows by bias_sigma_motion^2: how fast the bias may wander (temperature)"),
+    'bias_sigma_motion': ('real', 'rad/s', '(0, inf)', "the bias's std in steady motion: sets the accelerometer's bias measurement noise (a turn of the accelerometer stage per interval, as a rate, horizontal, through the low-pass: VQF's motion bias estimation)"),
+    'bias_sigma_rest': ('real', 'rad/s', '(0, inf)', "the bias's std at rest: sets the rest rate's measurement noise"),
     'bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |bias component| estimated (0: no bias estimation)'),
     'tau_rest': ('real', 's', '(0, inf]', "low-pass of the rest detector's gyroscope and accelerometer"),
     'rest_gyr_th': ('real', 'rad/s', '[0, inf]', 'largest deviation of the rate from its low-pass at rest'),
     'rest_acc_th': ('real', 'm/s^2', '[0, inf]', 'largest deviation of acc from its low-pass at rest'),
     'rest_min_time': ('real', 's', '(0, inf]', 'stillness needed before the bias follows the rate (inf: no rest detection)'),
     'rest_tilt_rate_th': ('real', 'rad/s', '[0, inf]', "largest rate at which the accelerometer's direction may turn at rest (its deviation from the rest low-pass, low-passed again): a slow rotation about a horizontal axis is not rest. A rotation below it taken for rest goes into the bias and lags the tilt by about rate x tau_acc: 0.15 deg/s x 3 s = 0.45 deg (inf: off)"),
-    'tau_rest_bias': ('real', 's', '(0, inf]', 'at rest the bias is low-passed toward the low-passed rate'),
     'mag_calibration': ('bool', '-', '', "true: the magnetometer's hard-iron offset and soft-iron matrix are estimated online from the norms of its raw samples (recursive least squares on the ellipsoid they lie on; sepahrs_get_mag_calibration), and once converged the heading stage and the field monitor take the calibrated field (restarted on it); false: the calibration stays as set (sepahrs_set_mag_calibration; none by default). For a magnetometer that is not calibrated: a magnet that moves with the sensor is hard iron to it, and fields that change while it converges enter the estimate"),
     'mag_calibration_noise': ('real', '-', '(0, inf)', "std of a sample's calibrated norm relative to the field's (noise and the field's inhomogeneity): the calibration's measurement noise"),
     'mag_calibration_spacing': ('real', '-', '[0, inf)', "a raw sample informs the calibration only this far (relative to the field's norm; 0.1: about 6 deg) from the last one it took: one orientation's samples hold nothing on the ellipsoid's shape, and many would fit it to their noise"),
@@ -242,7 +245,7 @@ PARAMETERS = {
 
 # Parameters that differ from the defaults, by preset.
 PRESETS = {
-    'paper_mode': {'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'tau_bias': math.inf, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
+    'paper_mode': {'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'bias_clip': 0.0, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
 }
 
 
@@ -264,20 +267,22 @@ def params_problem(p):
         return f"acc_max must be in (0, inf] m/s^2, got {p.acc_max!r}"
     if not (p.tau_mag > 0.0):
         return f"tau_mag must be in (0, inf] s, got {p.tau_mag!r}"
-    if not (p.tau_mag_rest > 0.0):
-        return f"tau_mag_rest must be in (0, inf] s, got {p.tau_mag_rest!r}"
     if not (p.tau_heading_bias > 0.0):
         return f"tau_heading_bias must be in (0, inf] s, got {p.tau_heading_bias!r}"
-    if not (p.tau_heading_bias_rest > 0.0):
-        return f"tau_heading_bias_rest must be in (0, inf] s, got {p.tau_heading_bias_rest!r}"
     if not (p.heading_bias_clip >= 0.0):
         return f"heading_bias_clip must be in [0, inf] rad/s, got {p.heading_bias_clip!r}"
     if not (not p.use_raw_gains or (p.gain_acc >= 0.0 and p.gain_acc <= 1.0)):
         return f"gain_acc must be in [0, 1] (with use_raw_gains), got {p.gain_acc!r}"
     if not (not p.use_raw_gains or (p.gain_mag >= 0.0 and p.gain_mag <= 1.0)):
         return f"gain_mag must be in [0, 1] (with use_raw_gains), got {p.gain_mag!r}"
-    if not (p.tau_bias > 0.0):
-        return f"tau_bias must be in (0, inf] s, got {p.tau_bias!r}"
+    if not (p.bias_sigma_init > 0.0 and p.bias_sigma_init < math.inf):
+        return f"bias_sigma_init must be in (0, inf) rad/s, got {p.bias_sigma_init!r}"
+    if not (p.bias_forgetting_time > 0.0 and p.bias_forgetting_time < math.inf):
+        return f"bias_forgetting_time must be in (0, inf) s, got {p.bias_forgetting_time!r}"
+    if not (p.bias_sigma_motion > 0.0 and p.bias_sigma_motion < math.inf):
+        return f"bias_sigma_motion must be in (0, inf) rad/s, got {p.bias_sigma_motion!r}"
+    if not (p.bias_sigma_rest > 0.0 and p.bias_sigma_rest < math.inf):
+        return f"bias_sigma_rest must be in (0, inf) rad/s, got {p.bias_sigma_rest!r}"
     if not (p.bias_clip >= 0.0):
         return f"bias_clip must be in [0, inf] rad/s, got {p.bias_clip!r}"
     if not (p.tau_rest > 0.0):
@@ -290,8 +295,6 @@ def params_problem(p):
         return f"rest_min_time must be in (0, inf] s, got {p.rest_min_time!r}"
     if not (p.rest_tilt_rate_th >= 0.0):
         return f"rest_tilt_rate_th must be in [0, inf] rad/s, got {p.rest_tilt_rate_th!r}"
-    if not (p.tau_rest_bias > 0.0):
-        return f"tau_rest_bias must be in (0, inf] s, got {p.tau_rest_bias!r}"
     if not (p.mag_calibration_noise > 0.0 and p.mag_calibration_noise < math.inf):
         return f"mag_calibration_noise must be in (0, inf), got {p.mag_calibration_noise!r}"
     if not (p.mag_calibration_spacing >= 0.0 and p.mag_calibration_spacing < math.inf):
@@ -340,7 +343,7 @@ def params_problem(p):
 class Status(enum.IntFlag):
     """Status flags of one sample (derive/status.py): the C SEPAHRS_* values."""
     OK = 0  # the sample was used in full
-    ACC_REJECTED = 1  # accelerometer invalid (not finite, beyond acc_max, zero or overflowing), or the interval's mean gated by acc_rejection: no accelerometer stage
+    ACC_REJECTED = 1  # accelerometer invalid (not finite, beyond acc_max, zero or overflowing), the interval's mean gated by acc_rejection: no accelerometer stage; or, before the start, not within 20 % of g: no attitude started on it
     MAG_REJECTED = 2  # magnetometer zero or within asin(mag_min_horizontal) of the up vector: no magnetometer stage
     MAG_MISSING = 4  # magnetometer absent or not finite: no magnetometer stage
     GYR_SATURATED = 8  # gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad
@@ -362,10 +365,10 @@ REJECTIONS = {
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
     'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1)},
-    'memory': {'bias': (0, 3), 'gyr_lp': (3, 3), 'acc_lp': (6, 3), 'acc_drift': (9, 3), 'rest_time': (12, 1), 'field_reference': (13, 2), 'field_candidate': (15, 2), 'candidate_time': (17, 1), 'disturbed_time': (18, 1), 'heading_aligned': (19, 1), 'heading_bias': (20, 3), 'heading_time': (23, 1), 'hard_iron': (24, 3), 'soft_iron': (27, 6), 'field_norm': (33, 1), 'calibration_coefficients': (34, 9), 'calibration_covariance': (43, 45), 'calibration_last': (88, 3), 'calibration_state': (91, 1)},
+    'memory': {'bias': (0, 3), 'bias_covariance': (3, 6), 'bias_lowpass_matrix': (9, 9), 'bias_lowpass_matrix_rate': (18, 9), 'bias_lowpass': (27, 3), 'bias_lowpass_rate': (30, 3), 'gyr_lp': (33, 3), 'acc_lp': (36, 3), 'acc_drift': (39, 3), 'rest_time': (42, 1), 'field_reference': (43, 2), 'field_candidate': (45, 2), 'candidate_time': (47, 1), 'disturbed_time': (48, 1), 'heading_aligned': (49, 1), 'heading_rate': (50, 1), 'heading_time': (51, 1), 'hard_iron': (52, 3), 'soft_iron': (55, 6), 'field_norm': (61, 1), 'calibration_coefficients': (62, 9), 'calibration_covariance': (71, 45), 'calibration_last': (116, 3), 'calibration_state': (119, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1), 'rate_limit': (6, 1)},
-    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_mag_rest': (4, 1), 'k_heading_bias_rest': (5, 1), 'k_rest': (6, 1), 'k_rest_bias': (7, 1), 'rest_drift_th': (8, 1), 'k_bias': (9, 1), 'k_field_reference': (10, 1), 'mag_norm_th': (11, 1), 'mag_sin_dip_th': (12, 1)},
+    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'bias_lowpass': (6, 4), 'bias_growth': (10, 1), 'bias_variance_max': (11, 1), 'bias_motion_noise': (12, 1), 'bias_rest_noise': (13, 1), 'k_field_reference': (14, 1), 'mag_norm_th': (15, 1), 'mag_sin_dip_th': (16, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
 SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUTS.items()}
@@ -391,22 +394,22 @@ class CParams(ctypes.Structure):
         ('acc_rejection', ctypes.c_double),
         ('acc_max', ctypes.c_double),
         ('tau_mag', ctypes.c_double),
-        ('tau_mag_rest', ctypes.c_double),
         ('tau_heading_bias', ctypes.c_double),
-        ('tau_heading_bias_rest', ctypes.c_double),
         ('heading_bias_clip', ctypes.c_double),
         ('mag_fast_start', ctypes.c_int),
         ('use_raw_gains', ctypes.c_int),
         ('gain_acc', ctypes.c_double),
         ('gain_mag', ctypes.c_double),
-        ('tau_bias', ctypes.c_double),
+        ('bias_sigma_init', ctypes.c_double),
+        ('bias_forgetting_time', ctypes.c_double),
+        ('bias_sigma_motion', ctypes.c_double),
+        ('bias_sigma_rest', ctypes.c_double),
         ('bias_clip', ctypes.c_double),
         ('tau_rest', ctypes.c_double),
         ('rest_gyr_th', ctypes.c_double),
         ('rest_acc_th', ctypes.c_double),
         ('rest_min_time', ctypes.c_double),
         ('rest_tilt_rate_th', ctypes.c_double),
-        ('tau_rest_bias', ctypes.c_double),
         ('mag_calibration', ctypes.c_int),
         ('mag_calibration_noise', ctypes.c_double),
         ('mag_calibration_spacing', ctypes.c_double),

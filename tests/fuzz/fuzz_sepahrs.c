@@ -116,8 +116,8 @@ static int next_enum(reader *r)
 /* The real-valued parameters in the order of the override mask, with their names (for the trace). */
 #define REAL_PARAM_COUNT 23
 static const char *const REAL_PARAM_NAMES[REAL_PARAM_COUNT] = {
-    "tau_acc", "tau_acc_stage", "acc_rejection", "tau_mag", "tau_bias", "bias_clip", "tau_rest", "rest_gyr_th",
-    "rest_acc_th", "rest_min_time", "tau_rest_bias", "mag_norm_th", "mag_dip_th", "tau_field_reference",
+    "tau_acc", "tau_acc_stage", "acc_rejection", "tau_mag", "bias_sigma_motion", "bias_clip", "tau_rest", "rest_gyr_th",
+    "rest_acc_th", "rest_min_time", "bias_sigma_rest", "mag_norm_th", "mag_dip_th", "tau_field_reference",
     "new_field_time", "max_rejection_time", "long_rejection_weight", "field_horizontal", "field_up", "gravity",
     "mag_min_horizontal", "gyr_saturation", "dt_max",
 };
@@ -125,8 +125,8 @@ static const char *const REAL_PARAM_NAMES[REAL_PARAM_COUNT] = {
 static void real_params(sepahrs_params *p, sepahrs_real *fields[REAL_PARAM_COUNT])
 {
     sepahrs_real *all[REAL_PARAM_COUNT] = {
-        &p->tau_acc, &p->tau_acc_stage, &p->acc_rejection, &p->tau_mag, &p->tau_bias, &p->bias_clip,
-        &p->tau_rest, &p->rest_gyr_th, &p->rest_acc_th, &p->rest_min_time, &p->tau_rest_bias, &p->mag_norm_th,
+        &p->tau_acc, &p->tau_acc_stage, &p->acc_rejection, &p->tau_mag, &p->bias_sigma_motion, &p->bias_clip,
+        &p->tau_rest, &p->rest_gyr_th, &p->rest_acc_th, &p->rest_min_time, &p->bias_sigma_rest, &p->mag_norm_th,
         &p->mag_dip_th, &p->tau_field_reference, &p->new_field_time, &p->max_rejection_time,
         &p->long_rejection_weight, &p->field_horizontal, &p->field_up, &p->gravity, &p->mag_min_horizontal,
         &p->gyr_saturation, &p->dt_max,

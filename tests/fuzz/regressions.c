@@ -208,8 +208,7 @@ static int gram_schmidt_huge(void)
 #else
     kernel_case c = {
         .tuning = {.interval = {0x1.ccccccccccccdp-7}, .k_acc = {0x1.82876cccccf9ap-1}, .k_mag = {0x1.7082ab90908p-11},
-                   .k_rest = {0x1.c6615cfec0c4p-6}, .k_rest_bias = {0x1.70618411916p-10},
-                   .k_bias = {0x1.3333333333333p-8}, .k_field_reference = {0x1.70618411916p-10},
+                   .k_rest = {0x1.c6615cfec0c4p-6}, .k_field_reference = {0x1.70618411916p-10},
                    .mag_norm_th = {INFINITY}, .mag_sin_dip_th = {INFINITY}},
         .sample = {.gyr = {0x1.9p+1, -0x1.2p+0, 0x1.2p+0}, .acc = {-0x1.ep+2, 0x1.2p+1, 0x1p+0},
                    .mag = {0x0p+0, 0x0p+0, 0x1.ep+2}, .mag_valid = {1}, .dt = {0x1.ccccccccccccdp-7}},
@@ -243,7 +242,6 @@ static int gram_schmidt_fallback(void)
 #else
     kernel_case c = {
         .tuning = {.interval = {0x1p-1}, .k_acc = {1.0}, .k_mag = {0x1.9485bc17ea48p-6}, .k_rest = {0x1.43a54e4e98864p-1},
-                   .k_rest_bias = {0x1.43a54e4e98864p-1}, .k_bias = {0x1.5555555555555p-3},
                    .k_field_reference = {0x1.43a54e4e98864p-1}, .mag_norm_th = {INFINITY},
                    .mag_sin_dip_th = {INFINITY}},
         .sample = {.gyr = {0x1p-1, 0x1p-1, 0x1p-1}, .acc = {0x1p-1, 0x1p-1, 0x1p-1}, .mag = {0x1p-1, 0x1p-1, 0x1p-1},
