@@ -4,7 +4,10 @@
 - runtime/c builds warning-free with its Makefile and with CMake in both precisions, and the example tracks the
   truth with the model's parameter struct and the library's state;
 - the float runtime keeps the attitude normal over millions of updates (tests/c/orthonormality_driver.c);
-- the filter file built with SEPAHRS_ONLY_* keeps one form's and scheme's kernels in a --gc-sections program.
+- the filter file built with SEPAHRS_ONLY_* keeps one form's and scheme's kernels in a --gc-sections program;
+- -ffast-math stops the build; with -funsafe-math-optimizations or -fassociative-math (which do not) NaN and inf
+  still never reach the state (tests/c/nan_input_driver.c), and a build that assumes NaN away unannounced fails
+  sepahrs_init's self-test.
 """
 import ctypes
 import re
@@ -226,3 +229,96 @@ def test_fast_math_is_refused_at_compile_time(compiler, source):
     result = subprocess.run([compiler, "-std=c99", "-ffast-math", f"-I{RUNTIME_C}", f"-I{GENERATED_C}", "-c",
                              str(source), "-o", "/dev/null"], capture_output=True, text=True)
     assert result.returncode != 0 and "-ffast-math" in result.stderr, result.stderr
+
+
+# ---------------------------------------------------------------- floating-point options that reassociate
+
+# What a firmware build may add without -ffast-math: neither defines __FINITE_MATH_ONLY__, so the #error above
+# does not stop them, and the input checks once written as (x - x) + (y - y) == 0 folded to true for a NaN.
+REASSOCIATING_OPTIONS = {
+    "unsafe_math": ("-funsafe-math-optimizations",),
+    "associative_math": ("-fassociative-math", "-fno-signed-zeros", "-fno-trapping-math"),
+}
+# -ffinite-math-only past the #error (its macro undefined): a compiler that assumes NaN away without saying so.
+FINITE_MATH_UNANNOUNCED = ("-ffinite-math-only", "-U__FINITE_MATH_ONLY__")
+
+
+def compiled(compiler, folder, precision, source, options, strict=True):
+    """The object of `source` compiled with the strict flags (-O2 included; without -Werror unless `strict`) and
+    `options`, warning-free if strict."""
+    flags = [f for f in kernel_loader.strict_flags(precision) if strict or f != "-Werror"]
+    obj = folder / f"{Path(source).stem}.o"
+    result = subprocess.run([compiler, *flags, *options, f"-I{RUNTIME_C}", f"-I{GENERATED_C}", "-c", str(source),
+                             "-o", str(obj)], capture_output=True, text=True)
+    assert result.returncode == 0, f"{Path(source).name} with {' '.join(options)}:\n{result.stderr}"
+    assert not strict or result.stderr.strip() == "", f"{Path(source).name} with {' '.join(options)}:\n{result.stderr}"
+    return obj
+
+
+def linked_program(compiler, folder, precision, source, objects):
+    """A program of `source` (the strict flags, no other options; tests/fuzz on the include path for
+    sepahrs_checks.h) linked with `objects`."""
+    program = folder / Path(source).stem
+    subprocess.run([compiler, *kernel_loader.strict_flags(precision), f"-I{RUNTIME_C}", f"-I{GENERATED_C}",
+                    f"-I{ROOT / 'tests' / 'fuzz'}", str(source), *map(str, objects), "-lm", "-o", str(program)],
+                   check=True, capture_output=True, text=True)
+    return program
+
+
+@pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
+@pytest.mark.parametrize("options", REASSOCIATING_OPTIONS.values(), ids=REASSOCIATING_OPTIONS)
+def test_reassociating_options_keep_nan_out_of_the_state(compiler, tmp_path, precision, options):
+    """The runtime and the kernels built with -O2 and the options (warning-free), the driver
+    (tests/c/nan_input_driver.c) without: sepahrs_init passes its self-test; a magnetometer with a NaN, inf or
+    -inf component is MAG_MISSING; sepahrs_set_mag_calibration refuses a hard iron or soft-iron entry that is not
+    finite; a gyroscope or dt that is not finite rejects the sample, the state unchanged; and 200,000 random
+    samples (huge values up to the largest real, denormals, NaN, inf, bad dt, NULL magnetometers, batches) never
+    leave a non-finite value in the motion or the memory, nor an attitude that is not normalised. Before the input
+    checks read the bit patterns, a NaN magnetometer was taken, a NaN hard iron set and the motion went NaN."""
+    objects = [compiled(compiler, tmp_path, precision, source, options)
+               for source in (RUNTIME_C / "sepahrs.c", kernel_loader.source_path("filter", precision))]
+    driver = linked_program(compiler, tmp_path, precision, ROOT / "tests" / "c" / "nan_input_driver.c", objects)
+    result = subprocess.run([str(driver), "20000"], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0 and result.stdout.startswith("nan_input_driver: "), result.stderr[-3000:]
+    assert int(result.stdout.split()[1]) > 100_000, result.stdout
+
+
+SELF_TEST_PROGRAM = r"""
+#include <stdio.h>
+#include "sepahrs.h"
+int main(void)
+{
+    sepahrs_params p;
+    sepahrs_state s;
+    const sepahrs_real gyr[3] = {0, 0, 0}, acc[3] = {0, 0, 9}, mag[3] = {0, 19, -47};
+    unsigned init;
+    sepahrs_default_params(&p);
+    init = (unsigned)sepahrs_init(&s, &p);
+    printf("%u %u %d\n", init, (unsigned)sepahrs_update(&s, gyr, acc, mag, (sepahrs_real)0.01),
+           sepahrs_params_problem(&p) == NULL);
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("precision", kernel_loader.PRECISIONS)
+@pytest.mark.parametrize("runtime_options,refused", [((), False), (FINITE_MATH_UNANNOUNCED, True)],
+                         ids=["ieee", "finite_math_unannounced"])
+def test_init_refuses_a_build_whose_nan_checks_fail(compiler, c_builds, tmp_path, precision, runtime_options,
+                                                    refused):
+    """sepahrs.c compiled with -ffinite-math-only and its macro undefined (so past the #error; the kernels as
+    usual): the self-test's NaN compares equal to itself, so sepahrs_init returns SEPAHRS_ERROR_PARAMS (the status
+    enum is derive/status.py's: no flag of its own) with valid parameters (sepahrs_params_problem NULL), and the
+    update is refused too; built without the options, the same program initialises and runs."""
+    objects = [compiled(compiler, tmp_path, precision, RUNTIME_C / "sepahrs.c", runtime_options,
+                        strict=not runtime_options), strict_objects(c_builds[precision])["filter"]]
+    source = tmp_path / "self_test.c"
+    source.write_text(SELF_TEST_PROGRAM)
+    out = subprocess.run([str(linked_program(compiler, tmp_path, precision, source, objects))], check=True,
+                         capture_output=True, text=True).stdout.split()
+    init, update, params_valid = map(int, out)
+    assert params_valid == 1
+    if refused:
+        assert (init, update) == (Status.ERROR_PARAMS, Status.ERROR_PARAMS)
+    else:
+        assert init == Status.OK and not update & Status.ERROR_PARAMS, out

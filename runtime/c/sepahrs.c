@@ -6,11 +6,25 @@
 #include "sepahrs.h"
 
 #include <math.h>
+#include <stdint.h>
 #include <string.h>
 
 #if defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__
 #error "sepahrs needs IEEE NaN and inf (its input checks and kernels test for them): compile without -ffast-math or -ffinite-math-only"
 #endif
+
+/* The finiteness tests read the bit pattern, so that no floating-point option can fold them away (with
+ * -funsafe-math-optimizations or -fassociative-math, (x - x) + (y - y) == 0 became true for a NaN): an IEEE
+ * value is inf or NaN exactly when its exponent bits are all ones. */
+#ifdef SEPAHRS_FLOAT
+typedef uint32_t real_bits;
+#define EXPONENT_BITS ((real_bits)0x7F800000u)
+#else
+typedef uint64_t real_bits;
+#define EXPONENT_BITS ((real_bits)UINT64_C(0x7FF0000000000000))
+#endif
+/* sepahrs_real is IEEE binary32 (float) or binary64 (double): the size of its bit pattern. */
+typedef char sepahrs_real_has_the_bits_size[sizeof(real_bits) == sizeof(sepahrs_real) ? 1 : -1];
 
 /* The attitude of a state without parameters: the identity. */
 static const sepahrs_real IDENTITY_QUATERNION[4] = {1, 0, 0, 0};
@@ -65,15 +79,41 @@ static sepahrs_status adopted_memory(sepahrs_state *state, const sepahrs_outcome
     return (sepahrs_status)outcome->status[0];
 }
 
-/* x - x is 0 for a finite x, NaN for inf or NaN: one comparison for the three. */
+static int is_finite(sepahrs_real x)
+{
+    real_bits bits;
+    memcpy(&bits, &x, sizeof bits);
+    return (bits & EXPONENT_BITS) != EXPONENT_BITS;
+}
+
 static int is_finite3(const sepahrs_real v[3])
 {
-    return (v[0] - v[0]) + (v[1] - v[1]) + (v[2] - v[2]) == 0;
+    return is_finite(v[0]) && is_finite(v[1]) && is_finite(v[2]);
 }
 
 static int is_timing_valid(sepahrs_real dt, sepahrs_real dt_max)
 {
-    return dt > 0 && dt <= dt_max && dt - dt == 0;
+    return dt > 0 && dt <= dt_max && is_finite(dt);
+}
+
+/* 1 if this build tells NaN and inf from finite values as the runtime and the kernels need: a NaN, an inf and a
+ * -inf the compiler cannot see through (volatile) are not finite by the runtime's own tests and a finite value
+ * is, and they compare as IEEE says (NaN unequal to itself and unordered, inf not below inf), which the kernels'
+ * tests (|x| <= limit, a sum < inf) rely on. Only this file's compiler options are seen here; the generated
+ * files stop at compile time under -ffast-math or -ffinite-math-only (their #error). */
+static int is_ieee_build(void)
+{
+    volatile sepahrs_real volatile_nan = (sepahrs_real)NAN, volatile_inf = (sepahrs_real)INFINITY, volatile_one = 1;
+    const sepahrs_real not_a_number = volatile_nan, infinity = volatile_inf, one = volatile_one;
+    const sepahrs_real finite_values[3] = {one, -one, 0}, with_nan[3] = {one, not_a_number, one};
+    const sepahrs_real with_inf[3] = {infinity, 0, one}, with_minus_inf[3] = {one, one, -infinity};
+    int finite_tests = is_finite3(finite_values) && !is_finite3(with_nan) && !is_finite3(with_inf) &&
+                       !is_finite3(with_minus_inf) && is_timing_valid(one, infinity) &&
+                       !is_timing_valid(infinity, infinity) && !is_timing_valid(not_a_number, infinity);
+    int comparisons = not_a_number != not_a_number && !(not_a_number == not_a_number) &&
+                      !(not_a_number < infinity) && !(not_a_number <= one) && !(not_a_number >= -one) &&
+                      !(infinity < infinity) && one < infinity && -infinity < one;
+    return finite_tests && comparisons;
 }
 
 static sepahrs_status initialisation_flag(const sepahrs_state *state)
@@ -85,6 +125,9 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
 {
     memset(state, 0, sizeof *state);
     state->params = *params;
+    if (!is_ieee_build()) { /* the input checks would let NaN into the state: refuse to run */
+        return SEPAHRS_ERROR_PARAMS;
+    }
     if (sepahrs_params_problem(params) != NULL) {
         return SEPAHRS_ERROR_PARAMS;
     }
@@ -201,7 +244,7 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
         return SEPAHRS_ERROR_PARAMS;
     }
     if (!is_timing_valid(dt, state->params.dt_max) || !is_finite3(gyr)) {
-        if (state->initialised && dt > 0 && dt - dt == 0) {
+        if (state->initialised && dt > 0 && is_finite(dt)) {
             state->unobserved_time += dt;
         }
         return SEPAHRS_SAMPLE_REJECTED | initialisation_flag(state);
