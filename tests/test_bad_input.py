@@ -517,3 +517,28 @@ def test_getters_of_a_state_never_initialised_give_the_identity():
     assert list(q) == [1.0, 0.0, 0.0, 0.0] and list(C) == list(np.eye(3).ravel())
     assert list(euler) == [0.0] * 3 and list(rpy) == [0.0] * 3 and list(bias) == [0.0] * 3
     assert lib.sepahrs_get_field(state, field) == 0 and not lib.sepahrs_is_initialised(state)
+
+
+# ---------------------------------------------------------------- C: sepahrs_update_batch's array arguments
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_c_batch_refuses_null_inputs_instead_of_reading_them(compiler, tmp_path, precision):
+    """gyr, acc or dt NULL with n > 0 (a NULL read before: a crash): SEPAHRS_ERROR_PARAMS for the call and every
+    row, the rows' outputs the unchanged state's, the state unchanged; n = 0 with every array NULL stays
+    SEPAHRS_OK, and the state runs the next batch as usual (tests/c/batch_arguments_driver.c, built with the
+    strict flags from runtime/c and the generated filter: the sources, not the backend's cached library).
+    The Python backend takes arrays, never NULL: nothing to mirror there."""
+    import subprocess
+    from pathlib import Path
+
+    import kernel_loader
+
+    root = Path(__file__).resolve().parents[1]
+    driver = tmp_path / "batch_arguments_driver"
+    subprocess.run([compiler, *kernel_loader.strict_flags(precision), f"-I{root / 'runtime' / 'c'}",
+                    f"-I{kernel_loader.GENERATED_C}", str(root / "tests" / "c" / "batch_arguments_driver.c"),
+                    str(root / "runtime" / "c" / "sepahrs.c"), str(kernel_loader.source_path("filter", precision)),
+                    "-lm", "-o", str(driver)], check=True, capture_output=True, text=True)
+    result = subprocess.run([str(driver)], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0 and result.stdout == "batch_arguments_driver: ok\n", \
+        f"exit {result.returncode}:\n{result.stdout}{result.stderr}"

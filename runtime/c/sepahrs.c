@@ -272,15 +272,18 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     return status | filtered(state, &sample);
 }
 
-sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
-                                    const sepahrs_real *mag, const sepahrs_real *dt, sepahrs_real *out_quaternion,
-                                    sepahrs_real *out_bias, sepahrs_status *out_status)
+sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *restrict gyr,
+                                    const sepahrs_real *restrict acc, const sepahrs_real *restrict mag,
+                                    const sepahrs_real *restrict dt, sepahrs_real *restrict out_quaternion,
+                                    sepahrs_real *restrict out_bias, sepahrs_status *restrict out_status)
 {
+    int inputs_missing = gyr == NULL || acc == NULL || dt == NULL; /* every sample refused, the state kept */
     sepahrs_status any = SEPAHRS_OK;
     size_t k;
     for (k = 0; k < n; ++k) {
         const sepahrs_real *mag_row = mag != NULL ? mag + 3 * k : NULL;
-        sepahrs_status status = sepahrs_update(state, gyr + 3 * k, acc + 3 * k, mag_row, dt[k]);
+        sepahrs_status status = inputs_missing ? SEPAHRS_ERROR_PARAMS
+                                               : sepahrs_update(state, gyr + 3 * k, acc + 3 * k, mag_row, dt[k]);
         if (out_quaternion != NULL) {
             sepahrs_get_quaternion(state, out_quaternion + 4 * k);
         }

@@ -94,6 +94,15 @@
 
 #include "sepahrs_filter.h" /* the generated model: sepahrs_real, parameters, status flags, layouts, kernels */
 
+/* C99's restrict (sepahrs_update_batch's arrays); C++ has none (GCC, Clang and MSVC spell it __restrict). */
+#if defined(__STDC_VERSION__) && __STDC_VERSION__ >= 199901L
+#define SEPAHRS_RESTRICT restrict
+#elif defined(__GNUC__) || defined(_MSC_VER)
+#define SEPAHRS_RESTRICT __restrict
+#else
+#define SEPAHRS_RESTRICT
+#endif
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -133,10 +142,19 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
 /* n samples, each as sepahrs_update: gyr, acc and mag are row-major n x 3 (mag NULL: all missing; a row
  * with a NaN: that sample missing), dt[n] s. Writes after each sample the quaternion to out_quaternion
  * (n x 4, row-major), the gyroscope bias to out_bias (n x 3, rad/s) and the status to out_status (n),
- * each unless NULL. Returns the OR of the statuses. */
-sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
-                                    const sepahrs_real *mag, const sepahrs_real *dt, sepahrs_real *out_quaternion,
-                                    sepahrs_real *out_bias, sepahrs_status *out_status);
+ * each unless NULL. Returns the OR of the statuses.
+ * gyr, acc or dt NULL (with n > 0): every sample's status is SEPAHRS_ERROR_PARAMS (the outputs written as for a
+ * refused sample: the unchanged state's quaternion and bias), the state unchanged; n = 0 does nothing (SEPAHRS_OK).
+ * The output arrays must not overlap the inputs, each other or *state (restrict): each row's outputs are
+ * written after its sample is read and before the next is, so out_quaternion over gyr, say, would feed the
+ * outputs back in as later samples. The inputs may overlap one another (they are only read). A refused call
+ * leaves *state as it was: the next call with the arrays runs as usual. */
+sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *SEPAHRS_RESTRICT gyr,
+                                    const sepahrs_real *SEPAHRS_RESTRICT acc, const sepahrs_real *SEPAHRS_RESTRICT mag,
+                                    const sepahrs_real *SEPAHRS_RESTRICT dt,
+                                    sepahrs_real *SEPAHRS_RESTRICT out_quaternion,
+                                    sepahrs_real *SEPAHRS_RESTRICT out_bias,
+                                    sepahrs_status *SEPAHRS_RESTRICT out_status);
 
 /* The attitude as a quaternion [w x y z] (body -> ENU): a copy of the state's. In the DCM form it is set from
  * the DCM (w >= 0) by the corrections and carried with it by each step: the DCM's to rounding (the sign may
