@@ -6,7 +6,7 @@ correction for each scheme, and one-dimensional sweeps of further parameters at 
 
 Grid: tau_acc (s, time constant of the 2nd-order low-pass (Butterworth damping) of the accelerometer in
 the gyro frame) x tau_mag (s, the magnetometer stage K_m = (1 - exp(-T / tau_mag)) I per correction interval T).
-Lines (default tau_bias in {100, 300, 1000, inf} s and tau_acc_stage in {0.003, 0.01, 0.03,
+Lines (default bias_sigma_motion in {0.05, 0.1, 0.2} deg/s and tau_acc_stage in {0.003, 0.01, 0.03,
 0.1} s): one parameter varied, every other at its default. Every other Estimator argument is
 fixed by --param (as in `sepahrs evaluate`), else at its default (docs/parameters.md).
 
@@ -35,7 +35,7 @@ from accuracy import DEFAULT_HELP, SEPAHRS, broad_paths, cached_trial  # bench/a
 
 TAU_ACC = (1.0, 2.0, 3.0, 4.0, 5.0)  # s, accelerometer low-pass
 TAU_MAG = (9.0, 15.0, 20.0, 30.0)  # s, magnetometer stage
-LINES = (("tau_bias", (100.0, 300.0, 1000.0, math.inf)),  # s
+LINES = (("bias_sigma_motion", tuple(math.radians(x) for x in (0.05, 0.1, 0.2))),  # rad/s
          ("tau_acc_stage", (0.003, 0.01, 0.03, 0.1)))  # s
 FLATNESS = (0.05, 0.1)  # deg above the best mean total RMSE
 
@@ -119,7 +119,7 @@ def parse_args(argv):
                         help="grid of the magnetometer stage time constant, s (default 9 15 20 30)")
     parser.add_argument("--line", nargs="+", action="append", metavar=("NAME", "V"),
                         help="one parameter and its values, the rest at the defaults; repeatable "
-                             "(default tau_bias 100 300 1000 inf and tau_acc_stage 0.003 0.01 0.03 0.1)")
+                             "(default bias_sigma_motion 0.05 0.1 0.2 deg/s in rad/s and tau_acc_stage 0.003 0.01 0.03 0.1)")
     parser.add_argument("--schemes", nargs="+", default=[f"{a}/{s}" for a, s in SEPAHRS],
                         help="attitude/scheme pairs (default all five)")
     parser.add_argument("--param", action="append", default=[], metavar="K=V",

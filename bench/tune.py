@@ -94,20 +94,16 @@ from sweep import run_task  # bench/sweep.py: one setting on one trial
 
 TAU_ACC = (1.0, 2.0, 3.0, 4.0, 5.0)  # s, accelerometer low-pass
 TAU_MAG = (10.0, 15.0, 20.0, 30.0, 45.0)  # s, magnetometer stage
-TAU_BIAS = (100.0, 300.0, 1000.0, math.inf)  # s, bias integral in motion
-TAU_ACC_STAGE = (0.003, 0.01, 0.03, 0.1)  # s, accelerometer stage
-TAU_MAG_REST = (2.0, 5.0, 10.0, 20.0)  # s, magnetometer stage at rest
-TAU_HEADING_BIAS = (300.0, 1000.0, math.inf)  # s, heading bias integral in motion
+BIAS_SIGMA_MOTION = tuple(math.radians(x) for x in (0.05, 0.1, 0.2))  # rad/s, the bias filter's std in motion
+TAU_HEADING_BIAS = (40.0, 80.0, 160.0, math.inf)  # s, heading rate integral at rest
 # The default run, channel by channel: the accelerometer channel's families, then the magnetometer channel's.
 ACC_FAMILIES = (
     {"tau_acc": TAU_ACC},
-    {"tau_acc": TAU_ACC, "tau_bias": TAU_BIAS},
-    {"tau_acc": TAU_ACC, "tau_bias": TAU_BIAS, "tau_acc_stage": TAU_ACC_STAGE},
+    {"tau_acc": TAU_ACC, "bias_sigma_motion": BIAS_SIGMA_MOTION},
 )
 MAG_FAMILIES = (
     {"tau_mag": TAU_MAG},
-    {"tau_mag": TAU_MAG, "tau_mag_rest": TAU_MAG_REST},
-    {"tau_mag": TAU_MAG, "tau_mag_rest": TAU_MAG_REST, "tau_heading_bias": TAU_HEADING_BIAS},
+    {"tau_mag": TAU_MAG, "tau_heading_bias": TAU_HEADING_BIAS},
 )
 KIND_CATEGORIES = ("motion", "disturbance")  # trials.json categories whose group is a trial's kind (LOGO)
 SAVE_INTERVAL = 30.0  # s between cache writes during a run

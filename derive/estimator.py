@@ -444,14 +444,16 @@ def heading_turn(heading_rate, up, interval_rotation, at_rest, interval):
     return heading_rate * interval + at_rest * ca.dot(interval_rotation, up)
 
 
-def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, interval_rotation, mag_latest,
-                         mag_latest_valid, monitor, heading):
+def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, starting, interval_rotation,
+                         mag_latest, mag_latest_valid, monitor, heading):
     """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected):
     the tilted attitude turned about up (heading_turn); the interval's latest magnetometer sample checked against
     the predicted up; the field monitor on the field seen in the tilted frame (restarted on it, with the heading,
     when a new calibration has just been taken); the scheme's magnetometer stage (15) weighted by the monitor,
-    with the fast start's gain; and the heading rate integrating the heading error it corrects. Takes
-    no accelerometer input but the rest time, and every change it makes keeps the tilt (the separated schemes'
+    with the fast start's gain (its average and the monitor restarted while the tilt is `starting`: a field seen
+    about a tilt still settling is no sample to average or to compare with); and the heading rate
+    (heading_rate_learned). Takes no accelerometer
+    input but the rest time and the start, and every change it makes keeps the tilt (the separated schemes'
     stage, the turn)."""
     heading_rate, heading_time, calibration_state = heading
     interval = tuning["interval"]
@@ -463,20 +465,29 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_tim
     turned = turned_about_up(form, tilted, heading_turn(heading_rate, up, interval_rotation, at_rest, interval))
     field = field_components(mag, up)
     recalibrated = mag_valid * (calibration_state == 1)  # a new magnetometer, as it were: restart on its field
-    monitor = monitor_restarted(p, monitor, field, recalibrated)
+    monitor = monitor_restarted(p, monitor, field, mag_valid * ca.fmax(recalibrated, starting))  # 0/1: either
     heading_time = (1 - recalibrated) * heading_time
     reference, candidate, candidate_time, disturbed_time, weight, disturbed = magnetic_disturbance(
         *monitor, field, mag_valid, interval, tuning["k_field_reference"],
         tuning["mag_norm_th"], tuning["mag_sin_dip_th"], p.new_field_time, p.max_rejection_time,
         p.long_rejection_weight)
-    heading_time = heading_time + weight * interval
+    heading_time = (1 - starting) * heading_time + weight * interval
     K_m = (weight * magnetometer_gain(scheme, p, tuning, heading_time)) * ca.SX.eye(3)
     attitude = MAG_STAGES[form][scheme](attitude_hat, turned, mag, K_m, reference[0], reference[1])
     error = heading_error(up, dcm_of(form, turned)[:, 1], mag, reference[0])
-    heading_rate = clipped(heading_rate + weight * tuning["k_heading_bias"] * error, p.heading_bias_clip)
+    heading_rate = heading_rate_learned(p, tuning, heading_rate, weight * error, at_rest)
     calibration_state = ca.if_else(recalibrated, 2, calibration_state)
     return (attitude, (reference, candidate, candidate_time, disturbed_time),
             (heading_rate, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
+
+
+def heading_rate_learned(p, tuning, heading_rate, error, at_rest):
+    """The heading rate [rad/s] after an interval: at rest it integrates the (weighted) heading error, k_mag /
+    tau_heading_bias per rad: a rotation about up that the rest detector took for rest (the bias filter then
+    learns it as a bias, and the heading holds) still turns the heading; in motion the bias filter sees every
+    axis, and the rate fades with tau_mag, so a field disturbed at rest leaves no lasting rate."""
+    learned = clipped(heading_rate + tuning["k_heading_bias"] * error, p.heading_bias_clip)
+    return ca.if_else(at_rest, learned, (1 - tuning["k_mag"]) * heading_rate)
 
 
 def latest_mag(motion, memory):
@@ -521,6 +532,15 @@ def mag_calibration_report(p, memory):
     return r["hard_iron"], symmetric_matrix(r["soft_iron"]), uncertainty, uncertainty <= p.mag_calibration_std_max
 
 
+def lowpass_averaged_at_start(y, v, acc_mean, acc_valid, starting, tilt_time, interval):
+    """(y, v): the accelerometer low-pass for the first tau_acc s after a (re)start (`starting`): the running
+    mean of the interval means since, with no rate (as VQF's low-passes start): one sample read during a bump or
+    a vibration is no tilt to hold for tau_acc; after, as it is. y, carried by the steps, is the mean so far."""
+    averaging = starting * acc_valid
+    mean = y + (acc_mean - y) * (interval / (tilt_time + interval))
+    return ca.if_else(averaging, mean, y), (1 - averaging) * v
+
+
 def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
     accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
@@ -532,17 +552,19 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
                            t["interval"])
     carry, angle_sq, _ = within_series_range(m["interval_rotation"])
     bias_state = tuple(r[name] for name in BIAS_STATE)
+    starting = m["tilt_time"] < p.tau_acc
+    lowpass = lowpass_averaged_at_start(m["acc_lowpass"], m["acc_lowpass_rate"], means[1], means[2], starting,
+                                        m["tilt_time"], t["interval"])
     tilted, bias_state, rest, at_rest, acc_weight = accelerometer_channel(
-        form, p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq),
-        (m["acc_lowpass"], m["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means,
-        m["tilt_time"])
+        form, p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq), lowpass,
+        (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
-        form, scheme, p, t, attitude_hat, tilted, rest[3], m["interval_rotation"], latest_mag(motion, memory),
-        m["mag_latest_valid"],
+        form, scheme, p, t, attitude_hat, tilted, rest[3], starting, m["interval_rotation"],
+        latest_mag(motion, memory), m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_rate"], r["heading_time"], r["calibration_state"]))
-    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude),
-                                               tilt_time=m["tilt_time"] + t["interval"]))
+    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude), acc_lowpass=lowpass[0],
+                                               acc_lowpass_rate=lowpass[1], tilt_time=m["tilt_time"] + t["interval"]))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), gyr_lp=rest[0], acc_lp=rest[1],
                             acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
                             candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],

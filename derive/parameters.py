@@ -92,9 +92,9 @@ PARAMETERS = (
           "linear acceleration no longer averages out and the tilt is biased)", ACC),
     _real("acc_max", 160.0, "m/s^2", "(0, inf]", "largest |accelerometer component| of a valid sample (16 g and a "
           "little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)", ACC),
-    _real("tau_mag", 30.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
+    _real("tau_mag", 20.0, "s", "(0, inf]", "magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no "
           "correction)", MAG, symbol="K_m"),
-    _real("tau_heading_bias", 120.0, "s", "(0, inf]", "heading rate: the magnetometer stage's heading error (rad) "
+    _real("tau_heading_bias", 80.0, "s", "(0, inf]", "heading rate: the magnetometer stage's heading error (rad) "
           "integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each "
           "correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector "
           "took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 "

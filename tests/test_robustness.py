@@ -11,7 +11,13 @@ c. separation, bit for bit: over whole recordings of suite cases with disturbanc
    separated DCM schemes orthogonal and columns;
 d. 6D, constant rotation about the vertical: the tilt error stays <= 0.5° after the start-up (SETTLE s);
 e. a magnetometer with 20 µT of hard iron and a soft-iron matrix, turned through every side: with the online
-   calibration the steady heading error is <= 0.3°, without it it is not.
+   calibration the steady heading error is <= 0.3°, without it it is not;
+f. gyro biases under 600 s of random motion with no rest (0.5 and 2 °/s on each axis, 0.5 °/s about z, a step
+   of 1 °/s per axis, a drift of 1 °/s per 10 min): the bias learnt in motion, with the bounds of BIAS_BOUNDS on
+   the steady tilt and heading and the final bias error (VQF's own figures on the same samples, or within a
+   hundredth of them, for tilt and bias; the heading's are looser than VQF's: docs/results.md says why);
+g. a magnet parked near the sensor while it rests, then motion: the heading does not hold what it followed at
+   rest (steady heading <= 0.1°).
 They are the specification: a model that does not meet one fails it.
 """
 import numpy as np
@@ -76,6 +82,29 @@ def test_the_magnetometer_never_moves_the_tilt_to_the_bit(scheme, name):
 def test_constant_rotation_without_the_magnetometer_keeps_the_tilt(case):
     figures = evaluated(case, FILTER).figures
     assert figures["tilt_peak"] <= 0.5, f"tilt up to {figures['tilt_peak']:.2f}° after {SETTLE:g} s (<= 0.5)"
+
+
+# case: (tilt steady °, heading steady °, final bias error °/s), each an upper bound
+BIAS_BOUNDS = {
+    "bias 0.5°/s each axis": (0.05, 0.5, 0.02),
+    "bias 2°/s each axis": (0.12, 2.0, 0.05),
+    "bias 0.5°/s z only": (0.05, 0.3, 0.01),
+    "bias step +1°/s each axis at 300 s": (1.25, 20.0, 0.56),
+    "bias drift 1°/s per 10 min each axis": (0.82, 12.0, 0.64),
+}
+
+
+@pytest.mark.parametrize("name", BIAS_BOUNDS, ids=map(ascii_id, BIAS_BOUNDS))
+def test_the_gyro_bias_is_learnt_in_motion(name):
+    figures = evaluated(case_named(name), FILTER).figures
+    found = (figures["tilt_steady"], figures["heading_steady"], figures["final_bias_error"])
+    assert all(value <= bound for value, bound in zip(found, BIAS_BOUNDS[name])), \
+        f"tilt {found[0]:.3f}°, heading {found[1]:.3f}°, bias {found[2]:.4f}°/s; bounds {BIAS_BOUNDS[name]}"
+
+
+def test_a_magnet_that_came_at_rest_leaves_no_heading_error_once_it_is_gone():
+    figures = evaluated(case_named("magnet at rest, then motion"), FILTER).figures
+    assert figures["heading_steady"] <= 0.1, f"steady heading {figures['heading_steady']:.2f}° (<= 0.1)"
 
 
 def test_the_online_calibration_takes_hard_and_soft_iron_out_of_the_heading():

@@ -96,17 +96,17 @@ void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahr
 
 /* filter_correct_dcm_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
 void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_columns: the corrections of an interval, scheme columns.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_quaternion: the state before the first sample.
@@ -136,12 +136,12 @@ void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const
 
 /* filter_correct_quaternion_unseparated: the corrections of an interval, scheme unseparated.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
 void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_orthogonal: the corrections of an interval, scheme orthogonal.
  * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, tau_acc, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* The filter kernels of one attitude form and scheme, by role. */

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "e460d4a63d27b1e2"
+#define SEPAHRS_MODEL_HASH "4204fd39f16a482d"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -204,13 +204,13 @@ typedef struct {
     sepahrs_real acc_max;
     /* magnetometer */
     /* s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction) (paper:
-     * K_m); default 30 */
+     * K_m); default 20 */
     sepahrs_real tau_mag;
     /* s, (0, inf]; heading rate: the magnetometer stage's heading error (rad) integrates, k_mag /
      * tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the
      * tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias,
      * a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the
-     * loop critically; learned only while the field monitor trusts the field (inf: off); default 120 */
+     * loop critically; learned only while the field monitor trusts the field (inf: off); default 80 */
     sepahrs_real tau_heading_bias;
     /* rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical rotations up to bias_clip +
      * rest_gyr_th for a bias; default 0.0698132 */

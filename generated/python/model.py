@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "e460d4a63d27b1e2"
+MODEL_HASH = "4204fd39f16a482d"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -45,13 +45,13 @@ class Params:
           160
     magnetometer:
       tau_mag: s, (0, inf]; magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)
-          (paper: K_m); default 30
+          (paper: K_m); default 20
       tau_heading_bias: s, (0, inf]; heading rate: the magnetometer stage's heading error (rad)
           integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at
           each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest
           detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading
           error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the
-          field (inf: off); default 120
+          field (inf: off); default 80
       heading_bias_clip: rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical
           rotations up to bias_clip + rest_gyr_th for a bias; default 0.0698132
       mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
@@ -150,8 +150,8 @@ class Params:
     tau_acc_stage: float = 0.01
     acc_rejection: float = math.inf
     acc_max: float = 160.0
-    tau_mag: float = 30.0
-    tau_heading_bias: float = 120.0
+    tau_mag: float = 20.0
+    tau_heading_bias: float = 80.0
     heading_bias_clip: float = 0.06981317007977318
     mag_fast_start: bool = True
     use_raw_gains: bool = False
