@@ -36,7 +36,7 @@ def recording():
 
 
 def output_values(path):
-    """(N, 9) of an output CSV, read exactly."""
+    """(N, len(OUTPUT_HEADER)) of an output CSV, read exactly."""
     return np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
@@ -352,7 +352,7 @@ def test_a_one_row_file_is_accepted(tmp_path, capsys):
     assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv") == 0
     out = output_values(tmp_path / "out.csv")
     expected = Estimator().run([[0.01, 0.02, 0.03]], [[0.1, 0.2, 9.8]], [[1.0, 18.0, -46.0]], dt=1.0)
-    assert out.shape == (1, 9) and np.array_equal(out[:, 1:5], expected.quaternion)
+    assert out.shape == (1, len(csv_io.OUTPUT_HEADER)) and np.array_equal(out[:, 1:5], expected.quaternion)
     assert not int(out[0, 8]) & Status.NOT_INITIALISED
 
 

@@ -18,7 +18,7 @@ def recording():
 
 
 def read_output(path):
-    """(header, (N, 9) values) of an output CSV."""
+    """(header, (N, len(OUTPUT_HEADER)) values) of an output CSV."""
     with open(path) as f:
         header = f.readline().strip().split(",")
     return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)

@@ -37,11 +37,14 @@ Output (to -o OUT.csv, or standard output for none or `-`; never the input file,
 name or as standard input), one line per input sample, every number at full precision
 (it reads back exactly):
 
-    t,qw,qx,qy,qz,heading_deg,pitch_deg,roll_deg,status
+    t,qw,qx,qy,qz,heading_deg,pitch_deg,roll_deg,status,roll_zyx_deg,pitch_zyx_deg,yaw_zyx_deg
 
 q = [qw qx qy qz] rotates body -> ENU (scalar first; -> NED or NWU with --param frame=ned or nwu); heading (clockwise from magnetic
-north), pitch (about body X) and roll (about body Y) in degrees, the paper's eq. (2);
-status = the sum of the estimator's flags, sepahrs.runtime.Status:
+north), pitch (about body X) and roll (about body Y) in degrees, the paper's eq. (2), whatever the frame;
+status = the sum of the estimator's flags, sepahrs.runtime.Status; roll_zyx, pitch_zyx and
+yaw_zyx in degrees, the aerospace ZYX angles of q in its frame (R(q) = Rz(yaw) Ry(pitch) Rx(roll); with
+frame=ned, yaw is clockwise from magnetic north), after status so that every earlier column keeps its place.
+Status flags:
 """
 import argparse
 import contextlib
@@ -65,7 +68,8 @@ TIME = "t"
 GYR = ("gx", "gy", "gz")
 ACC = ("ax", "ay", "az")
 MAG = ("mx", "my", "mz")
-OUTPUT_HEADER = ("t", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg", "status")
+OUTPUT_HEADER = ("t", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_deg", "status", "roll_zyx_deg",
+                 "pitch_zyx_deg", "yaw_zyx_deg")
 STANDARD_STREAM = "-"
 BROKEN_PIPE_STATUS = 141  # 128 + SIGPIPE: a shell's status of a command whose reader left
 CHUNK_ROWS = 65536  # samples read, run and written at a time (at least 2: a first chunk of one is the recording)
@@ -451,9 +455,12 @@ def write_attitude_csv(out, runs):
 
 
 def attitude_lines(t, result):
-    """The output CSV's lines of one chunk: time, quaternion and Euler angles (deg) at full precision, status."""
+    """The output CSV's lines of one chunk: time, quaternion and the paper's Euler angles (deg) at full precision,
+    status, then the ZYX angles (deg) at full precision."""
     values = np.column_stack([t, result.quaternion, np.degrees(result.euler)]).tolist()
-    return "".join(f"{','.join(map(repr, row))},{status}\n" for row, status in zip(values, result.status.tolist()))
+    zyx = np.degrees(result.euler_zyx).tolist()
+    return "".join(f"{','.join(map(repr, row))},{status},{','.join(map(repr, angles))}\n"
+                   for row, status, angles in zip(values, result.status.tolist(), zyx))
 
 
 def flag_counts(status):
