@@ -77,8 +77,8 @@ def rest_detector(gyr_lp, acc_lp, acc_drift, rest_time, gyr, acc, interval, k_re
     """(gyr_lp, acc_lp, acc_drift, rest_time): the sensor is still when gyro and accelerometer stay within
     rest_gyr_th [rad/s] and rest_acc_th [m/s^2] of their low-passed values, the accelerometer's deviation from
     its low-pass, low-passed again (acc_drift: a turn of the accelerometer's direction at a constant rate shows
-    as its rate times the low-pass's lag), stays within drift_th [m/s^2], and the low-passed rate is within the
-    bias clip; rest_time counts how long it has been still. The gyroscope cannot tell a rotation at a constant
+    as its rate times the low-pass's lag), stays within drift_th [m/s^2], and each component of the low-passed rate is
+    within the bias clip (a rate no bias estimate can explain is a rotation); rest_time counts how long it has been still. The gyroscope cannot tell a rotation at a constant
     rate from a bias; the drift test does for a horizontal axis, about the vertical nothing here can."""
     gyr_lp = low_passed(gyr_lp, gyr, k_rest)
     acc_lp = low_passed(acc_lp, acc, k_rest)
@@ -86,7 +86,7 @@ def rest_detector(gyr_lp, acc_lp, acc_drift, rest_time, gyr, acc, interval, k_re
     acc_drift = low_passed(acc_drift, acc_dev, k_rest)
     still = ((ca.dot(gyr_dev, gyr_dev) < rest_gyr_th**2) * (ca.dot(acc_dev, acc_dev) < rest_acc_th**2)
              * (ca.dot(acc_drift, acc_drift) < drift_th**2)
-             * (ca.dot(gyr_lp, gyr_lp) < (bias_clip + rest_gyr_th) ** 2))
+             * (ca.fmax(ca.fabs(gyr_lp[0]), ca.fmax(ca.fabs(gyr_lp[1]), ca.fabs(gyr_lp[2]))) <= bias_clip))
     return gyr_lp, acc_lp, acc_drift, still * (rest_time + interval)
 
 

@@ -32,8 +32,9 @@ from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_fr
 from .schemes import ACCEL_STAGES, MAG_STAGES
 
 FORMS = ("dcm", "quaternion")
-# The accelerometer low-pass started on one sample settles in this many tau_acc (its error below 1 %).
-LOWPASS_SETTLING = 3.0
+# The accelerometer low-pass, started as the mean of its first tau_acc s, is settled for the bias filter after
+# this many tau_acc (the filter's own transient from the mean has halved).
+LOWPASS_SETTLING = 1.5
 # The largest | |a| / g - 1 | of a sample the attitude (re)starts on.
 START_ACC_TOLERANCE = 0.2
 # The largest accelerometer stage's turn per interval [rad] (0.5 deg) that is a bias measurement.

@@ -101,7 +101,7 @@ PARAMETERS = (
           "tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)",
           MAG),
     _real("heading_bias_clip", math.radians(4), "rad/s", "[0, inf]", "largest |heading rate|: the rest "
-          "detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias", MAG),
+          "detector takes rotations up to bias_clip about each body axis for a bias", MAG),
     _bool("mag_fast_start", True, "true: after the heading is (re)aligned the magnetometer stage averages: K_m = "
           "max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of "
           "keeping the first sample's", MAG),

@@ -70,10 +70,10 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it); issue 14
-# aims at BUDGET_TEXT + 2 KiB and BUDGET_STACK.
-PATH_GUARD_TEXT = 18 * 1024
-PATH_GUARD_STACK = 640
+# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it): 23.9 KB and
+# 840 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
+PATH_GUARD_TEXT = 24 * 1024
+PATH_GUARD_STACK = 896
 ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
                                    if role not in ("reset", "calibrate"))
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample

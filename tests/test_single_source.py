@@ -118,7 +118,7 @@ def test_a_stale_compiled_library_is_rebuilt_or_refused_never_run(tmp_path, comp
 
     tree, cache = copied_tree(tmp_path / "tree"), tmp_path / "cache"
     installed = c_backend.library_path()
-    edited(tree / "derive" / "parameters.py", '_real("tau_mag", 30.0,', '_real("tau_mag", 10.0,')
+    edited(tree / "derive" / "parameters.py", '_real("tau_mag", 20.0,', '_real("tau_mag", 10.0,')
     assert generate(tree, cache).returncode == 0
     shutil.copy(installed, tree / "runtime" / installed.name)  # an older build of the library
     refused = in_tree(tree, "from sepahrs import Estimator; Estimator(backend='c')", cache, {"PATH": "", "CC": ""})

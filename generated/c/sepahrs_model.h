@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "4204fd39f16a482d"
+#define SEPAHRS_MODEL_HASH "0ee1f203fae06489"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -212,8 +212,8 @@ typedef struct {
      * a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the
      * loop critically; learned only while the field monitor trusts the field (inf: off); default 80 */
     sepahrs_real tau_heading_bias;
-    /* rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical rotations up to bias_clip +
-     * rest_gyr_th for a bias; default 0.0698132 */
+    /* rad/s, [0, inf]; largest |heading rate|: the rest detector takes rotations up to bias_clip about each
+     * body axis for a bias; default 0.0698132 */
     sepahrs_real heading_bias_clip;
     /* true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s
      * of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's;

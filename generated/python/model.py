@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "4204fd39f16a482d"
+MODEL_HASH = "0ee1f203fae06489"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -52,8 +52,8 @@ class Params:
           detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading
           error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the
           field (inf: off); default 80
-      heading_bias_clip: rad/s, [0, inf]; largest |heading rate|: the rest detector takes vertical
-          rotations up to bias_clip + rest_gyr_th for a bias; default 0.0698132
+      heading_bias_clip: rad/s, [0, inf]; largest |heading rate|: the rest detector takes rotations up to
+          bias_clip about each body axis for a bias; default 0.0698132
       mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
           max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of
           keeping the first sample's; default true
@@ -203,7 +203,7 @@ PARAMETERS = {
     'acc_max': ('real', 'm/s^2', '(0, inf]', 'largest |accelerometer component| of a valid sample (16 g and a little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)'),
     'tau_mag': ('real', 's', '(0, inf]', 'magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)'),
     'tau_heading_bias': ('real', 's', '(0, inf]', "heading rate: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)"),
-    'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading rate|: the rest detector takes vertical rotations up to bias_clip + rest_gyr_th for a bias'),
+    'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading rate|: the rest detector takes rotations up to bias_clip about each body axis for a bias'),
     'mag_fast_start': ('bool', '-', '', "true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's"),
     'use_raw_gains': ('bool', '-', '', 'true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants'),
     'gain_acc': ('real', '-', '[0, 1]', 'k_a of K_a = k_a I per correction, if use_raw_gains'),
