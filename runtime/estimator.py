@@ -16,27 +16,50 @@ documented in runtime/c/sepahrs.h; both backends implement it identically.
 import functools
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any, Literal, NoReturn, TypedDict
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sepahrs.generated.python import filter as filter_kernels
 from sepahrs.generated.python.model import LAYOUTS, REJECTIONS, Status
 
-from .params import checked_params
+from .params import Params, checked_params
 from .rotations import dcms_from_quaternions, eulers_from_dcms, eulers_zyx_from_quaternions
 
-__all__ = ["Estimator", "Result", "Status"]
+__all__ = ["Estimator", "MagCalibration", "Result", "Status"]
 
 REJECTED = sum(REJECTIONS)  # the rejection flags, as an int (cheap to test once per sample)
 FLOAT64 = np.dtype(np.float64)
+Backend = Literal["c", "python"]
 
 
-def rejection_reasons(status):
+class StatusFlags(dict[int, Status]):
+    """{int: Status} filled as values come: update's Status by a dict lookup (~30 ns) instead of Status(int)
+    (~0.5 us) per sample."""
+
+    def __missing__(self, value: int) -> Status:
+        flags = self[value] = Status(value)
+        return flags
+
+
+STATUS_FLAGS = StatusFlags()
+
+
+class MagCalibration(TypedDict):
+    """Estimator.mag_calibration: the calibrated field is soft_iron @ (m - hard_iron)."""
+    hard_iron: np.ndarray   # (3,) h, mag units
+    soft_iron: np.ndarray   # (3, 3) W, symmetric
+    uncertainty: float      # the online estimate's largest coefficient std, relative to the field
+    converged: bool         # True once within mag_calibration_std_max
+
+
+def rejection_reasons(status: int) -> str:
     """The reasons of every rejection flag in `status`, '; '-joined ('' if none)."""
     return "; ".join(reason for flag, reason in REJECTIONS.items() if status & flag)
 
 
-def _backend_class(name):
+def _backend_class(name: str) -> type:
     if name == "c":
         from .c_backend import CBackend
         return CBackend
@@ -46,14 +69,14 @@ def _backend_class(name):
     raise ValueError(f"backend must be 'c' or 'python', not {name!r}")
 
 
-def read_only(array):
+def read_only(array: np.ndarray) -> np.ndarray:
     """`array`, made read-only."""
     array.flags.writeable = False
     return array
 
 
 @functools.cache
-def rotation_to_enu(frame):
+def rotation_to_enu(frame: str) -> np.ndarray:
     """(3, 3) R with C_{ENU->b} = C_{frame->b} R, from the generated conversion (dcm_in_<frame>(I) = R^T)."""
     if frame == "enu":
         return np.eye(3)
@@ -69,44 +92,44 @@ class Result:
     bias: np.ndarray         # (N, 3) rad/s, the estimated gyroscope bias after each sample
     status: np.ndarray       # (N,) int, Status flags
     frame: str = "enu"
-    quaternion_6d: np.ndarray = None  # (N, 4) the same run without the magnetometer (Estimator(with_6d=True))
+    quaternion_6d: np.ndarray | None = None  # (N, 4) the same run without the magnetometer (with_6d=True)
 
     @cached_property
-    def dcm(self):
+    def dcm(self) -> np.ndarray:
         """(N, 3, 3) C_{frame->b}."""
         return read_only(dcms_from_quaternions(self.quaternion))
 
     @cached_property
-    def euler(self):
+    def euler(self) -> np.ndarray:
         """(N, 3) the paper's [heading, pitch, roll], rad (of the ENU DCM, whatever the frame)."""
         return read_only(eulers_from_dcms(self.dcm @ rotation_to_enu(self.frame)))
 
     @cached_property
-    def euler_zyx(self):
+    def euler_zyx(self) -> np.ndarray:
         """(N, 3) aerospace [roll, pitch, yaw], rad: R(q) = Rz(yaw) Ry(pitch) Rx(roll), body -> frame."""
         return read_only(eulers_zyx_from_quaternions(self.quaternion))
 
-    def flagged(self, flag):
+    def flagged(self, flag: Status | int) -> np.ndarray:
         """(N,) bool: the samples whose status carries `flag` (a Status)."""
         return read_only((self.status & int(flag)) != 0)
 
     @cached_property
-    def rest(self):
+    def rest(self) -> np.ndarray:
         """(N,) bool: at rest by the accelerometer channel's detector (Status.AT_REST)."""
         return self.flagged(Status.AT_REST)
 
     @cached_property
-    def mag_disturbed(self):
+    def mag_disturbed(self) -> np.ndarray:
         """(N,) bool: the field monitor sees a magnetic disturbance (Status.MAG_DISTURBED)."""
         return self.flagged(Status.MAG_DISTURBED)
 
     @cached_property
-    def restarted(self):
+    def restarted(self) -> np.ndarray:
         """(N,) bool: the filter restarted after a gap at this sample (Status.RESTARTED)."""
         return self.flagged(Status.RESTARTED)
 
 
-def _rows(values, name, n=None):
+def _rows(values: ArrayLike, name: str, n: int | None = None) -> np.ndarray:
     """values as a float64 C-contiguous (N, 3) array."""
     array = np.ascontiguousarray(values, dtype=np.float64)
     if array.ndim != 2 or array.shape[1] != 3 or (n is not None and len(array) != n):
@@ -115,7 +138,7 @@ def _rows(values, name, n=None):
     return array
 
 
-def _vector(values, name):
+def _vector(values: Any, name: str) -> list[float]:
     """values as a list of 3 floats: those of a (3,) float64 array or of a list or tuple of 3 floats directly,
     anything else through NumPy's conversion (ValueError naming `name` unless of shape (3,))."""
     kind = type(values)
@@ -132,7 +155,7 @@ def _vector(values, name):
     return array.tolist()
 
 
-def _per_sample(value, n):
+def _per_sample(value: ArrayLike, n: int) -> np.ndarray:
     """value (a scalar or an array broadcasting to (n,)) as a float64 C-contiguous (n,) array."""
     value = np.asarray(value, dtype=np.float64)
     if value.ndim == 0:
@@ -163,23 +186,23 @@ class Estimator:
                     scheme its tilt is the 9D one's, bit for bit with the DCM); twice the cost
     """
 
-    def __init__(self, backend="c", strict=False, with_6d=False, **params):
-        self.params = checked_params(**params)
+    def __init__(self, backend: Backend = "c", strict: bool = False, with_6d: bool = False, **params: object) -> None:
+        self.params: Params = checked_params(**params)
         self.backend = backend
         self.strict = strict
         self.with_6d = with_6d
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         """Back to the state before the first sample (the parameters kept)."""
         backend = _backend_class(self.backend)
         self.samples = 0             # samples processed so far: the index strict mode reports
         self._state = backend(self.params)
         self._state_6d = backend(self.params) if self.with_6d else None
-        self._last_timestamp = None  # s, of the previous run(timestamps=...), for its first dt
+        self._last_timestamp: float | None = None  # s, of the previous run(timestamps=...), for its first dt
 
-    def update(self, gyr, acc, mag=None, dt=None):
-        """One sample: gyr (3,) rad/s, acc (3,) m/s^2, mag (3,) or None, dt s. Returns the int Status flags."""
+    def update(self, gyr: ArrayLike, acc: ArrayLike, mag: ArrayLike | None = None, dt: float | None = None) -> Status:
+        """One sample: gyr (3,) rad/s, acc (3,) m/s^2, mag (3,) or None, dt s. Returns its Status flags."""
         if dt is None:
             raise ValueError("dt [s] is required")
         gyr, acc, mag = _vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag")
@@ -192,9 +215,10 @@ class Estimator:
             self._state_6d.update(gyr, acc, None, dt)
         self.samples += 1
         self._last_timestamp = None
-        return status
+        return STATUS_FLAGS[status]
 
-    def run(self, gyr, acc, mag=None, dt=None, timestamps=None):
+    def run(self, gyr: ArrayLike, acc: ArrayLike, mag: ArrayLike | None = None, dt: ArrayLike | None = None,
+            timestamps: ArrayLike | None = None) -> Result:
         """N samples from the current state: gyr, acc (N, 3); mag (N, 3) with NaN rows for missing samples,
         or None; dt s (scalar or (N,)) or timestamps s (N,), exactly one of them. With timestamps the
         first sample's dt is taken from the previous run(timestamps=...), else equal to the second's.
@@ -214,7 +238,7 @@ class Estimator:
         self._last_timestamp = None if timestamps is None else float(np.asarray(timestamps)[-1])
         return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame, quaternion_6d)
 
-    def _intervals(self, n, dt, timestamps):
+    def _intervals(self, n: int, dt: ArrayLike | None, timestamps: ArrayLike | None) -> np.ndarray:
         """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""
         if (dt is None) == (timestamps is None):
             raise ValueError("give exactly one of dt and timestamps")
@@ -228,48 +252,48 @@ class Estimator:
         previous = self._last_timestamp if self._last_timestamp is not None else 2 * t[0] - t[1]
         return np.diff(t, prepend=previous)
 
-    def _refuse(self, index, status, snapshot):
+    def _refuse(self, index: int, status: int, snapshot: object) -> NoReturn:
         """Restores `snapshot` and raises the ValueError of the call's rejected sample `index` (strict mode)."""
         self._state.restore(snapshot)
         raise ValueError(f"sample {self.samples + index}: {rejection_reasons(status)} (status {Status(status)!r})")
 
     @property
-    def quaternion(self):
+    def quaternion(self) -> np.ndarray:
         """(4,) [w x y z], body -> the params' frame."""
         return self._state.quaternion()
 
     @property
-    def quaternion_6d(self):
+    def quaternion_6d(self) -> np.ndarray | None:
         """(4,) the same of the filter without the magnetometer (with_6d=True; else None)."""
         return None if self._state_6d is None else self._state_6d.quaternion()
 
     @property
-    def dcm(self):
+    def dcm(self) -> np.ndarray:
         """(3, 3) C_{n->b}, n the params' frame."""
         return self._state.dcm()
 
     @property
-    def euler(self):
+    def euler(self) -> np.ndarray:
         """(3,) the paper's [heading, pitch, roll], rad."""
         return self._state.euler()
 
     @property
-    def euler_zyx(self):
+    def euler_zyx(self) -> np.ndarray:
         """(3,) aerospace [roll, pitch, yaw], rad, ZYX in the params' frame."""
         return self._state.euler_zyx()
 
     @property
-    def initialised(self):
+    def initialised(self) -> bool:
         """True once the attitude is aligned (an accepted accelerometer sample was seen)."""
         return self._state.initialised
 
     @property
-    def bias(self):
+    def bias(self) -> np.ndarray:
         """(3,) rad/s, the estimated gyroscope bias."""
         return self._state.estimated_bias()
 
     @property
-    def state(self):
+    def state(self) -> dict[str, np.ndarray]:
         """The filter's state by part, {name: (size,) array}: the motion state (attitude, low-pass, the
         interval's sums and magnetometer sample) and the memory (bias, rest detector, field monitor);
         generated/c/sepahrs_model.h documents each part."""
@@ -279,7 +303,7 @@ class Estimator:
         return parts
 
     @property
-    def mag_calibration(self):
+    def mag_calibration(self) -> MagCalibration:
         """The magnetometer calibration in use, {"hard_iron": (3,) h in mag units, "soft_iron": (3, 3) W} (the
         calibrated field is W (m - h)), with the online estimate's "uncertainty" (its largest coefficient std,
         relative to the field) and "converged" (True once within mag_calibration_std_max: from then on the
@@ -287,7 +311,7 @@ class Estimator:
         hard_iron, soft_iron, uncertainty, converged = self._state.mag_calibration()
         return {"hard_iron": hard_iron, "soft_iron": soft_iron, "uncertainty": uncertainty, "converged": converged}
 
-    def set_mag_calibration(self, hard_iron, soft_iron):
+    def set_mag_calibration(self, hard_iron: ArrayLike, soft_iron: ArrayLike) -> None:
         """Sets the calibration in use: hard_iron (3,) h in mag units, soft_iron (3, 3) W, symmetric (its upper
         triangle is taken): fixed with mag_calibration=False, else until the online estimate has converged.
         ValueError if an entry is not finite."""
@@ -298,6 +322,6 @@ class Estimator:
             raise ValueError("the magnetometer calibration must be finite")
 
     @property
-    def field(self):
+    def field(self) -> tuple[float, float] | None:
         """(H, Z), the field monitor's reference in mag units (learned online); None until known."""
         return self._state.field

@@ -1,6 +1,7 @@
 """The estimator's parameters by name: the generated `Params` (derive/parameters.py, docs/parameters.md)
 built from keyword arguments, each value converted to its parameter's type or refused with its name."""
 import numbers
+from typing import Any
 
 import numpy as np
 
@@ -16,7 +17,7 @@ TRUE_WORDS, FALSE_WORDS = ("true", "yes", "on", "1"), ("false", "no", "off", "0"
 BOOLEANS = (bool, np.bool_)
 
 
-def number(text):
+def number(text: str) -> float:
     """float(text) for the text of a decimal number, nan or inf (spaces around it allowed); ValueError for
     what else float() takes: underscores between digits ("9_0.81"), non-ASCII digits."""
     stripped = text.strip()
@@ -25,13 +26,13 @@ def number(text):
     return float(stripped)
 
 
-def coerced(name, value):
+def coerced(name: str, value: object) -> str | bool | float:
     """value as the type of parameter `name`: a choice by its name in any case (lower-cased: "NED" is "ned"), a
     boolean strictly (True/False, 0/1, "true"/"false", "yes"/"no", "on"/"off"), a real as float; ValueError naming
     the parameter otherwise."""
     kind = PARAMETERS[name][0]
     if kind in CHOICES:
-        choice = value.strip().lower() if isinstance(value, str) else value
+        choice: Any = value.strip().lower() if isinstance(value, str) else value  # one of CHOICES[kind] below
         if choice not in CHOICES[kind]:
             raise ValueError(f"{name} must be one of {', '.join(CHOICES[kind])}, not {value!r}")
         return choice
@@ -40,7 +41,7 @@ def coerced(name, value):
     return real(name, value)
 
 
-def boolean(name, value):
+def boolean(name: str, value: object) -> bool:
     """value as a bool: True/False, 1/0, or one of their words in any case; ValueError naming `name` otherwise."""
     if isinstance(value, str) and value.strip().lower() in TRUE_WORDS + FALSE_WORDS:
         return value.strip().lower() in TRUE_WORDS
@@ -49,7 +50,7 @@ def boolean(name, value):
     raise ValueError(f"{name} is a boolean (true/false, yes/no, on/off, 1/0), not {value!r}")
 
 
-def real(name, value):
+def real(name: str, value: object) -> float:
     """value as a float: a real number (NumPy's too, not a bool) or its text (`number`); ValueError naming `name`
     otherwise."""
     if isinstance(value, str):
@@ -62,7 +63,7 @@ def real(name, value):
     raise ValueError(f"{name} is a real number, not {value!r}")
 
 
-def checked_params(**arguments):
+def checked_params(**arguments: object) -> Params:
     """Params from keyword arguments: TypeError for an unknown name, ValueError naming the first value that is
     not of its parameter's type or range."""
     unknown = sorted(set(arguments) - set(PARAMETERS))

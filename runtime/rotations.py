@@ -2,9 +2,10 @@
 tools need, vectorised (the per-sample forms are the model's kernels, derive/frames.py). Quaternions are
 [w x y z], scalar first, in the last axis."""
 import numpy as np
+from numpy.typing import ArrayLike
 
 
-def quaternion_product(p, q):
+def quaternion_product(p: ArrayLike, q: ArrayLike) -> np.ndarray:
     """Hamilton product p ⊗ q of [w x y z] quaternions, shapes (4,) or (N, 4), broadcast."""
     p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
     pw, px, py, pz = np.moveaxis(p, -1, 0)
@@ -15,12 +16,12 @@ def quaternion_product(p, q):
                      pw * qz + px * qy - py * qx + pz * qw], axis=-1)
 
 
-def quaternion_conjugate(q):
+def quaternion_conjugate(q: ArrayLike) -> np.ndarray:
     """[w -x -y -z]: the inverse of a unit quaternion, shape (4,) or (N, 4)."""
     return np.asarray(q, dtype=float) * np.array([1.0, -1.0, -1.0, -1.0])
 
 
-def dcms_from_quaternions(q):
+def dcms_from_quaternions(q: ArrayLike) -> np.ndarray:
     """C = R(q)^T for each row [w x y z] (frames.dcm_from_quaternion, vectorised), shape (..., 3, 3)."""
     w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
     C = np.empty(np.shape(w) + (3, 3))
@@ -36,7 +37,7 @@ def dcms_from_quaternions(q):
     return C
 
 
-def eulers_from_dcms(C):
+def eulers_from_dcms(C: np.ndarray) -> np.ndarray:
     """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised)."""
     heading = np.arctan2(C[:, 1, 0], C[:, 1, 1])
     pitch = np.arctan2(C[:, 1, 2], np.sqrt(C[:, 1, 0] ** 2 + C[:, 1, 1] ** 2))
@@ -44,7 +45,7 @@ def eulers_from_dcms(C):
     return np.stack([heading, pitch, roll], axis=-1)
 
 
-def eulers_zyx_from_quaternions(q):
+def eulers_zyx_from_quaternions(q: ArrayLike) -> np.ndarray:
     """[roll, pitch, yaw] in rad, aerospace ZYX, for each row [w x y z] (frames.euler_zyx_from_quaternion,
     vectorised)."""
     w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)

@@ -128,7 +128,7 @@ def test_update_takes_any_form_of_3_numbers_alike(backend, label, form):
         mag = None if k % 7 == 0 else data.mag[k]
         expected = reference.update(data.gyr[k], data.acc[k], mag, dt=data.dt[k])
         status = other.update(form(data.gyr[k]), form(data.acc[k]), None if mag is None else form(mag), dt=data.dt[k])
-        assert type(status) is int and status == expected, (label, k)
+        assert type(status) is Status and status == expected, (label, k)
     assert other.samples == 400
     for name, value in reference.state.items():
         np.testing.assert_array_equal(other.state[name], value, err_msg=name)
