@@ -11,9 +11,12 @@ Frames: n = the params' frame, ENU (east, magnetic north, up) by default, or NED
 dcm = C_{n->b} = R(q)^T; euler = (2) [heading, pitch, roll] in rad, the paper's (whatever the
 frame); euler_zyx = [roll, pitch, yaw] in rad, aerospace ZYX in the frame. Units: gyroscope rad/s, accelerometer m/s^2, magnetometer any unit
 (field in the same unit), dt s. The handling of bad input is that of the C runtime,
-documented in runtime/c/sepahrs.h; both backends implement it identically.
+documented in runtime/c/sepahrs.h; both backends implement it identically. A gyroscope that looks to be in
+deg/s or an accelerometer in g warns once (UnitWarning); the estimator runs on the samples as given.
 """
 import functools
+import math
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any, Literal, NoReturn, TypedDict
@@ -27,11 +30,19 @@ from sepahrs.generated.python.model import LAYOUTS, REJECTIONS, Status
 from .params import Params, checked_params
 from .rotations import dcms_from_quaternions, eulers_from_dcms, eulers_zyx_from_quaternions
 
-__all__ = ["Estimator", "MagCalibration", "Result", "Status"]
+__all__ = ["Estimator", "MagCalibration", "Result", "Status", "UnitWarning"]
 
 REJECTED = sum(REJECTIONS)  # the rejection flags, as an int (cheap to test once per sample)
 FLOAT64 = np.dtype(np.float64)
 Backend = Literal["c", "python"]
+UNIT_CHECK_SAMPLES = 1000  # updates checked for their units (10 s at 100 Hz) if update comes before run
+UNIT_CHECK_ROWS = 4096     # most rows of a run the unit check takes, evenly spread (a median over as many will do)
+GYR_DEGREES_MEDIAN = 10.0  # rad/s: a larger median |gyr| is a gyroscope in deg/s (573 deg/s is no motion's median)
+ACC_G_RATIO = (0.05, 0.2)  # median |acc| / gravity of an accelerometer in g (1 / 9.81 = 0.10): 0.5-2 for 9.81
+
+
+class UnitWarning(UserWarning):
+    """The samples look as if in a wrong unit: a gyroscope in deg/s, an accelerometer in g."""
 
 
 class StatusFlags(dict[int, Status]):
@@ -52,6 +63,28 @@ class MagCalibration(TypedDict):
     soft_iron: np.ndarray   # (3, 3) W, symmetric
     uncertainty: float      # the online estimate's largest coefficient std, relative to the field
     converged: bool         # True once within mag_calibration_std_max
+
+
+def median_norm(rows: np.ndarray) -> float:
+    """The median Euclidean norm of the finite rows of (N, 3) `rows`, of at most UNIT_CHECK_ROWS evenly spread
+    (NaN if none)."""
+    norms = np.linalg.norm(rows[::max(1, -(-len(rows) // UNIT_CHECK_ROWS))], axis=1)
+    norms = norms[np.isfinite(norms)]
+    return float(np.median(norms)) if norms.size else math.nan
+
+
+def unit_doubts(gyr: np.ndarray, acc: np.ndarray, gravity: float) -> list[str]:
+    """A sentence per sensor of (N, 3) gyr and acc samples whose unit looks wrong ([] if none): a median |gyr|
+    above GYR_DEGREES_MEDIAN, a median |acc| / gravity within ACC_G_RATIO. The magnetometer takes any unit."""
+    doubts = []
+    gyr_median, acc_median = median_norm(gyr), median_norm(acc)
+    if gyr_median > GYR_DEGREES_MEDIAN:
+        doubts.append(f"the gyroscope looks to be in deg/s, not rad/s: its median |gyr| is {gyr_median:.3g} "
+                      f"(> {GYR_DEGREES_MEDIAN:g} rad/s); convert it to rad/s (x pi/180)")
+    if ACC_G_RATIO[0] <= acc_median / gravity <= ACC_G_RATIO[1]:
+        doubts.append(f"the accelerometer looks to be in g, not m/s^2: its median |acc| is {acc_median:.3g} "
+                      f"(gravity {gravity:g} m/s^2); convert it to m/s^2 (x {gravity:g})")
+    return doubts
 
 
 def rejection_reasons(status: int) -> str:
@@ -184,6 +217,10 @@ class Estimator:
     with_6d         False (default); True: a second filter runs on the same samples without the magnetometer,
                     whose quaternion is `quaternion_6d` and each Result's (as VQF's quat6D; with a separated
                     scheme its tilt is the 9D one's, bit for bit with the DCM); twice the cost
+
+    Units are checked once (unit_doubts): on the first run's samples, or on the first UNIT_CHECK_SAMPLES
+    updates' if updates come first; a gyroscope that looks to be in deg/s or an accelerometer in g warns
+    (UnitWarning, once) before the call changes anything, and the estimator runs on the samples as given.
     """
 
     def __init__(self, backend: Backend = "c", strict: bool = False, with_6d: bool = False, **params: object) -> None:
@@ -191,6 +228,7 @@ class Estimator:
         self.backend = backend
         self.strict = strict
         self.with_6d = with_6d
+        self._unit_samples: list[list[float]] | None = []  # the updates' [gyr, acc] until the unit check, then None
         self.reset()
 
     def reset(self) -> None:
@@ -207,6 +245,10 @@ class Estimator:
             raise ValueError("dt [s] is required")
         gyr, acc, mag = _vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag")
         dt = float(dt)
+        if self._unit_samples is not None:
+            self._unit_samples.append(gyr + acc)
+            if len(self._unit_samples) == UNIT_CHECK_SAMPLES:
+                self._check_units(*np.hsplit(np.array(self._unit_samples), 2))
         snapshot = self._state.snapshot() if self.strict else None
         status = self._state.update(gyr, acc, mag, dt)
         if self.strict and status & REJECTED:
@@ -227,6 +269,8 @@ class Estimator:
         acc = _rows(acc, "acc", len(gyr))
         mag = None if mag is None else _rows(mag, "mag", len(gyr))
         dt = self._intervals(len(gyr), dt, timestamps)
+        if self._unit_samples is not None:
+            self._check_units(gyr, acc)
         snapshot = self._state.snapshot() if self.strict else None
         quaternion, bias, status = self._state.run(gyr, acc, mag, dt)
         if self.strict:
@@ -251,6 +295,14 @@ class Estimator:
             raise ValueError("the first run with timestamps needs at least 2 samples")
         previous = self._last_timestamp if self._last_timestamp is not None else 2 * t[0] - t[1]
         return np.diff(t, prepend=previous)
+
+    def _check_units(self, gyr: np.ndarray, acc: np.ndarray) -> None:
+        """The unit check, once: a UnitWarning at the caller's line if unit_doubts has any."""
+        self._unit_samples = None
+        doubts = unit_doubts(gyr, acc, self.params.gravity)
+        if doubts:
+            warnings.warn("; ".join(doubts) + " (the estimator runs on the samples as given)", UnitWarning,
+                          stacklevel=3)
 
     def _refuse(self, index: int, status: int, snapshot: object) -> NoReturn:
         """Restores `snapshot` and raises the ValueError of the call's rejected sample `index` (strict mode)."""

@@ -7,11 +7,11 @@ estimator and holds the command line (`sepahrs.cli`), the one place that sees ev
 """
 from importlib.metadata import PackageNotFoundError, version
 
-from .runtime import PRESETS, Estimator, Params, Result, Status
+from .runtime import PRESETS, Estimator, Params, Result, Status, UnitWarning
 
 try:
     __version__ = version("sepahrs")
 except PackageNotFoundError:  # a source tree used without installing it
     __version__ = "0+unknown"
 
-__all__ = ["Estimator", "PRESETS", "Params", "Result", "Status", "__version__"]
+__all__ = ["Estimator", "PRESETS", "Params", "Result", "Status", "UnitWarning", "__version__"]

@@ -31,7 +31,9 @@ such as /dev/null, a FIFO) is written straight. The file is read, run and writte
 chunks, so memory stays bounded for any length; while it runs, a progress line of the
 bytes run shows on standard error if that is a terminal and the input's size is known.
 A reader of standard output that leaves early (`sepahrs run FILE | head`) ends the run
-quietly with status 141, as cat's.
+quietly with status 141, as cat's. A gyroscope that looks to be in deg/s or an accelerometer
+in g (sepahrs.runtime.UnitWarning) is told once, on standard error, as the run ends; the
+output is the same.
 
 Output (to -o OUT.csv, or standard output for none or `-`; never the input file, by any
 name or as standard input), one line per input sample, every number at full precision
@@ -54,13 +56,14 @@ import os
 import stat
 import sys
 import tempfile
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from sepahrs.runtime import Estimator, Params, Status
+from sepahrs.runtime import Estimator, Params, Status, UnitWarning
 from sepahrs.runtime.params import PARAMETERS, coerced, number
 from sepahrs.tools.console import add_form_arguments, add_param_argument, parsed_params, progress
 
@@ -119,7 +122,7 @@ def main(args):
     try:
         estimator = Estimator(**run_params(args))
         check_output_is_not_input(args.file, args.output)
-        with input_stream(args.file) as stream, output_stream(args.output) as out, \
+        with unit_warnings_told(), input_stream(args.file) as stream, output_stream(args.output) as out, \
                 contextlib.closing(chunks_with_progress(sensor_chunks(path, stream), stream, path)) as chunks:
             written, counts = write_attitude_csv(out, attitude_runs(estimator, chunks))
     except BrokenPipeError:  # the reader of standard output stopped (sepahrs run FILE | head): end as cat does
@@ -130,6 +133,22 @@ def main(args):
         return 2
     print(f"sepahrs run: {status_summary(written, counts)}", file=sys.stderr)
     return 0
+
+
+@contextlib.contextmanager
+def unit_warnings_told():
+    """A context manager that holds back the warnings of its block and, as the block ends (after the progress
+    line), tells each UnitWarning on standard error as "sepahrs run: warning: ..." and shows the others as
+    usual."""
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            yield
+    finally:
+        for warning in caught:
+            if issubclass(warning.category, UnitWarning):
+                print(f"sepahrs run: warning: {warning.message}", file=sys.stderr)
+            else:
+                warnings.showwarning(warning.message, warning.category, warning.filename, warning.lineno)
 
 
 def run_params(args):
