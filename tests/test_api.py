@@ -1,6 +1,8 @@
-"""The public Python API as typed: annotations on every public method and property, `py.typed` shipped, and
-`Estimator.update` returning a `Status`."""
+"""The public Python API as typed and documented: annotations on every public method and property, `py.typed`
+shipped, `Estimator.update` returning a `Status`, and docs/api.md naming every public member."""
+import dataclasses
 import inspect
+import re
 import typing
 from pathlib import Path
 
@@ -64,3 +66,21 @@ def test_the_runtime_package_is_marked_typed_and_ships_the_marker():
     assert (Path(sepahrs.runtime.__file__).parent / "py.typed").is_file()
     package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
     assert "py.typed" in package_data["sepahrs.runtime"]
+
+
+def documented_names():
+    """The names docs/api.md must give: Estimator's arguments, methods, properties and attributes, Result's fields,
+    methods and properties."""
+    arguments = set(inspect.signature(Estimator).parameters)
+    attributes = {name for name in vars(Estimator()) if not name.startswith("_")}
+    members = set(public_members(Estimator)) | set(public_members(Result)) | {f.name for f in dataclasses.fields(Result)}
+    return sorted(arguments | attributes | members - {"__init__"})
+
+
+def test_docs_api_names_every_public_member():
+    text = (ROOT / "docs" / "api.md").read_text(encoding="utf-8")
+    names = documented_names()
+    assert {"backend", "strict", "with_6d", "params", "update", "run", "reset", "samples", "euler_zyx",
+            "mag_calibration", "flagged", "frame", "quaternion_6d", "restarted"} <= set(names)
+    missing = [name for name in names if not re.search(rf"`[^`\n]*\b{name}\b[^`\n]*`", text)]
+    assert not missing, f"docs/api.md does not name {', '.join(missing)}"
