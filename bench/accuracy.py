@@ -5,7 +5,7 @@
 PATH: BROAD files or folders (default the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the
 repo where present; tools/data_paths.py). Prints markdown
 tables (mean over trials of the total/heading/inclination RMSE in degrees, and per group),
-checks the published estimators against the reference figures of the data README, and
+checks the published estimators against the reference figures published for this subset, and
 exits 1 if VQF with default parameters misses them by more than 0.05 deg (that check
 proves the metric and the frames). A published estimator whose package (the bench extra:
 vqf, ahrs, imufusion) is not installed is skipped and named in the output. Progress goes to
@@ -48,7 +48,7 @@ DEFAULT_HELP = "the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad besi
 STANDARD_GRAVITY = 9.81  # m/s^2, to give Fusion its accelerometer in g
 NWU_TO_ENU = np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])  # +90 deg about up
 
-# Mean total / heading / inclination RMSE (deg) on the 13 trials, from the subset's README (../shared/data/README.md).
+# Mean total / heading / inclination RMSE (deg) on the 13 trials: the reference figures published for this subset.
 REFERENCE = {
     "VQF default": (2.54, 2.43, 0.64),
     "VQF basic": (3.71, 3.50, 0.98),
@@ -157,7 +157,7 @@ def all_figures(names, paths, jobs):
 
 
 def reference_rows(summaries):
-    """Markdown table of the published estimators: measured mean against the README reference."""
+    """Markdown table of the published estimators: measured mean against the published reference."""
     lines = ["| estimator | total | heading | inclination | README reference | largest difference |",
              "|---|---:|---:|---:|---:|---:|"]
     for name, reference in REFERENCE.items():
@@ -273,7 +273,7 @@ def main(argv=None):
         print(f"Per group, {metric} RMSE (deg, mean over the group's trials):\n")
         print(group_table(summaries, metric), end="\n\n")
     if any(name in summaries for name in REFERENCE):
-        print("Published estimators against the data README:\n")
+        print("Published estimators against their published reference figures:\n")
         print(reference_rows(summaries), end="\n\n")
     reproduced = vqf_reproduced(summaries)
     if reproduced is not None:
