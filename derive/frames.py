@@ -34,11 +34,38 @@ def dcm_from_euler(heading, pitch, roll):
     )
 
 
+# The gimbal lock of both Euler conventions: where cos(pitch) is at most this (pitch within 1e-12 rad of +-pi/2),
+# the first and last turns of the sequence are about one axis, the vertical, and only their sum or difference is
+# defined. There roll is 0 and the heading (yaw) takes the whole turn about the vertical. The bound is far above
+# the cosine that rounding leaves a pose at the lock in double (~1e-16), so such a pose takes the convention, and so
+# small that the convention moves the recomposed attitude by at most ~3e-12 rad; in float the rounding (~1e-7) is
+# above it, so a float pose at the lock may take the general case, whose angles recompose to the attitude too (see
+# lock_free_angle).
+EULER_LOCK_COS = 1e-12
+
+
+def lock_free_angle(sine_part, cosine_part):
+    """(angle, s, c, n) of the first turn of an Euler sequence from the matrix entries cos(pitch) (sin a, cos a):
+    a = atan2 of them, (s, c) proportional to (sin a, cos a) (|(s, c)| = cos(pitch): the caller's atan2 needs no
+    unit vector), n = cos(pitch) >= 0; at the lock (n <= EULER_LOCK_COS) a = 0, (s, c) = (0, 1).
+    The other turn then comes from the matrix with this one removed, whose entries are unit sines and cosines even
+    at the lock: the angles recompose to the matrix to rounding for every pitch, also where (sin a, cos a) is
+    mostly rounding (a pitch within 1e-9 of the lock), for any a the first atan2 gives."""
+    n2 = sine_part**2 + cosine_part**2
+    locked = n2 <= EULER_LOCK_COS**2
+    return (ca.if_else(locked, 0, ca.atan2(sine_part, cosine_part)), ca.if_else(locked, 0, sine_part),
+            ca.if_else(locked, 1, cosine_part), safe_sqrt(n2))
+
+
 def euler_from_dcm(C):
-    """(2) inverted: [heading, pitch, roll] in rad; heading in (-pi, pi]."""
-    heading = ca.atan2(C[1, 0], C[1, 1])
-    pitch = ca.atan2(C[1, 2], safe_sqrt(C[1, 0] ** 2 + C[1, 1] ** 2))
-    roll = ca.atan2(-C[0, 2], C[2, 2])
+    """(2) inverted: [heading, pitch, roll] in rad; heading and roll in (-pi, pi], pitch in [-pi/2, pi/2].
+    With R = C^T = Rz(-heading) Rx(pitch) Ry(roll): roll from row 3 of R (cos(pitch) [-sin roll, cos roll]), then
+    the heading from R Ry(roll)^T = Rz(-heading) Rx(pitch), whose column 1 is [cos heading, -sin heading, 0]. At
+    pitch +-pi/2 (within EULER_LOCK_COS of its cosine) roll = 0 and the heading is the whole turn about the
+    vertical: heading -+ roll of any pair that gives the attitude."""
+    roll, s, c, cos_pitch = lock_free_angle(-C[0, 2], C[2, 2])
+    heading = ca.atan2(-(c * C[0, 1] + s * C[2, 1]), c * C[0, 0] + s * C[2, 0])
+    pitch = ca.atan2(C[1, 2], cos_pitch)
     return ca.vertcat(heading, pitch, roll)
 
 
@@ -62,11 +89,14 @@ def dcm_in_frame(C, frame):
 
 def euler_zyx_from_quaternion(q):
     """[roll, pitch, yaw] (rad) of a unit quaternion body -> frame, the aerospace ZYX convention: R(q) =
-    Rz(yaw) Ry(pitch) Rx(roll); roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2] (atan2 on both sides)."""
+    Rz(yaw) Ry(pitch) Rx(roll); roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2]. Roll from row 3 of R
+    (cos(pitch) [sin roll, cos roll]), then yaw from R Rx(roll)^T = Rz(yaw) Ry(pitch), whose column 2 is
+    [-sin yaw, cos yaw, 0]. At pitch +-pi/2 (within EULER_LOCK_COS of its cosine) roll = 0 and yaw is the whole
+    turn about the vertical: yaw -+ roll of any pair that gives the attitude."""
     R = rotation_from_quaternion(q)
-    roll = ca.atan2(R[2, 1], R[2, 2])
-    pitch = ca.atan2(-R[2, 0], safe_sqrt(R[2, 1] ** 2 + R[2, 2] ** 2))
-    yaw = ca.atan2(R[1, 0], R[0, 0])
+    roll, s, c, cos_pitch = lock_free_angle(R[2, 1], R[2, 2])
+    pitch = ca.atan2(-R[2, 0], cos_pitch)
+    yaw = ca.atan2(s * R[0, 2] - c * R[0, 1], c * R[1, 1] - s * R[1, 2])
     return ca.vertcat(roll, pitch, yaw)
 
 

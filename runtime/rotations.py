@@ -37,19 +37,34 @@ def dcms_from_quaternions(q: ArrayLike) -> np.ndarray:
     return C
 
 
+# The gimbal lock's bound on cos(pitch): derive/frames.py's EULER_LOCK_COS.
+EULER_LOCK_COS = 1e-12
+
+
+def lock_free_angles(sine_part: np.ndarray, cosine_part: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(angle, s, c, cos_pitch) of the first turn of an Euler sequence (frames.lock_free_angle, vectorised):
+    atan2 of the entries, (s, c) the entries themselves, and at the lock (cos(pitch) <= EULER_LOCK_COS) 0, 0, 1."""
+    n2 = sine_part * sine_part + cosine_part * cosine_part
+    locked = n2 <= EULER_LOCK_COS**2
+    return (np.where(locked, 0.0, np.arctan2(sine_part, cosine_part)), np.where(locked, 0.0, sine_part),
+            np.where(locked, 1.0, cosine_part), np.sqrt(n2))
+
+
 def eulers_from_dcms(C: np.ndarray) -> np.ndarray:
-    """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised)."""
-    heading = np.arctan2(C[:, 1, 0], C[:, 1, 1])
-    pitch = np.arctan2(C[:, 1, 2], np.sqrt(C[:, 1, 0] ** 2 + C[:, 1, 1] ** 2))
-    roll = np.arctan2(-C[:, 0, 2], C[:, 2, 2])
+    """(2) inverted for each DCM: [heading, pitch, roll] in rad (frames.euler_from_dcm, vectorised): at pitch
+    +-pi/2 roll = 0 and the heading takes the whole turn about the vertical."""
+    roll, s, c, cos_pitch = lock_free_angles(-C[:, 0, 2], C[:, 2, 2])
+    heading = np.arctan2(-(c * C[:, 0, 1] + s * C[:, 2, 1]), c * C[:, 0, 0] + s * C[:, 2, 0])
+    pitch = np.arctan2(C[:, 1, 2], cos_pitch)
     return np.stack([heading, pitch, roll], axis=-1)
 
 
 def eulers_zyx_from_quaternions(q: ArrayLike) -> np.ndarray:
     """[roll, pitch, yaw] in rad, aerospace ZYX, for each row [w x y z] (frames.euler_zyx_from_quaternion,
-    vectorised)."""
+    vectorised): at pitch +-pi/2 roll = 0 and yaw takes the whole turn about the vertical."""
     w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
-    roll = np.arctan2(2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
-    pitch = np.arctan2(-2 * (x * z - w * y), np.hypot(2 * (y * z + w * x), 1 - 2 * (x * x + y * y)))
-    yaw = np.arctan2(2 * (x * y + w * z), 1 - 2 * (y * y + z * z))
+    roll, s, c, cos_pitch = lock_free_angles(2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
+    pitch = np.arctan2(-2 * (x * z - w * y), cos_pitch)
+    yaw = np.arctan2(s * (2 * (x * z + w * y)) - c * (2 * (x * y - w * z)),
+                     c * (1 - 2 * (x * x + z * z)) - s * (2 * (y * z - w * x)))
     return np.stack([roll, pitch, yaw], axis=-1)

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "0ee1f203fae06489"
+MODEL_HASH = "a09cb4a7b2a5aa90"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -165,11 +165,14 @@ void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[
 void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9]);
 
 /* The attitude as the paper's Euler angles (2) [heading (clockwise from north), pitch (about body X), roll
- * (about body Y)], rad, whatever the frame. */
+ * (about body Y)], rad, whatever the frame. At pitch +-pi/2 (body Y vertical, the gimbal lock: its cosine within
+ * 1e-12) roll = 0 and the heading takes the whole turn about the vertical; the angles always give back the DCM. */
 void sepahrs_get_euler(const sepahrs_state *state, sepahrs_real euler[3]);
 
 /* The attitude as aerospace Euler angles [roll, pitch, yaw], rad, ZYX (R = Rz(yaw) Ry(pitch) Rx(roll), body ->
- * the params' frame: with NED, yaw clockwise from north; roll about body x). */
+ * the params' frame: with NED, yaw clockwise from north; roll about body x). At pitch +-pi/2 (body x vertical, the
+ * gimbal lock: its cosine within 1e-12) roll = 0 and yaw takes the whole turn about the vertical (yaw -+ roll of
+ * any pair that gives the attitude); the angles always give back the quaternion's rotation. */
 void sepahrs_get_euler_zyx(const sepahrs_state *state, sepahrs_real rpy[3]);
 
 /* The estimated gyroscope bias, rad/s (subtracted from the gyroscope before the prediction). */
