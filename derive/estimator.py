@@ -507,7 +507,10 @@ def mag_calibrated(form, p, tuning, motion, memory):
     heading information against the predicted up, as in the correction). The calibration in use (hard_iron,
     soft_iron) follows the estimate once it has converged to a plausible one, and keeps the last such otherwise;
     the first time it does, calibration_state becomes 1 and the next correction restarts the magnetometer
-    channel on the calibrated field. Invalid (SAMPLE_REJECTED, memory kept) if it is not finite."""
+    channel on the calibrated field. Invalid if it is not finite (a raw sample or hard iron near the largest real
+    overflows the estimate's sums): MAG_REJECTED, the memory kept, so the state stays valid; only the
+    magnetometer's data can do it, so it is the magnetometer's flag, not SAMPLE_REJECTED (the 6D filter, on the
+    same samples without them, has none)."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     up = up_of(form, attitude_of(form, m["attitude"]))
     mag_valid = m["mag_latest_valid"] * mag_informative(up, latest_mag(motion, memory), p.mag_min_horizontal)
@@ -522,7 +525,7 @@ def mag_calibrated(form, p, tuning, motion, memory):
                        hard_iron=ca.if_else(take, hard_iron, r["hard_iron"]),
                        soft_iron=ca.if_else(take, soft_iron, r["soft_iron"]))
     valid = finite_sum(list(calibration.values()))
-    return MEMORY.updated(memory, **calibration), outcome(valid, SAMPLE_REJECTED=1 - valid)
+    return MEMORY.updated(memory, **calibration), outcome(valid, MAG_REJECTED=1 - valid)
 
 
 def mag_calibration_report(p, memory):

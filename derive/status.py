@@ -20,9 +20,11 @@ FLAGS = (
          "g: no attitude started on it",
          "accelerometer rejected: not finite, beyond acc_max, zero or overflowing, or | |a| / g - 1 | > "
          "acc_rejection"),
-    Flag("MAG_REJECTED", 2, "magnetometer zero or within asin(mag_min_horizontal) of the up vector: no "
-         "magnetometer stage",
-         "magnetometer rejected: zero or within asin(mag_min_horizontal) of the up vector (no heading information)"),
+    Flag("MAG_REJECTED", 2, "magnetometer zero, overflowing or within asin(mag_min_horizontal) of the up vector: no "
+         "magnetometer stage; or, with mag_calibration, the calibration's step on it not finite (a reading or hard "
+         "iron near the largest real): the calibration kept",
+         "magnetometer rejected: zero, overflowing or within asin(mag_min_horizontal) of the up vector (no heading "
+         "information), or the online calibration's step on it not finite"),
     Flag("MAG_MISSING", 4, "magnetometer absent or not finite: no magnetometer stage"),
     Flag("GYR_SATURATED", 8, "gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad"),
     Flag("SAMPLE_REJECTED", 16, "gyroscope or dt invalid, or a kernel result that is not a valid state: the state "

@@ -3135,7 +3135,6 @@ static void filter_calibrate_dcm_body(const casadi_real **arg, casadi_real **res
   a008=(a008?a012:0);
   a000=(a000+a008);
   res[0][119]=a000;
-  a008=16.;
   a096=(a096+a030);
   a096=(a096+a035);
   a096=(a096+a037);
@@ -3205,8 +3204,8 @@ static void filter_calibrate_dcm_body(const casadi_real **arg, casadi_real **res
   a025=casadi_inf;
   a096=(a096<a025);
   a004=(a004-a096);
-  a008=(a008*a004);
-  res[1][0]=a008;
+  a004=(2.*a004);
+  res[1][0]=a004;
   res[1][1]=a096;
 }
 
@@ -12233,7 +12232,6 @@ static void filter_calibrate_quaternion_body(const casadi_real **arg, casadi_rea
   a012=(a012?a021:0);
   a000=(a000+a012);
   res[0][119]=a000;
-  a012=16.;
   a096=(a096+a030);
   a096=(a096+a035);
   a096=(a096+a037);
@@ -12303,8 +12301,8 @@ static void filter_calibrate_quaternion_body(const casadi_real **arg, casadi_rea
   a025=casadi_inf;
   a096=(a096<a025);
   a004=(a004-a096);
-  a012=(a012*a004);
-  res[1][0]=a012;
+  a004=(2.*a004);
+  res[1][0]=a004;
   res[1][1]=a096;
 }
 

@@ -20,14 +20,14 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "a09cb4a7b2a5aa90"
+#define SEPAHRS_MODEL_HASH "a27546912034ac62"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
 enum {
     SEPAHRS_OK = 0,                 /* the sample was used in full */
     SEPAHRS_ACC_REJECTED = 1,       /* accelerometer invalid (not finite, beyond acc_max, zero or overflowing), the interval's mean gated by acc_rejection: no accelerometer stage; or, before the start, not within 20 % of g: no attitude started on it */
-    SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero or within asin(mag_min_horizontal) of the up vector: no magnetometer stage */
+    SEPAHRS_MAG_REJECTED = 2,       /* magnetometer zero, overflowing or within asin(mag_min_horizontal) of the up vector: no magnetometer stage; or, with mag_calibration, the calibration's step on it not finite (a reading or hard iron near the largest real): the calibration kept */
     SEPAHRS_MAG_MISSING = 4,        /* magnetometer absent or not finite: no magnetometer stage */
     SEPAHRS_GYR_SATURATED = 8,      /* gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad */
     SEPAHRS_SAMPLE_REJECTED = 16,   /* gyroscope or dt invalid, or a kernel result that is not a valid state: the state is unchanged (a correction's: its prediction kept) */

@@ -2963,7 +2963,6 @@ def sepahrs_filter_calibrate_dcm(params, correction_tuning, motion, memory):
     w8 = (w12 if w8 else 0.0)
     w0 = (w0 + w8)
     out0[119] = w0
-    w8 = 16.0
     w96 = (w96 + w30)
     w96 = (w96 + w35)
     w96 = (w96 + w37)
@@ -3033,8 +3032,8 @@ def sepahrs_filter_calibrate_dcm(params, correction_tuning, motion, memory):
     w25 = inf
     w96 = float(w96 < w25)
     w4 = (w4 - w96)
-    w8 = (w8 * w4)
-    out1[0] = w8
+    w4 = (2.0 * w4)
+    out1[0] = w4
     out1[1] = w96
     return out0, out1
 
@@ -11869,7 +11868,6 @@ def sepahrs_filter_calibrate_quaternion(params, correction_tuning, motion, memor
     w12 = (w21 if w12 else 0.0)
     w0 = (w0 + w12)
     out0[119] = w0
-    w12 = 16.0
     w96 = (w96 + w30)
     w96 = (w96 + w35)
     w96 = (w96 + w37)
@@ -11939,8 +11937,8 @@ def sepahrs_filter_calibrate_quaternion(params, correction_tuning, motion, memor
     w25 = inf
     w96 = float(w96 < w25)
     w4 = (w4 - w96)
-    w12 = (w12 * w4)
-    out1[0] = w12
+    w4 = (2.0 * w4)
+    out1[0] = w4
     out1[1] = w96
     return out0, out1
 

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "a09cb4a7b2a5aa90"
+MODEL_HASH = "a27546912034ac62"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -344,7 +344,7 @@ class Status(enum.IntFlag):
     """Status flags of one sample (derive/status.py): the C SEPAHRS_* values."""
     OK = 0  # the sample was used in full
     ACC_REJECTED = 1  # accelerometer invalid (not finite, beyond acc_max, zero or overflowing), the interval's mean gated by acc_rejection: no accelerometer stage; or, before the start, not within 20 % of g: no attitude started on it
-    MAG_REJECTED = 2  # magnetometer zero or within asin(mag_min_horizontal) of the up vector: no magnetometer stage
+    MAG_REJECTED = 2  # magnetometer zero, overflowing or within asin(mag_min_horizontal) of the up vector: no magnetometer stage; or, with mag_calibration, the calibration's step on it not finite (a reading or hard iron near the largest real): the calibration kept
     MAG_MISSING = 4  # magnetometer absent or not finite: no magnetometer stage
     GYR_SATURATED = 8  # gyroscope clipped to +-gyr_saturation, or its step angle to 1 rad
     SAMPLE_REJECTED = 16  # gyroscope or dt invalid, or a kernel result that is not a valid state: the state is unchanged (a correction's: its prediction kept)
@@ -358,7 +358,7 @@ class Status(enum.IntFlag):
 # The flags that reject (part of) a sample, with the reason strict mode reports.
 REJECTIONS = {
     Status.ACC_REJECTED: 'accelerometer rejected: not finite, beyond acc_max, zero or overflowing, or | |a| / g - 1 | > acc_rejection',
-    Status.MAG_REJECTED: 'magnetometer rejected: zero or within asin(mag_min_horizontal) of the up vector (no heading information)',
+    Status.MAG_REJECTED: "magnetometer rejected: zero, overflowing or within asin(mag_min_horizontal) of the up vector (no heading information), or the online calibration's step on it not finite",
     Status.SAMPLE_REJECTED: 'sample rejected: gyroscope not finite, dt <= 0, not finite or > dt_max, or the kernel result was not a valid state',
 }
 

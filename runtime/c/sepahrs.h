@@ -67,6 +67,9 @@
  *     next sample with an accepted accelerometer restarts the attitude as at the first sample (the tilt
  *     from it alone, the heading of before the gap, then the magnetometer stage's fast start, see
  *     mag_fast_start) keeping the bias, the field monitor and the heading bias: SEPAHRS_RESTARTED.
+ *   - with mag_calibration, a calibration step whose result is not finite (a magnetometer component or a hard
+ *     iron near the largest real overflows its sums): SEPAHRS_MAG_REJECTED, held with the correction's flags;
+ *     the calibration is kept as it was and the rest of the state is the correction's.
  *   - a kernel result that is not a valid state (an attitude not orthonormal to rounding, a bias or
  *     filter memory whose sum is not finite), as extreme inputs can produce: SEPAHRS_SAMPLE_REJECTED;
  *     a prediction's leaves the state unchanged, a correction's leaves the sample's prediction

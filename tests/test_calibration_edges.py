@@ -1,0 +1,181 @@
+"""The magnetometer calibration's edges, with mag_calibration on, in the C runtime (double and float, built here from
+runtime/c and the generated filter) and both backends of the Estimator:
+
+- a magnetometer reading or a hard iron that overflows the calibration's step is a magnetometer rejection
+  (MAG_REJECTED, the calibration kept), never SAMPLE_REJECTED: the 6D filter on the same samples has no flag;
+"""
+import ctypes
+import subprocess
+
+import numpy as np
+import pytest
+
+import kernel_loader
+from sepahrs.generated.python.model import SIZES
+from sepahrs.runtime import Estimator, Status
+from sepahrs.runtime.params import checked_params
+from sepahrs.runtime.rotations import dcms_from_quaternions
+from sepahrs.tools.simulate import SimulationSettings, simulate
+
+ROOT = kernel_loader.GENERATED_C.parents[1]
+RUNTIME_C = ROOT / "runtime" / "c"
+BACKENDS = ["c", "python"]
+PRECISIONS = kernel_loader.PRECISIONS
+
+
+def recording(duration=12.0):
+    """`duration` s of motion at 100 Hz, the magnetometer through a board's hard and soft iron."""
+    return simulate(SimulationSettings(duration=duration, seed=3, rotation_rms=1.0, mag_hard_iron=(10.0, -5.0, 3.0),
+                                       mag_soft_iron=((1.1, 0.05, 0.0), (0.05, 0.95, 0.02), (0.0, 0.02, 1.0))))
+
+
+class Runtime:
+    """A sepahrs_state of the C runtime in one precision, through ctypes."""
+
+    def __init__(self, library, precision, **params):
+        self.lib, self.precision = library, precision
+        self.real = kernel_loader._CTYPES[precision]
+        self.state = (ctypes.c_double * (library.sepahrs_state_size() // 8 + 1))()
+        self.params = kernel_loader.c_params(checked_params(**params), precision) if params is not None else None
+        self.init_status = library.sepahrs_init(self.state, ctypes.byref(self.params))
+
+    def vector(self, values):
+        return (self.real * len(values))(*values)
+
+    def update(self, gyr, acc, mag, dt):
+        return self.lib.sepahrs_update(self.state, self.vector(gyr), self.vector(acc),
+                                       None if mag is None else self.vector(mag), self.real(dt))
+
+    def run(self, rec, mag=None):
+        mag = rec.mag if mag is None else mag
+        return np.array([self.update(rec.gyr[k], rec.acc[k], mag[k], 1 / rec.rate) for k in range(len(rec.gyr))])
+
+    def memory(self):
+        pointer = ctypes.cast(self.lib.sepahrs_get_memory(self.state), ctypes.POINTER(self.real))
+        return np.ctypeslib.as_array(pointer, (SIZES["memory"],)).astype(float)
+
+    def dcm(self):
+        out = (self.real * 9)()
+        self.lib.sepahrs_get_dcm(self.state, out)
+        return np.array(out[:], dtype=float).reshape(3, 3, order="F")
+
+    def calibration(self):
+        """(hard_iron, W (3, 3), uncertainty, converged)."""
+        hard_iron, soft_iron, uncertainty = (self.real * 3)(), (self.real * 9)(), self.real()
+        converged = self.lib.sepahrs_get_mag_calibration(self.state, hard_iron, soft_iron, ctypes.byref(uncertainty))
+        return (np.array(hard_iron[:], dtype=float), np.array(soft_iron[:], dtype=float).reshape(3, 3, order="F"),
+                float(uncertainty.value), converged)
+
+    def set_calibration(self, hard_iron, W):
+        return self.lib.sepahrs_set_mag_calibration(self.state, self.vector(list(hard_iron)),
+                                                    self.vector(np.asarray(W, dtype=float).ravel(order="F").tolist()))
+
+
+@pytest.fixture(scope="module")
+def runtimes(compiler, tmp_path_factory):
+    """{precision: the C runtime with the generated filter, a shared library built here from the sources}."""
+    folder = tmp_path_factory.mktemp("runtime")
+    libraries = {}
+    for precision in PRECISIONS:
+        path = folder / f"libsepahrs_{precision}.so"
+        subprocess.run([compiler, *kernel_loader.strict_flags(precision), "-shared", "-fPIC", f"-I{RUNTIME_C}",
+                        f"-I{kernel_loader.GENERATED_C}", str(RUNTIME_C / "sepahrs.c"),
+                        str(kernel_loader.source_path("filter", precision)), "-lm", "-o", str(path)],
+                       check=True, capture_output=True, text=True)
+        library = ctypes.CDLL(str(path))
+        library.sepahrs_state_size.restype = ctypes.c_size_t
+        library.sepahrs_get_memory.restype = ctypes.c_void_p
+        library.sepahrs_params_problem.restype = ctypes.c_char_p
+        libraries[precision] = library
+    return libraries
+
+
+def runtime(runtimes, precision, **params):
+    r = Runtime(runtimes[precision], precision, **params)
+    assert r.init_status == Status.OK
+    return r
+
+
+# ---------------------------------------------------------------- a: the magnetometer's own flag
+
+# A magnetometer component that overflows the calibration's sums (|m|^4 beyond the largest real) but not |m|^2, as
+# well as ones well beyond and below, on every 7th sample (so on some corrections' latest sample).
+HUGE_COMPONENTS = {"double": [1e80, 1e100, 1e154, 1e200, 1e308], "float": [1e10, 1e15, 1e19, 1.8e19, 3e38]}
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_an_overflowing_magnetometer_is_a_magnetometer_rejection(runtimes, precision):
+    """One component of the magnetometer huge on some samples (float: 1e19 made the calibration's step infinite,
+    SAMPLE_REJECTED): never SAMPLE_REJECTED, the calibration step's rejections MAG_REJECTED, the state finite and
+    the tilt the 6D filter's (the orthogonal DCM: the magnetometer never reaches it)."""
+    rec = recording(6.0)
+    six_d = runtime(runtimes, precision, mag_calibration=True)
+    six_d_status = np.array([six_d.update(rec.gyr[k], rec.acc[k], None, 1 / rec.rate) for k in range(len(rec.gyr))])
+    assert not np.any(six_d_status & (Status.SAMPLE_REJECTED | Status.MAG_REJECTED))
+    up_6d = six_d.dcm()[:, 2]
+    rejected = 0
+    for value in HUGE_COMPONENTS[precision]:
+        for component in range(3):
+            mag = rec.mag.copy()
+            mag[50::7, component] = value
+            r = runtime(runtimes, precision, mag_calibration=True)
+            status = r.run(rec, mag)
+            assert not np.any(status & Status.SAMPLE_REJECTED), (value, component, np.unique(status))
+            rejected += int(np.any(status & Status.MAG_REJECTED))
+            assert np.all(np.isfinite(r.memory()))
+            np.testing.assert_array_equal(r.dcm()[:, 2], up_6d)
+    assert rejected > 0  # the huge samples are rejections, not silently taken
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_hard_iron_near_the_largest_real_is_a_magnetometer_rejection(backend):
+    """h = 1e308 on every axis (a finite calibration, so set_mag_calibration takes it): the calibration's step
+    overflowed and every correction was SAMPLE_REJECTED while the 6D twin showed nothing; now every correction is
+    MAG_REJECTED (the magnetometer has no heading information through that calibration), nothing SAMPLE_REJECTED, the
+    calibration memory as it was (its invalid steps not taken) and the tilt the 6D twin's."""
+    rec = recording(6.0)
+    est = Estimator(backend=backend, mag_calibration=True, with_6d=True)
+    before = est.state
+    est.set_mag_calibration([1e308, 1e308, 1e308], np.eye(3))
+    res = est.run(rec.gyr, rec.acc, rec.mag, dt=1 / rec.rate)
+    assert not np.any(res.status & Status.SAMPLE_REJECTED), np.unique(res.status)
+    assert np.all(res.status[len(rec.gyr) // 2:] & Status.MAG_REJECTED)
+    state = est.state
+    for name in ("calibration_coefficients", "calibration_covariance", "calibration_last", "calibration_state"):
+        np.testing.assert_array_equal(state[name], before[name], name)
+    assert all(np.all(np.isfinite(value)) for value in state.values())
+    six_d = Estimator(backend=backend, mag_calibration=True).run(rec.gyr, rec.acc, None, dt=1 / rec.rate)
+    assert not np.any(six_d.status & (Status.SAMPLE_REJECTED | Status.MAG_REJECTED))
+    np.testing.assert_array_equal(res.dcm[:, :, 2], six_d.dcm[:, :, 2])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_huge_magnetometer_component_is_the_magnetometer_s_through_the_estimator(backend):
+    """A magnetometer component of 1e154 on every 7th sample (|m|^2 finite, the calibration's sums not: every
+    correction after it was SAMPLE_REJECTED, the 6D twin had nothing): no SAMPLE_REJECTED, MAG_REJECTED where the
+    step overflows, the state finite and the tilt the 6D twin's."""
+    rec = recording(6.0)
+    mag = rec.mag.copy()
+    mag[50::7, 0] = 1e154
+    est = Estimator(backend=backend, mag_calibration=True, with_6d=True)
+    res = est.run(rec.gyr, rec.acc, mag, dt=1 / rec.rate)
+    assert not np.any(res.status & Status.SAMPLE_REJECTED), np.unique(res.status)
+    assert np.any(res.status & Status.MAG_REJECTED)
+    assert all(np.all(np.isfinite(value)) for value in est.state.values())
+    # the DCM's own column 3 is the 6D one's bit for bit; through the quaternions the getters read, to rounding
+    np.testing.assert_allclose(res.dcm[:, :, 2], dcms_from_quaternions(res.quaternion_6d)[:, :, 2], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_strict_mode_names_the_magnetometer(backend):
+    """strict=True raises on the first correction whose calibration step overflows (a magnetometer component of
+    1e154) for the magnetometer, not as a rejected sample (the gyroscope and dt are fine), and keeps the state of
+    before the call."""
+    rec = recording(2.0)
+    mag = rec.mag.copy()
+    mag[50::7, 0] = 1e154
+    est = Estimator(backend=backend, mag_calibration=True, strict=True)
+    with pytest.raises(ValueError, match="magnetometer rejected") as raised:
+        est.run(rec.gyr, rec.acc, mag, dt=1 / rec.rate)
+    assert "sample rejected" not in str(raised.value) and "SAMPLE_REJECTED" not in str(raised.value)
+    assert not est.initialised
