@@ -146,9 +146,14 @@ PARAMETERS = (
     _real("mag_calibration_std_max", 0.005, "-", "[0, inf)", "the estimate is used once every coefficient's std "
           "(relative) is within this: until the motion has shown the magnetometer from enough sides the "
           "calibration in use stays the last converged one (none at first)", CALIBRATION),
-    _real("mag_calibration_hard_iron_std", 0.5, "-", "[0, inf)", "initial std of each hard-iron component, relative "
-          "to the field's norm", CALIBRATION),
-    _real("mag_calibration_soft_iron_std", 0.1, "-", "[0, inf)", "initial std of each soft-iron entry", CALIBRATION),
+    _real("mag_calibration_hard_iron_std", 0.5, "-", "[0, 10]", "initial std of each hard-iron component, relative "
+          "to the field's norm. At most 10: the covariance starts with (h^2 + 2 s)^2 (h, s these stds), infinite "
+          "from h ~ 4e9 in float (1e77 in double), and then almost every sample was rejected; a hard iron of the "
+          "field's norm or more is never taken, so a larger prior adds nothing, and its span (h^4 against s^2) "
+          "outgrows the precision of the estimate's updates (at 30 a float estimate diverged)", CALIBRATION),
+    _real("mag_calibration_soft_iron_std", 0.1, "-", "[0, 10]", "initial std of each soft-iron entry. At most 10, "
+          "as the hard iron's: the covariance starts with (2 s)^2 and (h^2 + 2 s)^2, and the soft iron taken is "
+          "within some tens of percent of the identity", CALIBRATION),
     _real("mag_calibration_drift", 1e-4, "1/sqrt(s)", "[0, inf)", "random walk of the calibration's entries "
           "(relative), so that it follows a slow change of the board's iron", CALIBRATION),
     _bool("mag_rejection", True, "true: the field monitor rejects disturbances; false: off (as infinite thresholds; "

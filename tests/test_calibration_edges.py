@@ -3,6 +3,7 @@ runtime/c and the generated filter) and both backends of the Estimator:
 
 - a magnetometer reading or a hard iron that overflows the calibration's step is a magnetometer rejection
   (MAG_REJECTED, the calibration kept), never SAMPLE_REJECTED: the 6D filter on the same samples has no flag;
+- mag_calibration_hard_iron_std and mag_calibration_soft_iron_std are bounded (1e300 put inf into the covariance);
 """
 import ctypes
 import subprocess
@@ -179,3 +180,36 @@ def test_strict_mode_names_the_magnetometer(backend):
         est.run(rec.gyr, rec.acc, mag, dt=1 / rec.rate)
     assert "sample rejected" not in str(raised.value) and "SAMPLE_REJECTED" not in str(raised.value)
     assert not est.initialised
+
+
+# ---------------------------------------------------------------- b: the calibration priors' ranges
+
+@pytest.mark.parametrize("name", ["mag_calibration_hard_iron_std", "mag_calibration_soft_iron_std"])
+def test_the_calibration_priors_are_bounded(runtimes, name):
+    """1e300 (inside [0, inf) before: inf in the covariance at reset, then almost every sample rejected) and any
+    value above 10 are refused, by the Params and by sepahrs_init naming the parameter; 0 and 10 are taken."""
+    for value in (1e300, 1e6, 10.5):
+        with pytest.raises(ValueError, match=name):
+            Estimator(**{name: value})
+        for precision in PRECISIONS:
+            params = kernel_loader.c_params(checked_params(), precision)
+            setattr(params, name, value)
+            state = (ctypes.c_double * (runtimes[precision].sepahrs_state_size() // 8 + 1))()
+            assert runtimes[precision].sepahrs_init(state, ctypes.byref(params)) == Status.ERROR_PARAMS
+            assert runtimes[precision].sepahrs_params_problem(ctypes.byref(params)).decode() == name
+    for value in (0.0, 10.0):
+        Estimator(**{name: value})
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+@pytest.mark.parametrize("stds", [(10.0, 10.0), (10.0, 0.1), (0.5, 10.0), (10.0, 0.0), (0.0, 10.0)])
+def test_the_calibration_runs_at_the_bounds(runtimes, precision, stds):
+    """At the largest priors the covariance at reset is finite in either precision, and a run takes its
+    samples: no SAMPLE_REJECTED, no MAG_REJECTED, the memory finite."""
+    hard_iron_std, soft_iron_std = stds
+    r = runtime(runtimes, precision, mag_calibration=True, mag_calibration_hard_iron_std=hard_iron_std,
+                mag_calibration_soft_iron_std=soft_iron_std)
+    assert np.all(np.isfinite(r.memory()))
+    status = r.run(recording(20.0))
+    assert not np.any(status & (Status.SAMPLE_REJECTED | Status.MAG_REJECTED)), np.unique(status)
+    assert np.all(np.isfinite(r.memory()))

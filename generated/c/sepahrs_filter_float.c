@@ -17217,10 +17217,10 @@ const char *sepahrs_params_problem(const sepahrs_params *params)
     if (!(params->mag_calibration_std_max >= 0.0f && params->mag_calibration_std_max < INFINITY)) {
         return "mag_calibration_std_max";
     }
-    if (!(params->mag_calibration_hard_iron_std >= 0.0f && params->mag_calibration_hard_iron_std < INFINITY)) {
+    if (!(params->mag_calibration_hard_iron_std >= 0.0f && params->mag_calibration_hard_iron_std <= 10.0f)) {
         return "mag_calibration_hard_iron_std";
     }
-    if (!(params->mag_calibration_soft_iron_std >= 0.0f && params->mag_calibration_soft_iron_std < INFINITY)) {
+    if (!(params->mag_calibration_soft_iron_std >= 0.0f && params->mag_calibration_soft_iron_std <= 10.0f)) {
         return "mag_calibration_soft_iron_std";
     }
     if (!(params->mag_calibration_drift >= 0.0f && params->mag_calibration_drift < INFINITY)) {

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "a27546912034ac62"
+#define SEPAHRS_MODEL_HASH "fdf09b839ab3b22f"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -273,9 +273,15 @@ typedef struct {
      * has shown the magnetometer from enough sides the calibration in use stays the last converged one (none
      * at first); default 0.005 */
     sepahrs_real mag_calibration_std_max;
-    /* [0, inf); initial std of each hard-iron component, relative to the field's norm; default 0.5 */
+    /* [0, 10]; initial std of each hard-iron component, relative to the field's norm. At most 10: the
+     * covariance starts with (h^2 + 2 s)^2 (h, s these stds), infinite from h ~ 4e9 in float (1e77 in
+     * double), and then almost every sample was rejected; a hard iron of the field's norm or more is never
+     * taken, so a larger prior adds nothing, and its span (h^4 against s^2) outgrows the precision of the
+     * estimate's updates (at 30 a float estimate diverged); default 0.5 */
     sepahrs_real mag_calibration_hard_iron_std;
-    /* [0, inf); initial std of each soft-iron entry; default 0.1 */
+    /* [0, 10]; initial std of each soft-iron entry. At most 10, as the hard iron's: the covariance starts
+     * with (2 s)^2 and (h^2 + 2 s)^2, and the soft iron taken is within some tens of percent of the identity;
+     * default 0.1 */
     sepahrs_real mag_calibration_soft_iron_std;
     /* 1/sqrt(s), [0, inf); random walk of the calibration's entries (relative), so that it follows a slow
      * change of the board's iron; default 0.0001 */

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "a27546912034ac62"
+MODEL_HASH = "fdf09b839ab3b22f"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -100,9 +100,14 @@ class Params:
       mag_calibration_std_max: [0, inf); the estimate is used once every coefficient's std (relative) is
           within this: until the motion has shown the magnetometer from enough sides the calibration in use
           stays the last converged one (none at first); default 0.005
-      mag_calibration_hard_iron_std: [0, inf); initial std of each hard-iron component, relative to the
-          field's norm; default 0.5
-      mag_calibration_soft_iron_std: [0, inf); initial std of each soft-iron entry; default 0.1
+      mag_calibration_hard_iron_std: [0, 10]; initial std of each hard-iron component, relative to the
+          field's norm. At most 10: the covariance starts with (h^2 + 2 s)^2 (h, s these stds), infinite from
+          h ~ 4e9 in float (1e77 in double), and then almost every sample was rejected; a hard iron of the
+          field's norm or more is never taken, so a larger prior adds nothing, and its span (h^4 against s^2)
+          outgrows the precision of the estimate's updates (at 30 a float estimate diverged); default 0.5
+      mag_calibration_soft_iron_std: [0, 10]; initial std of each soft-iron entry. At most 10, as the hard
+          iron's: the covariance starts with (2 s)^2 and (h^2 + 2 s)^2, and the soft iron taken is within some
+          tens of percent of the identity; default 0.1
       mag_calibration_drift: 1/sqrt(s), [0, inf); random walk of the calibration's entries (relative), so
           that it follows a slow change of the board's iron; default 0.0001
     magnetic disturbance rejection:
@@ -222,8 +227,8 @@ PARAMETERS = {
     'mag_calibration_noise': ('real', '-', '(0, inf)', "std of a sample's calibrated norm relative to the field's (noise and the field's inhomogeneity): the calibration's measurement noise"),
     'mag_calibration_spacing': ('real', '-', '[0, inf)', "a raw sample informs the calibration only this far (relative to the field's norm; 0.1: about 6 deg) from the last one it took: one orientation's samples hold nothing on the ellipsoid's shape, and many would fit it to their noise"),
     'mag_calibration_std_max': ('real', '-', '[0, inf)', "the estimate is used once every coefficient's std (relative) is within this: until the motion has shown the magnetometer from enough sides the calibration in use stays the last converged one (none at first)"),
-    'mag_calibration_hard_iron_std': ('real', '-', '[0, inf)', "initial std of each hard-iron component, relative to the field's norm"),
-    'mag_calibration_soft_iron_std': ('real', '-', '[0, inf)', 'initial std of each soft-iron entry'),
+    'mag_calibration_hard_iron_std': ('real', '-', '[0, 10]', "initial std of each hard-iron component, relative to the field's norm. At most 10: the covariance starts with (h^2 + 2 s)^2 (h, s these stds), infinite from h ~ 4e9 in float (1e77 in double), and then almost every sample was rejected; a hard iron of the field's norm or more is never taken, so a larger prior adds nothing, and its span (h^4 against s^2) outgrows the precision of the estimate's updates (at 30 a float estimate diverged)"),
+    'mag_calibration_soft_iron_std': ('real', '-', '[0, 10]', "initial std of each soft-iron entry. At most 10, as the hard iron's: the covariance starts with (2 s)^2 and (h^2 + 2 s)^2, and the soft iron taken is within some tens of percent of the identity"),
     'mag_calibration_drift': ('real', '1/sqrt(s)', '[0, inf)', "random walk of the calibration's entries (relative), so that it follows a slow change of the board's iron"),
     'mag_rejection': ('bool', '-', '', 'true: the field monitor rejects disturbances; false: off (as infinite thresholds; the reference is still learned, see tau_field_reference)'),
     'mag_norm_th': ('real', '-', '(0, inf]', "relative deviation of |[H, Z]| from the reference's that is a disturbance (inf: off)"),
@@ -301,10 +306,10 @@ def params_problem(p):
         return f"mag_calibration_spacing must be in [0, inf), got {p.mag_calibration_spacing!r}"
     if not (p.mag_calibration_std_max >= 0.0 and p.mag_calibration_std_max < math.inf):
         return f"mag_calibration_std_max must be in [0, inf), got {p.mag_calibration_std_max!r}"
-    if not (p.mag_calibration_hard_iron_std >= 0.0 and p.mag_calibration_hard_iron_std < math.inf):
-        return f"mag_calibration_hard_iron_std must be in [0, inf), got {p.mag_calibration_hard_iron_std!r}"
-    if not (p.mag_calibration_soft_iron_std >= 0.0 and p.mag_calibration_soft_iron_std < math.inf):
-        return f"mag_calibration_soft_iron_std must be in [0, inf), got {p.mag_calibration_soft_iron_std!r}"
+    if not (p.mag_calibration_hard_iron_std >= 0.0 and p.mag_calibration_hard_iron_std <= 10.0):
+        return f"mag_calibration_hard_iron_std must be in [0, 10], got {p.mag_calibration_hard_iron_std!r}"
+    if not (p.mag_calibration_soft_iron_std >= 0.0 and p.mag_calibration_soft_iron_std <= 10.0):
+        return f"mag_calibration_soft_iron_std must be in [0, 10], got {p.mag_calibration_soft_iron_std!r}"
     if not (p.mag_calibration_drift >= 0.0 and p.mag_calibration_drift < math.inf):
         return f"mag_calibration_drift must be in [0, inf) 1/sqrt(s), got {p.mag_calibration_drift!r}"
     if not (p.mag_norm_th > 0.0):
