@@ -24,6 +24,30 @@ def is_timing_valid(dt, dt_max):
     return dt > 0 and dt <= dt_max and math.isfinite(dt)
 
 
+# sepahrs.c's SYMMETRY_TOLERANCE: the largest difference of W's lower triangle from its upper one, relative to W's
+# largest |entry|.
+SYMMETRY_TOLERANCE = 1e-6
+
+
+def is_symmetric_positive_definite(W):
+    """sepahrs.c's is_symmetric_positive_definite, step for step, on the 9 entries of W column-major: finite,
+    symmetric to SYMMETRY_TOLERANCE and positive definite by Sylvester's criterion (the leading principal minors
+    of W / its largest |entry|, each at most 6: no overflow)."""
+    if not is_finite_vector(W):
+        return False
+    largest = max(map(abs, W))
+    if not largest > 0:
+        return False
+    u = [entry / largest for entry in W]
+    if not (abs(u[1] - u[3]) <= SYMMETRY_TOLERANCE and abs(u[2] - u[6]) <= SYMMETRY_TOLERANCE
+            and abs(u[5] - u[7]) <= SYMMETRY_TOLERANCE):
+        return False
+    a, b, c, d, e, f = u[0], u[3], u[6], u[4], u[7], u[8]
+    minor2 = a * d - b * b
+    minor3 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c)
+    return a > 0 and minor2 > 0 and minor3 > 0
+
+
 def span(where):
     """(start, stop) of a part (offset, size)."""
     offset, size = where
@@ -200,13 +224,14 @@ class PythonBackend:
         return np.ravel(hard_iron), np.asarray(soft_iron), float(uncertainty[0, 0]), bool(converged[0, 0])
 
     def set_mag_calibration(self, hard_iron, soft_iron):
-        """Sets the calibration in use (hard_iron (3,), soft_iron (3, 3)); False if an entry is not finite."""
+        """Sets the calibration in use (hard_iron (3,), soft_iron (3, 3)); False (the calibration unchanged) if an
+        entry is not finite or W is not symmetric and positive definite (sepahrs_set_mag_calibration's checks)."""
         W = np.asarray(soft_iron, dtype=float)
         entries = [W[0, 0], W[1, 1], W[2, 2], W[0, 1], W[0, 2], W[1, 2]]
-        if not (is_finite_vector(hard_iron) and is_finite_vector(entries)):
+        if not (is_finite_vector(hard_iron) and is_symmetric_positive_definite(W.ravel(order="F").tolist())):
             return False
         self.memory[slice(*span(HARD_IRON))] = list(map(float, hard_iron))
-        self.memory[slice(*span(SOFT_IRON))] = entries
+        self.memory[slice(*span(SOFT_IRON))] = [float(entry) for entry in entries]
         return True
 
     def state_vectors(self):

@@ -4,8 +4,14 @@ runtime/c and the generated filter) and both backends of the Estimator:
 - a magnetometer reading or a hard iron that overflows the calibration's step is a magnetometer rejection
   (MAG_REJECTED, the calibration kept), never SAMPLE_REJECTED: the 6D filter on the same samples has no flag;
 - mag_calibration_hard_iron_std and mag_calibration_soft_iron_std are bounded (1e300 put inf into the covariance);
+- sepahrs_set_mag_calibration / Estimator.set_mag_calibration refuse a soft iron that is not symmetric positive
+  definite (W = 0, -I, singular, a NaN in the lower triangle) and a hard iron that is not finite, the calibration
+  unchanged; the C and Python checks decide alike;
+- sepahrs_get_mag_calibration of a state without a filter (a zeroed struct, a failed init) is no calibration, not
+  converged.
 """
 import ctypes
+import math
 import subprocess
 
 import numpy as np
@@ -14,14 +20,17 @@ import pytest
 import kernel_loader
 from sepahrs.generated.python.model import SIZES
 from sepahrs.runtime import Estimator, Status
+from sepahrs.runtime import c_backend
 from sepahrs.runtime.params import checked_params
 from sepahrs.runtime.rotations import dcms_from_quaternions
+from sepahrs.runtime import python_backend
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
 ROOT = kernel_loader.GENERATED_C.parents[1]
 RUNTIME_C = ROOT / "runtime" / "c"
 BACKENDS = ["c", "python"]
 PRECISIONS = kernel_loader.PRECISIONS
+NAN, INF = math.nan, math.inf
 
 
 def recording(duration=12.0):
@@ -213,3 +222,167 @@ def test_the_calibration_runs_at_the_bounds(runtimes, precision, stds):
     status = r.run(recording(20.0))
     assert not np.any(status & (Status.SAMPLE_REJECTED | Status.MAG_REJECTED)), np.unique(status)
     assert np.all(np.isfinite(r.memory()))
+
+
+# ---------------------------------------------------------------- c: the calibration a user sets
+
+REFUSED = {
+    "W = 0": ([0.0, 0.0, 0.0], np.zeros((3, 3))),
+    "W = -I": ([0.0, 0.0, 0.0], -np.eye(3)),
+    "indefinite": ([0.0, 0.0, 0.0], np.diag([1.0, -1.0, 1.0])),
+    "singular": ([0.0, 0.0, 0.0], np.array([[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "negative minor 2": ([0.0, 0.0, 0.0], np.array([[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "negative minor 3": ([0.0, 0.0, 0.0], np.array([[2.0, 0.0, 1.9], [0.0, 1.0, 0.0], [1.9, 0.0, 1.0]])),
+    "NaN in the lower triangle": ([0.0, 0.0, 0.0], np.array([[1.0, 0.0, 0.0], [NAN, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "inf in the lower triangle": ([0.0, 0.0, 0.0], np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, INF, 1.0]])),
+    "not symmetric": ([0.0, 0.0, 0.0], np.array([[1.0, 0.0, 0.01], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "asymmetric beyond 1e-6": ([0.0, 0.0, 0.0], np.array([[1.0, 0.0, 0.0], [3e-6, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "hard iron NaN": ([0.0, NAN, 0.0], np.eye(3)),
+    "hard iron inf": ([0.0, 0.0, -INF], np.eye(3)),
+    "W = -largest I": ([0.0, 0.0, 0.0], -1e38 * np.eye(3)),
+}
+ACCEPTED = {
+    "I": ([1.0, -2.0, 3.0], np.eye(3)),
+    "a soft iron": ([10.0, -5.0, 3.0], np.linalg.inv([[1.1, 0.05, 0.0], [0.05, 0.95, 0.02], [0.0, 0.02, 1.0]])),
+    "asymmetric to rounding": ([0.0, 0.0, 0.0], np.array([[1.0, 0.2, 0.0], [0.2 + 1e-7, 1.0, 0.0], [0.0, 0.0, 1.0]])),
+    "huge": ([0.0, 0.0, 0.0], 1e38 * np.array([[1.0, 0.5, 0.0], [0.5, 1.0, 0.0], [0.0, 0.0, 2.0]])),
+    "tiny": ([0.0, 0.0, 0.0], 1e-30 * np.eye(3)),
+    "nearly singular": ([0.0, 0.0, 0.0], np.diag([1.0, 1.0, 1e-6])),
+}
+
+
+def calibration_of(est):
+    c = est.mag_calibration
+    return c["hard_iron"].copy(), c["soft_iron"].copy()
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("case", REFUSED)
+def test_the_estimator_refuses_a_calibration_no_magnetometer_has(backend, case):
+    """Each refused (W = 0 made every later sample MAG_REJECTED, W = -I turned the heading by 180 deg; both were
+    taken, so was a NaN in the lower triangle): ValueError, the calibration in use unchanged."""
+    hard_iron, W = REFUSED[case]
+    est = Estimator(backend=backend, mag_calibration=True)
+    est.set_mag_calibration([1.0, 2.0, 3.0], 1.2 * np.eye(3))
+    before = calibration_of(est)
+    with pytest.raises(ValueError):
+        est.set_mag_calibration(hard_iron, W)
+    after = calibration_of(est)
+    np.testing.assert_array_equal(after[0], before[0])
+    np.testing.assert_array_equal(after[1], before[1])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("case", ACCEPTED)
+def test_the_estimator_takes_a_symmetric_positive_definite_calibration(backend, case):
+    """Symmetric positive definite soft irons, huge or tiny (no overflow in the check), are taken: the upper
+    triangle."""
+    hard_iron, W = ACCEPTED[case]
+    est = Estimator(backend=backend, mag_calibration=True)
+    est.set_mag_calibration(hard_iron, W)
+    got = calibration_of(est)
+    np.testing.assert_array_equal(got[0], hard_iron)
+    upper = np.triu(W)
+    np.testing.assert_array_equal(got[1], upper + np.triu(W, 1).T)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_the_c_runtime_refuses_them_in_either_precision(runtimes, precision):
+    """sepahrs_set_mag_calibration: SEPAHRS_ERROR_PARAMS and the calibration unchanged for each refused case (a
+    soft iron within float's range), SEPAHRS_OK for each accepted one."""
+    r = runtime(runtimes, precision, mag_calibration=True)
+    assert r.set_calibration([1.0, 2.0, 3.0], 1.25 * np.eye(3)) == Status.OK
+    before = r.calibration()
+    for case, (hard_iron, W) in REFUSED.items():
+        assert r.set_calibration(hard_iron, W) == Status.ERROR_PARAMS, case
+        after = r.calibration()
+        np.testing.assert_array_equal(after[0], before[0], case)
+        np.testing.assert_array_equal(after[1], before[1], case)
+    for case, (hard_iron, W) in ACCEPTED.items():
+        assert r.set_calibration(hard_iron, W) == Status.OK, case
+
+
+def test_w_zero_no_longer_rejects_every_later_sample():
+    """Before, W = 0 was taken and every correction after it was MAG_REJECTED; refused now, the run keeps its
+    heading."""
+    rec = recording(4.0)
+    est = Estimator(mag_calibration=True)
+    with pytest.raises(ValueError):
+        est.set_mag_calibration([0.0, 0.0, 0.0], np.zeros((3, 3)))
+    res = est.run(rec.gyr, rec.acc, rec.mag, dt=1 / rec.rate)
+    assert not np.any(res.status & (Status.MAG_REJECTED | Status.SAMPLE_REJECTED))
+
+
+def test_the_c_and_python_checks_decide_alike():
+    """Random matrices (symmetric positive definite, indefinite, nearly singular, slightly asymmetric, scaled from
+    1e-300 to 1e300) and hard irons: the C runtime's sepahrs_set_mag_calibration (double) and the Python backend's
+    check take the same ones; both take some and refuse some."""
+    rng = np.random.default_rng(4)
+    python = Estimator(backend="python", mag_calibration=True)
+    c = Estimator(backend="c", mag_calibration=True)
+    decisions = []
+    for _ in range(3000):
+        A = rng.normal(size=(3, 3))
+        kind = rng.integers(4)
+        if kind == 0:
+            W = A @ A.T + rng.uniform(0.0, 0.1) * np.eye(3)
+        elif kind == 1:
+            W = A + A.T
+        elif kind == 2:
+            v = rng.normal(size=3)
+            W = np.outer(v, v) + 10.0 ** rng.uniform(-17, -12) * np.eye(3)
+        else:
+            W = A @ A.T + 0.1 * np.eye(3)
+            W[rng.integers(3), rng.integers(3)] *= 1 + 10.0 ** rng.uniform(-8, -4)
+        W = W * 10.0 ** rng.uniform(-300, 300)
+        hard_iron = rng.normal(size=3) * 10.0 ** rng.uniform(-5, 300)
+        taken = []
+        for est in (python, c):
+            try:
+                est.set_mag_calibration(hard_iron, W)
+                taken.append(True)
+            except ValueError:
+                taken.append(False)
+        assert taken[0] == taken[1], (W, hard_iron)
+        assert taken[0] == python_backend.is_symmetric_positive_definite(W.ravel(order="F").tolist())
+        decisions.append(taken[0])
+    assert 0.2 < np.mean(decisions) < 0.8
+
+
+# ---------------------------------------------------------------- d: a state without a filter
+
+def test_a_state_without_a_filter_has_no_calibration(runtimes):
+    """A zeroed sepahrs_state and one whose sepahrs_init failed (a parameter out of range): not converged (0),
+    h = 0, W = I, uncertainty inf (before: converged, W = 0), in both precisions and the backend's library; and
+    sepahrs_set_mag_calibration refuses it."""
+    libraries = {(precision, "built here"): runtimes[precision] for precision in PRECISIONS}
+    libraries["double", "backend"] = c_backend.library()
+    for (precision, label), library in libraries.items():
+        real = kernel_loader._CTYPES[precision]
+        zeroed = (ctypes.c_double * (library.sepahrs_state_size() // 8 + 1))()
+        failed = (ctypes.c_double * (library.sepahrs_state_size() // 8 + 1))()
+        make_params = c_backend.c_params if label == "backend" else lambda p: kernel_loader.c_params(p, precision)
+        params = make_params(checked_params(mag_calibration=True))
+        params.tau_acc = -1.0
+        assert library.sepahrs_init(failed, ctypes.byref(params)) == Status.ERROR_PARAMS
+        for name, state in (("zeroed", zeroed), ("failed init", failed)):
+            hard_iron, soft_iron, uncertainty = (real * 3)(7, 7, 7), (real * 9)(*[7] * 9), real(7)
+            get = library.sepahrs_get_mag_calibration
+            get.restype = ctypes.c_int
+            converged = get(state, hard_iron, soft_iron, ctypes.byref(uncertainty))
+            assert converged == 0, (precision, label, name)
+            assert list(hard_iron) == [0.0] * 3 and list(soft_iron) == list(np.eye(3).ravel()), (label, name)
+            assert uncertainty.value == math.inf
+            assert get(state, hard_iron, soft_iron, None) == 0  # uncertainty may be NULL
+            assert library.sepahrs_set_mag_calibration(state, (real * 3)(0, 0, 0),
+                                                       (real * 9)(*np.eye(3).ravel())) == Status.ERROR_PARAMS
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_fresh_state_reports_its_prior(backend):
+    """A configured state before any sample (either backend): no calibration (h = 0, W = I), the prior's largest
+    std (of b, c and D: h, h^2 + 2 s and 2 s for the stds h = 0.5 and s = 0.1), not converged."""
+    c = Estimator(backend=backend, mag_calibration=True).mag_calibration
+    np.testing.assert_array_equal(c["hard_iron"], np.zeros(3))
+    np.testing.assert_array_equal(c["soft_iron"], np.eye(3))
+    assert c["uncertainty"] == pytest.approx(max(0.5, 0.5**2 + 2 * 0.1, 2 * 0.1)) and c["converged"] is False

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "fdf09b839ab3b22f"
+MODEL_HASH = "142c1cbb9ae16549"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

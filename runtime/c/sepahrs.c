@@ -372,11 +372,66 @@ int sepahrs_get_mag_calibration(const sepahrs_state *state, sepahrs_real hard_ir
                                 sepahrs_real *uncertainty)
 {
     sepahrs_real largest_std, converged;
+    if (state->kernels == NULL) { /* not configured (a failed init, a zeroed struct): no calibration, nothing known */
+        memset(hard_iron, 0, 3 * sizeof *hard_iron);
+        memcpy(soft_iron, IDENTITY_DCM, sizeof IDENTITY_DCM);
+        if (uncertainty != NULL) {
+            *uncertainty = (sepahrs_real)INFINITY;
+        }
+        return 0;
+    }
     sepahrs_filter_mag_calibration(&state->params, memory(state), hard_iron, soft_iron, &largest_std, &converged);
     if (uncertainty != NULL) {
         *uncertainty = largest_std;
     }
     return converged != 0;
+}
+
+/* The largest relative difference of a soft-iron matrix's lower triangle from its upper one (the one the memory
+ * keeps) that is still symmetric: the rounding of a matrix computed in float, and far below any real asymmetry. */
+#define SYMMETRY_TOLERANCE ((sepahrs_real)1e-6)
+
+static sepahrs_real magnitude(sepahrs_real x)
+{
+    return x < 0 ? -x : x;
+}
+
+/* 1 if the 3 x 3 matrix W (column-major, W[3 * j + i] = W_ij) is finite, symmetric to SYMMETRY_TOLERANCE of its
+ * largest |entry| and positive definite: what W = S^-1 of a real soft iron is (a singular or indefinite W takes some
+ * fields to zero or mirrors them: W = 0 rejected every later sample, W = -I turns the heading by 180 deg and the
+ * dip over). By Sylvester's criterion a real symmetric matrix is positive definite exactly when its leading
+ * principal minors are all positive, so for the symmetric W the memory keeps (the upper triangle, the lower equal
+ * to it to the tolerance) the three minors decide. They are computed on W divided by its largest |entry|: a
+ * positive factor, which scales the k-th minor by its k-th power and keeps its sign, and which bounds every entry
+ * by 1 and so every minor by 6: no overflow for any finite W (a W so ill-conditioned that a minor underflows to 0
+ * is refused, as singular to the precision). */
+static int is_symmetric_positive_definite(const sepahrs_real W[9])
+{
+    sepahrs_real largest = 0, u[9];
+    int k;
+    for (k = 0; k < 9; ++k) {
+        if (!is_finite(W[k])) {
+            return 0;
+        }
+        largest = magnitude(W[k]) > largest ? magnitude(W[k]) : largest;
+    }
+    if (!(largest > 0)) {
+        return 0;
+    }
+    for (k = 0; k < 9; ++k) {
+        u[k] = W[k] / largest;
+    }
+    if (!(magnitude(u[1] - u[3]) <= SYMMETRY_TOLERANCE && magnitude(u[2] - u[6]) <= SYMMETRY_TOLERANCE &&
+          magnitude(u[5] - u[7]) <= SYMMETRY_TOLERANCE)) {
+        return 0;
+    }
+    /* the upper triangle: [a b c; b d e; c e f] */
+    {
+        const sepahrs_real a = u[0], b = u[3], c = u[6], d = u[4], e = u[7], f = u[8];
+        const sepahrs_real minor2 = a * d - b * b;
+        const sepahrs_real minor3 = a * (d * f - e * e) - b * (b * f - e * c) + c * (b * e - d * c);
+        return a > 0 && minor2 > 0 && minor3 > 0;
+    }
 }
 
 sepahrs_status sepahrs_set_mag_calibration(sepahrs_state *state, const sepahrs_real hard_iron[3],
@@ -385,7 +440,7 @@ sepahrs_status sepahrs_set_mag_calibration(sepahrs_state *state, const sepahrs_r
     /* the memory's soft_iron is [W11 W22 W33 W12 W13 W23]; soft_iron[3 * j + i] = W[i][j] */
     const sepahrs_real entries[6] = {soft_iron[0], soft_iron[4], soft_iron[8], soft_iron[3], soft_iron[6], soft_iron[7]};
     sepahrs_memory *current = &state->memory[state->current_memory];
-    if (state->kernels == NULL || !is_finite3(hard_iron) || !is_finite3(entries) || !is_finite3(entries + 3)) {
+    if (state->kernels == NULL || !is_finite3(hard_iron) || !is_symmetric_positive_definite(soft_iron)) {
         return SEPAHRS_ERROR_PARAMS;
     }
     memcpy(current->hard_iron, hard_iron, sizeof current->hard_iron);

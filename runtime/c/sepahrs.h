@@ -188,13 +188,18 @@ int sepahrs_get_field(const sepahrs_state *state, sepahrs_real field[2]);
 /* The magnetometer calibration in use: the calibrated field is W (m - h), hard_iron[3] = h (mag units), soft_iron[9]
  * = W column-major (symmetric); *uncertainty (unless NULL) = the online estimate's largest coefficient std relative to
  * the field (mag_calibration_std_max or less: converged). Returns 1 if the estimate has converged. With
- * mag_calibration the calibration in use follows the estimate once it has converged (the identity until then). */
+ * mag_calibration the calibration in use follows the estimate once it has converged (the identity until then).
+ * A state without a filter (sepahrs_init failed, or a zeroed struct never initialised) has none: h = 0, W = I,
+ * *uncertainty inf, and 0 (not converged). */
 int sepahrs_get_mag_calibration(const sepahrs_state *state, sepahrs_real hard_iron[3], sepahrs_real soft_iron[9],
                                 sepahrs_real *uncertainty);
 
 /* Sets the calibration in use (as sepahrs_get_mag_calibration's; soft_iron's upper triangle is taken): a fixed
  * calibration with mag_calibration off, or one the online estimate replaces once it has converged. Returns
- * SEPAHRS_OK, or SEPAHRS_ERROR_PARAMS (the state unchanged) if an entry is not finite. */
+ * SEPAHRS_OK, or SEPAHRS_ERROR_PARAMS (the state unchanged) if an entry of hard_iron or soft_iron is not finite, if
+ * W is not symmetric (an entry of its lower triangle off the upper one's by more than 1e-6 of W's largest |entry|)
+ * or not positive definite (W = 0, -I, singular: its leading principal minors, Sylvester's criterion), or if the
+ * state has no filter (sepahrs_init failed). */
 sepahrs_status sepahrs_set_mag_calibration(sepahrs_state *state, const sepahrs_real hard_iron[3],
                                            const sepahrs_real soft_iron[9]);
 
