@@ -65,6 +65,8 @@ if(SEPAHRS_BUILD_EXAMPLE)
   endif()
 endif()
 
+# runtime/c/Makefile's install writes the same package without CMake (the targets with the final paths, the version
+# file as SameMinorVersion's): keep the two alike.
 if(SEPAHRS_INSTALL)
   include(CMakePackageConfigHelpers)
   set(SEPAHRS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/sepahrs)
