@@ -57,6 +57,8 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
     Part("mag_latest_rotation", 3, "rad", "the sum of the step rotation vectors since that sample, by whose "
          "rotation the correction carries it into its own sample's frame (latest_mag)"),
     Part("tilt_time", 1, "s", "time since the tilt was (re)started, counted at the corrections"),
+    Part("start_samples", 1, "-", "the valid accelerometer samples averaged into the low-pass since the (re)start, "
+         "while it is the start's mean (tilt_time < tau_acc)"),
 ))
 MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
     Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
@@ -315,7 +317,7 @@ def started(form, p, sample, motion, memory):
     acc_valid = acc_valid * (1 - clipped_now)
     before = dcm_of(form, attitude_of(form, m["attitude"]))
     attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
-    motion = zeros(MOTION, **attitude_parts(form, attitude), acc_lowpass=s["acc"])
+    motion = zeros(MOTION, **attitude_parts(form, attitude), acc_lowpass=s["acc"], start_samples=1)
     memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
                             heading_time=0, **bias_lowpasses_started(MEMORY.split(memory)["bias"]))
     return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
@@ -356,7 +358,10 @@ def predicted(form, p, tuning, sample, motion, memory):
     rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
+    starting = m["tilt_time"] < p.tau_acc
     y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
+    y, v, start_samples = lowpass_averaged_at_start(y, v, rotation @ m["acc_lowpass"], acc, acc_valid, starting,
+                                                    m["start_samples"])
     kept = s["mag_valid"] * r["heading_aligned"]
     attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)
     quaternion = attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm" else attitude
@@ -366,7 +371,8 @@ def predicted(form, p, tuning, sample, motion, memory):
         interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
         mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
-        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi), tilt_time=m["tilt_time"])
+        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi), tilt_time=m["tilt_time"],
+        start_samples=start_samples)
     valid = finite_sum([y, v])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
@@ -536,13 +542,14 @@ def mag_calibration_report(p, memory):
     return r["hard_iron"], symmetric_matrix(r["soft_iron"]), uncertainty, uncertainty <= p.mag_calibration_std_max
 
 
-def lowpass_averaged_at_start(y, v, acc_mean, acc_valid, starting, tilt_time, interval):
-    """(y, v): the accelerometer low-pass for the first tau_acc s after a (re)start (`starting`): the running
-    mean of the interval means since, with no rate (as VQF's low-passes start): one sample read during a bump or
-    a vibration is no tilt to hold for tau_acc; after, as it is. y, carried by the steps, is the mean so far."""
+def lowpass_averaged_at_start(y, v, mean_carried, acc, acc_valid, starting, averaged):
+    """(y, v, averaged): the accelerometer low-pass (y, v after its step) for the first tau_acc s after a (re)start
+    (`starting`): the running mean of the valid samples since, each carried by the steps into this sample's frame
+    (`mean_carried`: the mean so far turned by the step), with no rate, as VQF's low-passes start: one sample read
+    during a bump or a vibration is no tilt to hold for tau_acc; after, the low-pass as it is."""
     averaging = starting * acc_valid
-    mean = y + (acc_mean - y) * (interval / (tilt_time + interval))
-    return ca.if_else(averaging, mean, y), (1 - averaging) * v
+    mean = mean_carried + (acc - mean_carried) / (averaged + 1)
+    return ca.if_else(averaging, mean, ca.if_else(starting, mean_carried, y)), (1 - starting) * v, averaged + averaging
 
 
 def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
@@ -557,8 +564,7 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     carry, angle_sq, _ = within_series_range(m["interval_rotation"])
     bias_state = tuple(r[name] for name in BIAS_STATE)
     starting = m["tilt_time"] < p.tau_acc
-    lowpass = lowpass_averaged_at_start(m["acc_lowpass"], m["acc_lowpass_rate"], means[1], means[2], starting,
-                                        m["tilt_time"], t["interval"])
+    lowpass = m["acc_lowpass"], m["acc_lowpass_rate"]  # the start's mean while starting (predicted)
     tilted, bias_state, rest, at_rest, acc_weight = accelerometer_channel(
         form, p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq), lowpass,
         (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
@@ -567,8 +573,8 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
         latest_mag(motion, memory), m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_rate"], r["heading_time"], r["calibration_state"]))
-    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude), acc_lowpass=lowpass[0],
-                                               acc_lowpass_rate=lowpass[1], tilt_time=m["tilt_time"] + t["interval"]))
+    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude),
+                                               tilt_time=m["tilt_time"] + t["interval"]))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), gyr_lp=rest[0], acc_lp=rest[1],
                             acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
                             candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],

@@ -35,6 +35,8 @@ FLAGS = (
     Flag("ERROR_PARAMS", 64, "invalid parameters (sepahrs_init failed); every later update returns it"),
     Flag("MAG_DISTURBED", 128, "the field monitor sees a disturbance: heading correction stopped or weighted"),
     Flag("AT_REST", 256, "the rest detector sees the sensor still: the bias follows the rate"),
+    Flag("ERROR_BUILD", 1024, "this build's NaN and inf checks do not work (compiled with options that assume NaN "
+         "and inf away without saying so): sepahrs_init refuses to run; every later update returns it"),
     Flag("RESTARTED", 512, "after a gap (gap_time of rejected or saturated samples) the attitude was restarted from "
          "this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias"),
 )

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs import generated
-from sepahrs.generated.python.model import CHOICES, MODEL_HASH, PARAMETERS, SIZES, CParams
+from sepahrs.generated.python.model import CHOICES, MODEL_HASH, PARAMETERS, SIZES, CParams, Status
 
 LIBRARY_NAME = "_sepahrs_c"
 RUNTIME_C = Path(__file__).resolve().parent / "c"
@@ -183,7 +183,11 @@ class CBackend:
     def __init__(self, params):
         self.params = params
         self.state = new_state()
-        if library().sepahrs_init(self.state, ctypes.byref(c_params(params))) != 0:
+        status = library().sepahrs_init(self.state, ctypes.byref(c_params(params)))
+        if status == Status.ERROR_BUILD:
+            raise RuntimeError("the C runtime's NaN checks fail in this build (compiled with options that assume NaN "
+                               "away, e.g. -ffinite-math-only or -ffast-math): rebuild it without them")
+        if status != 0:
             raise ValueError(f"the C runtime rejected the parameter {library().sepahrs_params_problem(c_params(params))}")
         self._update = per_sample_update()
         self._sample = (real * 3)(), (real * 3)(), (real * 3)(), real()  # update's gyr, acc, mag, dt

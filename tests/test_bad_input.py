@@ -171,7 +171,8 @@ def test_accelerometer_far_from_g_is_used_by_default(backend, scale):
 def test_gated_accelerometer_skips_the_stage_but_feeds_the_low_pass(backend, attitude, scale):
     """Gated (acc_rejection 0.5): the state is exactly that of a filter without an accelerometer stage
     (tau_acc_stage = inf, which also stops the bias integral), whose low-pass takes the sample; an invalid
-    sample's low-pass differs."""
+    sample's low-pass differs (in the start's first tau_acc s the low-pass is the mean of the samples so far,
+    with no rate)."""
     est = aligned_estimator(backend, attitude, acc_rejection=0.5)
     without_stage = aligned_estimator(backend, attitude, tau_acc_stage=INF)
     invalid = aligned_estimator(backend, attitude, acc_rejection=0.5)
@@ -179,7 +180,7 @@ def test_gated_accelerometer_skips_the_stage_but_feeds_the_low_pass(backend, att
     assert without_stage.update(GYR, scale * ACC0, MAG0, dt=DT) == Status.OK
     invalid.update(GYR, ZERO, MAG0, dt=DT)
     assert_unchanged(est, state_of(without_stage))
-    assert np.max(np.abs(est.state["acc_lowpass_rate"] - invalid.state["acc_lowpass_rate"])) > 1e-3
+    assert np.max(np.abs(est.state["acc_lowpass"] - invalid.state["acc_lowpass"])) > 1.0
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

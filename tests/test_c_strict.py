@@ -307,9 +307,9 @@ int main(void)
 def test_init_refuses_a_build_whose_nan_checks_fail(compiler, c_builds, tmp_path, precision, runtime_options,
                                                     refused):
     """sepahrs.c compiled with -ffinite-math-only and its macro undefined (so past the #error; the kernels as
-    usual): the self-test's NaN compares equal to itself, so sepahrs_init returns SEPAHRS_ERROR_PARAMS (the status
-    enum is derive/status.py's: no flag of its own) with valid parameters (sepahrs_params_problem NULL), and the
-    update is refused too; built without the options, the same program initialises and runs."""
+    usual): the self-test's NaN compares equal to itself, so sepahrs_init returns SEPAHRS_ERROR_BUILD with valid
+    parameters (sepahrs_params_problem NULL), and the update is refused with it too; built without the options,
+    the same program initialises and runs."""
     objects = [compiled(compiler, tmp_path, precision, RUNTIME_C / "sepahrs.c", runtime_options,
                         strict=not runtime_options), strict_objects(c_builds[precision])["filter"]]
     source = tmp_path / "self_test.c"
@@ -319,6 +319,6 @@ def test_init_refuses_a_build_whose_nan_checks_fail(compiler, c_builds, tmp_path
     init, update, params_valid = map(int, out)
     assert params_valid == 1
     if refused:
-        assert (init, update) == (Status.ERROR_PARAMS, Status.ERROR_PARAMS)
+        assert (init, update) == (Status.ERROR_BUILD, Status.ERROR_BUILD)
     else:
-        assert init == Status.OK and not update & Status.ERROR_PARAMS, out
+        assert init == Status.OK and not update & (Status.ERROR_PARAMS | Status.ERROR_BUILD), out

@@ -239,16 +239,17 @@ def test_given_field_is_the_initial_reference(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_the_field_reference_is_learned_unless_fixed(backend):
     """A constant field 20 % stronger than the given reference is a disturbance (beyond mag_norm_th = 10 %)
-    until it is adopted as the reference after new_field_time = 20 s; with no rejection and
-    tau_field_reference = inf the reference stays the given one."""
+    until it is adopted as the reference new_field_time = 20 s after the start (the first tau_acc = 3 s, over
+    which the monitor restarts with the heading's average); with no rejection and tau_field_reference = inf the
+    reference stays the given one."""
     C = dcm_from_euler(0.3, 0.2, 0.1)
     acc, mag = G * C[:, 2], C @ [0.0, 1.2 * H, 1.2 * Z]
-    n = 2500  # 25 s > new_field_time = 20 s
+    n = 2800  # 28 s > tau_acc + new_field_time = 23 s
     gyr, accs, mags = np.zeros((n, 3)), np.tile(acc, (n, 1)), np.tile(mag, (n, 1))
     adopting = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend)
     res = adopting.run(gyr, accs, mags, dt=DT)
     # flagged from the first correction (0.1 s) on
-    assert np.all(res.status[12:2000] & Status.MAG_DISTURBED) and not np.any(res.status[2100:] & Status.MAG_DISTURBED)
+    assert np.all(res.status[12:2290] & Status.MAG_DISTURBED) and not np.any(res.status[2400:] & Status.MAG_DISTURBED)
     assert adopting.field == pytest.approx((1.2 * H, 1.2 * Z), rel=1e-6)
     fixed = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend, mag_rejection=False,
                       tau_field_reference=math.inf)
@@ -581,7 +582,7 @@ def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
         assert getattr(c, name) == python_value, name
     assert [name for name, _ in c._fields_] == list(PARAMETERS)
     assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.bias_sigma_motion, p.bias_clip) == (
-        "orthogonal", "dcm", 3.0, 0.01, 30.0, math.radians(0.1), math.radians(2))
+        "orthogonal", "dcm", 3.0, 0.01, 20.0, math.radians(0.1), math.radians(2))
     assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th, p.correction_period) == (
         math.inf, 160.0, True, 0.1, math.radians(10), 0.1)
 

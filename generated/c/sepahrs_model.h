@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "142c1cbb9ae16549"
+#define SEPAHRS_MODEL_HASH "3a5bacd314b67039"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -35,10 +35,11 @@ enum {
     SEPAHRS_ERROR_PARAMS = 64,      /* invalid parameters (sepahrs_init failed); every later update returns it */
     SEPAHRS_MAG_DISTURBED = 128,    /* the field monitor sees a disturbance: heading correction stopped or weighted */
     SEPAHRS_AT_REST = 256,          /* the rest detector sees the sensor still: the bias follows the rate */
+    SEPAHRS_ERROR_BUILD = 1024,     /* this build's NaN and inf checks do not work (compiled with options that assume NaN and inf away without saying so): sepahrs_init refuses to run; every later update returns it */
     SEPAHRS_RESTARTED = 512,        /* after a gap (gap_time of rejected or saturated samples) the attitude was restarted from this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias */
 };
 /* Every flag's bit: a status outside it is not one the runtime returns. */
-#define SEPAHRS_STATUS_ALL 0x3FFu
+#define SEPAHRS_STATUS_ALL 0x7FFu
 
 /* scheme */
 typedef enum {
@@ -75,8 +76,9 @@ typedef struct {
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
     sepahrs_real mag_latest_rotation[3]; /* rad, the sum of the step rotation vectors since that sample, by whose rotation the correction carries it into its own sample's frame (latest_mag) */
     sepahrs_real tilt_time[1];          /* s, time since the tilt was (re)started, counted at the corrections */
+    sepahrs_real start_samples[1];      /* the valid accelerometer samples averaged into the low-pass since the (re)start, while it is the start's mean (tilt_time < tau_acc) */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 34
+#define SEPAHRS_MOTION_SIZE 35
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */

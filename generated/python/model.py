@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "142c1cbb9ae16549"
+MODEL_HASH = "3a5bacd314b67039"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -357,6 +357,7 @@ class Status(enum.IntFlag):
     ERROR_PARAMS = 64  # invalid parameters (sepahrs_init failed); every later update returns it
     MAG_DISTURBED = 128  # the field monitor sees a disturbance: heading correction stopped or weighted
     AT_REST = 256  # the rest detector sees the sensor still: the bias follows the rate
+    ERROR_BUILD = 1024  # this build's NaN and inf checks do not work (compiled with options that assume NaN and inf away without saying so): sepahrs_init refuses to run; every later update returns it
     RESTARTED = 512  # after a gap (gap_time of rejected or saturated samples) the attitude was restarted from this sample's accelerometer and magnetometer, keeping the bias, the field and the heading bias
 
 
@@ -369,7 +370,7 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1)},
+    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1), 'start_samples': (34, 1)},
     'memory': {'bias': (0, 3), 'bias_covariance': (3, 6), 'bias_lowpass_matrix': (9, 9), 'bias_lowpass_matrix_rate': (18, 9), 'bias_lowpass': (27, 3), 'bias_lowpass_rate': (30, 3), 'gyr_lp': (33, 3), 'acc_lp': (36, 3), 'acc_drift': (39, 3), 'rest_time': (42, 1), 'field_reference': (43, 2), 'field_candidate': (45, 2), 'candidate_time': (47, 1), 'disturbed_time': (48, 1), 'heading_aligned': (49, 1), 'heading_rate': (50, 1), 'heading_time': (51, 1), 'hard_iron': (52, 3), 'soft_iron': (55, 6), 'field_norm': (61, 1), 'calibration_coefficients': (62, 9), 'calibration_covariance': (71, 45), 'calibration_last': (116, 3), 'calibration_state': (119, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1), 'rate_limit': (6, 1)},

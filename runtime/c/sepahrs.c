@@ -126,7 +126,7 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
     memset(state, 0, sizeof *state);
     state->params = *params;
     if (!is_ieee_build()) { /* the input checks would let NaN into the state: refuse to run */
-        return SEPAHRS_ERROR_PARAMS;
+        return SEPAHRS_ERROR_BUILD;
     }
     if (sepahrs_params_problem(params) != NULL) {
         return SEPAHRS_ERROR_PARAMS;
@@ -240,8 +240,8 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
 {
     sepahrs_sample sample;
     sepahrs_status status;
-    if (state->kernels == NULL) {
-        return SEPAHRS_ERROR_PARAMS;
+    if (state->kernels == NULL) { /* not configured: a failed init or a zeroed struct */
+        return is_ieee_build() ? SEPAHRS_ERROR_PARAMS : SEPAHRS_ERROR_BUILD;
     }
     if (!is_timing_valid(dt, state->params.dt_max) || !is_finite3(gyr)) {
         if (state->initialised && dt > 0 && is_finite(dt)) {

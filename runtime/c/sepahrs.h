@@ -127,13 +127,13 @@ typedef struct {
 } sepahrs_state;
 
 /* Validates *params and resets *state to "not initialised" with them. Returns SEPAHRS_OK, or SEPAHRS_ERROR_PARAMS
- * if a parameter is out of its range (sepahrs_params_problem says which), the scheme is not built in, or the build
- * fails the runtime's self-test; then every update of *state returns SEPAHRS_ERROR_PARAMS. The self-test runs NaN,
+ * if a parameter is out of its range (sepahrs_params_problem says which) or the scheme is not built in, or
+ * SEPAHRS_ERROR_BUILD if the build fails the runtime's self-test; then every update of *state returns the same
+ * status. The self-test runs NaN,
  * inf and a finite value the compiler cannot see (volatile) through the input checks and through comparisons of the
  * kind the kernels make: a build whose compiler options assume NaN and inf away without defining
  * __FINITE_MATH_ONLY__ (which stops the build with an #error) would let NaN into the state, and is refused instead.
- * The status enum is the model's (derive/status.py), so this refusal has no flag of its own: SEPAHRS_ERROR_PARAMS
- * with sepahrs_params_problem NULL means a filter not built in or a failed self-test. The input checks read the bit
+ * SEPAHRS_ERROR_PARAMS with sepahrs_params_problem NULL means a filter not built in. The input checks read the bit
  * patterns, so reassociating options (-funsafe-math-optimizations, -fassociative-math) do not defeat them. */
 sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params);
 
