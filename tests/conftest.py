@@ -200,7 +200,8 @@ class Trial:
             "interval_acc": lambda: count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count),
             "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
             "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3),
-            "tilt_time": lambda: rng.uniform(0.0, 20.0, 1)})
+            "tilt_time": lambda: rng.uniform(0.0, 20.0, 1),
+            "start_samples": lambda: [float(rng.integers(0, 300))]})
 
     def _memory(self):
         rng, field = self.gen.rng, np.array([self.H, self.Z])
@@ -435,3 +436,101 @@ def rng(request):
 @pytest.fixture
 def gen(rng):
     return RandomInputs(rng)
+
+
+# ---------------------------------------------------------------- the quick tier: -m "not slow"
+
+# Tests marked `slow` here, by node id from the repository's root (`python -m pytest --collect-only -q` prints
+# them): an entry is a prefix ("tests/test_x.py" is the whole module, "tests/test_x.py::test_f" every
+# parametrization of test_f), or a pattern in which `*` stands for any text and nothing else is special (so a
+# parametrization's id is written as pytest prints it, [brackets] and all). QUICK_EXCEPTIONS are left quick
+# where an entry would take them: the one parametrization of a slow family that the quick tier keeps.
+# How they were chosen: `python -m pytest -q -p no:cacheprovider --durations=0` over the whole suite (1,417
+# tests, 511 s wall on this 2-core machine at a load of ~1; the figures below are setup + call there) and of
+# `-m "not slow"`. Every test of 3 s or more and every family of parametrizations summing to 3 s or more is
+# here, with one case of each family kept quick, but for the first user of a build shared by many tests (the
+# session's compiled kernels, test_calibration_edges' runtimes), which pays for it whatever runs first. A family
+# whose cases share cached work is counted as it runs alone (test_robustness's 6D rotations reuse the 9D
+# rotations' recordings: 0.05 s each after them, 6 s each alone). So `python -m pytest -q -m "not slow"`
+# (1,301 tests, ~2 min at that load) runs a part of every module but test_embedded and test_make_install_cmake,
+# whose every test needs a cross, sanitizer, valgrind, QEMU, make-install or CMake build first; the quick tier
+# still builds and runs the C through the kernel, strict, example and calibration tests. The full suite, CI's
+# (.ci/run: plain `python3 -m pytest -q`), runs every test, these too: nothing is skipped or changed.
+SLOW_TESTS = (
+    "tests/test_embedded.py",  # 63 s: the Cortex-M4F build and budgets, QEMU, sanitizers (35 s), valgrind, fuzz
+    "tests/test_make_install_cmake.py",  # 25 s: make install and cmake --install, consumers built against them
+    # 118 s: 20 cases x 6 s (10 min simulated each)
+    "tests/test_robustness.py::test_constant_rotation_with_the_magnetometer_keeps_heading_and_tilt",
+    # 60 s alone: 10 cases x 6 s (their recordings are the 9D cases')
+    "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt",
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit",  # 11 s: 14 cases
+    "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion",  # 9 s: 5 cases
+    "tests/test_robustness.py::test_a_magnet_that_came_at_rest_leaves_no_heading_error_once_it_is_gone",  # 3 s
+    "tests/test_runtime.py::test_backends_agree_over_1e5_samples",  # 64 s: 10 cases of 4-12 s
+    "tests/test_runtime.py::test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet",  # 9 s: 6 x 1.5
+    "tests/test_runtime.py::test_multi_rate_heading_follows_a_magnetometer_slower_than_the_corrections[python]",
+    "tests/test_single_source.py::test_a_model_change_reaches_both_backends_by_generate_alone",  # 15 s
+    "tests/test_single_source.py::test_a_variant_scheme_added_in_derive_runs_in_both_backends",  # 7 s
+    "tests/test_single_source.py::test_a_stale_compiled_library_is_rebuilt_or_refused_never_run",  # 6 s
+    "tests/test_single_source.py::test_a_changed_kernel_interface_fails_the_c_build[the prediction's arguments *",
+    "tests/test_c_strict.py::test_reassociating_options_keep_nan_out_of_the_state",  # 13 s: 4 builds
+    "tests/test_c_strict.py::test_float_attitude_stays_normal[*-10000000]",  # 4 s: 1e7 float updates
+    "tests/test_c_strict.py::test_only_the_configured_filter_kernels_are_built_in[with_calibration]",  # 3 s
+    "tests/test_c_strict.py::test_make_builds_warning_free_and_the_example_tracks_the_truth[float]",  # 3.5 s
+    "tests/test_c_strict.py::test_cmake_builds_warning_free[float]",  # 2 s
+    "tests/test_packaging.py::test_the_c_library_installs_and_consumers_build_against_it",  # 12 s
+    "tests/test_freshness.py::test_generate_writes_where_it_is_told",  # 5 s: a generation into a copy
+    "tests/test_bad_input.py::test_c_batch_refuses_null_inputs_instead_of_reading_them[float]",  # 3 s: a build
+    "tests/test_examples.py::test_c_quickstart_builds_and_runs_the_example[float]",  # 3.5 s: make in a new folder
+    "tests/test_properties.py::test_every_update_leaves_a_valid_attitude[python]",  # 2 s (the family 4 s)
+)
+QUICK_EXCEPTIONS = (
+    "tests/test_robustness.py::test_constant_rotation_with_the_magnetometer_keeps_heading_and_tilt"
+    "[rotation 3deg/s vertical +motion 9D]",
+    "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt"
+    "[rotation 3deg/s vertical +motion 6D]",  # the recording of the 9D case kept: 0.05 s after it
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit[gyr 1e6 rad/s 1 s-orthogonal]",
+    "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion[bias 2deg/s each axis]",
+    "tests/test_runtime.py::test_backends_agree_over_1e5_samples[orthogonal-dcm-multi-rate]",
+    "tests/test_runtime.py::test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet"
+    "[orthogonal-dcm-every sample]",
+    "tests/test_c_strict.py::test_reassociating_options_keep_nan_out_of_the_state[unsafe_math-double]",
+)
+SLOW_MARKER = "slow: part of the full suite only; the quick tier is -m 'not slow'"
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", SLOW_MARKER)
+
+
+def _node_id_matcher(entries):
+    """A function node id -> whether an entry of `entries` takes it (prefix ending at a name's end, or `*`)."""
+    import re
+
+    patterns = [re.escape(entry).replace(r"\*", ".*") + (r"(::|\[|$)" if "*" not in entry else "$")
+                for entry in entries]
+    combined = re.compile("|".join(f"(?:{pattern})" for pattern in patterns))
+    return lambda node_id: combined.match(node_id) is not None
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects, so that -m "not slow" sees the marks
+def pytest_collection_modifyitems(config, items):
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    slow, exception = _node_id_matcher(SLOW_TESTS), _node_id_matcher(QUICK_EXCEPTIONS)
+    node_ids = []
+    for item in items:
+        try:  # the node id from the repository's root, whatever the rootdir
+            node_id = "::".join([item.path.resolve().relative_to(root).as_posix()] + item.nodeid.split("::")[1:])
+        except ValueError:
+            continue
+        node_ids.append(node_id)
+        if slow(node_id) and not exception(node_id):
+            item.add_marker(pytest.mark.slow)
+    if config.args_source == pytest.Config.ArgsSource.TESTPATHS:  # the whole suite: an entry that takes no test
+        for entry in SLOW_TESTS + QUICK_EXCEPTIONS:  # is a renamed or removed test's, to update
+            matches = _node_id_matcher([entry])
+            if not any(matches(node_id) for node_id in node_ids):
+                config.issue_config_time_warning(pytest.PytestConfigWarning(
+                    f"tests/conftest.py: the quick tier's entry {entry!r} names no test"), stacklevel=2)
