@@ -37,7 +37,8 @@ def main(sdist, wheel):
     with zipfile.ZipFile(wheel) as archive:
         in_wheel = archive.namelist()
     generated = [f"sepahrs/generated/c/{path.name}" for path in sorted((ROOT / "generated" / "c").iterdir())]
-    failures = missing(in_wheel, [f"sepahrs/runtime/c/{name}" for name in RUNTIME_C] + generated, "the wheel")
+    failures = missing(in_wheel, [f"sepahrs/runtime/c/{name}" for name in RUNTIME_C] + generated + ["sepahrs/py.typed"],
+                       "the wheel")
     failures += missing([Path(name).name for name in in_wheel if ".dist-info/licenses/" in name], ["LICENSE"],
                         "the wheel's dist-info/licenses")
     if not any(name.startswith("sepahrs/runtime/_sepahrs_c") for name in in_wheel):

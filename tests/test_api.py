@@ -62,10 +62,11 @@ def test_update_is_annotated_to_return_status():
     assert typing.get_type_hints(Estimator.run)["return"] is Result
 
 
-def test_the_runtime_package_is_marked_typed_and_ships_the_marker():
-    assert (Path(sepahrs.runtime.__file__).parent / "py.typed").is_file()
+def test_the_package_is_marked_typed_and_ships_the_marker():
+    """PEP 561: py.typed in the top-level package (type checkers look for it there; it covers the subpackages)."""
+    assert (Path(sepahrs.__file__).parent / "py.typed").is_file()
     package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
-    assert "py.typed" in package_data["sepahrs.runtime"]
+    assert "py.typed" in package_data["sepahrs"]
 
 
 def documented_names():
