@@ -22,10 +22,9 @@ Every figure compares the filter with the recording's truth (tools/metrics.py: t
 - recovery, for a case with an event (a gap, a burst, a magnet, a bias step): the time from the event's
   end until the estimate stays, to the end of the recording, within RECOVERY["tilt"] / RECOVERY["heading"]
   of the estimate of the same filter's undisturbed reference run (the same recording without the event: the
-  same motion and noise), and the bias within RECOVERY["bias"] of its value just before the event (if the event
-  leaves the true bias as it was); s, "not recovered" if still outside at the end, "—" without an event (a bias
-  still converging at the event, as VQF's is for minutes from its start at 0, reads "not recovered" even where
-  it stays equal to the undisturbed run's);
+  same motion and noise), and the bias within RECOVERY["bias"] of that run's bias (if the event leaves the true
+  bias as it was: what the event did to the bias, not how far it still had to converge); s, "not recovered" if
+  still outside at the end, "—" without an event;
 - final bias error: |estimated - true gyro bias| at the end, deg/s ("—" for Fusion: no bias estimate).
 6D rows show the heading's drift since SETTLE s instead of its error: without the magnetometer heading is
 unobservable and drifts, as expected. The table has a line per filter of each case (sepahrs first).
@@ -368,7 +367,8 @@ def recovery_times(case, run, recording, filter_params, peer):
     bias_unchanged = np.array_equal(recording.gyr_bias[run.bias_index[before]], recording.gyr_bias[-1])
     if run.bias is None or not bias_unchanged:
         return {**times, "bias": None}
-    bias_distance = np.degrees(np.linalg.norm(run.bias - run.bias[before], axis=1))
+    reading = np.maximum(np.searchsorted(reference.bias_index, run.bias_index, side="right") - 1, 0)
+    bias_distance = np.degrees(np.linalg.norm(run.bias - reference.bias[reading], axis=1))  # at the same samples
     return {**times, "bias": recovery_time(recording.t[run.bias_index], bias_distance, RECOVERY["bias"], t_end)}
 
 
@@ -435,7 +435,7 @@ def preamble(filter_params, peers):
     return (f"Filter: sepahrs {dict(filter_params)}, C backend, 100 Hz.{beside} Peak: after the first {SETTLE:g} s; "
             f"steady: RMS over the last third of the recording; recovery: from the event's end until the estimate "
             f"stays within the threshold of the same filter's undisturbed run's (the same recording without the "
-            f"event), the bias within the threshold of its value before the event; —: no event, or no bias "
+            f"event), the bias within the threshold of that run's bias; —: no event, or no bias "
             f"estimate (Fusion). 6D rows: heading = drift since {SETTLE:g} s (unobservable).")
 
 
