@@ -41,9 +41,10 @@ def main(sdist, wheel):
                        "the wheel")
     failures += missing([Path(name).name for name in in_wheel if ".dist-info/licenses/" in name], ["LICENSE"],
                         "the wheel's dist-info/licenses")
-    if not any(name.startswith("sepahrs/runtime/_sepahrs_c") for name in in_wheel):
-        print("FAIL: the wheel lacks the compiled C backend (sepahrs/runtime/_sepahrs_c)")
-        failures += 1
+    for extension in ("_sepahrs_c", "_fast_update"):  # the C backend, Estimator.update's call of it
+        if not any(name.startswith(f"sepahrs/runtime/{extension}") for name in in_wheel):
+            print(f"FAIL: the wheel lacks the compiled extension sepahrs/runtime/{extension}")
+            failures += 1
 
     with tarfile.open(sdist) as archive:
         top = archive.getnames()[0].split("/")[0]

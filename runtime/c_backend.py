@@ -142,6 +142,17 @@ def per_sample_update():
     return function
 
 
+def fast_updater(state, flags):
+    """A callable (gyr, acc, mag, dt) -> Status that runs sepahrs_update on `state` without ctypes (the extension
+    _fast_update, ~0.3 us a call against ctypes' ~1.4 us), NotImplemented for inputs it does not convert; None
+    where the extension was not built (the update then goes through ctypes)."""
+    try:
+        from sepahrs.runtime._fast_update import Updater
+    except ImportError:
+        return None
+    return Updater(ctypes.cast(library().sepahrs_update, ctypes.c_void_p).value, state, flags)
+
+
 def c_params(params):
     """A Params (validated or not) as sepahrs_params: choices by index (-1 if unknown), booleans as 0/1."""
     values = {}
@@ -191,6 +202,10 @@ class CBackend:
             raise ValueError(f"the C runtime rejected the parameter {library().sepahrs_params_problem(c_params(params))}")
         self._update = per_sample_update()
         self._sample = (real * 3)(), (real * 3)(), (real * 3)(), real()  # update's gyr, acc, mag, dt
+
+    def fast_update(self, flags):
+        """fast_updater on this state, returning flags[status] (a {value: Status}), or None."""
+        return fast_updater(self.state, flags)
 
     def update(self, gyr, acc, mag, dt):
         """One sample (3 floats each, mag None if missing, dt float s) -> int status."""

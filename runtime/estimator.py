@@ -237,10 +237,19 @@ class Estimator:
         self.samples = 0             # samples processed so far: the index strict mode reports
         self._state = backend(self.params)
         self._state_6d = backend(self.params) if self.with_6d else None
+        fast_update = getattr(self._state, "fast_update", None)  # the C backend's call without ctypes, if built
+        self._fast_update = None if fast_update is None or self.with_6d else fast_update(STATUS_FLAGS)
         self._last_timestamp: float | None = None  # s, of the previous run(timestamps=...), for its first dt
 
     def update(self, gyr: ArrayLike, acc: ArrayLike, mag: ArrayLike | None = None, dt: float | None = None) -> Status:
         """One sample: gyr (3,) rad/s, acc (3,) m/s^2, mag (3,) or None, dt s. Returns its Status flags."""
+        fast_update = self._fast_update
+        if fast_update is not None and self._unit_samples is None and not self.strict:
+            status = fast_update(gyr, acc, mag, dt)  # NotImplemented for what it does not convert: the path below
+            if status is not NotImplemented:
+                self.samples += 1
+                self._last_timestamp = None
+                return status
         if dt is None:
             raise ValueError("dt [s] is required")
         gyr, acc, mag = _vector(gyr, "gyr"), _vector(acc, "acc"), None if mag is None else _vector(mag, "mag")
