@@ -39,6 +39,14 @@ def lowpass_coefficients(tau, dt):
     return ca.if_else(on, ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau, 1), ca.DM([1, 1, 1, 0]))
 
 
+def start_mean_coefficients(coefficients, starting, averaged):
+    """The low-pass's coefficients, but [1, 1 / (averaged + 1), 1, 0] for the first tau_acc s after a (re)start
+    (`starting`, `averaged` valid samples so far, the rate v held at 0): lowpass_step is then the running mean of
+    the valid samples, y' = y + (a - y) / (averaged + 1), each carried by the steps into the latest sample's frame.
+    VQF's low-passes start the same way: one sample read during a bump or a vibration is no tilt to hold for tau_acc."""
+    return ca.if_else(starting, ca.vertcat(1, 1 / (averaged + 1), 1, 0), coefficients)
+
+
 def lowpass_step(y, v, acc, weight, rotation, coefficients):
     """(y, v) after one sample: the accelerometer low-passed in the gyro-propagated frame.
 

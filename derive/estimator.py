@@ -20,7 +20,8 @@ import casadi as ca
 from . import status
 from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, bias_covariance_grown,
                             bias_kalman_updated, bias_measurement_lowpassed, bias_rate_error, interval_means,
-                            lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector)
+                            lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector,
+                            start_mean_coefficients)
 from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
@@ -359,9 +360,9 @@ def predicted(form, p, tuning, sample, motion, memory):
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
     starting = m["tilt_time"] < p.tau_acc
-    y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, t["acc_lowpass"])
-    y, v, start_samples = lowpass_averaged_at_start(y, v, rotation @ m["acc_lowpass"], acc, acc_valid, starting,
-                                                    m["start_samples"])
+    coefficients = start_mean_coefficients(t["acc_lowpass"], starting, m["start_samples"])
+    y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, coefficients)
+    v = (1 - starting) * v  # the start's mean has no rate
     kept = s["mag_valid"] * r["heading_aligned"]
     attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)
     quaternion = attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm" else attitude
@@ -372,7 +373,7 @@ def predicted(form, p, tuning, sample, motion, memory):
         mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
         mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi), tilt_time=m["tilt_time"],
-        start_samples=start_samples)
+        start_samples=m["start_samples"] + starting * acc_valid)
     valid = finite_sum([y, v])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
@@ -540,16 +541,6 @@ def mag_calibration_report(p, memory):
     r = MEMORY.split(memory)
     uncertainty = calibration_uncertainty(r["calibration_covariance"])
     return r["hard_iron"], symmetric_matrix(r["soft_iron"]), uncertainty, uncertainty <= p.mag_calibration_std_max
-
-
-def lowpass_averaged_at_start(y, v, mean_carried, acc, acc_valid, starting, averaged):
-    """(y, v, averaged): the accelerometer low-pass (y, v after its step) for the first tau_acc s after a (re)start
-    (`starting`): the running mean of the valid samples since, each carried by the steps into this sample's frame
-    (`mean_carried`: the mean so far turned by the step), with no rate, as VQF's low-passes start: one sample read
-    during a bump or a vibration is no tilt to hold for tau_acc; after, the low-pass as it is."""
-    averaging = starting * acc_valid
-    mean = mean_carried + (acc - mean_carried) / (averaged + 1)
-    return ca.if_else(averaging, mean, ca.if_else(starting, mean_carried, y)), (1 - starting) * v, averaged + averaging
 
 
 def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):

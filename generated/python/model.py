@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "3a5bacd314b67039"
+MODEL_HASH = "a178fe59884bdf5e"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
