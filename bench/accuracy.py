@@ -225,25 +225,34 @@ def parse_args(argv):
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every summary as JSON")
     parser.add_argument("--cross-validated", action="store_true",
                         help="also print the cross-validated figures of bench/tune.py's protocol (dcm/orthogonal; "
-                             "~10 min the first time, then from its cache)")
+                             "about a minute on 2 cores the first time, then from its cache)")
     args = parser.parse_args(argv)
     args.paths = broad_paths(parser, args.paths)
     return args
 
 
-def cross_validated_table(paths, jobs):
-    """Markdown: what bench/tune.py's default protocol (channel by channel) is worth on a trial it did not choose
-    on, nested cross-validation over these trials, and the defaults it picks."""
+def cross_validated(paths, jobs):
+    """bench/tune.py's default protocol (channel by channel) on these trials: ({outer CV name: (folds, 3) held-out
+    total / heading / inclination of the nested cross-validation}, the defaults it picks on all of them, the trial
+    count)."""
     import tune  # bench/tune.py, beside this script (it imports this one)
     args = tune.parse_args([*map(str, paths), "--jobs", str(jobs)])
     families, fixed, trial_paths, kinds = tune.setup(args)
     c = tune.channel_study(args, families, fixed, trial_paths, kinds)
     a = tune.channel_analysed(c, args.margin)
+    held_out = {name: nested for name, (nested, _) in a["nested"].items()}
+    return held_out, tune.point_label(tune.channel_params(c, a["pick"])), len(c.trials)
+
+
+def cross_validated_table(paths, jobs):
+    """Markdown: what bench/tune.py's default protocol (channel by channel) is worth on a trial it did not choose
+    on, nested cross-validation over these trials, and the defaults it picks."""
+    held_out, picked, count = cross_validated(paths, jobs)
     lines = ["| sepahrs dcm/orthogonal, bench/tune.py's protocol | total | heading | inclination |", "|---|---:|---:|---:|"]
-    for name, (held_out, _) in a["nested"].items():
-        lines.append(f"| nested CV, outer {name} ({len(a['folds'][name])} folds) | "
-                     + " | ".join(f"{m:.3f}" for m in held_out.mean(axis=0)) + " |")
-    return "\n".join(lines) + f"\n\nThe defaults it picks on all {len(c.trials)} trials: {tune.point_label(tune.channel_params(c, a['pick']))}"
+    for name, figures in held_out.items():
+        lines.append(f"| nested CV, outer {name} ({len(figures)} folds) | "
+                     + " | ".join(f"{m:.3f}" for m in figures.mean(axis=0)) + " |")
+    return "\n".join(lines) + f"\n\nThe defaults it picks on all {count} trials: {picked}"
 
 
 def main(argv=None):

@@ -144,11 +144,14 @@ def fusion_driver(build):
         "gcc", f"-I{sources}", f"-I{BENCH}", str(BENCH / "fusion_driver.c"), str(sources / "FusionAhrs.c"), "-lm"])
 
 
-def vqf_driver(build):
-    """bench/vqf_driver.cpp built with VQF's vqf.cpp, or None without its sources."""
+def vqf_driver(build, basic=False):
+    """bench/vqf_driver.cpp built with VQF's vqf.cpp (basic: BasicVQF's basicvqf.cpp), or None without its
+    sources."""
     sources = peers.vqf_sources()
-    return None if sources is None else compiled(build, "vqf_driver", [
-        "g++", f"-I{sources}", f"-I{BENCH}", str(BENCH / "vqf_driver.cpp"), str(sources / "vqf.cpp")])
+    name, source, defines = ("basic_vqf_driver", "basicvqf.cpp", ["-DBASIC_VQF"]) if basic else ("vqf_driver",
+                                                                                               "vqf.cpp", [])
+    return None if sources is None else compiled(build, name, [
+        "g++", *defines, f"-I{sources}", f"-I{BENCH}", str(BENCH / "vqf_driver.cpp"), str(sources / source)])
 
 
 def compiler_version():

@@ -2,11 +2,13 @@
  * N updates of the sepahrs runtime through its public API alone (sepahrs.h), for instruction counting:
  * bench/speed.py runs it under callgrind with N and 2N and divides the difference by N (set-up, reading the
  * samples and the start-up cancel).
- * Usage: speed_driver N SAMPLES DT update|quaternion [attitude=A] [scheme=S] [correction_period=P] [jitter=F]
+ * Usage: speed_driver N SAMPLES DT update|quaternion [preset=paper_mode] [attitude=A] [scheme=S]
+ *                    [correction_period=P] [jitter=F] [with_6d=1]
  *   N SAMPLES DT MODE as every driver (speed_run.h); MODE quaternion reads sepahrs_get_quaternion after every
- *   update. Parameters: the defaults (sepahrs_default_params), but the options' attitude and scheme (their
- *   sepahrs_attitude and sepahrs_scheme values) and correction_period (s); jitter=F: every other sample's dt is
- *   (1 + F) DT (the tunings are recomputed every sample).
+ *   update. Parameters: the defaults (sepahrs_default_params; preset=paper_mode: sepahrs_paper_mode_params), but
+ *   the options' attitude and scheme (their sepahrs_attitude and sepahrs_scheme values) and correction_period
+ *   (s); jitter=F: every other sample's dt is (1 + F) DT (the tunings are recomputed every sample); with_6d=1:
+ *   a second state updated without the magnetometer beside the first (the 6D output), its quaternion read too.
  * Double precision, or single with -DSEPAHRS_FLOAT (the samples converted at load). Sources: runtime/c/sepahrs.c
  * and generated/c/sepahrs_filter_<precision>.c.
  */
@@ -15,8 +17,8 @@
 
 static volatile sepahrs_real quaternion_sink[4];
 
-static const char *const OPTIONS[] = {"attitude", "scheme", "correction_period", "jitter"};
-#define OPTION_COUNT 4
+static const char *const OPTIONS[] = {"preset", "attitude", "scheme", "correction_period", "jitter", "with_6d"};
+#define OPTION_COUNT 6
 
 /* The value of arg if it is key=value, else NULL. */
 static const char *value_of(const char *arg, const char *key)
@@ -52,13 +54,17 @@ static int options_known(int argc, char **argv)
     return 1;
 }
 
-/* The defaults with the options' attitude, scheme and correction_period. */
+/* The defaults (or the preset's) with the options' attitude, scheme and correction_period. */
 static sepahrs_params params_of(int argc, char **argv)
 {
     sepahrs_params params;
-    const char *attitude = option(argc, argv, "attitude"), *scheme = option(argc, argv, "scheme"),
-               *period = option(argc, argv, "correction_period");
-    sepahrs_default_params(&params);
+    const char *preset = option(argc, argv, "preset"), *attitude = option(argc, argv, "attitude"),
+               *scheme = option(argc, argv, "scheme"), *period = option(argc, argv, "correction_period");
+    if (preset != NULL && strcmp(preset, "paper_mode") == 0) {
+        sepahrs_paper_mode_params(&params);
+    } else {
+        sepahrs_default_params(&params);
+    }
     if (attitude != NULL) {
         params.attitude = (sepahrs_attitude)atoi(attitude);
     }
@@ -82,39 +88,77 @@ static sepahrs_real *converted(const speed_run *run)
     return samples;
 }
 
+/* The quaternion of `state` stored to the volatile sink, so that the read cannot be optimised away. */
+#define QUATERNION_READ(state)                \
+    do {                                      \
+        sepahrs_real q_[4];                   \
+        int i_;                               \
+        sepahrs_get_quaternion((state), q_);  \
+        for (i_ = 0; i_ < 4; ++i_) {          \
+            quaternion_sink[i_] = q_[i_];     \
+        }                                     \
+    } while (0)
+
+/* The run's updates of the 9D state: the flags of any. */
+static sepahrs_status updates(const speed_run *run, const sepahrs_real *samples, const sepahrs_real dt[2],
+                              sepahrs_state *state)
+{
+    sepahrs_status any = SEPAHRS_OK;
+    long k;
+    for (k = 0; k < run->updates; ++k) {
+        const sepahrs_real *sample = samples + SAMPLE_VALUES * (k % run->count);
+        any |= sepahrs_update(state, sample, sample + 3, sample + 6, dt[k & 1]);
+        if (run->reads_quaternion) {
+            QUATERNION_READ(state);
+        }
+    }
+    return any;
+}
+
+/* The same with a 6D state beside (updated without the magnetometer, its quaternion read too): a loop of its
+ * own, so that the 9D loop's count has no branch for it. */
+static sepahrs_status updates_with_6d(const speed_run *run, const sepahrs_real *samples, const sepahrs_real dt[2],
+                                      sepahrs_state *state, sepahrs_state *state_6d)
+{
+    sepahrs_status any = SEPAHRS_OK;
+    long k;
+    for (k = 0; k < run->updates; ++k) {
+        const sepahrs_real *sample = samples + SAMPLE_VALUES * (k % run->count);
+        any |= sepahrs_update(state, sample, sample + 3, sample + 6, dt[k & 1]);
+        any |= sepahrs_update(state_6d, sample, sample + 3, NULL, dt[k & 1]) & ~SEPAHRS_MAG_MISSING;
+        if (run->reads_quaternion) {
+            QUATERNION_READ(state);
+            QUATERNION_READ(state_6d);
+        }
+    }
+    return any;
+}
+
 int main(int argc, char **argv)
 {
     speed_run run;
     sepahrs_params params;
-    sepahrs_state state;
-    sepahrs_status any = SEPAHRS_OK;
+    sepahrs_state state, state_6d;
+    sepahrs_status any;
     sepahrs_real *samples, dt[2], q[4];
-    const char *jitter = option(argc, argv, "jitter");
-    long k;
-    int i;
-    if (!speed_run_of(argc, argv, &run) || !options_known(argc, argv)) {
-        fprintf(stderr, "usage: %s " SPEED_RUN_USAGE " [attitude=A] [scheme=S] [correction_period=P] [jitter=F]\n",
-                argv[0]);
+    const char *jitter = option(argc, argv, "jitter"), *preset = option(argc, argv, "preset");
+    const int with_6d = option(argc, argv, "with_6d") != NULL && atoi(option(argc, argv, "with_6d")) != 0;
+    if (!speed_run_of(argc, argv, &run) || !options_known(argc, argv)
+        || (preset != NULL && strcmp(preset, "paper_mode") != 0)) {
+        fprintf(stderr, "usage: %s " SPEED_RUN_USAGE " [preset=paper_mode] [attitude=A] [scheme=S] "
+                "[correction_period=P] [jitter=F] [with_6d=1]\n", argv[0]);
         return 2;
     }
     params = params_of(argc, argv);
     samples = converted(&run);
-    if (samples == NULL || sepahrs_init(&state, &params) != SEPAHRS_OK) {
+    if (samples == NULL || sepahrs_init(&state, &params) != SEPAHRS_OK
+        || sepahrs_init(&state_6d, &params) != SEPAHRS_OK) {
         fprintf(stderr, "%s: no memory or invalid parameters\n", argv[0]);
         return 2;
     }
     dt[0] = (sepahrs_real)run.dt;
     dt[1] = (sepahrs_real)(jitter == NULL ? run.dt : (1.0 + atof(jitter)) * run.dt);
-    for (k = 0; k < run.updates; ++k) {
-        const sepahrs_real *sample = samples + SAMPLE_VALUES * (k % run.count);
-        any |= sepahrs_update(&state, sample, sample + 3, sample + 6, dt[k & 1]);
-        if (run.reads_quaternion) {
-            sepahrs_get_quaternion(&state, q);
-            for (i = 0; i < 4; ++i) {
-                quaternion_sink[i] = q[i];
-            }
-        }
-    }
+    any = with_6d ? updates_with_6d(&run, samples, dt, &state, &state_6d) : updates(&run, samples, dt, &state);
     sepahrs_get_quaternion(&state, q);
     printf("%.6f %.6f %.6f %.6f status %u\n", (double)q[0], (double)q[1], (double)q[2], (double)q[3], (unsigned)any);
     return 0;

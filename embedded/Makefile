@@ -95,8 +95,21 @@ $(FUSION_BUILD)/fusion_update.elf: $(HERE)/fusion_update.c $(HERE)/../bench/fusi
 	  $(ARM_CC) $(ARM_CFLAGS) -I$$sources -I$(HERE)/../bench $< $(FUSION_BUILD)/FusionAhrs.o $(BOARD_OBJECTS) -lm $(ARM_LDFLAGS) -o $@; \
 	fi
 
+# Madgwick's and Mahony's 9D updates beside them (classic_update.c calling bench/classic_filters.h's updates,
+# compiled in their own object, classic_filters.c), with the same flags in their own folder.
+CLASSIC_BUILD := $(BUILD)/classic
+CLASSIC_HEADER := $(HERE)/../bench/classic_filters.h
+$(CLASSIC_BUILD)/classic_filters.o: $(HERE)/classic_filters.c $(CLASSIC_HEADER)
+	mkdir -p $(CLASSIC_BUILD)
+	$(ARM_CC) $(ARM_CFLAGS) -I$(HERE)/../bench -c $< -o $@
+
+$(CLASSIC_BUILD)/%_update.elf: $(HERE)/classic_update.c $(CLASSIC_HEADER) $(CLASSIC_BUILD)/classic_filters.o \
+                               $(BOARD_OBJECTS)
+	$(ARM_CC) $(ARM_CFLAGS) -I$(HERE)/../bench -DCLASSIC_UPDATE=$*_update $< $(CLASSIC_BUILD)/classic_filters.o \
+	  $(BOARD_OBJECTS) -lm $(ARM_LDFLAGS) -o $@
+
 report: $(BUILD)/minimal_orthogonal.elf $(BUILD)/all_functions.elf $(BUILD)/paper_orthogonal.elf $(BUILD)/state_size.o \
-        $(FUSION_BUILD)/fusion_update.elf
+        $(FUSION_BUILD)/fusion_update.elf $(CLASSIC_BUILD)/madgwick_update.elf $(CLASSIC_BUILD)/mahony_update.elf
 	$(PYTHON) $(HERE)/report.py --build $(BUILD) --cross $(CROSS)
 
 # REPLAY_DEFINES: e.g. -DREPLAY_ONLY=0 -DREPLAY_LIMIT=100 -DREPLAY_QUIET; REPLAY_NAME names the outputs.

@@ -17,9 +17,11 @@ called alone); prints the tables and exits 1 if a check fails:
     SEPAHRS_NO_MAG_CALIBRATION, its kernel's size printed beside) exceeds its guard against growth,
     PATH_GUARD_TEXT / PATH_GUARD_STACK (it is also printed against the 4 KiB / 256 B budgets, which it misses).
 
-Beside x-io Fusion: .text and worst-case stack of FusionAhrsUpdate and FusionAhrsGetQuaternion in
-DIR/fusion/fusion_update.elf (the Makefile builds it with the same flags from bench/peers.py's sources, Fusion's
-own code from DIR/fusion/FusionAhrs.o), the same method; n/a when it was not built, and never a failure.
+Beside the peers (PEERS): .text and worst-case stack of x-io Fusion's FusionAhrsUpdate and FusionAhrsGetQuaternion
+in DIR/fusion/fusion_update.elf (the Makefile builds it with the same flags from bench/peers.py's sources, Fusion's
+own code from DIR/fusion/FusionAhrs.o), and of Madgwick's and Mahony's updates in DIR/classic/{madgwick,mahony}
+_update.elf (bench/classic_filters.h, their own code from DIR/classic/classic_filters.o), the same method; n/a
+when one was not built, and never a failure.
 
 Worst-case stack method:
   frames: the .su files (-fstack-usage) of our objects (OBJECTS); for library functions (newlib's libm,
@@ -316,50 +318,60 @@ def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel
     }
 
 
-# x-io Fusion's 9D update beside sepahrs' path (Makefile: fusion_update.c and Fusion's FusionAhrs.c from
-# bench/peers.py, the same flags; not built without the sources, then the report reads n/a).
-FUSION_BUILD = "fusion"
-FUSION_ROOTS = ("FusionAhrsUpdate", "FusionAhrsGetQuaternion")  # what fusion_update.c calls per sample
+# The peers' 9D updates beside sepahrs' path, each a program of its own folder built with the same flags
+# (Makefile): x-io Fusion's (fusion_update.c and FusionAhrs.c from bench/peers.py; not built without the sources,
+# then the report reads n/a), Madgwick's and Mahony's (classic_update.c and classic_filters.c).
+# {name: (folder, program, the object of its own code, what the program calls per sample)}
+PEERS = {
+    "x-io Fusion 1.3.3": ("fusion", "fusion_update.elf", "FusionAhrs.o",
+                          ("FusionAhrsUpdate", "FusionAhrsGetQuaternion")),
+    "Madgwick": ("classic", "madgwick_update.elf", "classic_filters.o", ("madgwick_update",)),
+    "Mahony": ("classic", "mahony_update.elf", "classic_filters.o", ("mahony_update",)),
+}
 
 
-def fusion_update(build, cross):
-    """.text of what FUSION_ROOTS may reach in fusion_update.elf, Fusion's (FusionAhrs.o) and the library's, and
-    the worst-case stack of FusionAhrsUpdate (None, with the reason, if it cannot be bounded); None if the
-    program was not built."""
-    folder = build / FUSION_BUILD
-    elf = folder / "fusion_update.elf"
+def peer_update(build, cross, folder, program, own_object, roots):
+    """.text of what `roots` may reach in the peer's program, its own (own_object's) and the library's, and the
+    worst-case stack of roots[0] (None, with the reason, if it cannot be bounded); None if it was not built."""
+    elf = build / folder / program
     if not elf.is_file():
         return None
     graph = disassembly(cross, elf)
     frames = {name: node["frame"] for name, node in graph.items()}
-    frames.update(su_frames(folder))
+    frames.update(su_frames(build / folder))
     sizes = symbol_sizes(cross, elf)
-    own = defined_functions(cross, folder / "FusionAhrs.o")
-    functions = set().union(*(reachable(root, graph, {}) for root in FUSION_ROOTS))
+    own = defined_functions(cross, build / folder / own_object)
+    functions = set().union(*(reachable(root, graph, {}) for root in roots))
     try:
-        depth, path = worst_stack(FUSION_ROOTS[0], graph, frames, {})
+        depth, path = worst_stack(roots[0], graph, frames, {})
     except ValueError as error:
         depth, path = None, (str(error),)
-    return {"text": sum(sizes.get(f, 0) for f in functions & own),
+    return {"roots": roots, "text": sum(sizes.get(f, 0) for f in functions & own),
             "text_library": sum(sizes.get(f, 0) for f in functions - own), "stack": depth, "stack_path": path,
             "functions": sorted(((sizes.get(f, 0), f) for f in functions), reverse=True)}
 
 
-def print_fusion_update(result):
-    """sepahrs' per-sample path and Fusion's, side by side."""
-    ortho, fusion = result["orthogonal_dcm"], result["fusion_update"]
-    print("\n== beside x-io Fusion 1.3.3 (fusion_update.c: x-io's settings, the same flags, --gc-sections; bytes)")
+def print_peer_updates(result):
+    """sepahrs' per-sample path and the peers', side by side."""
+    ortho = result["orthogonal_dcm"]
+    print("\n== beside the peers (fusion_update.c: x-io's settings; classic_update.c; the same flags, --gc-sections; "
+          "bytes)")
     print("| per-sample path | .text (own code) | .text (library) | worst-case stack |\n|---|---:|---:|---:|")
     print(f"| sepahrs: {' + '.join(PATH_ROOTS)}, orthogonal DCM | {ortho['text_runtime_and_kernels']} "
           f"| {ortho['text_by_origin'].get('library', 0)} | {ortho['stack']} |")
-    if fusion is None:
-        print(f"| x-io Fusion: {' + '.join(FUSION_ROOTS)} | n/a | n/a | n/a |\n(not built: no Fusion sources from "
-              "bench/peers.py)")
-        return
-    print(f"| x-io Fusion: {' + '.join(FUSION_ROOTS)} | {fusion['text']} | {fusion['text_library']} "
-          f"| {'n/a' if fusion['stack'] is None else fusion['stack']} |")
-    print("Fusion's functions: " + ", ".join(f"{f} {s}" for s, f in fusion["functions"])
-          + f"; deepest: {' -> '.join(fusion['stack_path'])}")
+    for name, (_, _, _, roots) in PEERS.items():
+        peer = result["peer_updates"][name]
+        if peer is None:
+            print(f"| {name}: {' + '.join(roots)} | n/a | n/a | n/a |")
+            continue
+        print(f"| {name}: {' + '.join(roots)} | {peer['text']} | {peer['text_library']} "
+              f"| {'n/a' if peer['stack'] is None else peer['stack']} |")
+    for name, peer in result["peer_updates"].items():
+        if peer is None:
+            print(f"({name} not built: for x-io Fusion, no sources from bench/peers.py)")
+        else:
+            print(f"{name}'s functions: " + ", ".join(f"{f} {s}" for s, f in peer["functions"])
+                  + f"; deepest: {' -> '.join(peer['stack_path'])}")
 
 
 def report(build, cross):
@@ -389,7 +401,7 @@ def report(build, cross):
     calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
     result["calibration_kernel"] = symbol_sizes(cross, build / "all_functions.elf").get(calibrate)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
-    result["fusion_update"] = fusion_update(build, cross)
+    result["peer_updates"] = {name: peer_update(build, cross, *peer) for name, peer in PEERS.items()}
     return result
 
 
@@ -433,7 +445,7 @@ def print_report(result):
     print("\n== double-precision / soft-float symbols referenced by the float objects")
     for name, symbols in result["forbidden"].items():
         print(f"{name:28} {', '.join(symbols) if symbols else 'none'}")
-    print_fusion_update(result)
+    print_peer_updates(result)
 
 
 def main():
