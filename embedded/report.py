@@ -28,11 +28,14 @@ Worst-case stack method:
   memcpy, ...), which come without .su, the prologue of their disassembly in the linked program
   (push/vpush/sub sp: registers x 4 bytes, d registers x 8, plus the immediate).
   call graph: `objdump -d` of the linked program: bl and b.w/b to another function (tail calls, counted
-  as calls: an upper bound) and blx rN (indirect). The runtime calls the kernels through the table of its
-  form and scheme (state->kernels, from sepahrs_filter_kernels_of), so an indirect call of a runtime function
-  may reach every function stored in the tables that sepahrs_filter_kernels_of refers to (relocations of the
-  filter object: its code -> .rodata.TABLE -> functions); on the orthogonal DCM path they are narrowed to the
-  kernels of that table that an update calls (ORTHOGONAL_DCM_KERNELS).
+  as calls: an upper bound) and blx rN / bx rN (indirect). The runtime calls the kernels through the table of
+  its form and scheme (state->kernels, from sepahrs_filter_kernels_of), narrowed per call site: where rN was
+  loaded as the k-th pointer of state->kernels (the offset of `kernels` in sepahrs_state from state_size.o), the
+  call may reach the k-th function of every table sepahrs_filter_kernels_of refers to (relocations of the
+  filter object: its code -> .rodata.TABLE -> functions, at offset 4 k); any other indirect call of a runtime
+  function may reach the functions of the tables its own code refers to (the frame conversions of the
+  getters), or every kernel if none. On the orthogonal DCM path the kernels are narrowed further to that
+  table's that an update calls (ORTHOGONAL_DCM_KERNELS).
   The worst case of a function is its frame plus the largest worst case of its callees (max over paths).
   -fcallgraph-info=su writes the same graph per object (the .ci files); the objdump graph is used because
   it also covers the library and shows the calls left after inlining.
@@ -72,10 +75,10 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it): 23.9 KB and
-# 840 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
+# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it): 24.4 KB and
+# 744 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
 PATH_GUARD_TEXT = 24 * 1024
-PATH_GUARD_STACK = 896
+PATH_GUARD_STACK = 768
 ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
                                    if role not in ("reset", "calibrate"))
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
@@ -110,13 +113,14 @@ def section_sizes(cross, objects):
     return sizes
 
 
-def struct_sizes(cross, obj):
-    """{name: bytes} of the char arrays sized by sizeof in state_size.c."""
+def struct_sizes(cross, obj, prefix="sepahrs_sizeof_"):
+    """{name: bytes} of state_size.c's char arrays named prefix + name: sized by sizeof (or by offsetof, for
+    sepahrs_offsetof_)."""
     sizes = {}
     for line in run(f"{cross}nm", "-S", str(obj)).splitlines():
         parts = line.split()
-        if len(parts) == 4 and parts[3].startswith("sepahrs_sizeof_"):
-            sizes[parts[3][len("sepahrs_sizeof_"):]] = int(parts[1], 16)
+        if len(parts) == 4 and parts[3].startswith(prefix):
+            sizes[parts[3][len(prefix):]] = int(parts[1], 16)
     return sizes
 
 
@@ -153,14 +157,65 @@ def register_count(operands):
     return count * width
 
 
-def disassembly(cross, elf):
-    """{function: {"frame": prologue bytes, "calls": set, "indirect": bool}} of the linked program."""
+# Instructions that write no core register (stores, compares, branches, pushes, FPU-only); any other writes its
+# first operand, or the registers of its list (pop, ldm).
+NO_REGISTER_WRITTEN = re.compile(r"^(str|cmp|cmn|tst|teq|b|cb|it|nop|push|vst|vpush|vpop|vcmp|vmrs|vmsr|vldr|vadd"
+                                 r"|vsub|vmul|vdiv|vsqrt|vabs|vneg|vfm|vnm|vml|vcvt|vsel|vmaxnm|vminnm|dmb|dsb|isb)")
+REGISTER = re.compile(r"^(r\d+|ip|lr|fp|sl|sb)$")
+LOAD = re.compile(r"^ldr(\.w)?$")
+OFFSET_LOAD = re.compile(r"^(\w+), \[(\w+)(?:, #(-?\d+))?\]")  # ldr rD, [rB] / [rB, #off]
+CALL_CLOBBERED = ("r0", "r1", "r2", "r3", "ip", "lr")
+
+
+def written_registers(mnemonic, operands):
+    """The core registers an instruction writes (as far as the call-site tracking needs: a superset)."""
+    if NO_REGISTER_WRITTEN.match(mnemonic) and not mnemonic.startswith(("bl", "vmov")):
+        return ()
+    if mnemonic.startswith("bl"):
+        return CALL_CLOBBERED
+    if mnemonic.startswith(("pop", "ldm")):
+        return tuple(r.strip() for r in operands[operands.index("{") + 1:operands.index("}")].split(","))
+    first = operands.split(",")[0].strip().rstrip("!")
+    return (first,) if REGISTER.match(first) else ()
+
+
+def kernel_slot_tracked(registers, mnemonic, operands, kernels_offset):
+    """Updates {register: "kernels" (it holds state->kernels, or what sepahrs_filter_kernels_of returned) or
+    ("slot", k) (it holds that table's k-th function pointer)} for one instruction, in program order; a register
+    written otherwise is forgotten."""
+    load = OFFSET_LOAD.match(operands) if LOAD.match(mnemonic) else None
+    if load:
+        target, base, offset = load.group(1), load.group(2), int(load.group(3) or 0)
+        if offset == kernels_offset and registers.get(base) != "kernels":
+            registers[target] = "kernels"
+        elif registers.get(base) == "kernels" and offset % 4 == 0:
+            registers[target] = ("slot", offset // 4)
+        else:
+            registers.pop(target, None)
+        return
+    move = re.match(r"^(\w+), (\w+)$", operands) if mnemonic in ("mov", "mov.w") else None
+    if move and move.group(2) in registers:
+        registers[move.group(1)] = registers[move.group(2)]
+        return
+    for register in written_registers(mnemonic, operands):
+        registers.pop(register, None)
+    if mnemonic == "bl" and f"<{KERNEL_TABLES}>" in operands:
+        registers["r0"] = "kernels"  # its return value: a kernel table
+
+
+def disassembly(cross, elf, kernels_offset=None):
+    """{function: {"frame": prologue bytes, "calls": set, "indirect": bool, "sites": list}} of the linked
+    program; "sites" holds, for each indirect call (blx rN, bx rN), the kernel slot it calls (rN loaded from
+    state->kernels at kernels_offset: the k-th function pointer of sepahrs_filter_kernels) or None (anything
+    else). The tracking follows the code in address order, not its branches: a slot is taken only where the
+    load and the call are both found, and None stays the conservative answer."""
     functions, current = {}, None
     for line in run(f"{cross}objdump", "-d", "--no-show-raw-insn", str(elf)).splitlines():
         header = FUNCTION.match(line)
         if header:
-            current = functions.setdefault(header.group(1), {"frame": 0, "calls": set(), "indirect": False})
-            name = header.group(1)
+            current = functions.setdefault(header.group(1), {"frame": 0, "calls": set(), "indirect": False,
+                                                             "sites": []})
+            name, registers = header.group(1), {}
             continue
         instruction = INSTRUCTION.match(line)
         if current is None or instruction is None:
@@ -178,10 +233,13 @@ def disassembly(cross, elf):
             current["calls"].add(TARGET.search(operands).group(1))
         elif mnemonic == "blx" or (mnemonic == "bx" and operands != "lr"):
             current["indirect"] = True
+            slot = registers.get(operands.strip()) if kernels_offset is not None else None
+            current["sites"].append(slot[1] if isinstance(slot, tuple) else None)
         elif mnemonic.startswith("b") and "<" in operands:
             target = TARGET.search(operands)
             if target.group(1) != name and target.group(2) is None:
                 current["calls"].add(target.group(1))  # a tail call
+        kernel_slot_tracked(registers, mnemonic, operands, kernels_offset)
     return functions
 
 
@@ -207,9 +265,38 @@ def kernel_table_entries(cross, obj):
     return table_entries(cross, obj).get(KERNEL_TABLES, set())
 
 
-def indirect_targets(graph, runtime_functions, kernels):
-    """{function: kernels} for each runtime function that calls through a pointer: the kernel table's."""
-    return {f: set(kernels) for f in runtime_functions if graph.get(f, {}).get("indirect")}
+def kernel_slots(cross, obj):
+    """{k: the functions at the k-th pointer of the kernel tables (sepahrs_filter_kernels: reset, start, predict,
+    align_heading, correct, calibrate)} of a filter object: its relocations' offsets in each table / 4."""
+    referred, section, slots = set(), None, {}
+    relocations = []
+    for line in run(f"{cross}readelf", "-rW", str(obj)).splitlines():
+        if line.startswith("Relocation section"):
+            section = line.split("'")[1]
+        elif section and "R_ARM_" in line:
+            if section == f".rel.text.{KERNEL_TABLES}":
+                referred.add(line.split()[-1])
+            elif "R_ARM_ABS32" in line:
+                relocations.append((section[len(".rel"):], int(line.split()[0], 16), line.split()[-1]))
+    for table, offset, symbol in relocations:
+        if table in referred:
+            slots.setdefault(offset // 4, set()).add(symbol)
+    return slots
+
+
+def indirect_targets(graph, runtime_functions, slots, runtime_tables):
+    """{function: the functions its indirect calls may reach} for each runtime function that calls through a
+    pointer: at a call site of a known kernel slot, that slot's kernels; at any other, the functions of the tables
+    its own code refers to (runtime_tables: the frame conversions), or every kernel if it refers to none."""
+    every_kernel = set().union(*slots.values())
+    targets = {}
+    for function in runtime_functions:
+        node = graph.get(function, {})
+        if node.get("indirect"):
+            targets[function] = set().union(*(slots.get(site, every_kernel) if site is not None
+                                              else runtime_tables.get(function) or every_kernel
+                                              for site in node["sites"]))
+    return targets
 
 
 def callees(function, graph, targets):
@@ -297,10 +384,10 @@ def budget_problems(result):
     return problems
 
 
-def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions):
-    """Stack of sepahrs_update and .text of what PATH_ROOTS may reach, the indirect calls narrowed to
-    ORTHOGONAL_DCM_KERNELS."""
-    narrowed = {f: ts & ORTHOGONAL_DCM_KERNELS for f, ts in targets.items()}
+def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions, kernels):
+    """Stack of sepahrs_update and .text of what PATH_ROOTS may reach, the indirect calls' kernels (of `kernels`,
+    the tables') narrowed to ORTHOGONAL_DCM_KERNELS."""
+    narrowed = {f: {t for t in ts if t not in kernels or t in ORTHOGONAL_DCM_KERNELS} for f, ts in targets.items()}
     depth, path = worst_stack("sepahrs_update", graph, frames, narrowed)
     path_functions = set().union(*(reachable(root, graph, narrowed) for root in PATH_ROOTS))
     by_origin = {}
@@ -308,7 +395,7 @@ def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel
         key = origin(function, runtime_functions, kernel_functions)
         by_origin[key] = by_origin.get(key, 0) + sizes.get(function, 0)
     return {
-        "stack": depth, "stack_path": path, "targets": sorted(set().union(*narrowed.values())),
+        "stack": depth, "stack_path": path, "targets": sorted(set().union(*narrowed.values()) & kernels),
         "stack_frames": [frames[f] for f in path],
         "stack_without_library": sum(frames[f] for f in path if origin(f, runtime_functions, kernel_functions)
                                      != "library"),
@@ -379,15 +466,18 @@ def report(build, cross):
     result = {"forbidden": forbidden_symbols(cross, objects), "sections": section_sizes(cross, objects),
               "structs": struct_sizes(cross, build / "state_size.o")}
     elf = build / "minimal_orthogonal.elf"
-    graph = disassembly(cross, build / "all_functions.elf")
+    graph = disassembly(cross, build / "all_functions.elf", struct_sizes(cross, build / "state_size.o",
+                                                                         "sepahrs_offsetof_")["state_kernels"])
     su = su_frames(build)
     frames = {name: node["frame"] for name, node in graph.items()}
     frames.update(su)
     runtime_functions = defined_functions(cross, build / RUNTIME_OBJECT)
     kernel_functions = defined_functions(cross, build / FILTER_OBJECT) | defined_functions(cross, build / PAPER_OBJECT)
     kernels = kernel_table_entries(cross, build / FILTER_OBJECT)
-    targets = indirect_targets(graph, runtime_functions, kernels)
+    targets = indirect_targets(graph, runtime_functions, kernel_slots(cross, build / FILTER_OBJECT),
+                               table_entries(cross, build / RUNTIME_OBJECT))
     result["indirect_targets"] = sorted(kernels)
+    result["call_targets"] = {function: sorted(found) for function, found in targets.items()}
     result["minimal_firmware_targets"] = sorted(kernel_table_entries(cross, build / MINIMAL_FILTER_OBJECT))
     sizes = symbol_sizes(cross, elf)
     result["stack"] = {}
@@ -395,7 +485,8 @@ def report(build, cross):
         if function in graph:
             depth, path = worst_stack(function, graph, frames, targets)
             result["stack"][function] = {"bytes": depth, "path": path, "frame": frames[function]}
-    result["orthogonal_dcm"] = orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions)
+    result["orthogonal_dcm"] = orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions,
+                                                   kernels)
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
@@ -412,7 +503,8 @@ def print_report(result):
         print(f"{name:28} {text:7} {data:6} {bss:6}")
     print("\n== struct sizes (float, Cortex-M4): " + ", ".join(f"sizeof(sepahrs_{k}) = {v} B"
                                                           for k, v in result["structs"].items()))
-    print("\n== worst-case stack of the public functions (bytes; every kernel the tables hold may be called)")
+    print("\n== worst-case stack of the public functions (bytes; at each indirect call, every kernel of the slot it "
+          "loads, in every table)")
     for function, entry in result["stack"].items():
         print(f"{function:26} {entry['bytes']:5}  (own frame {entry['frame']}; deepest: {' -> '.join(entry['path'])})")
     paper = result["paper_update"]

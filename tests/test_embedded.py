@@ -154,6 +154,23 @@ def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
     assert len([name for name in every if name.startswith("sepahrs_filter_correct_")]) == 5
 
 
+def test_indirect_calls_are_narrowed_per_call_site(arm_report):
+    """Each indirect call reaches the kernels of the slot it loads, not the whole table: the heading's alignment
+    calls the align_heading kernels alone, the start the start kernels, the getters no kernel (their frame
+    conversions only), and the update's deepest path ends in the correction kernel, not through the alignment."""
+    targets = arm_report["call_targets"]
+    of_role = {role: sorted({kernels[role] for kernels in FILTER_KERNELS.values()})
+               for role in ("start", "align_heading")}
+    every = set(arm_report["indirect_targets"])
+    assert targets["heading_aligned"] == of_role["align_heading"]
+    assert targets["started"] == of_role["start"]
+    for getter in ("sepahrs_get_quaternion", "sepahrs_get_dcm"):
+        assert targets[getter] and not set(targets[getter]) & every, targets[getter]
+    path = arm_report["orthogonal_dcm"]["stack_path"]
+    assert path[0] == "sepahrs_update" and path[-1] == FILTER_KERNELS[("dcm", "orthogonal")]["correct"], path
+    assert "heading_aligned" not in path  # it does not call the correction
+
+
 def test_orthogonal_dcm_path_is_the_update_s_kernels_and_the_getter(arm_report):
     """The report's orthogonal DCM path: the indirect calls narrowed to the DCM's orthogonal kernels but reset
     (sepahrs_init's), the text including the tunings, the restart of an interval and the quaternion getter."""
