@@ -30,7 +30,8 @@ Worst-case stack method:
   call graph: `objdump -d` of the linked program: bl and b.w/b to another function (tail calls, counted
   as calls: an upper bound) and blx rN / bx rN (indirect). The runtime calls the kernels through the table of
   its form and scheme (state->kernels, from sepahrs_filter_kernels_of), narrowed per call site: where rN was
-  loaded as the k-th pointer of state->kernels (the offset of `kernels` in sepahrs_state from state_size.o), the
+  loaded as the k-th pointer of state->kernels in the call's own block of straight-line code (the tracking
+  forgets every register at a branch target; the offset of `kernels` in sepahrs_state from state_size.o), the
   call may reach the k-th function of every table sepahrs_filter_kernels_of refers to (relocations of the
   filter object: its code -> .rodata.TABLE -> functions, at offset 4 k); any other indirect call of a runtime
   function may reach the functions of the tables its own code refers to (the frame conversions of the
@@ -139,7 +140,8 @@ def su_frames(build):
 
 
 FUNCTION = re.compile(r"^[0-9a-f]+ <([^>]+)>:$")
-INSTRUCTION = re.compile(r"^\s*[0-9a-f]+:\s+(\S+)\s*(.*)$")
+INSTRUCTION = re.compile(r"^\s*([0-9a-f]+):\s+(\S+)\s*(.*)$")
+BRANCH_TARGET = re.compile(r"^(?:b|cbn?z)\S*$")  # a branch, whose operands end in "ADDRESS <name+0x..>"
 TARGET = re.compile(r"<([^>+]+)(\+0x[0-9a-f]+)?>")
 
 
@@ -158,9 +160,11 @@ def register_count(operands):
 
 
 # Instructions that write no core register (stores, compares, branches, pushes, FPU-only); any other writes its
-# first operand, or the registers of its list (pop, ldm).
-NO_REGISTER_WRITTEN = re.compile(r"^(str|cmp|cmn|tst|teq|b|cb|it|nop|push|vst|vpush|vpop|vcmp|vmrs|vmsr|vldr|vadd"
-                                 r"|vsub|vmul|vdiv|vsqrt|vabs|vneg|vfm|vnm|vml|vcvt|vsel|vmaxnm|vminnm|dmb|dsb|isb)")
+# first operand, the first two (ldrd, the long multiplies), or the registers of its list (pop, ldm).
+NO_REGISTER_WRITTEN = re.compile(r"^(str|cmp|cmn|tst|teq|cbn?z|it[te]*|nop|push|vst|vpush|vpop|vcmp|vmrs|vmsr|vldr"
+                                 r"|vadd|vsub|vmul|vdiv|vsqrt|vabs|vneg|vfm|vnm|vml|vcvt|vsel|vmaxnm|vminnm|dmb|dsb|isb"
+                                 r"|bx|b(eq|ne|cs|hs|cc|lo|mi|pl|vs|vc|hi|ls|ge|lt|gt|le|al)?)(\.[nw])?$")
+TWO_WRITTEN = ("ldrd", "umull", "smull", "umlal", "smlal")
 REGISTER = re.compile(r"^(r\d+|ip|lr|fp|sl|sb)$")
 LOAD = re.compile(r"^ldr(\.w)?$")
 OFFSET_LOAD = re.compile(r"^(\w+), \[(\w+)(?:, #(-?\d+))?\]")  # ldr rD, [rB] / [rB, #off]
@@ -169,20 +173,20 @@ CALL_CLOBBERED = ("r0", "r1", "r2", "r3", "ip", "lr")
 
 def written_registers(mnemonic, operands):
     """The core registers an instruction writes (as far as the call-site tracking needs: a superset)."""
-    if NO_REGISTER_WRITTEN.match(mnemonic) and not mnemonic.startswith(("bl", "vmov")):
-        return ()
     if mnemonic.startswith("bl"):
         return CALL_CLOBBERED
+    if NO_REGISTER_WRITTEN.match(mnemonic):
+        return ()
     if mnemonic.startswith(("pop", "ldm")):
         return tuple(r.strip() for r in operands[operands.index("{") + 1:operands.index("}")].split(","))
-    first = operands.split(",")[0].strip().rstrip("!")
-    return (first,) if REGISTER.match(first) else ()
+    fields = [field.strip().rstrip("!") for field in operands.split(",")]
+    written = fields[:2] if mnemonic.split(".")[0] in TWO_WRITTEN else fields[:1]
+    return tuple(field for field in written if REGISTER.match(field))
 
 
 def kernel_slot_tracked(registers, mnemonic, operands, kernels_offset):
-    """Updates {register: "kernels" (it holds state->kernels, or what sepahrs_filter_kernels_of returned) or
-    ("slot", k) (it holds that table's k-th function pointer)} for one instruction, in program order; a register
-    written otherwise is forgotten."""
+    """Updates {register: "kernels" (it holds state->kernels) or ("slot", k) (it holds that table's k-th function
+    pointer)} for one instruction, in program order; a register written otherwise is forgotten."""
     load = OFFSET_LOAD.match(operands) if LOAD.match(mnemonic) else None
     if load:
         target, base, offset = load.group(1), load.group(2), int(load.group(3) or 0)
@@ -199,18 +203,23 @@ def kernel_slot_tracked(registers, mnemonic, operands, kernels_offset):
         return
     for register in written_registers(mnemonic, operands):
         registers.pop(register, None)
-    if mnemonic == "bl" and f"<{KERNEL_TABLES}>" in operands:
-        registers["r0"] = "kernels"  # its return value: a kernel table
 
 
 def disassembly(cross, elf, kernels_offset=None):
     """{function: {"frame": prologue bytes, "calls": set, "indirect": bool, "sites": list}} of the linked
     program; "sites" holds, for each indirect call (blx rN, bx rN), the kernel slot it calls (rN loaded from
     state->kernels at kernels_offset: the k-th function pointer of sepahrs_filter_kernels) or None (anything
-    else). The tracking follows the code in address order, not its branches: a slot is taken only where the
-    load and the call are both found, and None stays the conservative answer."""
+    else). The tracking follows the code in address order and forgets every register at a branch target (a
+    join of paths), so a slot is taken only where the load and the call are in one block of straight-line code
+    (with the kernels pointer loaded there too); None stays the conservative answer."""
+    lines = run(f"{cross}objdump", "-d", "--no-show-raw-insn", str(elf)).splitlines()
+    joins = set()
+    for line in lines:
+        instruction = INSTRUCTION.match(line)
+        if instruction and BRANCH_TARGET.match(instruction.group(2)) and "<" in instruction.group(3):
+            joins.add(instruction.group(3).split()[-2])
     functions, current = {}, None
-    for line in run(f"{cross}objdump", "-d", "--no-show-raw-insn", str(elf)).splitlines():
+    for line in lines:
         header = FUNCTION.match(line)
         if header:
             current = functions.setdefault(header.group(1), {"frame": 0, "calls": set(), "indirect": False,
@@ -220,7 +229,9 @@ def disassembly(cross, elf, kernels_offset=None):
         instruction = INSTRUCTION.match(line)
         if current is None or instruction is None:
             continue
-        mnemonic, operands = instruction.group(1), instruction.group(2)
+        address, mnemonic, operands = instruction.groups()
+        if address in joins:
+            registers.clear()
         if mnemonic in ("push", "push.w", "stmdb") and "sp" not in operands.split("{")[0].replace("sp!", "sp"):
             current["frame"] += register_count(operands[operands.index("{"):])
         elif mnemonic in ("push", "push.w"):
