@@ -3,7 +3,8 @@
 - bench/speed_driver.c: with_6d=1 leaves the 9D state's output as it is without it (the 6D state runs beside it),
   preset=paper_mode runs another filter, an unknown preset is a usage error;
 - bench/classic_driver.c: Madgwick's and Mahony's filters keep a unit quaternion, settle at rest on the up the
-  accelerometer reads, and an unknown filter is a usage error. (bench/tradeoff.py checks them against the ahrs package on BROAD.)
+  accelerometer reads, and an unknown filter is a usage error (bench/tradeoff.py checks them against the ahrs
+  package on BROAD).
 """
 import shutil
 import subprocess
