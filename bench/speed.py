@@ -21,8 +21,9 @@ and with the quaternion read after every update (stored to a volatile, so it can
   FusionAhrsGetQuaternion; FusionAhrs.c from the imufusion 1.3.3 sdist (bench/peers.py downloads it);
 - VQF (bench/vqf_driver.cpp, double): VQF(dt) with its defaults, update(gyr, acc, mag), then getQuat9D; vqf.cpp
   from the installed vqf package (bench/peers.py).
-Then sepahrs variants (double, update alone) set through its parameters: the quaternion form, a dt 1 % longer on
-every other sample (the tunings recomputed every sample), corrections on every sample (correction_period = 0).
+Then sepahrs variants (double, update alone) set through its parameters: the quaternion and heading-offset forms, a
+dt 1 % longer on every other sample (the tunings recomputed every sample), corrections on every sample
+(correction_period = 0).
 Then where sepahrs' instructions go (the update with the quaternion read): each function's self cost from
 callgrind_annotate, (2N run - N run) / N, grouped by name and file (BREAKDOWN).
 
@@ -67,6 +68,7 @@ SEPAHRS_DOUBLE, SEPAHRS_FLOAT = "sepahrs double", "sepahrs float"
 FUSION = f"x-io Fusion {peers.FUSION_VERSION} (float)"
 # sepahrs_update variants (bench/speed_driver.c options; double, update alone) beside the defaults.
 VARIANTS = {"quaternion form (orthogonal scheme)": {"attitude": ATTITUDES.index("quaternion")},
+            "heading-offset form (orthogonal scheme)": {"attitude": ATTITUDES.index("heading_offset")},
             "dt 1 % longer on every other sample": {"jitter": 0.01},
             "corrections on every sample (correction_period = 0)": {"correction_period": 0}}
 # Where sepahrs' instructions go: (group, test of a function's source file and name), the first that holds. The

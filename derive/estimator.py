@@ -7,7 +7,9 @@ accelerometer channel takes no magnetometer input and runs first, and everything
 magnetometer channel does keeps column 3 (the separated schemes' stage, the turns about up by
 the heading bias and at rest, the calibration of its own input): nothing the magnetometer sees
 reaches the tilt, so with those schemes the tilt of a 9D run equals the 6D run's, over whole
-recordings. `started` (re)starts the attitude at the first sample and after a gap.
+recordings. The heading-offset form makes that structural: its stored attitude is the 6D one, which only
+the first two channels write, and the magnetometer channel's turns about up go to a heading offset of
+their own. `started` (re)starts the attitude at the first sample and after a gap.
 
 Each function here is one kernel: it takes whole layouts (the state's MOTION, what every
 sample changes, and MEMORY, what the corrections learn; the sample; the tunings) and returns
@@ -22,7 +24,8 @@ from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, b
                             bias_kalman_updated, bias_measurement_lowpassed, bias_rate_error, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector,
                             start_mean_coefficients)
-from .frames import dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up
+from .frames import (dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up,
+                     quaternion_turned_by, turn_between)
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
@@ -30,9 +33,12 @@ from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_
 from .magnetometer import field_components, heading_error, magnetic_disturbance, mag_informative
 from .numerics import clipped, norm_without_overflow, normalized_or, sine, symmetric_matrix
 from .position_sensors import dcm_about_up, field_reference_from_sample, tilt_from_accel
-from .schemes import ACCEL_STAGES, MAG_STAGES
+from .schemes import ACCEL_STAGES, MAG_STAGES, normalized_quaternion
 
-FORMS = ("dcm", "quaternion")
+FORMS = ("dcm", "quaternion", "heading_offset")
+# The form a filter form keeps its attitude in: the heading offset's is the quaternion of the 6D attitude (gyroscope
+# and accelerometer only), the magnetometer's turns about up kept apart in MEMORY's heading_offset.
+STORED = {"dcm": "dcm", "quaternion": "quaternion", "heading_offset": "quaternion"}
 # The accelerometer low-pass, started as the mean of its first tau_acc s, is settled for the bias filter after
 # this many tau_acc (the filter's own transient from the mean has halved).
 LOWPASS_SETTLING = 1.5
@@ -42,11 +48,12 @@ START_ACC_TOLERANCE = 0.2
 BIAS_CORRECTION_MAX = 0.00873
 
 MOTION = Layout("motion", "the part of the estimator's state that every sample changes: what the step carries", (
-    Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3"),
+    Part("attitude", 9, "-", "the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 (in the "
+         "heading-offset form the 6D attitude's, which the magnetometer never writes)"),
     Part("quaternion", 4, "-", "the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the "
          "attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every "
          "kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to "
-         "it to rounding)"),
+         "it to rounding); in the heading-offset form the attitude turned by the offset, set by every kernel"),
     Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output, in the body frame of the last sample"),
     Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate"),
     Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
@@ -81,6 +88,8 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("heading_rate", 1, "rad/s", "the turn about up that the gyroscope misses as the magnetometer sees it (the "
          "integral of its heading error): it turns the heading at each correction, the tilt kept"),
     Part("heading_time", 1, "s", "undisturbed magnetometer time since the heading was last (re)started"),
+    Part("heading_offset", 2, "-", "the heading-offset form's turn about up from the 6D attitude to the 9D one, "
+         "[cos, sin] of half its angle (the magnetometer channel's alone; [1, 0] in the other forms)"),
     Part("hard_iron", 3, "mag units", "the magnetometer's hard-iron offset h (calibrated field: W (m - h))"),
     Part("soft_iron", 6, "-", "the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23]"),
     Part("field_norm", 1, "mag units", "the calibrated field's norm R (0: not known yet)"),
@@ -144,12 +153,14 @@ def attitude_entries(form, attitude):
     return ca.reshape(attitude, 9, 1) if form == "dcm" else ca.vertcat(attitude, ca.SX.zeros(5))
 
 
-def attitude_parts(form, attitude):
-    """MOTION's `attitude` of an attitude set anew (not by a step), and in the quaternion form its `quaternion`
-    (the DCM's quaternion the runtime sets after the kernel, by the one quaternion_from_dcm kernel: one copy of
-    its code in a firmware, not one per kernel)."""
+def attitude_parts(form, attitude, turn):
+    """MOTION's `attitude` of an attitude set anew (not by a step), and in the quaternion forms its `quaternion`:
+    the attitude, turned by the heading offset `turn` in its form (the DCM's quaternion the runtime sets after
+    the kernel, by the one quaternion_from_dcm kernel: one copy of its code in a firmware, not one per kernel)."""
     parts = dict(attitude=attitude_entries(form, attitude))
-    return parts if form == "dcm" else dict(parts, quaternion=attitude)
+    if form == "dcm":
+        return parts
+    return dict(parts, quaternion=quaternion_turned_by(turn, attitude) if form == "heading_offset" else attitude)
 
 
 def dcm_of(form, attitude):
@@ -201,7 +212,7 @@ def finite_sum(parts):
 
 def orthonormal(form, attitude, tolerance):
     """1 where the attitude is orthonormal to rounding: |q.q - 1| <= tolerance, or each entry of C^T C - I."""
-    if form == "quaternion":
+    if form != "dcm":
         return ca.fabs(ca.dot(attitude, attitude) - 1) <= tolerance
     columns = [attitude[:, j] for j in range(3)]
     return all_of([ca.fabs(ca.dot(columns[i], columns[j]) - (i == j)) <= tolerance
@@ -286,8 +297,10 @@ def reset(form, p):
     field's (0 if estimated)."""
     reference = ca.if_else(p.estimate_field, ca.SX.zeros(2), given_field(p))
     bias_variance = p.bias_sigma_init**2
-    return (zeros(MOTION, **dict(attitude_parts(form, identity(form)), quaternion=identity("quaternion"))),
+    no_turn = ca.DM([1, 0])
+    return (zeros(MOTION, **dict(attitude_parts(form, identity(form), no_turn), quaternion=identity("quaternion"))),
             zeros(MEMORY, field_reference=reference, field_candidate=reference, soft_iron=identity_entries(),
+                  heading_offset=no_turn,
                   calibration_coefficients=no_calibration(), **bias_lowpasses_started(ca.SX.zeros(3)),
                   bias_covariance=ca.vertcat(bias_variance, bias_variance, bias_variance, ca.SX.zeros(3)),
                   field_norm=norm_without_overflow(reference),
@@ -318,7 +331,8 @@ def started(form, p, sample, motion, memory):
     acc_valid = acc_valid * (1 - clipped_now)
     before = dcm_of(form, attitude_of(form, m["attitude"]))
     attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
-    motion = zeros(MOTION, **attitude_parts(form, attitude), acc_lowpass=s["acc"], start_samples=1)
+    motion = zeros(MOTION, **attitude_parts(form, attitude, MEMORY.split(memory)["heading_offset"]),
+                   acc_lowpass=s["acc"], start_samples=1)
     memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
                             heading_time=0, **bias_lowpasses_started(MEMORY.split(memory)["bias"]))
     return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
@@ -331,17 +345,22 @@ def heading_aligned(form, p, sample, motion, memory):
     (MAG_REJECTED) if the magnetometer has no heading information against that up."""
     s, r = SAMPLE.split(sample), MEMORY.split(memory)
     mag = calibrated(s["mag"], r["hard_iron"], r["soft_iron"])
-    up = up_of(form, attitude_of(form, MOTION.split(motion)["attitude"]))
+    before = attitude_of(form, MOTION.split(motion)["attitude"])
+    up = up_of(form, before)
     informative = mag_informative(up, mag, p.mag_min_horizontal)
     C = dcm_about_up(up, mag)
     attitude = in_form(form, ca.horzcat(C[:, 0], C[:, 1], up))
+    # the heading-offset form keeps its 6D attitude: the alignment is the turn from it
+    turn = turn_between(attitude, before) if form == "heading_offset" else r["heading_offset"]
     field = field_reference_from_sample(up, mag)
     valid = informative * orthonormal(form, attitude, p.orthonormality_tolerance) * finite(field)
     reference = ca.if_else(p.estimate_field, field, given_field(p))
     field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], norm_without_overflow(mag))
-    return (MOTION.updated(motion, **attitude_parts(form, attitude)),
+    kept = before if form == "heading_offset" else attitude
+    return (MOTION.updated(motion, **attitude_parts(form, kept, turn)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
-                           disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm),
+                           disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm,
+                           heading_offset=turn),
             outcome(valid, MAG_REJECTED=1 - valid))
 
 
@@ -365,7 +384,8 @@ def predicted(form, p, tuning, sample, motion, memory):
     v = (1 - starting) * v  # the start's mean has no rate
     kept = s["mag_valid"] * r["heading_aligned"]
     attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)
-    quaternion = attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm" else attitude
+    quaternion = (attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm"
+                  else attitude_parts(form, attitude, r["heading_offset"])["quaternion"])
     motion = MOTION.join(
         attitude=attitude_entries(form, attitude), quaternion=quaternion,
         acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
@@ -557,21 +577,26 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     starting = m["tilt_time"] < p.tau_acc
     lowpass = m["acc_lowpass"], m["acc_lowpass_rate"]  # the start's mean while starting (predicted)
     tilted, bias_state, rest, at_rest, acc_weight = accelerometer_channel(
-        form, p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq), lowpass,
+        STORED[form], p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq), lowpass,
         (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
+    turn = r["heading_offset"]
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
-        form, scheme, p, t, attitude_hat, tilted, rest[3], starting, m["interval_rotation"],
+        STORED[form], scheme, p, t, *[quaternion_turned_by(turn, q) if form == "heading_offset" else q
+                                      for q in (attitude_hat, tilted)], rest[3], starting, m["interval_rotation"],
         latest_mag(motion, memory), m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_rate"], r["heading_time"], r["calibration_state"]))
-    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude),
+    if form == "heading_offset":  # the magnetometer's turns about up go to the offset; the 6D attitude is tilted's
+        tilted = normalized_quaternion(tilted)  # as the quaternion's magnetometer stage ends
+        turn, attitude = turn_between(attitude, tilted), tilted
+    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn),
                                                tilt_time=m["tilt_time"] + t["interval"]))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), gyr_lp=rest[0], acc_lp=rest[1],
                             acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
                             candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],
-                            heading_time=heading[1], calibration_state=heading[2])
+                            heading_time=heading[1], calibration_state=heading[2], heading_offset=turn)
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
-             * finite_sum([*bias_state, *rest, *monitor, *heading]))
+             * finite_sum([*bias_state, *rest, *monitor, *heading, turn]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

@@ -197,6 +197,21 @@ def dcm_turned_about_up(C, angle):
     return ca.horzcat(c * C[:, 0] + s * C[:, 1], c * C[:, 1] - s * C[:, 0], C[:, 2])
 
 
+def quaternion_turned_by(turn, q):
+    """[w 0 0 z] (x) q: q with the navigation frame turned about up by the unit turn [w, z] = [cos, sin] of half
+    the angle (8 products)."""
+    w, z = turn[0], turn[1]
+    return ca.vertcat(w * q[0] - z * q[3], w * q[1] - z * q[2], w * q[2] + z * q[1], w * q[3] + z * q[0])
+
+
+def turn_between(q, q_from):
+    """The unit turn [w, z] about up with q = [w 0 0 z] (x) q_from (two quaternions of one up): the w and z of
+    q (x) q_from^-1, normalised (their x and y are rounding); [1, 0] where both vanish."""
+    w = ca.dot(q, q_from)
+    z = q[3] * q_from[0] - q[0] * q_from[3] + q[2] * q_from[1] - q[1] * q_from[2]
+    return normalized_or(ca.vertcat(w, z), ca.DM([1, 0]))
+
+
 def quaternion_turned_about_up(q, angle):
     """The quaternion of dcm_turned_about_up: Exp(-angle e_z) (x) q, e_z the ENU up axis."""
     angle_sq = angle * angle

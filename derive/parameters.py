@@ -32,8 +32,10 @@ SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal"), (
     "the paper's baseline, (14) then (15): the magnetometer also tilts",
     "method 1: column 3 from (14), column 2 from (15); DCM only",
     "method 2: the horizontal field corrects the heading only"))
-ATTITUDE = Choice("attitude", ("dcm", "quaternion"), (
-    "the direction-cosine matrix C_{n->b}", "the quaternion [w x y z], body -> ENU"))
+ATTITUDE = Choice("attitude", ("dcm", "quaternion", "heading_offset"), (
+    "the direction-cosine matrix C_{n->b}", "the quaternion [w x y z], body -> ENU",
+    "the 6D quaternion (gyroscope and accelerometer only) and the magnetometer's heading offset about up: "
+    "body -> ENU is Rz(offset) (x) q_6D, and the 6D output comes from the same state"))
 FRAME = Choice("frame", ("enu", "ned", "nwu"), (
     "east, north, up (the paper's, and the filter's own)", "north, east, down (aerospace)",
     "north, west, up"))

@@ -22,7 +22,9 @@ from .position_sensors import horizontal_field, up_column_from_accel
 
 DCM_SCHEMES = ("unseparated", "columns", "orthogonal")
 QUATERNION_SCHEMES = ("unseparated", "orthogonal")
-SCHEMES_OF_FORM = {"dcm": DCM_SCHEMES, "quaternion": QUATERNION_SCHEMES}
+# The filter's forms and their schemes; the heading-offset form (derive/estimator.py) is the quaternion's with the
+# magnetometer's turns about up kept apart from the 6D attitude, so only a scheme that turns about up alone fits it.
+SCHEMES_OF_FORM = {"dcm": DCM_SCHEMES, "quaternion": QUATERNION_SCHEMES, "heading_offset": ("orthogonal",)}
 
 
 def dcm_mag_stage_unseparated(C_hat, C_a, mag, K_m, H, Z):

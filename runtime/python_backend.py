@@ -202,7 +202,7 @@ class PythonBackend:
         attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":
             return np.array(attitude).reshape(3, 3, order="F")
-        return np.asarray(kernels.sepahrs_dcm_from_quaternion(attitude[0:4]))
+        return np.asarray(kernels.sepahrs_dcm_from_quaternion(part(self.motion, QUATERNION)))  # the 9D quaternion
 
     def dcm(self):
         if self.params.frame == "enu":

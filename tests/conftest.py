@@ -221,7 +221,8 @@ class Trial:
             "field_norm": lambda: np.hypot(self.H, self.Z) * rng.choice([0.0, rng.uniform(0.8, 1.2)], 1),
             "calibration_coefficients": lambda: np.array([0, 0, 0, 0, 0, 0, 0, 0, -1]) + rng.normal(0.0, 0.02, 9),
             "calibration_covariance": self._covariance, "calibration_last": lambda: rng.normal(0.0, 0.6, 3),
-            "calibration_state": lambda: rng.integers(0, 3, 1)})
+            "calibration_state": lambda: rng.integers(0, 3, 1),
+            "heading_offset": lambda: (lambda angle: [np.cos(angle), np.sin(angle)])(rng.uniform(-np.pi, np.pi) / 2)})
 
     def _bias_covariance(self):
         """[P11 P22 P33 P12 P13 P23] of a random 3 x 3 bias covariance of stds 0.0005 to 0.01 rad/s."""

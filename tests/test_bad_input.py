@@ -14,7 +14,7 @@ from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.params import PAPER_MODE, Params
 
 BACKENDS = ["c", "python"]
-ATTITUDES = ["dcm", "quaternion"]
+ATTITUDES = ["dcm", "quaternion", "heading_offset"]
 COMBINATIONS = [("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
                 ("unseparated", "quaternion"), ("orthogonal", "quaternion")]
 G, H, Z = 9.81, 19.0, -47.0
@@ -65,11 +65,11 @@ def filter_step(est, gyr, acc, mag):
                                    layout_vector(est, "memory"))
     motion, memory, _ = kernels["correct"](p, sample_tuning, K.sepahrs_filter_correction_tuning(p, DT), motion,
                                            layout_vector(est, "memory"))
-    attitude = np.array(motion[0:9]).reshape(3, 3, order="F") if p.attitude == "dcm" else np.array(motion[0:4])
     start, size = LAYOUTS["motion"]["quaternion"]
-    motion[start:start + size] = quaternion_of(p.attitude, attitude)  # the runtime's, after a correction
+    if p.attitude == "dcm":  # the runtime's, after a correction (the quaternion forms' kernels set it)
+        motion[start:start + size] = quaternion_of("dcm", np.array(motion[0:9]).reshape(3, 3, order="F"))
     offset = LAYOUTS["memory"]["bias"][0]
-    return quaternion_of(p.attitude, attitude), np.array(memory[offset:offset + 3]), np.array(motion + memory)
+    return np.array(motion[start:start + size]), np.array(memory[offset:offset + 3]), np.array(motion + memory)
 
 
 def assert_state(est, expected):
@@ -326,6 +326,7 @@ def test_nothing_happens_before_an_accepted_accelerometer(backend, attitude):
     reset = {  # the state of reset: identity attitude, the bias's and the calibration's priors, the rest zero
         "attitude": np.eye(3).ravel() if attitude == "dcm" else [1.0, 0.0, 0.0, 0.0, 0, 0, 0, 0, 0],
         "quaternion": [1.0, 0.0, 0.0, 0.0], "bias_covariance": [bias_variance] * 3 + [0.0] * 3,
+        "heading_offset": [1.0, 0.0],
         "bias_lowpass_matrix": np.eye(3).ravel(),
         "soft_iron": [1.0, 1.0, 1.0, 0.0, 0.0, 0.0], "calibration_coefficients": [0.0] * 8 + [-1.0],
         "calibration_covariance": calibration_variances[np.triu_indices(9)]}

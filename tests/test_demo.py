@@ -12,7 +12,7 @@ from sepahrs.tools.metrics import rmse
 from sepahrs.tools.simulate import simulate, without_disturbance
 
 DURATION = 20.0  # s; the magnet passes during 6.7-11.7 s
-SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal")  # the paper's filter
+SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal", "heading_offset/orthogonal")  # paper mode
 DEFAULT = "default:dcm/orthogonal"  # the default estimator, with disturbance rejection
 UNSEPARATED = ("dcm/unseparated", "quaternion/unseparated")
 
@@ -36,8 +36,8 @@ def demo(tmp_path_factory):
 def table_rows(printed):
     """{scheme: [9 numbers]} of the printed markdown table."""
     rows = [[cell.strip() for cell in line.strip("|").split("|")] for line in printed.splitlines()
-            if line.startswith(("| dcm/", "| quaternion/", "| default:"))]
-    return {row[0]: [float(x) for x in row[1:]] for row in rows}
+            if line.startswith("| ")]
+    return {row[0]: [float(x) for x in row[1:]] for row in rows if row[0] in RUNS}
 
 
 def test_table_has_a_row_per_run_with_rmse_with_and_without_magnet_and_tilt_change(demo):

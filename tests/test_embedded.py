@@ -151,7 +151,7 @@ def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
     assert arm_report["minimal_firmware_targets"] == sorted(orthogonal_dcm)
     every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
     assert arm_report["indirect_targets"] == sorted(every)
-    assert len([name for name in every if name.startswith("sepahrs_filter_correct_")]) == 5
+    assert len([name for name in every if name.startswith("sepahrs_filter_correct_")]) == len(FILTER_KERNELS)
 
 
 def test_indirect_calls_are_narrowed_per_call_site(arm_report):
@@ -217,7 +217,7 @@ def test_qemu_replay_matches_host_float_build(arm_build):
     host_text = run([str(arm_build / "replay_host")], timeout=600).stdout
     assert target_text.rstrip().endswith("done") and host_text.rstrip().endswith("done"), target_text[-300:]
     target, host = parsed_replay(target_text), parsed_replay(host_text)
-    assert len(host) == 5 * len(gyr) and target.keys() == host.keys()
+    assert len(host) == len(FILTER_KERNELS) * len(gyr) and target.keys() == host.keys()  # every form and scheme
     worst = max(float(np.max(np.abs(target[key][1] - host[key][1]))) for key in host)
     different_status = [key for key in host if target[key][0] != host[key][0]]
     assert worst <= QEMU_TOLERANCE, f"max |q_M4F - q_host| = {worst:.3g}"

@@ -14,7 +14,7 @@ from sepahrs.generated.python import filter as K
 from sepahrs.generated.python.model import CHOICES, PARAMETERS
 from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.rotations import dcms_from_quaternions, eulers_from_dcms
-from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, Params, checked_params
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, SCHEMES_OF_FORM, Params, checked_params
 from sepahrs.tools.broad import load_trial
 from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import error_angles
@@ -24,7 +24,7 @@ BROAD_FOLDER = broad_folder()
 BROAD_TRIAL = BROAD_FOLDER / "32_disturbed_attached_magnet_1cm.mat" if BROAD_FOLDER else None
 COMBINATIONS = [("unseparated", "dcm"), ("columns", "dcm"), ("orthogonal", "dcm"),
                 ("unseparated", "quaternion"), ("orthogonal", "quaternion")]
-SEPARATED = [("columns", "dcm"), ("orthogonal", "dcm"), ("orthogonal", "quaternion")]
+SEPARATED = [("columns", "dcm"), ("orthogonal", "dcm"), ("orthogonal", "quaternion"), ("orthogonal", "heading_offset")]
 BACKENDS = ["c", "python"]
 G, H, Z = 9.81, 19.0, -47.0
 DT = 0.01
@@ -260,18 +260,23 @@ def test_the_field_reference_is_learned_unless_fixed(backend):
 # ---------------------------------------------------------------- separation over whole recordings
 
 def up_and_bias_per_sample(est, gyr, acc, mag, dt):
-    """(N, 3) up vectors (column 3 of the state's DCM, exact for the DCM form) and (N, 3) biases."""
+    """Per sample, the up vector (column 3 of the state's DCM, exact for the DCM form; in the heading-offset form
+    the whole stored 6D attitude, the quaternion [w x y z]) and the bias (N, 3)."""
     n = len(gyr)
-    ups, biases = np.empty((n, 3)), np.empty((n, 3))
+    ups, biases = [], np.empty((n, 3))
     for k in range(n):
         est.update(gyr[k], acc[k], None if mag is None else mag[k], dt=float(np.broadcast_to(dt, n)[k]))
-        ups[k], biases[k] = est.dcm[:, 2], est.bias
-    return ups, biases
+        heading_offset = est.params.attitude == "heading_offset"
+        ups.append(est.state["attitude"][0:4] if heading_offset else est.dcm[:, 2])
+        biases[k] = est.bias
+    return np.array(ups), biases
 
 
 def assert_separated(attitude, with_mag, without_mag):
+    """The DCM's up column and the heading-offset form's 6D attitude are the 6D run's bit for bit, and so is the
+    bias; the quaternion form's up equals it to rounding."""
     (up_9d, bias_9d), (up_6d, bias_6d) = with_mag, without_mag
-    if attitude == "dcm":
+    if attitude in ("dcm", "heading_offset"):
         np.testing.assert_array_equal(up_9d, up_6d)
         np.testing.assert_array_equal(bias_9d, bias_6d)
     else:
@@ -340,7 +345,7 @@ def test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet(scheme,
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-@pytest.mark.parametrize("attitude", ATTITUDES)
+@pytest.mark.parametrize("attitude", [a for a in ATTITUDES if "unseparated" in SCHEMES_OF_FORM[a]])
 def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
     """Without disturbance rejection the unseparated scheme lets the magnet tilt the estimate (by 0.5 deg
     and more here; the separated schemes' tilt is the 6D one to rounding, test_separation.py)."""

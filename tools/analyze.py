@@ -15,8 +15,10 @@ from sepahrs.generated.python import analysis
 from sepahrs.generated.python.filter import sepahrs_dcm_from_euler, sepahrs_quaternion_from_dcm
 from sepahrs.runtime.params import SCHEMES_OF_FORM
 
-# (scheme, form) of every scheme each attitude form has.
-SCHEMES = tuple((scheme, form) for form, schemes in SCHEMES_OF_FORM.items() for scheme in schemes)
+# (scheme, form) of every scheme of the paper's forms (the heading-offset form is the filter's quaternion with the
+# magnetometer's turns kept apart: its correction is the quaternion's orthogonal one).
+PAPER_FORMS = ("dcm", "quaternion")
+SCHEMES = tuple((scheme, form) for form in PAPER_FORMS for scheme in SCHEMES_OF_FORM[form])
 
 
 def add_arguments(parser):

@@ -144,6 +144,36 @@ void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params,
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
+/* filter_reset_heading_offset: the state before the first sample.
+ * () -> (motion, memory)
+ * reads params->estimate_field, field_horizontal, field_up, bias_sigma_init, mag_calibration_hard_iron_std, mag_calibration_soft_iron_std */
+void sepahrs_filter_reset_heading_offset(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
+
+/* filter_start_heading_offset: the attitude (re)started at a sample, keeping what the filter learned.
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->gyr_saturation, gravity, acc_max */
+void sepahrs_filter_start_heading_offset(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
+/* filter_predict_heading_offset: one sample's prediction.
+ * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
+ * reads params->acc_max, tau_acc */
+void sepahrs_filter_predict_heading_offset(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
+
+/* filter_calibrate_heading_offset: the online magnetometer calibration's step on an interval.
+ * (correction_tuning, motion, memory) -> (memory_next, outcome)
+ * reads params->mag_min_horizontal, mag_calibration_noise, mag_calibration_spacing, mag_calibration_std_max, mag_calibration_drift */
+void sepahrs_filter_calibrate_heading_offset(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
+/* filter_align_heading_heading_offset: the heading aligned about the estimated up.
+ * (sample, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->mag_min_horizontal, estimate_field, field_horizontal, field_up */
+void sepahrs_filter_align_heading_heading_offset(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
+/* filter_correct_heading_offset_orthogonal: the corrections of an interval, scheme orthogonal.
+ * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+void sepahrs_filter_correct_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
 /* The filter kernels of one attitude form and scheme, by role. */
 typedef struct {
     void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "a178fe59884bdf5e"
+#define SEPAHRS_MODEL_HASH "b6d40da47d788671"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -52,6 +52,7 @@ typedef enum {
 typedef enum {
     SEPAHRS_ATTITUDE_DCM = 0,       /* the direction-cosine matrix C_{n->b} */
     SEPAHRS_ATTITUDE_QUATERNION = 1, /* the quaternion [w x y z], body -> ENU */
+    SEPAHRS_ATTITUDE_HEADING_OFFSET = 2, /* the 6D quaternion (gyroscope and accelerometer only) and the magnetometer's heading offset about up: body -> ENU is Rz(offset) (x) q_6D, and the 6D output comes from the same state */
 } sepahrs_attitude;
 
 /* frame */
@@ -65,8 +66,8 @@ typedef enum {
  * struct of sepahrs_real arrays, laid out exactly as the vector (no padding: checked below). */
 /* sepahrs_motion: the part of the estimator's state that every sample changes: what the step carries. */
 typedef struct {
-    sepahrs_real attitude[9];           /* the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 */
-    sepahrs_real quaternion[4];         /* the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to it to rounding) */
+    sepahrs_real attitude[9];           /* the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 (in the heading-offset form the 6D attitude's, which the magnetometer never writes) */
+    sepahrs_real quaternion[4];         /* the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to it to rounding); in the heading-offset form the attitude turned by the offset, set by every kernel */
     sepahrs_real acc_lowpass[3];        /* m/s^2, the accelerometer low-pass output, in the body frame of the last sample */
     sepahrs_real acc_lowpass_rate[3];   /* m/s^3, the low-pass output's rate */
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
@@ -100,6 +101,7 @@ typedef struct {
     sepahrs_real heading_aligned[1];    /* 1 once the heading is aligned by (8)-(9) with a magnetometer */
     sepahrs_real heading_rate[1];       /* rad/s, the turn about up that the gyroscope misses as the magnetometer sees it (the integral of its heading error): it turns the heading at each correction, the tilt kept */
     sepahrs_real heading_time[1];       /* s, undisturbed magnetometer time since the heading was last (re)started */
+    sepahrs_real heading_offset[2];     /* the heading-offset form's turn about up from the 6D attitude to the 9D one, [cos, sin] of half its angle (the magnetometer channel's alone; [1, 0] in the other forms) */
     sepahrs_real hard_iron[3];          /* mag units, the magnetometer's hard-iron offset h (calibrated field: W (m - h)) */
     sepahrs_real soft_iron[6];          /* the soft-iron correction W = S^-1, symmetric: [W11 W22 W33 W12 W13 W23] */
     sepahrs_real field_norm[1];         /* mag units, the calibrated field's norm R (0: not known yet) */
@@ -108,7 +110,7 @@ typedef struct {
     sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
     sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 120
+#define SEPAHRS_MEMORY_SIZE 122
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -171,9 +173,10 @@ typedef struct {
     {SEPAHRS_SCHEME_COLUMNS, SEPAHRS_ATTITUDE_DCM}, \
     {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_DCM}, \
     {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_ATTITUDE_QUATERNION}, \
-    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_QUATERNION} \
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_QUATERNION}, \
+    {SEPAHRS_SCHEME_ORTHOGONAL, SEPAHRS_ATTITUDE_HEADING_OFFSET} \
 }
-#define SEPAHRS_FILTER_COUNT 5
+#define SEPAHRS_FILTER_COUNT 6
 
 /* Parameters (derive/parameters.py, docs/parameters.md): unit, valid range, meaning, default.
  * sepahrs_default_params sets the defaults; a time constant tau gives the factor 1 - exp(-T / tau) per

@@ -8,15 +8,15 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "a178fe59884bdf5e"
+MODEL_HASH = "b6d40da47d788671"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
     'scheme': ('unseparated', 'columns', 'orthogonal'),
-    'attitude': ('dcm', 'quaternion'),
+    'attitude': ('dcm', 'quaternion', 'heading_offset'),
     'frame': ('enu', 'ned', 'nwu'),
 }
-SCHEMES_OF_FORM = {'dcm': ('unseparated', 'columns', 'orthogonal'), 'quaternion': ('unseparated', 'orthogonal')}
+SCHEMES_OF_FORM = {'dcm': ('unseparated', 'columns', 'orthogonal'), 'quaternion': ('unseparated', 'orthogonal'), 'heading_offset': ('orthogonal',)}
 
 
 @dataclass(frozen=True)
@@ -259,7 +259,7 @@ def params_problem(p):
     if not (p.scheme in CHOICES['scheme']):
         return f"scheme must be one of unseparated, columns, orthogonal, not {p.scheme!r}"
     if not (p.attitude in CHOICES['attitude']):
-        return f"attitude must be one of dcm, quaternion, not {p.attitude!r}"
+        return f"attitude must be one of dcm, quaternion, heading_offset, not {p.attitude!r}"
     if not (p.frame in CHOICES['frame']):
         return f"frame must be one of enu, ned, nwu, not {p.frame!r}"
     if not (p.tau_acc >= 0.0 and p.tau_acc < math.inf):
@@ -371,7 +371,7 @@ REJECTIONS = {
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
     'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1), 'start_samples': (34, 1)},
-    'memory': {'bias': (0, 3), 'bias_covariance': (3, 6), 'bias_lowpass_matrix': (9, 9), 'bias_lowpass_matrix_rate': (18, 9), 'bias_lowpass': (27, 3), 'bias_lowpass_rate': (30, 3), 'gyr_lp': (33, 3), 'acc_lp': (36, 3), 'acc_drift': (39, 3), 'rest_time': (42, 1), 'field_reference': (43, 2), 'field_candidate': (45, 2), 'candidate_time': (47, 1), 'disturbed_time': (48, 1), 'heading_aligned': (49, 1), 'heading_rate': (50, 1), 'heading_time': (51, 1), 'hard_iron': (52, 3), 'soft_iron': (55, 6), 'field_norm': (61, 1), 'calibration_coefficients': (62, 9), 'calibration_covariance': (71, 45), 'calibration_last': (116, 3), 'calibration_state': (119, 1)},
+    'memory': {'bias': (0, 3), 'bias_covariance': (3, 6), 'bias_lowpass_matrix': (9, 9), 'bias_lowpass_matrix_rate': (18, 9), 'bias_lowpass': (27, 3), 'bias_lowpass_rate': (30, 3), 'gyr_lp': (33, 3), 'acc_lp': (36, 3), 'acc_drift': (39, 3), 'rest_time': (42, 1), 'field_reference': (43, 2), 'field_candidate': (45, 2), 'candidate_time': (47, 1), 'disturbed_time': (48, 1), 'heading_aligned': (49, 1), 'heading_rate': (50, 1), 'heading_time': (51, 1), 'heading_offset': (52, 2), 'hard_iron': (54, 3), 'soft_iron': (57, 6), 'field_norm': (63, 1), 'calibration_coefficients': (64, 9), 'calibration_covariance': (73, 45), 'calibration_last': (118, 3), 'calibration_state': (121, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1), 'rate_limit': (6, 1)},
     'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'bias_lowpass': (6, 4), 'bias_growth': (10, 1), 'bias_variance_max': (11, 1), 'bias_motion_noise': (12, 1), 'bias_rest_noise': (13, 1), 'k_field_reference': (14, 1), 'mag_norm_th': (15, 1), 'mag_sin_dip_th': (16, 1)},
@@ -386,6 +386,7 @@ FILTER_KERNELS = {
     ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_dcm'},
     ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
     ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
+    ('heading_offset', 'orthogonal'): {'reset': 'sepahrs_filter_reset_heading_offset', 'start': 'sepahrs_filter_start_heading_offset', 'predict': 'sepahrs_filter_predict_heading_offset', 'align_heading': 'sepahrs_filter_align_heading_heading_offset', 'correct': 'sepahrs_filter_correct_heading_offset_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_heading_offset'},
 }
 
 

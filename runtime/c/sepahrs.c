@@ -324,8 +324,8 @@ static void dcm_in_enu(const sepahrs_state *state, sepahrs_real dcm[9])
         memcpy(dcm, IDENTITY_DCM, sizeof IDENTITY_DCM);
     } else if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
         memcpy(dcm, motion(state)->attitude, 9 * sizeof *dcm);
-    } else {
-        sepahrs_dcm_from_quaternion(motion(state)->attitude, dcm);
+    } else { /* the quaternion forms: the getters' quaternion (the heading-offset form's 9D one) */
+        sepahrs_dcm_from_quaternion(motion(state)->quaternion, dcm);
     }
 }
 

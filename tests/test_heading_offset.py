@@ -1,0 +1,64 @@
+"""The heading-offset form: a 6D attitude that only the gyroscope and the accelerometer write, and a turn about up
+that only the magnetometer channel writes.
+
+- the 9D quaternion the getters read is the stored 6D attitude turned by the offset, [w 0 0 z] (x) q_6D;
+- without a magnetometer the offset stays the identity, bit for bit, and the form is the quaternion form's 6D run;
+- with one it is the quaternion form re-expressed: the same filter, the same quaternions to rounding, over a
+  recording with a magnet passing (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's).
+"""
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from sepahrs import Estimator
+from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
+
+BACKENDS = ["c", "python"]
+
+
+@lru_cache(maxsize=None)
+def recording():
+    """60 s of motion with a gyro bias and a magnet passing during 20-35 s."""
+    return simulate(SimulationSettings(duration=60.0, seed=4, gyr_bias=tuple(np.radians([0.4, -0.3, 0.2])),
+                                       magnets=(MagnetPass(t_start=20.0, t_end=35.0),)))
+
+
+def turned(turn, q):
+    """[w 0 0 z] (x) q."""
+    w, z = turn
+    return np.array([w * q[0] - z * q[3], w * q[1] - z * q[2], w * q[2] + z * q[1], w * q[3] + z * q[0]])
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_the_quaternion_is_the_6d_attitude_turned_by_the_offset(backend):
+    r = recording()
+    est = Estimator(attitude="heading_offset", backend=backend)
+    for k in range(0, len(r.gyr)):
+        est.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
+        if k % 500 == 499:
+            state = est.state
+            assert abs(np.hypot(*state["heading_offset"]) - 1) < 1e-12
+            np.testing.assert_allclose(est.quaternion, turned(state["heading_offset"], state["attitude"][0:4]),
+                                       atol=1e-15)
+    assert abs(state["heading_offset"][1]) > 0.01  # the magnetometer did turn the heading
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_without_a_magnetometer_the_offset_stays_the_identity_and_the_run_is_the_quaternion_form_s(backend):
+    r = recording()
+    runs = {attitude: Estimator(attitude=attitude, backend=backend) for attitude in ("heading_offset", "quaternion")}
+    for k in range(len(r.gyr)):
+        for est in runs.values():
+            est.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
+        np.testing.assert_array_equal(runs["heading_offset"].state["heading_offset"], [1.0, 0.0])
+    np.testing.assert_array_equal(runs["heading_offset"].quaternion, runs["quaternion"].quaternion)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_with_a_magnetometer_it_is_the_quaternion_form_to_rounding(backend):
+    r = recording()
+    q = {attitude: Estimator(attitude=attitude, backend=backend).run(r.gyr, r.acc, r.mag, dt=1.0 / r.rate).quaternion
+         for attitude in ("heading_offset", "quaternion")}
+    signs = np.sign(np.sum(q["heading_offset"] * q["quaternion"], axis=1))[:, None]
+    assert np.max(np.abs(q["heading_offset"] - signs * q["quaternion"])) < 1e-9
