@@ -35,7 +35,7 @@ SCHEME = Choice("scheme", ("unseparated", "columns", "orthogonal"), (
 ATTITUDE = Choice("attitude", ("dcm", "quaternion", "heading_offset"), (
     "the direction-cosine matrix C_{n->b}", "the quaternion [w x y z], body -> ENU",
     "the 6D quaternion (gyroscope and accelerometer only) and the magnetometer's heading offset about up: "
-    "body -> ENU is Rz(offset) (x) q_6D, and the 6D output comes from the same state"))
+    "body -> ENU is Rz(offset) (x) q_6D, the 6D attitude the state's own"))
 FRAME = Choice("frame", ("enu", "ned", "nwu"), (
     "east, north, up (the paper's, and the filter's own)", "north, east, down (aerospace)",
     "north, west, up"))

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "b6d40da47d788671"
+#define SEPAHRS_MODEL_HASH "1f357ca189a3ca37"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -52,7 +52,7 @@ typedef enum {
 typedef enum {
     SEPAHRS_ATTITUDE_DCM = 0,       /* the direction-cosine matrix C_{n->b} */
     SEPAHRS_ATTITUDE_QUATERNION = 1, /* the quaternion [w x y z], body -> ENU */
-    SEPAHRS_ATTITUDE_HEADING_OFFSET = 2, /* the 6D quaternion (gyroscope and accelerometer only) and the magnetometer's heading offset about up: body -> ENU is Rz(offset) (x) q_6D, and the 6D output comes from the same state */
+    SEPAHRS_ATTITUDE_HEADING_OFFSET = 2, /* the 6D quaternion (gyroscope and accelerometer only) and the magnetometer's heading offset about up: body -> ENU is Rz(offset) (x) q_6D, the 6D attitude the state's own */
 } sepahrs_attitude;
 
 /* frame */

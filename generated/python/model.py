@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "b6d40da47d788671"
+MODEL_HASH = "1f357ca189a3ca37"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

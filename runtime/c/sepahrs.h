@@ -8,8 +8,8 @@
  *
  * Build: compile sepahrs.c with generated/c/sepahrs_filter_double.c, or with -DSEPAHRS_FLOAT
  * and generated/c/sepahrs_filter_float.c for single precision; generated/c must be on the
- * include path. To link one filter instead of five (a firmware with --gc-sections), compile
- * the generated file with -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM (or _QUATERNION) and/or
+ * include path. To link one filter instead of six (a firmware with --gc-sections), compile
+ * the generated file with -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM (or another form) and/or
  * -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL (or another); sepahrs_init then refuses the
  * other forms and schemes with SEPAHRS_ERROR_PARAMS. -DSEPAHRS_NO_MAG_CALIBRATION on the
  * generated file leaves the online magnetometer calibration out (its kernel is the largest;
