@@ -3,12 +3,13 @@
  * bench/speed.py runs it under callgrind with N and 2N and divides the difference by N (set-up, reading the
  * samples and the start-up cancel).
  * Usage: speed_driver N SAMPLES DT update|quaternion [preset=paper_mode] [attitude=A] [scheme=S]
- *                    [correction_period=P] [jitter=F] [with_6d=1]
+ *                    [correction_period=P] [jitter=F] [with_6d=1|own]
  *   N SAMPLES DT MODE as every driver (speed_run.h); MODE quaternion reads sepahrs_get_quaternion after every
  *   update. Parameters: the defaults (sepahrs_default_params; preset=paper_mode: sepahrs_paper_mode_params), but
  *   the options' attitude and scheme (their sepahrs_attitude and sepahrs_scheme values) and correction_period
  *   (s); jitter=F: every other sample's dt is (1 + F) DT (the tunings are recomputed every sample); with_6d=1:
- *   a second state updated without the magnetometer beside the first (the 6D output), its quaternion read too.
+ *   a second state updated without the magnetometer beside the first (the 6D output), its quaternion read too;
+ *   with_6d=own: the state's own 6D quaternion read too (sepahrs_get_quaternion_6d, the heading-offset form).
  * Double precision, or single with -DSEPAHRS_FLOAT (the samples converted at load). Sources: runtime/c/sepahrs.c
  * and generated/c/sepahrs_filter_<precision>.c.
  */
@@ -115,20 +116,32 @@ static sepahrs_status updates(const speed_run *run, const sepahrs_real *samples,
     return any;
 }
 
-/* The same with a 6D state beside (updated without the magnetometer, its quaternion read too): a loop of its
- * own, so that the 9D loop's count has no branch for it. */
+/* The same with the 6D quaternion read too: of a 6D state beside (updated without the magnetometer), or, with
+ * state_6d NULL, the state's own (sepahrs_get_quaternion_6d); a loop of its own, so that the 9D loop's count has
+ * no branch for it. */
 static sepahrs_status updates_with_6d(const speed_run *run, const sepahrs_real *samples, const sepahrs_real dt[2],
                                       sepahrs_state *state, sepahrs_state *state_6d)
 {
     sepahrs_status any = SEPAHRS_OK;
+    sepahrs_real q6[4];
     long k;
+    int i;
     for (k = 0; k < run->updates; ++k) {
         const sepahrs_real *sample = samples + SAMPLE_VALUES * (k % run->count);
         any |= sepahrs_update(state, sample, sample + 3, sample + 6, dt[k & 1]);
-        any |= sepahrs_update(state_6d, sample, sample + 3, NULL, dt[k & 1]) & ~SEPAHRS_MAG_MISSING;
+        if (state_6d != NULL) {
+            any |= sepahrs_update(state_6d, sample, sample + 3, NULL, dt[k & 1]) & ~SEPAHRS_MAG_MISSING;
+        }
         if (run->reads_quaternion) {
             QUATERNION_READ(state);
-            QUATERNION_READ(state_6d);
+            if (state_6d != NULL) {
+                QUATERNION_READ(state_6d);
+            } else {
+                any |= sepahrs_get_quaternion_6d(state, q6);
+                for (i = 0; i < 4; ++i) {
+                    quaternion_sink[i] = q6[i];
+                }
+            }
         }
     }
     return any;
@@ -142,11 +155,13 @@ int main(int argc, char **argv)
     sepahrs_status any;
     sepahrs_real *samples, dt[2], q[4];
     const char *jitter = option(argc, argv, "jitter"), *preset = option(argc, argv, "preset");
-    const int with_6d = option(argc, argv, "with_6d") != NULL && atoi(option(argc, argv, "with_6d")) != 0;
+    const char *with_6d = option(argc, argv, "with_6d");
+    const int own_6d = with_6d != NULL && strcmp(with_6d, "own") == 0;
     if (!speed_run_of(argc, argv, &run) || !options_known(argc, argv)
-        || (preset != NULL && strcmp(preset, "paper_mode") != 0)) {
+        || (preset != NULL && strcmp(preset, "paper_mode") != 0)
+        || (with_6d != NULL && !own_6d && strcmp(with_6d, "1") != 0)) {
         fprintf(stderr, "usage: %s " SPEED_RUN_USAGE " [preset=paper_mode] [attitude=A] [scheme=S] "
-                "[correction_period=P] [jitter=F] [with_6d=1]\n", argv[0]);
+                "[correction_period=P] [jitter=F] [with_6d=1|own]\n", argv[0]);
         return 2;
     }
     params = params_of(argc, argv);
@@ -158,7 +173,8 @@ int main(int argc, char **argv)
     }
     dt[0] = (sepahrs_real)run.dt;
     dt[1] = (sepahrs_real)(jitter == NULL ? run.dt : (1.0 + atof(jitter)) * run.dt);
-    any = with_6d ? updates_with_6d(&run, samples, dt, &state, &state_6d) : updates(&run, samples, dt, &state);
+    any = with_6d == NULL ? updates(&run, samples, dt, &state)
+                          : updates_with_6d(&run, samples, dt, &state, own_6d ? NULL : &state_6d);
     sepahrs_get_quaternion(&state, q);
     printf("%.6f %.6f %.6f %.6f status %u\n", (double)q[0], (double)q[1], (double)q[2], (double)q[3], (unsigned)any);
     return 0;

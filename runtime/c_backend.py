@@ -113,6 +113,7 @@ def library():
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
         "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 7]),
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
+        "sepahrs_get_quaternion_6d": (status_type, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
         "sepahrs_get_euler": (None, [state, real_pointer]),
         "sepahrs_get_euler_zyx": (None, [state, real_pointer]),
@@ -232,6 +233,11 @@ class CBackend:
 
     def quaternion(self):
         return self._got(library().sepahrs_get_quaternion, 4)
+
+    def quaternion_6d(self):
+        """The state's 6D quaternion (the heading-offset form), or None in the forms that keep none."""
+        out = (real * 4)()
+        return np.array(out[:]) if library().sepahrs_get_quaternion_6d(self.state, out) == 0 else None
 
     def dcm(self):
         return self._got(library().sepahrs_get_dcm, 9).reshape(3, 3, order="F")

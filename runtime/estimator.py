@@ -325,7 +325,11 @@ class Estimator:
 
     @property
     def quaternion_6d(self) -> np.ndarray | None:
-        """(4,) the same of the filter without the magnetometer (with_6d=True; else None)."""
+        """(4,) the same of the 6D attitude (gyroscope and accelerometer alone): the state's own in the
+        heading-offset form, else the filter without the magnetometer's (with_6d=True); else None."""
+        own = self._state.quaternion_6d()
+        if own is not None:
+            return own
         return None if self._state_6d is None else self._state_6d.quaternion()
 
     @property

@@ -198,6 +198,15 @@ class PythonBackend:
             return np.array(quaternion)
         return np.ravel(getattr(kernels, f"sepahrs_quaternion_in_{self.params.frame}")(quaternion))
 
+    def quaternion_6d(self):
+        """The state's 6D quaternion (the heading-offset form), or None in the forms that keep none."""
+        if self.params.attitude != "heading_offset":
+            return None
+        attitude = part(self.motion, ATTITUDE)[0:4]
+        if self.params.frame == "enu":
+            return np.array(attitude)
+        return np.ravel(getattr(kernels, f"sepahrs_quaternion_in_{self.params.frame}")(attitude))
+
     def dcm_in_enu(self):
         attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":

@@ -1,7 +1,8 @@
 """The benches' C drivers build warning-free and count what they say they count.
 
 - bench/speed_driver.c: with_6d=1 leaves the 9D state's output as it is without it (the 6D state runs beside it),
-  preset=paper_mode runs another filter, an unknown preset is a usage error;
+  with_6d=own reads the state's own 6D quaternion where the form keeps one, preset=paper_mode runs another
+  filter, an unknown preset is a usage error;
 - bench/classic_driver.c: Madgwick's and Mahony's filters keep a unit quaternion, settle at rest on the up the
   accelerometer reads, and an unknown filter is a usage error (bench/tradeoff.py checks them against the ahrs
   package on BROAD).
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sepahrs.runtime import Status
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,6 +53,16 @@ def test_the_6d_state_beside_leaves_the_9d_output_as_it_is(built):
     alone, beside = (output(drivers["speed"], samples, dt, 3000, *options) for options in ([], ["with_6d=1"]))
     assert alone == beside
     assert alone[-1] == "0"  # the status flags of every update: none
+
+
+def test_the_own_6d_read_needs_the_heading_offset_form(built):
+    """with_6d=own reads sepahrs_get_quaternion_6d beside the 9D quaternion: no flag in the heading-offset form (the
+    9D output as without it), SEPAHRS_ERROR_PARAMS in the DCM form, which keeps no 6D attitude."""
+    drivers, samples, dt = built
+    offset = ["attitude=2"]  # SEPAHRS_ATTITUDE_HEADING_OFFSET
+    alone, own = (output(drivers["speed"], samples, dt, 3000, *offset, *options) for options in ([], ["with_6d=own"]))
+    assert alone == own and own[-1] == "0"
+    assert int(output(drivers["speed"], samples, dt, 10, "with_6d=own")[-1]) & int(Status.ERROR_PARAMS)
 
 
 def test_the_paper_preset_runs_another_filter_and_an_unknown_preset_is_refused(built):

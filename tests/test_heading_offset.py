@@ -4,7 +4,9 @@ that only the magnetometer channel writes.
 - the 9D quaternion the getters read is the stored 6D attitude turned by the offset, [w 0 0 z] (x) q_6D;
 - without a magnetometer the offset stays the identity, bit for bit, and the form is the quaternion form's 6D run;
 - with one it is the quaternion form re-expressed: the same filter, the same quaternions to rounding, over a
-  recording with a magnet passing (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's).
+  recording with a magnet passing (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's);
+- its 6D quaternion (sepahrs_get_quaternion_6d, Estimator.quaternion_6d) is the run without the magnetometer's,
+  from the same state; the other forms keep none.
 """
 from functools import lru_cache
 
@@ -62,3 +64,27 @@ def test_with_a_magnetometer_it_is_the_quaternion_form_to_rounding(backend):
          for attitude in ("heading_offset", "quaternion")}
     signs = np.sign(np.sum(q["heading_offset"] * q["quaternion"], axis=1))[:, None]
     assert np.max(np.abs(q["heading_offset"] - signs * q["quaternion"])) < 1e-9
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("frame", ["enu", "ned"])
+def test_the_6d_quaternion_is_the_state_s_own_and_the_6d_run_s(backend, frame):
+    """quaternion_6d (sepahrs_get_quaternion_6d) in the heading-offset form: the 9D run's own 6D attitude, bit for
+    bit the quaternion of the run without the magnetometer, in the output frame, without a second filter."""
+    r = recording()
+    nine, six = (Estimator(attitude="heading_offset", frame=frame, backend=backend) for _ in range(2))
+    for k in range(len(r.gyr)):
+        nine.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
+        six.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
+        if k % 250 == 249:
+            np.testing.assert_array_equal(nine.quaternion_6d, six.quaternion)
+    assert np.max(np.abs(nine.quaternion - nine.quaternion_6d)) > 0.01  # the 9D heading is the magnetometer's
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
+def test_the_other_forms_keep_no_6d_attitude(backend, attitude):
+    est = Estimator(attitude=attitude, backend=backend)
+    est.update([0.01, 0.0, 0.0], [0.0, 0.0, 9.81], [20.0, 0.0, -40.0], dt=0.01)
+    assert est.quaternion_6d is None
+    assert est._state.quaternion_6d() is None  # sepahrs_get_quaternion_6d: SEPAHRS_ERROR_PARAMS

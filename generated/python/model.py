@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "1f357ca189a3ca37"
+MODEL_HASH = "640d5b55ba9adca1"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

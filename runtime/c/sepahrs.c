@@ -317,6 +317,20 @@ void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[
     }
 }
 
+sepahrs_status sepahrs_get_quaternion_6d(const sepahrs_state *state, sepahrs_real quaternion[4])
+{
+    if (state->kernels == NULL || state->params.attitude != SEPAHRS_ATTITUDE_HEADING_OFFSET) {
+        memcpy(quaternion, IDENTITY_QUATERNION, sizeof IDENTITY_QUATERNION);
+        return SEPAHRS_ERROR_PARAMS;
+    }
+    if (state->params.frame == SEPAHRS_FRAME_ENU) {
+        memcpy(quaternion, motion(state)->attitude, 4 * sizeof *quaternion); /* entries 0-3: the 6D quaternion */
+    } else {
+        FRAMES[state->params.frame].quaternion(motion(state)->attitude, quaternion);
+    }
+    return SEPAHRS_OK;
+}
+
 /* The DCM C_{ENU->b}. */
 static void dcm_in_enu(const sepahrs_state *state, sepahrs_real dcm[9])
 {

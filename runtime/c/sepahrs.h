@@ -164,6 +164,12 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
  * turn between corrections). */
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4]);
 
+/* The 6D attitude (gyroscope and accelerometer alone) as a quaternion [w x y z] (body -> the params' frame;
+ * its heading is the gyroscope's since the start): in the heading-offset form the state's own, which the
+ * magnetometer never writes (SEPAHRS_OK). The other forms keep no 6D attitude (a second state updated
+ * without the magnetometer gives it): SEPAHRS_ERROR_PARAMS and the identity, as for a state not configured. */
+sepahrs_status sepahrs_get_quaternion_6d(const sepahrs_state *state, sepahrs_real quaternion[4]);
+
 /* The attitude as the DCM C_{n->b}, column-major, n the params' frame. */
 void sepahrs_get_dcm(const sepahrs_state *state, sepahrs_real dcm[9]);
 
