@@ -192,20 +192,20 @@ class PythonBackend:
             biases[k] = self.estimated_bias()
         return quaternions, biases, status
 
-    def quaternion(self):
-        quaternion = part(self.motion, QUATERNION)
+    def in_frame(self, quaternion):
+        """A quaternion body -> ENU given in the params' frame."""
         if self.params.frame == "enu":
             return np.array(quaternion)
         return np.ravel(getattr(kernels, f"sepahrs_quaternion_in_{self.params.frame}")(quaternion))
+
+    def quaternion(self):
+        return self.in_frame(part(self.motion, QUATERNION))
 
     def quaternion_6d(self):
         """The state's 6D quaternion (the heading-offset form), or None in the forms that keep none."""
         if self.params.attitude != "heading_offset":
             return None
-        attitude = part(self.motion, ATTITUDE)[0:4]
-        if self.params.frame == "enu":
-            return np.array(attitude)
-        return np.ravel(getattr(kernels, f"sepahrs_quaternion_in_{self.params.frame}")(attitude))
+        return self.in_frame(part(self.motion, ATTITUDE)[0:4])
 
     def dcm_in_enu(self):
         attitude = part(self.motion, ATTITUDE)

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "640d5b55ba9adca1"
+MODEL_HASH = "95501228f266a8b3"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -307,14 +307,19 @@ static const frame_conversions FRAMES[3] = {
     {NULL, NULL}, {sepahrs_quaternion_in_ned, sepahrs_dcm_in_ned}, {sepahrs_quaternion_in_nwu, sepahrs_dcm_in_nwu},
 };
 
+/* A quaternion body -> ENU given in the params' frame. */
+static void quaternion_in_frame(const sepahrs_state *state, const sepahrs_real enu[4], sepahrs_real quaternion[4])
+{
+    if (state->kernels == NULL || state->params.frame == SEPAHRS_FRAME_ENU) {
+        memcpy(quaternion, enu, 4 * sizeof *quaternion);
+    } else {
+        FRAMES[state->params.frame].quaternion(enu, quaternion);
+    }
+}
+
 void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[4])
 {
-    const sepahrs_real *kept = state->kernels != NULL ? motion(state)->quaternion : IDENTITY_QUATERNION;
-    if (state->kernels == NULL || state->params.frame == SEPAHRS_FRAME_ENU) {
-        memcpy(quaternion, kept, 4 * sizeof *quaternion);
-    } else {
-        FRAMES[state->params.frame].quaternion(kept, quaternion);
-    }
+    quaternion_in_frame(state, state->kernels != NULL ? motion(state)->quaternion : IDENTITY_QUATERNION, quaternion);
 }
 
 sepahrs_status sepahrs_get_quaternion_6d(const sepahrs_state *state, sepahrs_real quaternion[4])
@@ -323,11 +328,7 @@ sepahrs_status sepahrs_get_quaternion_6d(const sepahrs_state *state, sepahrs_rea
         memcpy(quaternion, IDENTITY_QUATERNION, sizeof IDENTITY_QUATERNION);
         return SEPAHRS_ERROR_PARAMS;
     }
-    if (state->params.frame == SEPAHRS_FRAME_ENU) {
-        memcpy(quaternion, motion(state)->attitude, 4 * sizeof *quaternion); /* entries 0-3: the 6D quaternion */
-    } else {
-        FRAMES[state->params.frame].quaternion(motion(state)->attitude, quaternion);
-    }
+    quaternion_in_frame(state, motion(state)->attitude, quaternion); /* entries 0-3: the 6D quaternion */
     return SEPAHRS_OK;
 }
 
