@@ -111,7 +111,7 @@ def library():
         "sepahrs_params_problem": (ctypes.c_char_p, [params]),
         "sepahrs_init": (status_type, [state, params]),
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
-        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 7]),
+        "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 8]),
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
         "sepahrs_get_quaternion_6d": (status_type, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
@@ -218,13 +218,16 @@ class CBackend:
         dt_in.value = dt
         return self._update(self.state, gyr_in, acc_in, None if mag is None else mag_in, dt_in)
 
-    def run(self, gyr, acc, mag, dt):
-        """N samples through sepahrs_update_batch -> (quaternions (N, 4), biases (N, 3), status (N,))."""
+    def run(self, gyr, acc, mag, dt, with_6d=False):
+        """N samples through sepahrs_update_batch -> (quaternions (N, 4), 6D quaternions (N, 4) if with_6d and
+        the form keeps a 6D attitude else None, biases (N, 3), status (N,))."""
         n = len(gyr)
         quaternions, biases = np.empty((n, 4)), np.empty((n, 3))
+        quaternions_6d = np.empty((n, 4)) if with_6d and self.params.attitude == "heading_offset" else None
         status = np.empty(n, dtype=np.uint32)
-        library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, biases, status)))
-        return quaternions, biases, status.astype(np.int64)
+        library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, quaternions_6d,
+                                                                      biases, status)))
+        return quaternions, quaternions_6d, biases, status.astype(np.int64)
 
     def _got(self, getter, size):
         out = (real * size)()

@@ -214,9 +214,12 @@ class Estimator:
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
                     reason, and the estimator is left as before the call (MAG_REJECTED: at a correction, for
                     the interval's latest magnetometer sample)
-    with_6d         False (default); True: a second filter runs on the same samples without the magnetometer,
-                    whose quaternion is `quaternion_6d` and each Result's (as VQF's quat6D; with a separated
-                    scheme its tilt is the 9D one's, bit for bit with the DCM); twice the cost
+    with_6d         False (default); True: each Result carries `quaternion_6d`, the attitude of the same run
+                    without the magnetometer (as VQF's quat6D). The heading-offset form keeps it in its own
+                    state: no second filter (only the 6D quaternion's copy per sample). The other forms run
+                    a second filter on the same samples without the magnetometer, whose quaternion is also
+                    `quaternion_6d` (with a separated scheme its tilt is the 9D one's, bit for bit with the
+                    DCM); twice the cost
 
     Units are checked once (unit_doubts): on the first run's samples, or on the first UNIT_CHECK_SAMPLES
     updates' if updates come first; a gyroscope that looks to be in deg/s or an accelerometer in g warns
@@ -236,9 +239,12 @@ class Estimator:
         backend = _backend_class(self.backend)
         self.samples = 0             # samples processed so far: the index strict mode reports
         self._state = backend(self.params)
-        self._state_6d = backend(self.params) if self.with_6d else None
+        # the 6D attitude: the heading-offset form's own, else a second filter without the magnetometer's
+        keeps_6d = self.params.attitude == "heading_offset"
+        self._state_6d = backend(self.params) if self.with_6d and not keeps_6d else None
         fast_update = getattr(self._state, "fast_update", None)  # the C backend's call without ctypes, if built
-        self._fast_update = None if fast_update is None or self.with_6d else fast_update(STATUS_FLAGS)
+        # the fast path updates the one state: none beside a second filter
+        self._fast_update = None if fast_update is None or self._state_6d is not None else fast_update(STATUS_FLAGS)
         self._last_timestamp: float | None = None  # s, of the previous run(timestamps=...), for its first dt
 
     def update(self, gyr: ArrayLike, acc: ArrayLike, mag: ArrayLike | None = None, dt: float | None = None) -> Status:
@@ -281,15 +287,17 @@ class Estimator:
         if self._unit_samples is not None:
             self._check_units(gyr, acc)
         snapshot = self._state.snapshot() if self.strict else None
-        quaternion, bias, status = self._state.run(gyr, acc, mag, dt)
+        quaternion, quaternion_6d, bias, status = self._state.run(gyr, acc, mag, dt, with_6d=self.with_6d)
         if self.strict:
             rejected = np.flatnonzero(status & REJECTED)
             if rejected.size:
                 self._refuse(int(rejected[0]), int(status[rejected[0]]), snapshot)
-        quaternion_6d = None if self._state_6d is None else read_only(self._state_6d.run(gyr, acc, None, dt)[0])
+        if self._state_6d is not None:
+            quaternion_6d = self._state_6d.run(gyr, acc, None, dt)[0]
         self.samples += len(status)
         self._last_timestamp = None if timestamps is None else float(np.asarray(timestamps)[-1])
-        return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame, quaternion_6d)
+        return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame,
+                      None if quaternion_6d is None else read_only(quaternion_6d))
 
     def _intervals(self, n: int, dt: ArrayLike | None, timestamps: ArrayLike | None) -> np.ndarray:
         """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""

@@ -178,19 +178,22 @@ class PythonBackend:
             status |= restart
         return status | self.filtered(sample)
 
-    def run(self, gyr, acc, mag, dt):
-        """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), biases (N, 3),
-        status (N,))."""
+    def run(self, gyr, acc, mag, dt, with_6d=False):
+        """N samples (N x 3 arrays, mag None or with NaN rows, dt (N,)) -> (quaternions (N, 4), 6D quaternions
+        (N, 4) if with_6d and the form keeps a 6D attitude else None, biases (N, 3), status (N,))."""
         n = len(gyr)
         quaternions, biases = np.empty((n, 4)), np.empty((n, 3))
+        quaternions_6d = np.empty((n, 4)) if with_6d and self.params.attitude == "heading_offset" else None
         status = np.empty(n, dtype=np.int64)
         gyr, acc, dt = gyr.tolist(), acc.tolist(), dt.tolist()
         mag = [None] * n if mag is None else mag.tolist()
         for k in range(n):
             status[k] = self.update(gyr[k], acc[k], mag[k], dt[k])
             quaternions[k] = self.quaternion()
+            if quaternions_6d is not None:
+                quaternions_6d[k] = self.quaternion_6d()
             biases[k] = self.estimated_bias()
-        return quaternions, biases, status
+        return quaternions, quaternions_6d, biases, status
 
     def in_frame(self, quaternion):
         """A quaternion body -> ENU given in the params' frame."""

@@ -525,8 +525,10 @@ def test_getters_of_a_state_never_initialised_give_the_identity():
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_c_batch_refuses_null_inputs_instead_of_reading_them(compiler, tmp_path, precision):
-    """gyr, acc or dt NULL with n > 0 (a NULL read before: a crash): SEPAHRS_ERROR_PARAMS for the call and every
-    row, the rows' outputs the unchanged state's, the state unchanged; n = 0 with every array NULL stays
+    """gyr, acc or dt NULL with n > 0 (a NULL read before: a crash), or out_quaternion_6d in the DCM form (no 6D
+    attitude): SEPAHRS_ERROR_PARAMS for the call and every row, the rows' outputs the unchanged state's (the 6D
+    rows the identity), the state unchanged; in the heading-offset form out_quaternion_6d gets each sample's
+    sepahrs_get_quaternion_6d; n = 0 with every array NULL stays
     SEPAHRS_OK, and the state runs the next batch as usual (tests/c/batch_arguments_driver.c, built with the
     strict flags from runtime/c and the generated filter: the sources, not the backend's cached library).
     The Python backend takes arrays, never NULL: nothing to mirror there."""

@@ -88,3 +88,53 @@ def test_the_other_forms_keep_no_6d_attitude(backend, attitude):
     est.update([0.01, 0.0, 0.0], [0.0, 0.0, 9.81], [20.0, 0.0, -40.0], dt=0.01)
     assert est.quaternion_6d is None
     assert est._state.quaternion_6d() is None  # sepahrs_get_quaternion_6d: SEPAHRS_ERROR_PARAMS
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("frame", ["enu", "ned"])
+def test_with_6d_the_run_s_6d_quaternions_are_the_state_s_own(backend, frame):
+    """with_6d=True in the heading-offset form: Result.quaternion_6d (sepahrs_update_batch's out_quaternion_6d for
+    backend c) is bit for bit the quaternion of the run without the magnetometer and, sample for sample, the
+    quaternion_6d after each update; the 9D quaternions are those of a run without with_6d."""
+    r = recording()
+    dt = 1.0 / r.rate
+    both = Estimator(attitude="heading_offset", frame=frame, backend=backend, with_6d=True).run(r.gyr, r.acc, r.mag,
+                                                                                              dt=dt)
+    six = Estimator(attitude="heading_offset", frame=frame, backend=backend).run(r.gyr, r.acc, None, dt=dt)
+    nine = Estimator(attitude="heading_offset", frame=frame, backend=backend).run(r.gyr, r.acc, r.mag, dt=dt)
+    np.testing.assert_array_equal(both.quaternion_6d, six.quaternion)
+    np.testing.assert_array_equal(both.quaternion, nine.quaternion)
+    assert not both.quaternion_6d.flags.writeable
+    per_sample = Estimator(attitude="heading_offset", frame=frame, backend=backend, with_6d=True)
+    for k in range(len(r.gyr)):
+        per_sample.update(r.gyr[k], r.acc[k], r.mag[k], dt=dt)
+        np.testing.assert_array_equal(per_sample.quaternion_6d, both.quaternion_6d[k])
+
+
+def backends_made(monkeypatch, backend):
+    """A list that gets the parameters of every backend state made from now on."""
+    from sepahrs.runtime.estimator import _backend_class
+
+    made, cls = [], _backend_class(backend)
+    original = cls.__init__
+
+    def counted(self, params):
+        made.append(params)
+        original(self, params)
+
+    monkeypatch.setattr(cls, "__init__", counted)
+    return made
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_with_6d_makes_no_second_state_in_the_heading_offset_form(monkeypatch, backend):
+    """with_6d=True: one backend state in the heading-offset form (and after reset), C's per-sample fast path kept;
+    the other forms make a second one, updated without the magnetometer, and leave the fast path."""
+    made = backends_made(monkeypatch, backend)
+    est = Estimator(attitude="heading_offset", backend=backend, with_6d=True)
+    est.reset()
+    assert len(made) == 2 and est._state_6d is None  # one state per construction and per reset
+    assert (est._fast_update is not None) == (backend == "c")
+    made.clear()
+    other = Estimator(attitude="quaternion", backend=backend, with_6d=True)
+    assert len(made) == 2 and other._state_6d is not None and other._fast_update is None

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "95501228f266a8b3"
+MODEL_HASH = "e1fd4d7dbd09f9d5"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -272,20 +272,31 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
     return status | filtered(state, &sample);
 }
 
+/* 1 if the state keeps a 6D attitude of its own (sepahrs_get_quaternion_6d's SEPAHRS_OK). */
+static int keeps_6d(const sepahrs_state *state)
+{
+    return state->kernels != NULL && state->params.attitude == SEPAHRS_ATTITUDE_HEADING_OFFSET;
+}
+
 sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahrs_real *restrict gyr,
                                     const sepahrs_real *restrict acc, const sepahrs_real *restrict mag,
                                     const sepahrs_real *restrict dt, sepahrs_real *restrict out_quaternion,
-                                    sepahrs_real *restrict out_bias, sepahrs_status *restrict out_status)
+                                    sepahrs_real *restrict out_quaternion_6d, sepahrs_real *restrict out_bias,
+                                    sepahrs_status *restrict out_status)
 {
-    int inputs_missing = gyr == NULL || acc == NULL || dt == NULL; /* every sample refused, the state kept */
+    /* inputs missing, or a 6D output the form has none for: every sample refused, the state kept */
+    int refused = gyr == NULL || acc == NULL || dt == NULL || (out_quaternion_6d != NULL && !keeps_6d(state));
     sepahrs_status any = SEPAHRS_OK;
     size_t k;
     for (k = 0; k < n; ++k) {
         const sepahrs_real *mag_row = mag != NULL ? mag + 3 * k : NULL;
-        sepahrs_status status = inputs_missing ? SEPAHRS_ERROR_PARAMS
-                                               : sepahrs_update(state, gyr + 3 * k, acc + 3 * k, mag_row, dt[k]);
+        sepahrs_status status = refused ? SEPAHRS_ERROR_PARAMS
+                                        : sepahrs_update(state, gyr + 3 * k, acc + 3 * k, mag_row, dt[k]);
         if (out_quaternion != NULL) {
             sepahrs_get_quaternion(state, out_quaternion + 4 * k);
+        }
+        if (out_quaternion_6d != NULL) {
+            sepahrs_get_quaternion_6d(state, out_quaternion_6d + 4 * k);
         }
         if (out_bias != NULL) {
             sepahrs_get_bias(state, out_bias + 3 * k);
@@ -324,7 +335,7 @@ void sepahrs_get_quaternion(const sepahrs_state *state, sepahrs_real quaternion[
 
 sepahrs_status sepahrs_get_quaternion_6d(const sepahrs_state *state, sepahrs_real quaternion[4])
 {
-    if (state->kernels == NULL || state->params.attitude != SEPAHRS_ATTITUDE_HEADING_OFFSET) {
+    if (!keeps_6d(state)) {
         memcpy(quaternion, IDENTITY_QUATERNION, sizeof IDENTITY_QUATERNION);
         return SEPAHRS_ERROR_PARAMS;
     }

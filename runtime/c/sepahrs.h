@@ -144,10 +144,13 @@ sepahrs_status sepahrs_update(sepahrs_state *state, const sepahrs_real gyr[3], c
 
 /* n samples, each as sepahrs_update: gyr, acc and mag are row-major n x 3 (mag NULL: all missing; a row
  * with a NaN: that sample missing), dt[n] s. Writes after each sample the quaternion to out_quaternion
- * (n x 4, row-major), the gyroscope bias to out_bias (n x 3, rad/s) and the status to out_status (n),
- * each unless NULL. Returns the OR of the statuses.
- * gyr, acc or dt NULL (with n > 0): every sample's status is SEPAHRS_ERROR_PARAMS (the outputs written as for a
- * refused sample: the unchanged state's quaternion and bias), the state unchanged; n = 0 does nothing (SEPAHRS_OK).
+ * (n x 4, row-major), the 6D quaternion to out_quaternion_6d (n x 4, as sepahrs_get_quaternion_6d), the
+ * gyroscope bias to out_bias (n x 3, rad/s) and the status to out_status (n), each unless NULL. Returns the
+ * OR of the statuses.
+ * gyr, acc or dt NULL, or out_quaternion_6d not NULL where the state keeps no 6D attitude (the forms other than
+ * the heading-offset one), with n > 0: every sample's status is SEPAHRS_ERROR_PARAMS (the outputs written as for
+ * a refused sample: the unchanged state's quaternion, 6D quaternion (the identity where it keeps none) and
+ * bias), the state unchanged; n = 0 does nothing (SEPAHRS_OK).
  * The output arrays must not overlap the inputs, each other or *state (restrict): each row's outputs are
  * written after its sample is read and before the next is, so out_quaternion over gyr, say, would feed the
  * outputs back in as later samples. The inputs may overlap one another (they are only read). A refused call
@@ -156,6 +159,7 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
                                     const sepahrs_real *SEPAHRS_RESTRICT acc, const sepahrs_real *SEPAHRS_RESTRICT mag,
                                     const sepahrs_real *SEPAHRS_RESTRICT dt,
                                     sepahrs_real *SEPAHRS_RESTRICT out_quaternion,
+                                    sepahrs_real *SEPAHRS_RESTRICT out_quaternion_6d,
                                     sepahrs_real *SEPAHRS_RESTRICT out_bias,
                                     sepahrs_status *SEPAHRS_RESTRICT out_status);
 

@@ -203,6 +203,7 @@ static void non_finite_gyroscope_or_dt_is_rejected(checked_estimator *e)
 static void random_samples_keep_the_state_finite(checked_estimator *e, long samples)
 {
     sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH], bias[3 * BATCH];
+    sepahrs_real q_6d[4 * BATCH], *out_6d = keeps_6d(e) ? q_6d : NULL;
     sepahrs_status statuses[BATCH], status;
     long done = 0;
     int k, i;
@@ -219,8 +220,9 @@ static void random_samples_keep_the_state_finite(checked_estimator *e, long samp
             dt[k] = random_dt();
         }
         if (batch) {
-            status = sepahrs_update_batch(&e->state, (size_t)n, gyr, acc, mag_null ? NULL : mag, dt, q, bias, statuses);
-            check_batch(e, (size_t)n, status, q, statuses);
+            status = sepahrs_update_batch(&e->state, (size_t)n, gyr, acc, mag_null ? NULL : mag, dt, q, out_6d, bias,
+                                          statuses);
+            check_batch(e, (size_t)n, status, q, out_6d, statuses);
             CHECK(all_finite(bias, 3 * n), "a batch wrote a bias that is not finite");
         } else {
             status = sepahrs_update(&e->state, gyr, acc, mag_null ? NULL : mag, dt[0]);

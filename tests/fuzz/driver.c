@@ -82,10 +82,12 @@ static void checked_update(checked_estimator *e, int k)
     ++calls;
 }
 
-/* A batch with NaN rows (missing magnetometer), a NULL magnetometer every other call, and NULL outputs. */
+/* A batch with NaN rows (missing magnetometer), a NULL magnetometer every other call, and NULL outputs; with
+ * the outputs the 6D quaternions too where the form keeps them. */
 static void checked_batch(checked_estimator *e, int k0, int mag_null, int outputs)
 {
-    sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH];
+    sepahrs_real gyr[3 * BATCH], acc[3 * BATCH], mag[3 * BATCH], dt[BATCH], q[4 * BATCH], q_6d[4 * BATCH];
+    sepahrs_real *out_6d = outputs && keeps_6d(e) ? q_6d : NULL;
     sepahrs_status statuses[BATCH], returned;
     int k;
     for (k = 0; k < BATCH; ++k) {
@@ -96,8 +98,8 @@ static void checked_batch(checked_estimator *e, int k0, int mag_null, int output
         }
     }
     returned = sepahrs_update_batch(&e->state, BATCH, gyr, acc, mag_null ? NULL : mag, dt, outputs ? q : NULL,
-                                    NULL, outputs ? statuses : NULL);
-    check_batch(e, BATCH, returned, outputs ? q : NULL, outputs ? statuses : NULL);
+                                    out_6d, NULL, outputs ? statuses : NULL);
+    check_batch(e, BATCH, returned, outputs ? q : NULL, out_6d, outputs ? statuses : NULL);
     ++calls;
 }
 
@@ -113,7 +115,8 @@ static void run_estimator(const sepahrs_params *params)
         checked_batch(&e, SAMPLES + BATCH * k, k % 2, k % 4 != 3);
     }
     checked_batch(&e, 0, 0, 1);
-    CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK || !is_configured(&e),
+    CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK ||
+              !is_configured(&e),
           "an empty batch changed something");
 }
 

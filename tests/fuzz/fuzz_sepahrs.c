@@ -234,15 +234,16 @@ static void trace_result(sepahrs_status status, const sepahrs_state *state)
 static void batch_checked(checked_estimator *e, reader *r, size_t n, int mag_null)
 {
     sepahrs_real gyr[3 * MAX_BATCH], acc[3 * MAX_BATCH], mag[3 * MAX_BATCH], dt[MAX_BATCH], q[4 * MAX_BATCH];
+    sepahrs_real q_6d[4 * MAX_BATCH], *out_6d = keeps_6d(e) ? q_6d : NULL;
     sepahrs_status statuses[MAX_BATCH], returned;
     size_t k;
     for (k = 0; k < n; ++k) {
         decoded_sample(r, gyr + 3 * k, acc + 3 * k, mag + 3 * k, dt + k);
         trace_sample("batch row", gyr + 3 * k, acc + 3 * k, mag_null ? NULL : mag + 3 * k, dt[k]);
     }
-    returned = sepahrs_update_batch(&e->state, n, gyr, acc, mag_null ? NULL : mag, dt, q, NULL, statuses);
+    returned = sepahrs_update_batch(&e->state, n, gyr, acc, mag_null ? NULL : mag, dt, q, out_6d, NULL, statuses);
     trace_result(returned, &e->state);
-    check_batch(e, n, returned, q, statuses);
+    check_batch(e, n, returned, q, out_6d, statuses);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)

@@ -14,6 +14,7 @@
  *   - the attitude from the getters is finite and normalised: | |q| - 1 | and
  *     max |C^T C - I| within NORM_TOLERANCE, the Euler angles finite;
  *   - the gyroscope bias (sepahrs_get_bias) finite, and the memory's (sepahrs_get_memory);
+ *   - a batch's 6D quaternions (the heading-offset form) finite and normalised, the last row the getter's;
  *   - what the kernels' validity checks keep finite: every entry of the memory (bias, rest detector, field
  *     monitor; heading_aligned 0 or 1) and the motion's accelerometer low-pass; the field of
  *     sepahrs_get_field when it is known.
@@ -181,15 +182,31 @@ static inline void checked_init(checked_estimator *e, const sepahrs_params *para
     check_after_call(e, is_configured(e) ? SEPAHRS_NOT_INITIALISED : e->init_status, 1);
 }
 
+/* 1 if the estimator keeps a 6D attitude of its own (the heading-offset form): a batch may ask for it. */
+static inline int keeps_6d(const checked_estimator *e)
+{
+    return is_configured(e) && e->params.attitude == SEPAHRS_ATTITUDE_HEADING_OFFSET;
+}
+
 /* After a batch of n samples that returned `returned`: the state, and with the outputs (q n x 4, statuses n;
- * NULL if not asked for) each row's status and unit quaternion, their OR, and the last row against the getter. */
+ * NULL if not asked for) each row's status and unit quaternion, their OR, and the last row against the getter;
+ * the same for the 6D quaternions q_6d (n x 4, NULL if not asked for). */
 static inline void check_batch(const checked_estimator *e, size_t n, sepahrs_status returned, const sepahrs_real *q,
-                               const sepahrs_status *statuses)
+                               const sepahrs_real *q_6d, const sepahrs_status *statuses)
 {
     sepahrs_status any = SEPAHRS_OK;
     sepahrs_real q_now[4];
     size_t k;
     check_after_call(e, returned, 0);
+    if (q_6d != NULL && is_configured(e)) {
+        for (k = 0; k < n; ++k) {
+            CHECK(all_finite(q_6d + 4 * k, 4) && quaternion_norm_error(q_6d + 4 * k) <= NORM_TOLERANCE,
+                  "batch 6D quaternion row %u not a unit quaternion", (unsigned)k);
+        }
+        CHECK(sepahrs_get_quaternion_6d(&e->state, q_now) == SEPAHRS_OK, "a batch's 6D output without a 6D state");
+        CHECK(n == 0 || memcmp(q_now, q_6d + 4 * (n - 1), sizeof q_now) == 0,
+              "last batch 6D row differs from the getter");
+    }
     if (q == NULL || statuses == NULL) {
         return;
     }
