@@ -15,7 +15,7 @@ from functools import cached_property
 
 import casadi as ca
 
-from . import canonical, errors, estimator, frames, kinematics, position_sensors, schemes
+from . import canonical, errors, estimator, frames, kinematics, position_sensors, schemes, smoother
 from .correction import accel_stage, mag_stage
 from .parameters import ParameterSymbols
 
@@ -34,6 +34,10 @@ SHAPES = {
     "interval": (1, 1), "hard_iron": (3, 1), "W": (3, 3), "uncertainty": (1, 1), "converged": (1, 1), "C_0": (3, 3), "angles": (3, 1), "field": (2, 1), "C_a": (3, 3), "C_m": (3, 3), "dC_cor": (3, 3),
     "up_per_acc": (3, 3), "up_per_mag": (3, 3), "heading_per_acc": (1, 3), "heading_per_mag": (1, 3),
     "c2_per_acc": (3, 3), "c3_per_acc": (3, 3), "c2_per_mag": (3, 3), "c3_per_mag": (3, 3),
+    "bias": (3, 1), "bias_forward": (3, 1), "bias_backward": (3, 1), "covariance_forward": (6, 1),
+    "covariance_backward": (6, 1), "acc_strapdown": (3, 1), "y": (3, 1), "v": (3, 1), "y_next": (3, 1),
+    "v_next": (3, 1), "weight": (1, 1), "correction": (4, 1), "correction_next": (4, 1), "q_6d": (4, 1),
+    "q_forward": (4, 1), "q_9d": (4, 1),
 }
 
 
@@ -160,6 +164,25 @@ def filter_kernels():
     return kernels
 
 
+def smoother_kernels():
+    """The offline smoother's steps (derive/smoother.py): the runtimes run the passes and loop over the samples."""
+    return [
+        Kernel("smoother_fused_bias", ("bias_forward", "covariance_forward", "bias_backward", "covariance_backward"),
+               ("bias",), smoother.fused_bias, "the gyro bias of both passes, weighted by their information",
+               "filter"),
+        Kernel("smoother_strapdown_step", ("q", "gyr", "bias", "dt"), ("q_next",), smoother.strapdown_step,
+               "q (x) Exp((gyr - bias) dt), normalised", "filter"),
+        Kernel("smoother_acc_in_strapdown_frame", (PARAMS, "q", "acc"), ("acc_strapdown", "weight"),
+               smoother.acc_in_strapdown_frame, "R(q) acc and 1, or 0 and 0 for an invalid accelerometer", "filter"),
+        Kernel("smoother_lowpass_step", (PARAMS, "dt", "y", "v", "acc_strapdown", "weight"), ("y_next", "v_next"),
+               smoother.lowpass_stepped, "the accelerometer low-pass's step in the strapdown frame", "filter"),
+        Kernel("smoother_tilt_corrected", ("correction", "q", "y"), ("correction_next", "q_6d"),
+               smoother.tilt_corrected, "the accumulated tilt correction and the 6D attitude", "filter"),
+        Kernel("smoother_heading_kept", ("q_forward", "q_6d"), ("q_9d",), smoother.heading_kept,
+               "the 6D attitude turned about up onto the forward pass's heading", "filter"),
+    ]
+
+
 def paper_kernels():
     """The paper's equations as functions, and its filter as one fused update per scheme (predict with the
     exact step, correct, re-orthonormalise; step angles |gyr| dt up to SERIES_MAX_ANGLE = 1 rad)."""
@@ -233,4 +256,4 @@ def analysis_kernels():
 
 def all_kernels():
     """Everything `sepahrs generate` emits, in a stable order."""
-    return frame_kernels() + filter_kernels() + paper_kernels() + analysis_kernels()
+    return frame_kernels() + filter_kernels() + smoother_kernels() + paper_kernels() + analysis_kernels()

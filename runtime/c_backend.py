@@ -28,6 +28,7 @@ RUNTIME_C = Path(__file__).resolve().parent / "c"
 GENERATED_C = Path(generated.__file__).resolve().parent / "c"
 SOURCES = (RUNTIME_C / "sepahrs.c", GENERATED_C / "sepahrs_filter_double.c")
 BUILD_FLAGS = ("-O2", "-std=c99", "-shared", "-fPIC")
+SMOOTH_WORK_PER_SAMPLE = 9  # sepahrs.h's SEPAHRS_SMOOTH_WORK_PER_SAMPLE: the reals per sample of sepahrs_smooth's work
 real = ctypes.c_double
 real_pointer = ctypes.POINTER(real)
 address = ctypes.c_void_p  # an array's data address (ndarray.ctypes.data): cheaper to get and pass than a typed pointer
@@ -112,6 +113,7 @@ def library():
         "sepahrs_init": (status_type, [state, params]),
         "sepahrs_update": (status_type, [state, real_pointer, real_pointer, real_pointer, real]),
         "sepahrs_update_batch": (status_type, [state, ctypes.c_size_t, *[address] * 8]),
+        "sepahrs_smooth": (status_type, [params, ctypes.c_size_t, *[address] * 9]),
         "sepahrs_get_quaternion": (None, [state, real_pointer]),
         "sepahrs_get_quaternion_6d": (status_type, [state, real_pointer]),
         "sepahrs_get_dcm": (None, [state, real_pointer]),
@@ -227,6 +229,18 @@ class CBackend:
         status = np.empty(n, dtype=np.uint32)
         library().sepahrs_update_batch(self.state, n, *map(_address, (gyr, acc, mag, dt, quaternions, quaternions_6d,
                                                                       biases, status)))
+        return quaternions, quaternions_6d, biases, status.astype(np.int64)
+
+    @staticmethod
+    def smooth(params, gyr, acc, mag, dt):
+        """N samples through sepahrs_smooth -> (quaternions (N, 4), 6D quaternions (N, 4), biases (N, 3), the forward
+        pass's status (N,))."""
+        n = len(gyr)
+        work = np.empty(SMOOTH_WORK_PER_SAMPLE * n)
+        quaternions, quaternions_6d, biases = np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 3))
+        status = np.empty(n, dtype=np.uint32)
+        library().sepahrs_smooth(ctypes.byref(c_params(params)), n, *map(_address, (
+            gyr, acc, mag, dt, work, quaternions, quaternions_6d, biases, status)))
         return quaternions, quaternions_6d, biases, status.astype(np.int64)
 
     def _got(self, getter, size):

@@ -92,6 +92,28 @@ def rejection_reasons(status: int) -> str:
     return "; ".join(reason for flag, reason in REJECTIONS.items() if status & flag)
 
 
+def intervals(n: int, dt: ArrayLike | None, timestamps: ArrayLike | None,
+              previous_timestamp: float | None) -> np.ndarray:
+    """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps (the first dt from previous_timestamp, else equal
+    to the second's)."""
+    if (dt is None) == (timestamps is None):
+        raise ValueError("give exactly one of dt and timestamps")
+    if dt is not None:
+        return _per_sample(dt, n)
+    t = np.asarray(timestamps, dtype=np.float64)
+    if t.shape != (n,):
+        raise ValueError(f"timestamps must have shape ({n},), got {t.shape}")
+    if previous_timestamp is None and n < 2:
+        raise ValueError("the first run with timestamps needs at least 2 samples")
+    previous = previous_timestamp if previous_timestamp is not None else 2 * t[0] - t[1]
+    return np.diff(t, prepend=previous)
+
+
+def rejection_error(index: int, status: int) -> ValueError:
+    """Strict mode's error for the rejected sample `index` (counted from the first sample processed)."""
+    return ValueError(f"sample {index}: {rejection_reasons(status)} (status {Status(status)!r})")
+
+
 def _backend_class(name: str) -> type:
     if name == "c":
         from .c_backend import CBackend
@@ -283,7 +305,7 @@ class Estimator:
         gyr = _rows(gyr, "gyr")
         acc = _rows(acc, "acc", len(gyr))
         mag = None if mag is None else _rows(mag, "mag", len(gyr))
-        dt = self._intervals(len(gyr), dt, timestamps)
+        dt = intervals(len(gyr), dt, timestamps, self._last_timestamp)
         if self._unit_samples is not None:
             self._check_units(gyr, acc)
         snapshot = self._state.snapshot() if self.strict else None
@@ -299,19 +321,26 @@ class Estimator:
         return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame,
                       None if quaternion_6d is None else read_only(quaternion_6d))
 
-    def _intervals(self, n: int, dt: ArrayLike | None, timestamps: ArrayLike | None) -> np.ndarray:
-        """dt (N,) s from a scalar dt, an (N,) dt or (N,) timestamps."""
-        if (dt is None) == (timestamps is None):
-            raise ValueError("give exactly one of dt and timestamps")
-        if dt is not None:
-            return _per_sample(dt, n)
-        t = np.asarray(timestamps, dtype=np.float64)
-        if t.shape != (n,):
-            raise ValueError(f"timestamps must have shape ({n},), got {t.shape}")
-        if self._last_timestamp is None and n < 2:
-            raise ValueError("the first run with timestamps needs at least 2 samples")
-        previous = self._last_timestamp if self._last_timestamp is not None else 2 * t[0] - t[1]
-        return np.diff(t, prepend=previous)
+    def smooth(self, gyr: ArrayLike, acc: ArrayLike, mag: ArrayLike | None = None, dt: ArrayLike | None = None,
+               timestamps: ArrayLike | None = None) -> Result:
+        """The offline estimate of a whole recording, from both directions (sepahrs_smooth): arguments as run's
+        (with timestamps, the first sample's dt equal to the second's). The filter of these params runs forward
+        and over the time-reversed recording; the gyro bias is both passes' fused by their covariances; the tilt
+        is the accelerometer low-passed without lag (tau_acc, forward and backward) in the frame of the
+        gyroscope integrated with that bias; the heading is the forward pass's, turned onto that tilt. The
+        estimator's own state is neither read nor changed. Result.quaternion_6d is the offline tilt with the
+        integrated gyroscope's heading (the same, bit for bit, with or without mag), status the forward pass's
+        flags. strict: ValueError naming the first rejected sample."""
+        gyr = _rows(gyr, "gyr")
+        acc = _rows(acc, "acc", len(gyr))
+        mag = None if mag is None else _rows(mag, "mag", len(gyr))
+        dt = intervals(len(gyr), dt, timestamps, None)
+        quaternion, quaternion_6d, bias, status = _backend_class(self.backend).smooth(self.params, gyr, acc, mag, dt)
+        rejected = np.flatnonzero(status & REJECTED) if self.strict else ()
+        if len(rejected):
+            raise rejection_error(int(rejected[0]), int(status[rejected[0]]))
+        return Result(read_only(quaternion), read_only(bias), read_only(status), self.params.frame,
+                      read_only(quaternion_6d))
 
     def _check_units(self, gyr: np.ndarray, acc: np.ndarray) -> None:
         """The unit check, once: a UnitWarning at the caller's line if unit_doubts has any."""
@@ -324,7 +353,7 @@ class Estimator:
     def _refuse(self, index: int, status: int, snapshot: object) -> NoReturn:
         """Restores `snapshot` and raises the ValueError of the call's rejected sample `index` (strict mode)."""
         self._state.restore(snapshot)
-        raise ValueError(f"sample {self.samples + index}: {rejection_reasons(status)} (status {Status(status)!r})")
+        raise rejection_error(self.samples + index, status)
 
     @property
     def quaternion(self) -> np.ndarray:

@@ -13,6 +13,7 @@ HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
 INTERVAL_END = LAYOUTS["sample_tuning"]["interval_end"][0]
 ATTITUDE, QUATERNION = LAYOUTS["motion"]["attitude"], LAYOUTS["motion"]["quaternion"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
+BIAS_COVARIANCE = LAYOUTS["memory"]["bias_covariance"]
 HARD_IRON, SOFT_IRON = LAYOUTS["memory"]["hard_iron"], LAYOUTS["memory"]["soft_iron"]
 
 
@@ -195,6 +196,37 @@ class PythonBackend:
             biases[k] = self.estimated_bias()
         return quaternions, quaternions_6d, biases, status
 
+    @classmethod
+    def smooth(cls, params, gyr, acc, mag, dt):
+        """sepahrs_smooth, step for step: the offline estimate of N samples (as run's) -> (quaternions (N, 4),
+        6D quaternions (N, 4), biases (N, 3), the forward pass's status (N,))."""
+        n = len(gyr)
+        gyr, acc, dt = gyr.tolist(), acc.tolist(), dt.tolist()
+        mag = [None] * n if mag is None else mag.tolist()
+        forward = cls(params)
+        status = np.empty(n, dtype=np.int64)
+        quaternions_forward, biases_forward, covariances_forward = [None] * n, [None] * n, [None] * n
+        for k in range(n):
+            status[k] = forward.update(gyr[k], acc[k], mag[k], dt[k])
+            quaternions_forward[k] = part(forward.motion, QUATERNION)
+            biases_forward[k], covariances_forward[k] = part(forward.memory, BIAS), part(forward.memory, BIAS_COVARIANCE)
+        backward, biases = cls(params), np.empty((n, 3))
+        for k in reversed(range(n)):
+            backward.update([-rate for rate in gyr[k]], acc[k], mag[k], backward_dt(dt, k))
+            biases[k] = np.ravel(kernels.sepahrs_smoother_fused_bias(
+                biases_forward[k], covariances_forward[k], part(backward.memory, BIAS),
+                part(backward.memory, BIAS_COVARIANCE)))
+        quaternions_strapdown, acc_lowpassed, weights = strapdown(params, gyr, acc, dt, biases)
+        zero_phase_lowpass(params, dt, acc_lowpassed, weights)
+        quaternions, quaternions_6d = np.empty((n, 4)), np.empty((n, 4))
+        correction = [1.0, 0.0, 0.0, 0.0]
+        for k in range(n):
+            correction, q_6d = kernels.sepahrs_smoother_tilt_corrected(correction, quaternions_strapdown[k],
+                                                                       acc_lowpassed[k])
+            q_9d = kernels.sepahrs_smoother_heading_kept(quaternions_forward[k], q_6d)
+            quaternions[k], quaternions_6d[k] = forward.in_frame(np.ravel(q_9d)), forward.in_frame(np.ravel(q_6d))
+        return quaternions, quaternions_6d, biases, status
+
     def in_frame(self, quaternion):
         """A quaternion body -> ENU given in the params' frame."""
         if self.params.frame == "enu":
@@ -261,3 +293,38 @@ class PythonBackend:
 
     def restore(self, snapshot):
         vars(self).update(snapshot)
+
+
+def backward_dt(dt, k):
+    """The interval before sample k of the time-reversed recording: the one after it, dt[k + 1] (the last
+    sample: its own)."""
+    return dt[k + 1] if k + 1 < len(dt) else dt[k]
+
+
+def strapdown(params, gyr, acc, dt, biases):
+    """The gyroscope integrated with the smoothed bias from the identity, a sample with invalid gyroscope or dt
+    stepped over -> (quaternions [N lists], the accelerometer in their frame [N lists], its weights [N])."""
+    q, quaternions, acc_strapdown, weights = [1.0, 0.0, 0.0, 0.0], [], [], []
+    for k in range(len(gyr)):
+        if is_timing_valid(dt[k], params.dt_max) and is_finite_vector(gyr[k]):
+            q = np.ravel(kernels.sepahrs_smoother_strapdown_step(q, gyr[k], biases[k], dt[k])).tolist()
+        quaternions.append(q)
+        rotated, weight = kernels.sepahrs_smoother_acc_in_strapdown_frame(params, q, acc[k])
+        acc_strapdown.append(np.ravel(rotated).tolist())
+        weights.append(float(np.ravel(weight)[0]))
+    return quaternions, acc_strapdown, weights
+
+
+def zero_phase_lowpass(params, dt, acc_strapdown, weights):
+    """The accelerometer low-pass run forward, then backward over its output, in place (no lag): from the first
+    valid sample's value, at rest; a sample of invalid dt stepped over."""
+    first = next((k for k, weight in enumerate(weights) if weight), None)
+    y, v = (acc_strapdown[first] if first is not None else [0.0, 0.0, 0.0]), [0.0, 0.0, 0.0]
+    n = len(dt)
+    for order, interval in ((range(n), lambda k: dt[k]), (reversed(range(n)), lambda k: backward_dt(dt, k))):
+        for k in order:
+            if is_timing_valid(interval(k), params.dt_max):
+                y, v = (np.ravel(x).tolist() for x in kernels.sepahrs_smoother_lowpass_step(
+                    params, interval(k), y, v, acc_strapdown[k], weights[k]))
+            acc_strapdown[k] = y
+        v = [0.0, 0.0, 0.0]

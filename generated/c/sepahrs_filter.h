@@ -174,6 +174,32 @@ void sepahrs_filter_align_heading_heading_offset(const sepahrs_params *params, c
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
 void sepahrs_filter_correct_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
+/* smoother_fused_bias: the gyro bias of both passes, weighted by their information.
+ * (bias_forward[3], covariance_forward[6], bias_backward[3], covariance_backward[6]) -> (bias[3]) */
+void sepahrs_smoother_fused_bias(const sepahrs_real bias_forward[3], const sepahrs_real covariance_forward[6], const sepahrs_real bias_backward[3], const sepahrs_real covariance_backward[6], sepahrs_real bias[3]);
+
+/* smoother_strapdown_step: q (x) Exp((gyr - bias) dt), normalised.
+ * (q[4], gyr[3], bias[3], dt) -> (q_next[4]) */
+void sepahrs_smoother_strapdown_step(const sepahrs_real q[4], const sepahrs_real gyr[3], const sepahrs_real bias[3], sepahrs_real dt, sepahrs_real q_next[4]);
+
+/* smoother_acc_in_strapdown_frame: R(q) acc and 1, or 0 and 0 for an invalid accelerometer.
+ * (q[4], acc[3]) -> (acc_strapdown[3], weight)
+ * reads params->acc_max */
+void sepahrs_smoother_acc_in_strapdown_frame(const sepahrs_params *params, const sepahrs_real q[4], const sepahrs_real acc[3], sepahrs_real acc_strapdown[3], sepahrs_real *weight);
+
+/* smoother_lowpass_step: the accelerometer low-pass's step in the strapdown frame.
+ * (dt, y[3], v[3], acc_strapdown[3], weight) -> (y_next[3], v_next[3])
+ * reads params->tau_acc */
+void sepahrs_smoother_lowpass_step(const sepahrs_params *params, sepahrs_real dt, const sepahrs_real y[3], const sepahrs_real v[3], const sepahrs_real acc_strapdown[3], sepahrs_real weight, sepahrs_real y_next[3], sepahrs_real v_next[3]);
+
+/* smoother_tilt_corrected: the accumulated tilt correction and the 6D attitude.
+ * (correction[4], q[4], y[3]) -> (correction_next[4], q_6d[4]) */
+void sepahrs_smoother_tilt_corrected(const sepahrs_real correction[4], const sepahrs_real q[4], const sepahrs_real y[3], sepahrs_real correction_next[4], sepahrs_real q_6d[4]);
+
+/* smoother_heading_kept: the 6D attitude turned about up onto the forward pass's heading.
+ * (q_forward[4], q_6d[4]) -> (q_9d[4]) */
+void sepahrs_smoother_heading_kept(const sepahrs_real q_forward[4], const sepahrs_real q_6d[4], sepahrs_real q_9d[4]);
+
 /* The filter kernels of one attitude form and scheme, by role. */
 typedef struct {
     void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);

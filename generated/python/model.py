@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "e1fd4d7dbd09f9d5"
+MODEL_HASH = "b326261eab26b0a5"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -493,3 +493,143 @@ size_t sepahrs_state_size(void)
 {
     return sizeof(sepahrs_state);
 }
+
+/* ---------------------------------------------------------------- the offline smoother */
+
+/* The interval before sample k of the time-reversed recording: the one after it (the last sample: its own). */
+static sepahrs_real backward_dt(const sepahrs_real *dt, size_t n, size_t k)
+{
+    return k + 1 < n ? dt[k + 1] : dt[k];
+}
+
+/* The forward pass: its status, ENU quaternion (into out_quaternion) and bias with covariance (work, 9 per
+ * sample). */
+static sepahrs_status forward_pass(sepahrs_state *pass, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
+                                   const sepahrs_real *mag, const sepahrs_real *dt, sepahrs_real *work,
+                                   sepahrs_real *out_quaternion, sepahrs_status *out_status)
+{
+    sepahrs_status any = SEPAHRS_OK;
+    size_t k;
+    for (k = 0; k < n; ++k) {
+        out_status[k] = sepahrs_update(pass, gyr + 3 * k, acc + 3 * k, mag != NULL ? mag + 3 * k : NULL, dt[k]);
+        any |= out_status[k];
+        memcpy(out_quaternion + 4 * k, motion(pass)->quaternion, 4 * sizeof *out_quaternion);
+        memcpy(work + SEPAHRS_SMOOTH_WORK_PER_SAMPLE * k, memory(pass)->bias, 3 * sizeof *work);
+        memcpy(work + SEPAHRS_SMOOTH_WORK_PER_SAMPLE * k + 3, memory(pass)->bias_covariance, 6 * sizeof *work);
+    }
+    return any;
+}
+
+/* The backward pass over the time-reversed recording, and each sample's bias fused with the forward one's. */
+static void backward_pass(sepahrs_state *pass, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
+                          const sepahrs_real *mag, const sepahrs_real *dt, const sepahrs_real *work,
+                          sepahrs_real *out_bias)
+{
+    size_t k;
+    for (k = n; k-- > 0;) {
+        const sepahrs_real reversed[3] = {-gyr[3 * k], -gyr[3 * k + 1], -gyr[3 * k + 2]};
+        const sepahrs_real *forward = work + SEPAHRS_SMOOTH_WORK_PER_SAMPLE * k;
+        sepahrs_update(pass, reversed, acc + 3 * k, mag != NULL ? mag + 3 * k : NULL, backward_dt(dt, n, k));
+        sepahrs_smoother_fused_bias(forward, forward + 3, memory(pass)->bias, memory(pass)->bias_covariance,
+                                    out_bias + 3 * k);
+    }
+}
+
+/* The gyroscope integrated with the fused bias from the identity (into out_quaternion_6d), a sample with
+ * invalid gyroscope or dt stepped over, and the accelerometer in that frame (work, 3 per sample; weights: the
+ * work after them, 1 per sample). */
+static void strapdown(const sepahrs_params *params, size_t n, const sepahrs_real *gyr, const sepahrs_real *acc,
+                      const sepahrs_real *dt, const sepahrs_real *bias, sepahrs_real *work, sepahrs_real *weights,
+                      sepahrs_real *out_quaternion_6d)
+{
+    sepahrs_real q[4] = {1, 0, 0, 0};
+    size_t k;
+    for (k = 0; k < n; ++k) {
+        if (is_timing_valid(dt[k], params->dt_max) && is_finite3(gyr + 3 * k)) {
+            sepahrs_real stepped[4];
+            sepahrs_smoother_strapdown_step(q, gyr + 3 * k, bias + 3 * k, dt[k], stepped);
+            memcpy(q, stepped, sizeof q);
+        }
+        memcpy(out_quaternion_6d + 4 * k, q, sizeof q);
+        sepahrs_smoother_acc_in_strapdown_frame(params, q, acc + 3 * k, work + 3 * k, weights + k);
+    }
+}
+
+/* One direction of the zero-phase low-pass over the accelerometer in the strapdown frame, in place; a sample of
+ * invalid dt stepped over. */
+static void lowpass_pass(const sepahrs_params *params, size_t n, const sepahrs_real *dt, int backward,
+                         sepahrs_real y[3], sepahrs_real *acc_strapdown, const sepahrs_real *weights)
+{
+    sepahrs_real v[3] = {0, 0, 0};
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        size_t k = backward ? n - 1 - i : i;
+        sepahrs_real interval = backward ? backward_dt(dt, n, k) : dt[k];
+        if (is_timing_valid(interval, params->dt_max)) {
+            sepahrs_real y_next[3], v_next[3];
+            sepahrs_smoother_lowpass_step(params, interval, y, v, acc_strapdown + 3 * k, weights[k], y_next, v_next);
+            memcpy(y, y_next, 3 * sizeof *y);
+            memcpy(v, v_next, sizeof v);
+        }
+        memcpy(acc_strapdown + 3 * k, y, 3 * sizeof *y);
+    }
+}
+
+/* The low-pass forward, then backward over its output (no lag), from the first valid sample's value at rest. */
+static void zero_phase_lowpass(const sepahrs_params *params, size_t n, const sepahrs_real *dt,
+                               sepahrs_real *acc_strapdown, const sepahrs_real *weights)
+{
+    sepahrs_real y[3] = {0, 0, 0};
+    size_t k;
+    for (k = 0; k < n; ++k) {
+        if (weights[k] != 0) {
+            memcpy(y, acc_strapdown + 3 * k, sizeof y);
+            break;
+        }
+    }
+    lowpass_pass(params, n, dt, 0, y, acc_strapdown, weights);
+    lowpass_pass(params, n, dt, 1, y, acc_strapdown, weights);
+}
+
+/* The tilt correction accumulated over the low-passed acc (the 6D attitude, over the strapdown one in
+ * out_quaternion_6d) and the forward pass's heading about it (over the forward quaternion in out_quaternion),
+ * each in the output frame. */
+static void tilt_and_heading(const sepahrs_state *pass, size_t n, const sepahrs_real *acc_lowpassed,
+                             sepahrs_real *out_quaternion, sepahrs_real *out_quaternion_6d)
+{
+    sepahrs_real correction[4] = {1, 0, 0, 0};
+    size_t k;
+    for (k = 0; k < n; ++k) {
+        sepahrs_real correction_next[4], q_6d[4], q_9d[4];
+        sepahrs_smoother_tilt_corrected(correction, out_quaternion_6d + 4 * k, acc_lowpassed + 3 * k,
+                                        correction_next, q_6d);
+        memcpy(correction, correction_next, sizeof correction);
+        sepahrs_smoother_heading_kept(out_quaternion + 4 * k, q_6d, q_9d);
+        quaternion_in_frame(pass, q_9d, out_quaternion + 4 * k);
+        quaternion_in_frame(pass, q_6d, out_quaternion_6d + 4 * k);
+    }
+}
+
+sepahrs_status sepahrs_smooth(const sepahrs_params *params, size_t n, const sepahrs_real *restrict gyr,
+                              const sepahrs_real *restrict acc, const sepahrs_real *restrict mag,
+                              const sepahrs_real *restrict dt, sepahrs_real *restrict work,
+                              sepahrs_real *restrict out_quaternion, sepahrs_real *restrict out_quaternion_6d,
+                              sepahrs_real *restrict out_bias, sepahrs_status *restrict out_status)
+{
+    sepahrs_state pass;
+    sepahrs_status any;
+    if (sepahrs_init(&pass, params) != SEPAHRS_OK ||
+        (n > 0 && (gyr == NULL || acc == NULL || dt == NULL || work == NULL || out_quaternion == NULL ||
+                   out_quaternion_6d == NULL || out_bias == NULL || out_status == NULL))) {
+        return SEPAHRS_ERROR_PARAMS;
+    }
+    any = forward_pass(&pass, n, gyr, acc, mag, dt, work, out_quaternion, out_status);
+    sepahrs_init(&pass, params);
+    backward_pass(&pass, n, gyr, acc, mag, dt, work, out_bias);
+    /* the forward pass's work is read: the acc in the strapdown frame takes its first 3 n reals, the weights
+     * the next n */
+    strapdown(params, n, gyr, acc, dt, out_bias, work, work + 3 * n, out_quaternion_6d);
+    zero_phase_lowpass(params, n, dt, work, work + 3 * n);
+    tilt_and_heading(&pass, n, work, out_quaternion, out_quaternion_6d);
+    return any;
+}

@@ -163,6 +163,29 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
                                     sepahrs_real *SEPAHRS_RESTRICT out_bias,
                                     sepahrs_status *SEPAHRS_RESTRICT out_status);
 
+/* The reals per sample of sepahrs_smooth's work buffer. */
+#define SEPAHRS_SMOOTH_WORK_PER_SAMPLE 9
+
+/* The offline estimate of a whole recording of n samples (arrays as sepahrs_update_batch's, dt[k] s before
+ * sample k). The filter of *params runs forward, then over the time-reversed recording (gyroscope negated,
+ * dt[k + 1] before sample k); their gyro biases are fused by their covariances; the gyroscope is integrated
+ * with that bias and the accelerometer, in the integrated frame, low-passed forward and backward (tau_acc, no
+ * lag) for the tilt; the heading is the forward pass's, turned about up onto that tilt. The magnetometer
+ * reaches only the heading: the offline tilt of a 9D run is the 6D run's, bit for bit.
+ * Writes out_quaternion (n x 4, in params->frame), out_quaternion_6d (n x 4: the offline tilt with the
+ * integrated gyroscope's heading, from the identity's), out_bias (n x 3, rad/s, the fused bias) and
+ * out_status (n, the forward pass's flags). work: SEPAHRS_SMOOTH_WORK_PER_SAMPLE * n reals, the caller's
+ * (no allocation; a stack of about sepahrs_state_size() bytes). A sample with invalid gyroscope or dt is
+ * stepped over (its outputs those of the sample before), one with an invalid accelerometer weighs nothing in
+ * the low-pass. Returns the OR of out_status, or SEPAHRS_ERROR_PARAMS (nothing written) if *params is
+ * invalid or, with n > 0, an array is NULL (mag NULL: all missing). No array may overlap another. */
+sepahrs_status sepahrs_smooth(const sepahrs_params *params, size_t n, const sepahrs_real *SEPAHRS_RESTRICT gyr,
+                              const sepahrs_real *SEPAHRS_RESTRICT acc, const sepahrs_real *SEPAHRS_RESTRICT mag,
+                              const sepahrs_real *SEPAHRS_RESTRICT dt, sepahrs_real *SEPAHRS_RESTRICT work,
+                              sepahrs_real *SEPAHRS_RESTRICT out_quaternion,
+                              sepahrs_real *SEPAHRS_RESTRICT out_quaternion_6d,
+                              sepahrs_real *SEPAHRS_RESTRICT out_bias, sepahrs_status *SEPAHRS_RESTRICT out_status);
+
 /* The attitude as a quaternion [w x y z] (body -> ENU): a copy of the state's. In the DCM form it is set from
  * the DCM (w >= 0) by the corrections and carried with it by each step: the DCM's to rounding (the sign may
  * turn between corrections). */
