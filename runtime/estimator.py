@@ -335,6 +335,8 @@ class Estimator:
         acc = _rows(acc, "acc", len(gyr))
         mag = None if mag is None else _rows(mag, "mag", len(gyr))
         dt = intervals(len(gyr), dt, timestamps, None)
+        if self._unit_samples is not None:
+            self._check_units(gyr, acc)
         quaternion, quaternion_6d, bias, status = _backend_class(self.backend).smooth(self.params, gyr, acc, mag, dt)
         rejected = np.flatnonzero(status & REJECTED) if self.strict else ()
         if len(rejected):

@@ -1,5 +1,5 @@
 /*
- * Sanitizer / valgrind driver of the C runtime: init, update and batch with good and bad inputs,
+ * Sanitizer / valgrind driver of the C runtime: init, update, batch and smooth with good and bad inputs,
  * every scheme and attitude form, in the precision it is compiled for (-DSEPAHRS_FLOAT or not).
  * After every call the properties of sepahrs_checks.h hold (a failure aborts); run under
  * -fsanitize=address,undefined -fno-sanitize-recover=all, or under valgrind --error-exitcode=1.
@@ -59,25 +59,35 @@ static sepahrs_real bad_value(int which)
     }
 }
 
-/* One sample through sepahrs_update, bad in one way every few samples. */
-static void checked_update(checked_estimator *e, int k)
+/* Sample k, bad in one way every few samples: its dt; *mag_missing 1 for a missing magnetometer. */
+static sepahrs_real fuzzed_sample(int k, sepahrs_real gyr[3], sepahrs_real acc[3], sepahrs_real mag[3], int *mag_missing)
 {
-    sepahrs_real gyr[3], acc[3], mag[3], dt = (sepahrs_real)0.01;
-    const sepahrs_real *mag_used = mag;
+    sepahrs_real dt = (sepahrs_real)0.01;
     int kind = k % 7 == 3 ? (k / 7) % 9 : -1;
     good_sample(k, gyr, acc, mag);
+    *mag_missing = 0;
     switch (kind) {
     case 0: gyr[k % 3] = bad_value(k % 9); break;
     case 1: acc[k % 3] = bad_value(k % 9); break;
     case 2: mag[k % 3] = bad_value(k % 9); break;
     case 3: dt = bad_value(k % 9); break;
-    case 4: mag_used = NULL; break;
-    case 5: memset(mag, 0, sizeof mag); break;
-    case 6: memcpy(mag, acc, sizeof mag); break;                 /* parallel to acc: no heading information */
+    case 4: *mag_missing = 1; break;
+    case 5: memset(mag, 0, 3 * sizeof *mag); break;
+    case 6: memcpy(mag, acc, 3 * sizeof *mag); break;            /* parallel to acc: no heading information */
     case 7: gyr[0] = (sepahrs_real)100.0; break;                 /* saturated gyroscope */
-    case 8: memset(acc, 0, sizeof acc); break;                   /* free fall */
+    case 8: memset(acc, 0, 3 * sizeof *acc); break;              /* free fall */
     default: break;
     }
+    return dt;
+}
+
+/* One sample through sepahrs_update, bad in one way every few samples. */
+static void checked_update(checked_estimator *e, int k)
+{
+    sepahrs_real gyr[3], acc[3], mag[3];
+    int mag_missing;
+    sepahrs_real dt = fuzzed_sample(k, gyr, acc, mag, &mag_missing);
+    const sepahrs_real *mag_used = mag_missing ? NULL : mag;
     check_after_call(e, sepahrs_update(&e->state, gyr, acc, mag_used, dt), 1);
     ++calls;
 }
@@ -103,6 +113,37 @@ static void checked_batch(checked_estimator *e, int k0, int mag_null, int output
     ++calls;
 }
 
+/* The fuzzed samples through sepahrs_smooth (a missing magnetometer as a NaN row): valid parameters give unit,
+ * finite quaternions and a finite bias for every sample, invalid ones SEPAHRS_ERROR_PARAMS with nothing
+ * written. */
+static void checked_smooth(const sepahrs_params *params)
+{
+    static sepahrs_real gyr[3 * SAMPLES], acc[3 * SAMPLES], mag[3 * SAMPLES], dt[SAMPLES];
+    static sepahrs_real work[SEPAHRS_SMOOTH_WORK_PER_SAMPLE * SAMPLES], q[4 * SAMPLES], q_6d[4 * SAMPLES];
+    static sepahrs_real bias[3 * SAMPLES];
+    static sepahrs_status statuses[SAMPLES];
+    sepahrs_state probe;
+    int k, mag_missing, valid = sepahrs_init(&probe, params) == SEPAHRS_OK;
+    sepahrs_status returned;
+    for (k = 0; k < SAMPLES; ++k) {
+        dt[k] = fuzzed_sample(k, gyr + 3 * k, acc + 3 * k, mag + 3 * k, &mag_missing);
+        if (mag_missing) {
+            mag[3 * k] = (sepahrs_real)NAN;
+        }
+    }
+    q[0] = 7;
+    returned = sepahrs_smooth(params, SAMPLES, gyr, acc, mag, dt, work, q, q_6d, bias, statuses);
+    CHECK(valid == !(returned & STATUS_ERROR_PARAMS), "sepahrs_smooth returned 0x%x", (unsigned)returned);
+    CHECK(valid || q[0] == 7, "sepahrs_smooth wrote with invalid parameters");
+    for (k = 0; valid && k < SAMPLES; ++k) {
+        CHECK(all_finite(q + 4 * k, 4) && quaternion_norm_error(q + 4 * k) <= NORM_TOLERANCE, "smoothed q, sample %d", k);
+        CHECK(all_finite(q_6d + 4 * k, 4) && quaternion_norm_error(q_6d + 4 * k) <= NORM_TOLERANCE,
+              "smoothed 6D q, sample %d", k);
+        CHECK(all_finite(bias + 3 * k, 3), "smoothed bias, sample %d", k);
+    }
+    ++calls;
+}
+
 static void run_estimator(const sepahrs_params *params)
 {
     checked_estimator e;
@@ -118,6 +159,7 @@ static void run_estimator(const sepahrs_params *params)
     CHECK(sepahrs_update_batch(&e.state, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL) == SEPAHRS_OK ||
               !is_configured(&e),
           "an empty batch changed something");
+    checked_smooth(params);
 }
 
 /* Parameters number `which` of a list of invalid ones (each must give SEPAHRS_ERROR_PARAMS). */
