@@ -1,6 +1,6 @@
 """Accuracy on BROAD of the published estimators beside every sepahrs scheme, in one run.
 
-    python bench/accuracy.py [PATH...] [--jobs 2] [--plot FILE.png] [--json FILE.json] [--only NAME ...]
+    python bench/accuracy.py [PATH...] [--jobs 2] [--plot FILE.png] [--json FILE.json] [--only NAME ...] [--offline]
 
 PATH: BROAD files or folders (default the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the
 repo where present; tools/data_paths.py). Prints markdown
@@ -14,6 +14,11 @@ stderr.
 Every sepahrs scheme runs twice: with the default parameters (the paper's stages plus the
 accelerometer low-pass, gyro bias estimation and magnetic disturbance rejection) and as
 "paper's filter" (runtime/params.py PAPER_MODE: the paper's two stages alone, tau 3 s / 9 s).
+
+--offline runs the smoothers instead, each beside its online filter, in the same run: sepahrs' Estimator.smooth
+(the default estimator forward and time-reversed) and VQF's offlineVQF (acausal, the whole trial at once), both
+with default parameters. A smoother has no parameter of its own (it runs its online filter's), so its figure with
+the defaults is its figure, nothing chosen for it.
 
 Frames: BROAD's reference is body -> ENU, [w x y z]. VQF and ahrs' Mahony already output
 that. ahrs' Madgwick uses an x-north, z-up earth frame (NWU), so its output is rotated
@@ -58,16 +63,26 @@ REFERENCE = {
     "Fusion README settings": (12.04, 10.92, 3.73),
 }
 # The package each published estimator needs (pyproject.toml's bench extra).
-PACKAGES = {"VQF default": "vqf", "VQF basic": "vqf", "VQF no mag. rejection": "vqf", "Madgwick beta=0.12": "ahrs",
-            "Mahony Kp=0.74 Ki=0.0012": "ahrs", "Fusion README settings": "imufusion"}
+PACKAGES = {"VQF default": "vqf", "VQF basic": "vqf", "VQF no mag. rejection": "vqf", "VQF offline": "vqf",
+            "Madgwick beta=0.12": "ahrs", "Mahony Kp=0.74 Ki=0.0012": "ahrs", "Fusion README settings": "imufusion"}
 REPRODUCTION_TOLERANCE = 0.05  # deg, for VQF default
 SEPAHRS = tuple((attitude, scheme) for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude])
+# --offline: each smoother, and the online filter it runs forward and time-reversed.
+SMOOTHERS = {"sepahrs dcm/orthogonal offline": "sepahrs dcm/orthogonal", "VQF offline": "VQF default"}
 
 
-def vqf_default(trial):
-    """VQF 2.1 (online, full version) with default parameters, 9D quaternion."""
-    from vqf import VQF
-    return VQF(trial.dt).updateBatch(trial.gyr, trial.acc, trial.mag)["quat9D"]
+def vqf_default(trial, offline=False):
+    """VQF 2.1 (full version) with default parameters, 9D quaternion: online, or `offline` its offline variant
+    (offlineVQF, on contiguous float64 arrays; ValueError if a magnetometer sample is missing, which it cannot
+    skip)."""
+    if not offline:
+        from vqf import VQF
+        return VQF(trial.dt).updateBatch(trial.gyr, trial.acc, trial.mag)["quat9D"]
+    from vqf import offlineVQF
+    if not np.all(np.isfinite(trial.mag)):
+        raise ValueError(f"{trial.name}: offline VQF needs every magnetometer sample")
+    gyr, acc, mag = (np.ascontiguousarray(x, dtype=np.float64) for x in (trial.gyr, trial.acc, trial.mag))
+    return offlineVQF(gyr, acc, mag, trial.dt)["quat9D"]
 
 
 def vqf_no_mag_rejection(trial):
@@ -111,9 +126,10 @@ def fusion(trial):
     return q
 
 
-def sepahrs(attitude, scheme, params, trial):
-    """A sepahrs scheme (9D) with Estimator arguments `params` (the rest at their defaults), C backend."""
-    return sepahrs_estimate(scheme, attitude, params)(trial)
+def sepahrs(attitude, scheme, params, trial, offline=False):
+    """A sepahrs scheme (9D) with Estimator arguments `params` (the rest at their defaults), C backend; `offline`:
+    its Estimator.smooth."""
+    return sepahrs_estimate(scheme, attitude, params, offline=offline)(trial)
 
 
 def estimators():
@@ -123,7 +139,17 @@ def estimators():
                  "VQF no mag. rejection": vqf_no_mag_rejection, "VQF basic": vqf_basic}
     own = {f"sepahrs {attitude}/{scheme}{label}": functools.partial(sepahrs, attitude, scheme, params)
            for label, params in (("", {}), (" paper's filter", PAPER_MODE)) for attitude, scheme in SEPAHRS}
-    return {**published, **own}
+    smoothers = {"VQF offline": functools.partial(vqf_default, offline=True),
+                 "sepahrs dcm/orthogonal offline": functools.partial(sepahrs, "dcm", "orthogonal", {}, offline=True)}
+    return {**published, **own, **smoothers}
+
+
+def default_names(offline):
+    """The estimators run without --only: with `offline` each smoother of SMOOTHERS beside its online filter, else
+    every online estimator."""
+    if offline:
+        return [name for pair in SMOOTHERS.items() for name in pair]
+    return [name for name in estimators() if name not in SMOOTHERS]
 
 
 def missing_packages(names):
@@ -221,6 +247,9 @@ def parse_args(argv):
                         help=f"BROAD files or folders (default {DEFAULT_HELP})")
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--only", nargs="+", metavar="NAME", help="run only these estimators (names as printed)")
+    parser.add_argument("--offline", action="store_true",
+                        help="run the smoothers (sepahrs' Estimator.smooth, VQF's offlineVQF), each beside its "
+                             "online filter")
     parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG bar chart of the means")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every summary as JSON")
     parser.add_argument("--cross-validated", action="store_true",
@@ -257,7 +286,7 @@ def cross_validated_table(paths, jobs):
 
 def main(argv=None):
     args = parse_args(argv)
-    names = args.only or list(estimators())
+    names = args.only or default_names(args.offline)
     unknown = sorted(set(names) - set(estimators()))
     if unknown:
         sys.exit(f"unknown estimator(s) {unknown}; known: {list(estimators())}")
@@ -274,6 +303,10 @@ def main(argv=None):
         print("Not run, package not installed (pip install -e '.[bench]'): "
               + ", ".join(f"{name} ({package})" for name, package in missing.items()) + "\n")
     print(mean_table(summaries), end="\n\n")
+    if any(name in summaries for name in SMOOTHERS):
+        print("A smoother has no parameter of its own: it runs its online filter's, the defaults here, so its figure "
+              "with the defaults is its figure;\nnothing was chosen for it (sepahrs' two tuned defaults were chosen "
+              "on these trials for the online filter).\n")
     if args.cross_validated:
         print("The first sepahrs rows are in-sample (the defaults were chosen on these trials); what the choice is "
               "worth on a recording it was not chosen on, cross-validated (bench/tune.py):\n")

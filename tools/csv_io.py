@@ -30,6 +30,9 @@ the permissions of the file it replaces); an output that is not a regular file (
 such as /dev/null, a FIFO) is written straight. The file is read, run and written in
 chunks, so memory stays bounded for any length; while it runs, a progress line of the
 bytes run shows on standard error if that is a terminal and the input's size is known.
+With --offline the whole recording is read into memory first (the progress line then
+counts the bytes read) and smoothed in one call, Estimator.smooth: the filter run forward
+and time-reversed, the tilt of each sample from the samples before and after it.
 A reader of standard output that leaves early (`sepahrs run FILE | head`) ends the run
 quietly with status 141, as cat's. A gyroscope that looks to be in deg/s or an accelerometer
 in g (sepahrs.runtime.UnitWarning) is told once, on standard error, as the run ends; the
@@ -106,6 +109,9 @@ def add_arguments(parser):
                         help="output file (default, or -: standard output)")
     add_form_arguments(parser)
     add_param_argument(parser)
+    parser.add_argument("--offline", action="store_true",
+                        help="smooth the recording (Estimator.smooth: forward and time-reversed) instead of running "
+                             "it causally; holds the whole recording in memory")
     for name, metavar in zip(ALIASES, "XY"):
         parser.add_argument("--" + name.replace("_", "-"), dest=name, metavar=metavar,
                             help=f"the same as --param {name}={metavar} ({PARAMETERS[name][1]}, default "
@@ -124,7 +130,8 @@ def main(args):
         check_output_is_not_input(args.file, args.output)
         with unit_warnings_told(), input_stream(args.file) as stream, output_stream(args.output) as out, \
                 contextlib.closing(chunks_with_progress(sensor_chunks(path, stream), stream, path)) as chunks:
-            written, counts = write_attitude_csv(out, attitude_runs(estimator, chunks))
+            runs = smoothed_runs(estimator, chunks) if args.offline else attitude_runs(estimator, chunks)
+            written, counts = write_attitude_csv(out, runs)
     except BrokenPipeError:  # the reader of standard output stopped (sepahrs run FILE | head): end as cat does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
         return BROKEN_PIPE_STATUS
@@ -256,14 +263,25 @@ def new_file_mode():
 
 
 def attitude_runs(estimator, chunks):
-    """(t, Result) of the estimator run on each chunk of SensorSamples in turn, each dt from the timestamps. A
-    recording of one sample, which only initialises the attitude, runs with a dt of 1 s, or dt_max if less."""
+    """(t, Result) of the estimator run on each chunk of SensorSamples in turn, each dt from the timestamps
+    (run_timing)."""
     for k, samples in enumerate(chunks):
-        if k == 0 and len(samples.t) == 1:
-            timing = {"dt": min(1.0, estimator.params.dt_max)}
-        else:
-            timing = {"timestamps": samples.t}
-        yield samples.t, estimator.run(samples.gyr, samples.acc, samples.mag, **timing)
+        yield samples.t, estimator.run(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples, k == 0))
+
+
+def smoothed_runs(estimator, chunks):
+    """[(t, Result)] of Estimator.smooth on the whole recording, the chunks of SensorSamples joined, each dt from the
+    timestamps (run_timing)."""
+    samples = joined_samples(list(chunks))
+    return [(samples.t, estimator.smooth(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples)))]
+
+
+def run_timing(estimator, samples, first=True):
+    """The timing keyword of a run on SensorSamples: {"timestamps": t}; for a recording of one sample (the `first`
+    chunk), which only initialises the attitude, {"dt": 1 s, or dt_max if less}."""
+    if first and len(samples.t) == 1:
+        return {"dt": min(1.0, estimator.params.dt_max)}
+    return {"timestamps": samples.t}
 
 
 def chunks_with_progress(chunks, stream, path):
@@ -304,8 +322,11 @@ def read_sensor_csv(path, extra=()):
     """SensorSamples of the CSV file at `path` (format in the module docstring), with the columns of `extra` the
     header names (empty = NaN) in .extra; CsvFormatError if malformed."""
     with open(path, "rb") as stream:
-        chunks = list(sensor_chunks(path, stream, extra))
+        return joined_samples(list(sensor_chunks(path, stream, extra)))
 
+
+def joined_samples(chunks):
+    """One SensorSamples of the consecutive SensorSamples `chunks` (at least one)."""
     def joined(parts):
         return None if parts[0] is None else np.concatenate(parts)
 

@@ -3,7 +3,8 @@
 One recording is simulated (tools/simulate.py; default 60 s at 100 Hz) in which a
 magnet is carried past the sensor, 20 cm away, during the middle of the run. Every
 scheme runs as the paper's plain filter (params.PAPER_MODE), and the default estimator
-(orthogonal DCM with low-pass, bias and disturbance rejection) runs beside them. Each
+(orthogonal DCM with low-pass, bias and disturbance rejection) runs beside them, online
+and offline (Estimator.smooth: the whole recording forward and time-reversed). Each
 runs on the recording twice: as recorded, and with the magnet removed (the same seed, so the
 same motion and the same noise). The table gives the tilt (inclination) and heading RMSE
 in degrees with BROAD's metric (tools/metrics.py) over the disturbed samples and over
@@ -29,6 +30,7 @@ from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, wit
 RUNS = {**{f"{attitude}/{scheme}": dict(PAPER_MODE, attitude=attitude, scheme=scheme)
            for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude]},
         "default:dcm/orthogonal": {}}
+OFFLINE_RUNS = {"default offline:dcm/orthogonal": {}}  # name -> Estimator arguments, run by Estimator.smooth
 CASES = ("with", "without")  # the recording with the magnet, and the same recording with the magnet removed
 ERRORS = ("tilt", "heading")
 EPISODE = (1 / 3, 7 / 12)  # the magnet's pass as fractions of the duration (20-35 s of 60 s)
@@ -52,13 +54,15 @@ def main(args):
     except OSError as error:
         return failed(f"cannot create --out {args.out}: {error}")
     settings = demo_settings(args.duration, args.seed)
-    steps = 1 + len(RUNS)
+    runs = [(name, params, False) for name, params in RUNS.items()]
+    runs += [(name, params, True) for name, params in OFFLINE_RUNS.items()]
+    steps = 1 + len(runs)
     progress(0, steps, "simulating")
     recordings = {"with": simulate(settings), "without": simulate(without_disturbance(settings))}
     errors = {}
-    for i, (name, params) in enumerate(RUNS.items()):
+    for i, (name, params, offline) in enumerate(runs):
         progress(1 + i, steps, f"running {name}")
-        errors[name] = {case: run_errors(recordings[case], params, args.backend) for case in CASES}
+        errors[name] = {case: run_errors(recordings[case], params, args.backend, offline) for case in CASES}
     progress(steps, steps, "done")
     recording = recordings["with"]
     print(scenario(recording))
@@ -87,11 +91,12 @@ def demo_settings(duration, seed):
     return SimulationSettings(duration=duration, seed=seed, magnets=(magnet,))
 
 
-def run_errors(recording, params, backend):
-    """{"tilt", "heading"}: (N,) errors in degrees of an estimator run against the truth (BROAD's metric),
-    and "up": (N, 3) the estimated up vector in body axes (column 3 of the DCM)."""
+def run_errors(recording, params, backend, offline=False):
+    """{"tilt", "heading"}: (N,) errors in degrees of an estimator run (`offline`: its Estimator.smooth) against
+    the truth (BROAD's metric), and "up": (N, 3) the estimated up vector in body axes (column 3 of the DCM)."""
     estimator = Estimator(backend=backend, **params)
-    result = estimator.run(recording.gyr, recording.acc, recording.mag, dt=1.0 / recording.rate)
+    run = estimator.smooth if offline else estimator.run
+    result = run(recording.gyr, recording.acc, recording.mag, dt=1.0 / recording.rate)
     angles = error_angles(result.quaternion, recording.quaternion_true)
     return {"tilt": np.degrees(angles["inclination"]), "heading": np.degrees(angles["heading"]),
             "up": result.dcm[:, :, 2]}
@@ -126,7 +131,9 @@ def scenario(recording):
             "'in' over the disturbed samples, 'out' over the rest;\n"
             "M: as recorded, R: the same recording (motion and noise) with the magnet removed.\n"
             "Max tilt change: the largest angle between the up vectors estimated with and without the magnet.\n"
-            "Schemes run as the paper's filter (no low-pass, bias or rejection); the default estimator adds them.\n")
+            "Schemes run as the paper's filter (no low-pass, bias or rejection); the default estimator adds them;\n"
+            "default offline: the default estimator's smoother (Estimator.smooth), the whole recording forward and "
+            "time-reversed.\n")
 
 
 def table(errors, disturbed):

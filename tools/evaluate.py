@@ -1,12 +1,13 @@
 """`sepahrs evaluate [PATH...]`: accuracy on recordings with a reference, with BROAD's metric.
 
-Runs the estimator (C backend) on each trial, with dt = 1 / sampling rate (BROAD) or each
-sample's step from the timestamps (CSV, as `sepahrs run` does), and prints, per trial and
-per group, the total, heading and inclination RMSE in degrees over the `movement` samples,
-NaN reference samples ignored (tools/metrics.py). A group's figure is the mean over its
-trials present; "mean" is the mean over all trials. Groups come from the trials.json
-beside the files (BROAD's list). No heading offset is removed. A file that cannot be read
-is named in the error, exit code 2.
+Runs the estimator (C backend) on each trial, or with --offline smooths it (Estimator.smooth:
+the filter forward and time-reversed), with dt = 1 / sampling rate (BROAD) or each sample's
+step from the timestamps (CSV, as `sepahrs run` does), and prints, per trial and per group,
+the total, heading and inclination RMSE in degrees over the `movement` samples, NaN
+reference samples ignored (tools/metrics.py). A group's figure is the mean over its trials
+present; "mean" is the mean over all trials. Groups come from the trials.json beside the
+files (BROAD's list). No heading offset is removed. A file that cannot be read is named in
+the error, exit code 2.
 
 The helpers (sepahrs_estimate, trial_figures, summary, json_safe, bar_chart, and parsed_params and progress
 from tools/console.py) are shared with the benches.
@@ -34,6 +35,9 @@ def add_arguments(parser):
     add_form_arguments(parser)
     add_param_argument(parser)
     parser.add_argument("--no-mag", action="store_true", help="ignore the magnetometer (6D estimation)")
+    parser.add_argument("--offline", action="store_true",
+                        help="smooth each trial (Estimator.smooth: forward and time-reversed, the whole trial in "
+                             "memory) instead of running the filter causally")
     parser.add_argument("--json", action="store_true",
                         help='print {"trials": ..., "groups": ..., "mean": ...} as JSON instead of tables')
     parser.add_argument("--plot", type=Path, metavar="DIR",
@@ -51,7 +55,7 @@ def default_folder():
 def main(args):
     try:
         params = parsed_params(args.param)
-        estimate = sepahrs_estimate(args.scheme, args.attitude, params, use_mag=not args.no_mag)
+        estimate = sepahrs_estimate(args.scheme, args.attitude, params, use_mag=not args.no_mag, offline=args.offline)
         trials = load_trials(args.paths or [default_folder()])
         check_references(trials)
         errors = {}
@@ -70,8 +74,9 @@ def main(args):
     return 0
 
 
-def sepahrs_estimate(scheme, attitude, params, use_mag=True):
-    """A function trial -> (N, 4) quaternions of a fresh C-backend Estimator run on the trial.
+def sepahrs_estimate(scheme, attitude, params, use_mag=True, offline=False):
+    """A function trial -> (N, 4) quaternions of a fresh C-backend Estimator run on the trial (`offline`: its
+    Estimator.smooth).
 
     An Estimator is built once here, so a bad scheme or parameter fails (ValueError) before any trial runs.
     """
@@ -84,8 +89,9 @@ def sepahrs_estimate(scheme, attitude, params, use_mag=True):
         raise ValueError(f"--param: {error}") from None
 
     def estimate(trial):
-        mag = trial.mag if use_mag else None
-        return new_estimator().run(trial.gyr, trial.acc, mag, **trial.timing).quaternion
+        estimator, mag = new_estimator(), trial.mag if use_mag else None
+        run = estimator.smooth if offline else estimator.run
+        return run(trial.gyr, trial.acc, mag, **trial.timing).quaternion
     return estimate
 
 
