@@ -2,6 +2,7 @@
 `sepahrs` process."""
 import sys
 
+import numpy as np
 import pytest
 
 from sepahrs import cli
@@ -20,3 +21,10 @@ def sepahrs(*argv):
 def sepahrs_command(*argv, setup=""):
     """The command line of a `sepahrs argv...` process of this Python, the statements `setup` run first."""
     return [sys.executable, "-c", f"{setup}from sepahrs.cli import main; main()"] + [str(a) for a in argv]
+
+
+def read_output(path):
+    """(header, (N, len(OUTPUT_HEADER)) values) of an output CSV, read exactly."""
+    with open(path) as f:
+        header = f.readline().strip().split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)

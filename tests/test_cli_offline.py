@@ -17,7 +17,7 @@ from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.metrics import rmse_degrees
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
-from cli_helpers import sepahrs
+from cli_helpers import read_output, sepahrs
 
 BROAD_FOLDER = broad_folder()
 BROAD_TRIAL = BROAD_FOLDER / "32_disturbed_attached_magnet_1cm.mat" if BROAD_FOLDER else None
@@ -33,13 +33,6 @@ def recording_csv(tmp_path, recording):
     """The recording as `sepahrs run`'s input CSV."""
     write_sensor_csv(tmp_path / "in.csv", recording.t, recording.gyr, recording.acc, recording.mag)
     return tmp_path / "in.csv"
-
-
-def output_values(path):
-    """(header, (N, len(OUTPUT_HEADER)) values) of an output CSV, read exactly."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
 def smoothed(recording, mag, **params):
@@ -68,7 +61,7 @@ class Terminal(io.StringIO):
 
 def test_run_offline_writes_the_smoothers_attitude_for_every_sample(tmp_path, recording, recording_csv):
     assert sepahrs("run", recording_csv, "-o", tmp_path / "out.csv", "--offline") == 0
-    header, out = output_values(tmp_path / "out.csv")
+    header, out = read_output(tmp_path / "out.csv")
     expected = smoothed(recording, recording.mag)
     assert header == list(OUTPUT_HEADER)
     assert out.shape == (len(recording.t), len(OUTPUT_HEADER)) and np.all(np.isfinite(out))
@@ -82,7 +75,7 @@ def test_run_offline_writes_the_smoothers_attitude_for_every_sample(tmp_path, re
 def test_run_offline_smooths_the_whole_recording_however_it_is_read(tmp_path, recording, recording_csv, monkeypatch):
     monkeypatch.setattr(csv_io, "CHUNK_ROWS", 300)  # 7 chunks read, one recording smoothed
     assert sepahrs("run", recording_csv, "-o", tmp_path / "out.csv", "--offline") == 0
-    quaternion = output_values(tmp_path / "out.csv")[1][:, 1:5]
+    quaternion = read_output(tmp_path / "out.csv")[1][:, 1:5]
     assert np.array_equal(quaternion, smoothed(recording, recording.mag).quaternion)
     online = Estimator().run(recording.gyr, recording.acc, recording.mag, timestamps=recording.t)
     assert not np.array_equal(quaternion, online.quaternion)
@@ -93,7 +86,7 @@ def test_run_offline_takes_the_parameters_and_a_recording_without_magnetometer(t
     assert sepahrs("run", tmp_path / "in.csv", "-o", tmp_path / "out.csv", "--offline", "--tau-acc", 2,
                    "--attitude", "quaternion", "--param", "frame=ned") == 0
     expected = smoothed(recording, None, tau_acc=2.0, attitude="quaternion", frame="ned")
-    assert np.array_equal(output_values(tmp_path / "out.csv")[1][:, 1:5], expected.quaternion)
+    assert np.array_equal(read_output(tmp_path / "out.csv")[1][:, 1:5], expected.quaternion)
 
 
 def test_run_offline_shows_the_progress_of_the_reading_on_a_terminal(tmp_path, recording, recording_csv,

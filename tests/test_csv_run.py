@@ -9,19 +9,12 @@ from sepahrs.tools.csv_io import OUTPUT_HEADER, CsvFormatError, read_sensor_csv,
 from sepahrs.tools.metrics import error_angles
 from sepahrs.tools.simulate import SimulationSettings, simulate
 
-from cli_helpers import HEADER, ROW, sepahrs
+from cli_helpers import HEADER, ROW, read_output, sepahrs
 
 
 @pytest.fixture(scope="module")
 def recording():
     return simulate(SimulationSettings(duration=5.0, seed=7))
-
-
-def read_output(path):
-    """(header, (N, len(OUTPUT_HEADER)) values) of an output CSV."""
-    with open(path) as f:
-        header = f.readline().strip().split(",")
-    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
 
 
 def expected_result(recording, mag, **options):
