@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Embedded readiness and hardening (issue 6), standalone: bash .ci/embedded.sh   (.ci/run calls it)
+# Embedded readiness and hardening, standalone: bash .ci/embedded.sh   (.ci/run calls it)
 #  1. installs the cross compiler, newlib, QEMU, clang (libFuzzer) and valgrind (Debian, one apt-get update);
 #  2. cross-builds the float runtime for the Cortex-M4F and prints the size / stack report (fails on double maths);
 #  3. runs tests/test_embedded.py and tests/test_properties.py with SEPAHRS_REQUIRE_EMBEDDED=1 (a missing tool

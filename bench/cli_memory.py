@@ -1,11 +1,12 @@
 """Peak memory and time of `sepahrs run` on a large CSV: it streams, so the memory stays bounded.
 
-    python bench/cli_memory.py [--rows 5000000] [--keep DIR]
+    python bench/cli_memory.py [--rows 5000000] [--keep DIR] [--offline]
 
 Writes a CSV of --rows samples (1 kHz from a Unix-epoch start, the simulator's 60 s recording repeated, with
 magnetometer) into a temporary folder (or --keep DIR), runs `sepahrs run FILE -o OUT` in a child process and
 prints the rows, the input's size, the wall time and the child's peak resident set size (getrusage
-RUSAGE_CHILDREN ru_maxrss, Linux: kB). Issue 15 asks for under 500 MB at 5 M rows.
+RUSAGE_CHILDREN ru_maxrss, Linux: kB). The aim streamed: under 500 MB at 5 M rows. --offline runs `sepahrs run
+--offline`, which holds the whole recording (its arrays and the smoother's work) in memory.
 """
 import argparse
 import resource
@@ -41,15 +42,16 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", type=int, default=5_000_000)
     parser.add_argument("--keep", type=Path, help="write the files here and keep them")
+    parser.add_argument("--offline", action="store_true", help="run `sepahrs run --offline` (the smoother)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.keep or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         source, output = folder / "big.csv", folder / "out.csv"
         write_csv(source, args.rows)
-        print("cli_memory: running sepahrs run", file=sys.stderr)
+        print("cli_memory: running sepahrs run" + " --offline" * args.offline, file=sys.stderr)
         start = time.perf_counter()
-        subprocess.run(["sepahrs", "run", str(source), "-o", str(output)], check=True)
+        subprocess.run(["sepahrs", "run", str(source), "-o", str(output)] + ["--offline"] * args.offline, check=True)
         seconds = time.perf_counter() - start
         peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         print("| rows | input MB | seconds | peak RSS MB |\n|---:|---:|---:|---:|")

@@ -70,7 +70,7 @@ DOUBLE_MATHS = {
 # ARM EABI double helpers (__aeabi_dadd, __aeabi_f2d, __aeabi_d2f, ...), libgcc's (__adddf3, ...), and the
 # single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
 FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
-# The 9D orthogonal DCM update (issue 6): budgets, and the kernels an indirect call of the full estimator's update
+# The 9D orthogonal DCM update: budgets, and the kernels an indirect call of the full estimator's update
 # may reach on its path: the DCM's orthogonal table without reset, which sepahrs_init alone calls, and without
 # the magnetometer calibration, which the minimal firmware leaves out (SEPAHRS_NO_MAG_CALIBRATION; its kernel's
 # size is reported beside).

@@ -149,6 +149,13 @@ class Result:
     frame: str = "enu"
     quaternion_6d: np.ndarray | None = None  # (N, 4) the same run without the magnetometer (with_6d=True)
 
+    def __getitem__(self, rows: slice) -> "Result":
+        """The Result of the samples `rows`, a slice (res[1000:2000]); its arrays are views of these."""
+        if not isinstance(rows, slice):
+            raise TypeError(f"a Result takes a slice of samples (res[100:200]), not {type(rows).__name__}")
+        return Result(self.quaternion[rows], self.bias[rows], self.status[rows], self.frame,
+                      None if self.quaternion_6d is None else self.quaternion_6d[rows])
+
     @cached_property
     def dcm(self) -> np.ndarray:
         """(N, 3, 3) C_{frame->b}."""

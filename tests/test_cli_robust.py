@@ -1,4 +1,4 @@
-"""The command line with bad input and real-world files (issue 15): `sepahrs run` streams in chunks, keeps every
+"""The command line with bad input and real-world files: `sepahrs run` streams in chunks, keeps every
 digit, never leaves a partial or overwritten file (nor replaces a device or FIFO, or the file standard input reads),
 reads BOMs and standard input, reports each malformed input with file and line (exit 2, no traceback), ends with
 status 141 when its reader leaves, shows its progress on a terminal; `evaluate` likewise for unreadable recordings;

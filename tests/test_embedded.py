@@ -1,4 +1,4 @@
-"""The generated C is embedded-ready and hardened (issue 6).
+"""The generated C is embedded-ready and hardened.
 
 - Cortex-M4F cross build (embedded/Makefile, embedded/report.py): no double-precision maths or soft-float helper
   in the float objects, bounded worst-case stack of every public function, the 9D orthogonal budgets, the struct
@@ -228,7 +228,7 @@ def test_qemu_replay_matches_host_float_build(arm_build):
 
 # replay.c's COMBINATIONS, in order.
 REPLAY_COMBINATIONS = [(scheme, attitude) for attitude, scheme in FILTER_KERNELS]  # replay.c's order, the model's
-FLOAT_RMS_DEG = 0.01  # issue 6's figure per BROAD trial (bench/float_accuracy.py measures those)
+FLOAT_RMS_DEG = 0.01  # deg, the float build's bound per BROAD trial (bench/float_accuracy.py measures those)
 
 
 def test_float_build_follows_the_double_runtime(arm_build):

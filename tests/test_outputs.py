@@ -129,3 +129,14 @@ def test_the_6d_quaternion_is_the_run_without_magnetometer(backend):
     single.run(rec.gyr[:n + 1], rec.acc[:n + 1], None, dt=1 / rec.rate)
     np.testing.assert_array_equal(est.quaternion_6d, single.quaternion)
     assert Estimator(backend=backend).quaternion_6d is None
+
+
+def test_a_slice_of_a_result_is_the_result_of_those_samples():
+    r = recording()
+    res = Estimator(frame="ned", with_6d=True).run(r.gyr, r.acc, r.mag, dt=1.0 / r.rate)
+    part = res[100:300]
+    assert part.frame == "ned" and len(part.status) == 200
+    for name in ("quaternion", "bias", "status", "quaternion_6d", "dcm", "euler", "euler_zyx", "rest"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(res, name)[100:300], err_msg=name)
+    with pytest.raises(TypeError, match="slice"):
+        res[5]

@@ -270,10 +270,14 @@ def attitude_runs(estimator, chunks):
 
 
 def smoothed_runs(estimator, chunks):
-    """[(t, Result)] of Estimator.smooth on the whole recording, the chunks of SensorSamples joined, each dt from the
-    timestamps (run_timing)."""
+    """(t, Result) per CHUNK_ROWS samples of Estimator.smooth on the whole recording, the chunks of SensorSamples
+    joined, each dt from the timestamps (run_timing): written in chunks as a run's, so the output's text never
+    holds the whole recording."""
     samples = joined_samples(list(chunks))
-    return [(samples.t, estimator.smooth(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples)))]
+    result = estimator.smooth(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples))
+    for start in range(0, len(samples.t), CHUNK_ROWS):
+        rows = slice(start, start + CHUNK_ROWS)
+        yield samples.t[rows], result[rows]
 
 
 def run_timing(estimator, samples, first=True):

@@ -33,7 +33,7 @@
 #define STATUS_DEFINED_MASK SEPAHRS_STATUS_ALL
 #define STATUS_ERROR_PARAMS 64u
 
-/* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3 as issue 6 asks; double: 1e-6). */
+/* Largest accepted | |q| - 1 | and max |C^T C - I| (float: 1e-3; double: 1e-6). */
 #ifdef SEPAHRS_FLOAT
 #define NORM_TOLERANCE 1e-3
 #else
