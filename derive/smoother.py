@@ -18,13 +18,13 @@ from .numerics import inverse_of_symmetric, symmetric_matrix
 from .schemes import normalized_quaternion
 
 def fused_bias(bias_forward, covariance_forward, bias_backward, covariance_backward):
-    """The bias of both passes weighted by their information: (I_f + I_b)^-1 (I_f b_f - I_b b_b), I = P^-1.
-    The backward pass sees the negated gyroscope, so its estimate is -b. Covariances as [P11 P22 P33 P12 P13
-    P23]."""
-    information_forward = inverse_of_symmetric(symmetric_matrix(covariance_forward))
-    information_backward = inverse_of_symmetric(symmetric_matrix(covariance_backward))
-    weighted = information_forward @ bias_forward - information_backward @ bias_backward
-    return inverse_of_symmetric(information_forward + information_backward) @ weighted
+    """The bias of both passes weighted by their covariances: b_f + P_f (P_f + P_b)^-1 (-b_b - b_f), the
+    information form (I_f + I_b)^-1 (I_f b_f - I_b b_b), I = P^-1, with one inverse of a sum (well conditioned in
+    float). The backward pass sees the negated gyroscope, so its estimate is -b. Covariances as [P11 P22 P33 P12
+    P13 P23]."""
+    P_forward = symmetric_matrix(covariance_forward)
+    gain = P_forward @ inverse_of_symmetric(P_forward + symmetric_matrix(covariance_backward))
+    return bias_forward + gain @ (-bias_backward - bias_forward)
 
 
 def strapdown_step(q, gyr, bias, dt):

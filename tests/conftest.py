@@ -125,6 +125,19 @@ class Trial:
             "memory": self._memory,
             "sample_tuning": self._sample_tuning,
             "correction_tuning": self._correction_tuning,
+            # the smoother's: two passes' biases, the accelerometer in the strapdown frame, its low-pass
+            "bias": lambda: rng.normal(0.0, 0.01, 3),
+            "bias_forward": lambda: rng.normal(0.0, 0.01, 3),
+            "bias_backward": lambda: rng.normal(0.0, 0.01, 3),
+            "covariance_forward": self._bias_covariance,
+            "covariance_backward": self._bias_covariance,
+            "acc_strapdown": lambda: np.array([0.0, 0.0, self.g]) + rng.normal(0.0, 0.3, 3),
+            "y": lambda: np.array([0.0, 0.0, self.g]) + rng.normal(0.0, 0.1, 3),
+            "v": lambda: rng.normal(0.0, 0.1, 3),
+            "weight": lambda: rng.integers(0, 2, 1).astype(float),
+            "correction": lambda: quaternion_of_dcm(gen.perturbed(np.eye(3), 0.05)),
+            "q_6d": lambda: quaternion_of_dcm(gen.perturbed(C, 0.3)),
+            "q_forward": lambda: quaternion_of_dcm(gen.perturbed(C, 0.3)),
         }
         if name not in draws:
             raise KeyError(f"no random generator for kernel input {name!r}: add one to tests/conftest.py Trial")

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "b326261eab26b0a5"
+MODEL_HASH = "dde21112ab6ea902"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
