@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "dde21112ab6ea902"
+#define SEPAHRS_MODEL_HASH "1d9cb5d84b001623"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "dde21112ab6ea902"
+MODEL_HASH = "1d9cb5d84b001623"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -617,10 +617,12 @@ sepahrs_status sepahrs_smooth(const sepahrs_params *params, size_t n, const sepa
                               sepahrs_real *restrict out_bias, sepahrs_status *restrict out_status)
 {
     sepahrs_state pass;
-    sepahrs_status any;
-    if (sepahrs_init(&pass, params) != SEPAHRS_OK ||
-        (n > 0 && (gyr == NULL || acc == NULL || dt == NULL || work == NULL || out_quaternion == NULL ||
-                   out_quaternion_6d == NULL || out_bias == NULL || out_status == NULL))) {
+    sepahrs_status any = sepahrs_init(&pass, params);
+    if (any != SEPAHRS_OK) {
+        return any; /* SEPAHRS_ERROR_PARAMS or SEPAHRS_ERROR_BUILD */
+    }
+    if (n > 0 && (gyr == NULL || acc == NULL || dt == NULL || work == NULL || out_quaternion == NULL ||
+                  out_quaternion_6d == NULL || out_bias == NULL || out_status == NULL)) {
         return SEPAHRS_ERROR_PARAMS;
     }
     any = forward_pass(&pass, n, gyr, acc, mag, dt, work, out_quaternion, out_status);

@@ -177,8 +177,9 @@ sepahrs_status sepahrs_update_batch(sepahrs_state *state, size_t n, const sepahr
  * out_status (n, the forward pass's flags). work: SEPAHRS_SMOOTH_WORK_PER_SAMPLE * n reals, the caller's
  * (no allocation; a stack of about sepahrs_state_size() bytes). A sample with invalid gyroscope or dt is
  * stepped over (its outputs those of the sample before), one with an invalid accelerometer weighs nothing in
- * the low-pass. Returns the OR of out_status, or SEPAHRS_ERROR_PARAMS (nothing written) if *params is
- * invalid or, with n > 0, an array is NULL (mag NULL: all missing). No array may overlap another. */
+ * the low-pass. Returns the OR of out_status; nothing written if it returns SEPAHRS_ERROR_PARAMS (*params
+ * invalid or, with n > 0, an array NULL; mag NULL: all missing) or SEPAHRS_ERROR_BUILD (as sepahrs_init's). No
+ * array may overlap another. */
 sepahrs_status sepahrs_smooth(const sepahrs_params *params, size_t n, const sepahrs_real *SEPAHRS_RESTRICT gyr,
                               const sepahrs_real *SEPAHRS_RESTRICT acc, const sepahrs_real *SEPAHRS_RESTRICT mag,
                               const sepahrs_real *SEPAHRS_RESTRICT dt, sepahrs_real *SEPAHRS_RESTRICT work,
