@@ -168,3 +168,47 @@ def test_c_refuses_null_arrays_and_invalid_params_writing_nothing():
 def test_the_work_size_is_the_header_s():
     header = (Path(c_backend.RUNTIME_C) / "sepahrs.h").read_text()
     assert f"#define SEPAHRS_SMOOTH_WORK_PER_SAMPLE {c_backend.SMOOTH_WORK_PER_SAMPLE}\n" in header
+
+
+def rotation(q):
+    """R(q), body -> ENU, of a unit quaternion [w x y z]."""
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def random_unit_quaternion(rng):
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def test_the_tilt_correction_turns_the_lowpassed_acc_onto_up():
+    """The correction after a sample maps the low-passed acc (strapdown frame) onto up, so the 6D attitude maps
+    that acc's body direction onto up; and q_6d = correction (x) q."""
+    from sepahrs.generated.python import filter as kernels
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        correction, q = random_unit_quaternion(rng), random_unit_quaternion(rng)
+        y = rng.normal(size=3) * rng.uniform(0.1, 20.0)
+        correction_next, q_6d = (np.ravel(x) for x in kernels.sepahrs_smoother_tilt_corrected(correction, q, y))
+        np.testing.assert_allclose(rotation(correction_next) @ y, [0.0, 0.0, np.linalg.norm(y)], atol=1e-9)
+        np.testing.assert_allclose(rotation(q_6d), rotation(correction_next) @ rotation(q), atol=1e-12)
+
+
+def test_the_fused_bias_is_the_information_weighted_mean():
+    """b = (I_f + I_b)^-1 (I_f b_f - I_b b_b), I = P^-1 (the backward pass estimates -b), by NumPy's inverses."""
+    from sepahrs.generated.python import filter as kernels
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        covariances, matrices = [], []
+        for _side in range(2):
+            factor = rng.normal(size=(3, 3)) * rng.uniform(1e-3, 1e-2, 3)[:, None]
+            P = factor @ factor.T + 1e-8 * np.eye(3)
+            matrices.append(P)
+            covariances.append([P[0, 0], P[1, 1], P[2, 2], P[0, 1], P[0, 2], P[1, 2]])
+        b_f, b_b = rng.normal(0.0, 0.01, 3), rng.normal(0.0, 0.01, 3)
+        I_f, I_b = np.linalg.inv(matrices[0]), np.linalg.inv(matrices[1])
+        expected = np.linalg.solve(I_f + I_b, I_f @ b_f - I_b @ b_b)
+        fused = np.ravel(kernels.sepahrs_smoother_fused_bias(b_f, covariances[0], b_b, covariances[1]))
+        np.testing.assert_allclose(fused, expected, rtol=1e-6, atol=1e-9)  # rad/s; the inverses of P lose digits
