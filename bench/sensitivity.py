@@ -31,7 +31,7 @@ FORM = ("dcm", "orthogonal")
 
 def totals(settings, paths, params, jobs):
     """{setting: {trial: total RMSE}} of every setting on every trial, in `jobs` processes."""
-    tasks = [(setting, path, params) for setting in settings for path in paths]
+    tasks = [(setting, path, params, False) for setting in settings for path in paths]
     found = {setting: {} for setting in settings}
     with multiprocessing.Pool(jobs) as pool:
         for done, (setting, trial, figures) in enumerate(pool.imap_unordered(run_task, tasks), start=1):

@@ -41,17 +41,18 @@ FLATNESS = (0.05, 0.1)  # deg above the best mean total RMSE
 
 
 def run_task(task):
-    """(setting, figures) of one setting (attitude, scheme, ((name, value), ...)) on one trial file."""
-    setting, path, params = task
+    """(setting, figures) of one setting (attitude, scheme, ((name, value), ...)) on one trial file, run online or
+    (`offline`) smoothed."""
+    setting, path, params, offline = task
     attitude, scheme, overrides = setting
     trial = cached_trial(path)
-    estimate = sepahrs_estimate(scheme, attitude, {**params, **dict(overrides)})
+    estimate = sepahrs_estimate(scheme, attitude, {**params, **dict(overrides)}, offline=offline)
     return setting, trial.name, trial_figures(estimate(trial), trial)
 
 
 def sweep(settings, paths, params, jobs):
     """{setting: {metric: mean over the trials}}, every run in `jobs` processes."""
-    tasks = [(setting, path, params) for setting in settings for path in paths]
+    tasks = [(setting, path, params, False) for setting in settings for path in paths]
     per_trial = {setting: [] for setting in settings}
     with multiprocessing.Pool(jobs) as pool:
         for done, (setting, trial, figures) in enumerate(pool.imap_unordered(run_task, tasks, chunksize=4),

@@ -3,7 +3,7 @@ on a recording it was not chosen on.
 
     python bench/tune.py [PATH...] [--acc-family SPEC ...] [--mag-family SPEC ...] [--family SPEC ...]
                          [--scheme orthogonal] [--attitude dcm] [--param K=V ...] [--margin DEG] [--jobs 1]
-                         [--cache FILE] [--json FILE] [--plot FILE.png] [--vqf]
+                         [--cache FILE] [--json FILE] [--plot FILE.png] [--vqf] [--offline]
 
 PATH: BROAD files or folders with their trials.json (default the BROAD folder: $SEPAHRS_BROAD, else
 ../shared/data/broad beside the repo where present).
@@ -65,7 +65,9 @@ free in no family stay at their defaults, some of which were set looking at thes
 docs/results.md), so every figure here is honest about the free parameters only.
 
 --vqf runs VQF with its default parameters (bench/accuracy.py vqf_default; the bench extra's vqf)
-on the same trials in the same run and prints its mean beside. --json FILE writes every figure,
+on the same trials in the same run and prints its mean beside. --offline scores the smoother
+(Estimator.smooth) instead of the online filter, the same protocol on its figures (cached apart), and --vqf
+then runs offlineVQF. --json FILE writes every figure,
 --plot FILE.png per-trial bars (current defaults and chosen defaults in-sample, nested-CV held out).
 """
 import argparse
@@ -234,11 +236,12 @@ def default_cache_path():
     return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "sepahrs" / "tune.json"
 
 
-def cache_key(scheme, attitude, params, model_hash=MODEL_HASH):
+def cache_key(scheme, attitude, params, offline=False, model_hash=MODEL_HASH):
     """The cache key of one parameter set: the model hash and every parameter's value (defaults filled in),
-    so the same set given two ways shares a key and a model change or a new default gets a new one."""
+    so the same set given two ways shares a key and a model change or a new default gets a new one; `offline`
+    (the smoother's figures) marked in it."""
     full = dataclasses.asdict(Params(**params, scheme=scheme, attitude=attitude))
-    return json.dumps({"model": model_hash, "params": full}, sort_keys=True)
+    return json.dumps({"model": model_hash, "params": full, **({"offline": True} if offline else {})}, sort_keys=True)
 
 
 def load_cache(path):
@@ -267,10 +270,10 @@ def eta(done, total, elapsed):
     return f"ETA {int(left // 60)}m{int(left % 60):02d}s"
 
 
-def run_missing(cache, cache_path, scheme, attitude, keyed_sets, paths, jobs):
-    """Run every (parameter set, trial) missing from the cache in `jobs` processes (bench/sweep.py run_task),
-    adding to the cache and saving it every SAVE_INTERVAL s and at the end, also when interrupted."""
-    tasks = [((attitude, scheme, tuple(keyed_sets[key].items())), path, {})
+def run_missing(cache, cache_path, scheme, attitude, keyed_sets, paths, jobs, offline):
+    """Run every (parameter set, trial) missing from the cache in `jobs` processes (bench/sweep.py run_task; online
+    or smoothed), adding to the cache and saving it every SAVE_INTERVAL s and at the end, also when interrupted."""
+    tasks = [((attitude, scheme, tuple(keyed_sets[key].items())), path, {}, offline)
              for key, path in missing_runs(cache, keyed_sets, paths)]
     if not tasks:
         return
@@ -544,7 +547,10 @@ def parse_args(argv):
     parser.add_argument("--plot", type=Path, metavar="FILE",
                         help="write a PNG of per-trial total RMSE bars (deg): current and chosen defaults "
                              "in-sample, nested LOTO CV held out")
-    parser.add_argument("--vqf", action="store_true", help="also run VQF with default parameters (package vqf)")
+    parser.add_argument("--vqf", action="store_true", help="also run VQF with default parameters (package vqf; with "
+                                                             "--offline its offlineVQF)")
+    parser.add_argument("--offline", action="store_true",
+                        help="score the smoother (Estimator.smooth) instead of the online filter")
     args = parser.parse_args(argv)
     args.paths = broad_paths(parser, args.paths)
     if args.margin is not None and not args.margin >= 0:
@@ -588,10 +594,11 @@ def check_channels(acc_families, mag_families):
                          "to one channel")
 
 
-def vqf_means(paths, jobs):
-    """VQF default's mean figures over the trials, in METRICS order."""
-    figures = all_figures(["VQF default"], paths, jobs)["VQF default"]
-    return np.array([[figures[trial_name(p)][m] for m in METRICS] for p in paths]).mean(axis=0)
+def vqf_means(paths, jobs, offline):
+    """(name, mean figures over the trials in METRICS order) of VQF default, or `offline` its offlineVQF."""
+    name = "VQF offline" if offline else "VQF default"
+    figures = all_figures([name], paths, jobs)[name]
+    return name, np.array([[figures[trial_name(p)][m] for m in METRICS] for p in paths]).mean(axis=0)
 
 
 @dataclasses.dataclass
@@ -610,12 +617,12 @@ def study(args, families, fixed, paths, kinds):
     """The Study of the families on the trials: every run the cache lacks is made, the rest read from it."""
     points = [grid_points(family) for family in families]
     parameter_sets = [[{**fixed, **point} for point in family_points] for family_points in points]
-    keys = [[cache_key(args.scheme, args.attitude, params) for params in sets] for sets in parameter_sets]
-    current_key = cache_key(args.scheme, args.attitude, fixed)
+    keys = [[cache_key(args.scheme, args.attitude, params, args.offline) for params in sets] for sets in parameter_sets]
+    current_key = cache_key(args.scheme, args.attitude, fixed, args.offline)
     keyed_sets = {current_key: fixed, **{k: p for ks, sets in zip(keys, parameter_sets) for k, p in zip(ks, sets)}}
     check_parameter_sets(args.scheme, args.attitude, keyed_sets.values())
     cache = load_cache(args.cache)
-    run_missing(cache, args.cache, args.scheme, args.attitude, keyed_sets, paths, args.jobs)
+    run_missing(cache, args.cache, args.scheme, args.attitude, keyed_sets, paths, args.jobs, args.offline)
     trials = [trial_name(p) for p in paths]
     return Study(trials=trials, kinds=kinds,
                  labels=[family_label(i, family) for i, family in enumerate(families)], points=points,
@@ -646,11 +653,11 @@ def channel_study(args, families, fixed, paths, kinds):
     acc_sets = {(f, i): {**fixed, **point} for f, points in enumerate(acc_points) for i, point in enumerate(points)}
     mag_sets = {(acc, g, j): {**params, **point} for acc, params in acc_sets.items()
                 for g, points in enumerate(mag_points) for j, point in enumerate(points)}
-    key = functools.partial(cache_key, args.scheme, args.attitude)
+    key = functools.partial(cache_key, args.scheme, args.attitude, offline=args.offline)
     keyed_sets = {key(fixed): fixed, **{key(p): p for p in acc_sets.values()}, **{key(p): p for p in mag_sets.values()}}
     check_parameter_sets(args.scheme, args.attitude, keyed_sets.values())
     cache = load_cache(args.cache)
-    run_missing(cache, args.cache, args.scheme, args.attitude, keyed_sets, paths, args.jobs)
+    run_missing(cache, args.cache, args.scheme, args.attitude, keyed_sets, paths, args.jobs, args.offline)
     trials = [trial_name(p) for p in paths]
     acc_tables = [figure_table(cache, [key(acc_sets[(f, i)]) for i in range(len(points))], trials)
                   for f, points in enumerate(acc_points)]
@@ -689,7 +696,8 @@ def channel_params(c, pick):
 def channel_report(c, a, args, fixed, vqf):
     """The whole markdown report of a channel-by-channel run."""
     (f, i), (g, j) = a["pick"]
-    header = (f"# Tuning by cross-validation, channel by channel: {args.attitude}/{args.scheme} on "
+    header = (f"# Tuning by cross-validation, channel by channel: {args.attitude}/{args.scheme}"
+              f"{' smoothed (Estimator.smooth)' if args.offline else ''} on "
               f"{len(c.trials)} BROAD trials ({len(set(c.kinds))} kinds: {', '.join(dict.fromkeys(c.kinds))})\n\n"
               f"The accelerometer channel's parameters are chosen by the inclination error (the tilt does not "
               f"depend on the magnetometer's: the channels are separated), then the magnetometer channel's by the "
@@ -713,7 +721,7 @@ def channel_report(c, a, args, fixed, vqf):
     chosen = {**fixed, **channel_params(c, a["pick"])}
     rows = [("current defaults" + (f" + {point_label(fixed)}" if fixed else ""), c.current.mean(axis=0)),
             ("the protocol's defaults", c.mag_tables[(f, i)][g][j].mean(axis=0))]
-    rows += [] if vqf is None else [("VQF default", vqf)]
+    rows += [] if vqf is None else [vqf]
     defaults = [f"## The defaults the protocol picks (on all {len(c.trials)} trials)\n\n"
                 f"Accelerometer channel {c.acc.labels[f]}, magnetometer channel {c.mag_labels[g]}:\n\n"
                 f"    {param_lines(chosen)}"]
@@ -753,8 +761,8 @@ def headline_lines(nested, folds, vqf):
     lines = [f"- **nested, outer {name} ({len(folds[name])} folds): "
              f"{figures_cell(held_out.mean(axis=0), standard_error(held_out))} deg**"
              for name, (held_out, _) in nested.items()]
-    return lines + ([] if vqf is None else [f"- VQF default on the same trials (its authors' parameters, not tuned "
-                                            f"here): {figures_cell(vqf)} deg"])
+    return lines + ([] if vqf is None else [f"- {vqf[0]} on the same trials (its authors' parameters, not tuned "
+                                            f"here): {figures_cell(vqf[1])} deg"])
 
 
 def nested_report(s, a, margin, vqf):
@@ -780,7 +788,7 @@ def defaults_report(s, a, fixed, vqf):
         parts.append(defaults_table(chosen))
     rows = [("current defaults" + (f" + {point_label(fixed)}" if fixed else ""), s.current.mean(axis=0)),
             ("the protocol's defaults", s.tables[family][point].mean(axis=0))]
-    rows += [] if vqf is None else [("VQF default", vqf)]
+    rows += [] if vqf is None else [vqf]
     parts.append(f"In-sample, OPTIMISTIC for both sets (the nested CV above is the honest figure):\n\n"
                  f"{comparison_table(rows)}")
     return "\n\n".join(parts)
@@ -788,7 +796,8 @@ def defaults_report(s, a, fixed, vqf):
 
 def report(s, a, args, fixed, vqf):
     """The whole markdown report."""
-    header = (f"# Tuning by cross-validation: {args.attitude}/{args.scheme} on {len(s.trials)} BROAD trials "
+    header = (f"# Tuning by cross-validation: {args.attitude}/{args.scheme}"
+              f"{' smoothed (Estimator.smooth)' if args.offline else ''} on {len(s.trials)} BROAD trials "
               f"({len(set(s.kinds))} kinds: {', '.join(dict.fromkeys(s.kinds))})\n\n"
               f"Figures: mean over trials of the RMSE (deg), total / heading / inclination; ± one standard "
               f"error. Fixed: {point_label(fixed) if fixed else 'none (defaults)'}; model {MODEL_HASH}. "
@@ -818,7 +827,7 @@ def as_json(s, a, fixed, vqf):
                    for name, (held_out, choices) in a["nested"].items()},
         "chosen": {"family": s.labels[family], "params": {**fixed, **s.points[family][point]},
                    "in_sample_mean": s.tables[family][point].mean(axis=0).tolist()},
-        "vqf_default_mean": None if vqf is None else vqf.tolist()})
+        "vqf_default_mean": None if vqf is None else vqf[1].tolist()})
 
 
 def channel_main(args, families, fixed, paths, kinds, vqf):
@@ -836,7 +845,7 @@ def channel_main(args, families, fixed, paths, kinds, vqf):
             "chosen": {"params": {**fixed, **channel_params(c, a["pick"])},
                        "in_sample_mean": c.mag_tables[(f, i)][g][j].mean(axis=0).tolist()},
             "current_defaults_mean": c.current.mean(axis=0).tolist(),
-            "vqf_default_mean": None if vqf is None else vqf.tolist()}), indent=1) + "\n")
+            "vqf_default_mean": None if vqf is None else vqf[1].tolist()}), indent=1) + "\n")
     if args.plot:
         write_plot(args.plot, c.trials, [("current defaults, in-sample", c.current[:, TOTAL]),
                                          ("protocol's defaults, in-sample", c.mag_tables[(f, i)][g][j][:, TOTAL]),
@@ -848,7 +857,7 @@ def main(argv=None):
     args = parse_args(argv)
     try:
         families, fixed, paths, kinds = setup(args)
-        vqf = vqf_means(paths, args.jobs) if args.vqf else None
+        vqf = vqf_means(paths, args.jobs, args.offline) if args.vqf else None
         if args.family is None:
             return channel_main(args, families, fixed, paths, kinds, vqf)
         s = study(args, families, fixed, paths, kinds)
