@@ -51,7 +51,7 @@ import numpy as np
 
 from sepahrs.runtime.estimator import Estimator
 from sepahrs.tools.console import add_form_arguments
-from sepahrs.tools.evaluate import parsed_params, progress
+from sepahrs.tools.evaluate import parsed_params, progress, saved_png
 from sepahrs.tools.metrics import error_angles, error_quaternion, inclination_error
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, without_disturbance
 
@@ -467,10 +467,7 @@ def write_plot(path, outcomes):
         ax.set(ylabel="error (°)", title=outcome.case.name, yscale="log", ylim=(1e-3, 180.0))
         ax.legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("time (s)")
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=80)
-    plt.close(figure)
+    saved_png(plt, figure, path)
 
 
 def selected_cases(texts):

@@ -43,7 +43,7 @@ import accuracy  # bench/accuracy.py, bench/speed.py, beside this script
 import speed
 from sepahrs.runtime.params import ATTITUDES
 from sepahrs.tools.broad import recording_files
-from sepahrs.tools.evaluate import json_safe, summary
+from sepahrs.tools.evaluate import json_safe, saved_png, summary
 
 ROOT = Path(__file__).resolve().parents[1]
 CROSS = "arm-none-eabi-"
@@ -233,10 +233,7 @@ def plot(path, rows, title):
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_ylabel("BROAD mean total RMSE (deg)")
     figure.suptitle(title, fontsize=10)
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=90)
-    plt.close(figure)
+    saved_png(plt, figure, path, dpi=90)
 
 
 def parse_args(argv):

@@ -89,7 +89,7 @@ from sepahrs.generated.python.model import MODEL_HASH, PARAMETERS
 from sepahrs.runtime.params import Params, coerced
 from sepahrs.tools.broad import GROUPS_FILE, recording_files, trial_groups
 from sepahrs.tools.console import add_form_arguments
-from sepahrs.tools.evaluate import METRICS, json_safe, parsed_params, progress, sepahrs_estimate
+from sepahrs.tools.evaluate import METRICS, json_safe, parsed_params, progress, saved_png, sepahrs_estimate
 
 from accuracy import DEFAULT_HELP, all_figures, broad_paths, missing_packages  # bench/accuracy.py, beside this script
 from sweep import run_task  # bench/sweep.py: one setting on one trial
@@ -511,10 +511,7 @@ def write_plot(path, trials, bars):
     axes.set_ylim(0, 1.3 * max(float(np.nanmax(totals)) for _, totals in bars))  # room for the legend
     axes.set(ylabel="total RMSE (deg)", title="BROAD, per trial: in-sample against held out (nested CV)")
     axes.legend(fontsize=7, ncols=len(bars), loc="upper center")
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=80)
-    plt.close(figure)
+    saved_png(plt, figure, path)
 
 
 # ---------------------------------------------------------------- command line

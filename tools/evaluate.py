@@ -194,3 +194,11 @@ def bar_chart(plt, figures_by_label, title):
     axes.legend(fontsize=7)
     figure.tight_layout()
     return figure
+
+
+def saved_png(plt, figure, path, dpi=80):
+    """Writes `figure` to the PNG `path` (its folder made) laid out tight, and closes it."""
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=dpi)
+    plt.close(figure)
