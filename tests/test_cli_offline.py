@@ -89,17 +89,40 @@ def test_run_offline_takes_the_parameters_and_a_recording_without_magnetometer(t
     assert np.array_equal(read_output(tmp_path / "out.csv")[1][:, 1:5], expected.quaternion)
 
 
-def test_run_offline_shows_the_progress_of_the_reading_on_a_terminal(tmp_path, recording, recording_csv,
-                                                                     monkeypatch):
+def test_run_offline_shows_the_progress_of_the_reading_then_of_the_writing_on_a_terminal(
+        tmp_path, recording, recording_csv, monkeypatch):
     monkeypatch.setattr(csv_io, "CHUNK_ROWS", 500)
     monkeypatch.setattr(sys, "stderr", terminal := Terminal())
     assert sepahrs("run", recording_csv, "-o", tmp_path / "out.csv", "--offline") == 0
-    size, chunks = recording_csv.stat().st_size, -(-len(recording.t) // 500)
-    bars = re.findall(r"\r\[[#.]{30}\] (\d+)/(\d+) bytes of in\.csv", terminal.getvalue())
+    size, n = recording_csv.stat().st_size, len(recording.t)
+    chunks = -(-n // 500)
+    text = terminal.getvalue()
+    bars = re.findall(r"\r\[[#.]{30}\] (\d+)/(\d+) bytes of in\.csv", text)
     drawn = list(dict.fromkeys((int(done), int(total)) for done, total in bars))
     assert drawn[0] == (0, size) and drawn[-1] == (size, size) and len(drawn) == 1 + chunks
-    assert re.search(rf"{size}/{size} bytes of in\.csv *\nsepahrs run: {len(recording.t)} samples",
+    written = [(int(done), int(total)) for done, total in
+               re.findall(r"\r\[[#.]{30}\] (\d+)/(\d+) samples smoothed and written", text)]
+    assert written == [(0, n)] + [(min(500 * k, n), n) for k in range(1, chunks + 1)]
+    assert re.search(rf"{size}/{size} bytes of in\.csv *\n\r\[[.]{{30}}\] 0/{n} samples smoothed", text)
+    assert re.search(rf"{n}/{n} samples smoothed and written *\nsepahrs run: {n} samples", text)
+
+
+def test_run_offline_ends_its_progress_line_when_the_smoothing_fails(tmp_path, recording, recording_csv,
+                                                                     monkeypatch):
+    def failing(*args, **kwargs):
+        raise ValueError("no memory for the smoother")
+
+    monkeypatch.setattr(Estimator, "smooth", failing)
+    monkeypatch.setattr(sys, "stderr", terminal := Terminal())
+    assert sepahrs("run", recording_csv, "-o", tmp_path / "out.csv", "--offline") == 2
+    assert re.search(rf"0/{len(recording.t)} samples smoothed and written *\nsepahrs run: error: no memory",
                      terminal.getvalue())
+    assert not (tmp_path / "out.csv").exists()
+
+
+def test_run_offline_draws_no_progress_off_a_terminal(tmp_path, recording_csv, capsys):
+    assert sepahrs("run", recording_csv, "-o", tmp_path / "out.csv", "--offline") == 0
+    assert "smoothed and written" not in capsys.readouterr().err
 
 
 def test_run_help_says_offline_holds_the_recording_in_memory(capsys):

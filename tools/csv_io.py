@@ -32,7 +32,8 @@ chunks, so memory stays bounded for any length; while it runs, a progress line o
 bytes run shows on standard error if that is a terminal and the input's size is known.
 With --offline the whole recording is read into memory first (the progress line then
 counts the bytes read) and smoothed in one call, Estimator.smooth: the filter run forward
-and time-reversed, the tilt of each sample from the samples before and after it.
+and time-reversed, the tilt of each sample from the samples before and after it; a second
+progress line on a terminal counts the samples smoothed and written.
 A reader of standard output that leaves early (`sepahrs run FILE | head`) ends the run
 quietly with status 141, as cat's. A gyroscope that looks to be in deg/s or an accelerometer
 in g (sepahrs.runtime.UnitWarning) is told once, on standard error, as the run ends; the
@@ -79,6 +80,7 @@ OUTPUT_HEADER = ("t", "qw", "qx", "qy", "qz", "heading_deg", "pitch_deg", "roll_
 STANDARD_STREAM = "-"
 BROKEN_PIPE_STATUS = 141  # 128 + SIGPIPE: a shell's status of a command whose reader left
 CHUNK_ROWS = 65536  # samples read, run and written at a time (at least 2: a first chunk of one is the recording)
+SMOOTHED_LABEL = "samples smoothed and written"  # run --offline's progress line
 ALIASES = ("tau_acc", "tau_mag")  # parameters with an option of their own (--tau-acc X as --param tau_acc=X)
 
 
@@ -272,12 +274,25 @@ def attitude_runs(estimator, chunks):
 def smoothed_runs(estimator, chunks):
     """(t, Result) per CHUNK_ROWS samples of Estimator.smooth on the whole recording, the chunks of SensorSamples
     joined, each dt from the timestamps (run_timing): written in chunks as a run's, so the output's text never
-    holds the whole recording."""
+    holds the whole recording. On a terminal, a progress line of the samples written, drawn before the smoothing
+    and after each chunk; a line left unfinished (the smoothing failed or the writer stopped) is ended."""
     samples = joined_samples(list(chunks))
-    result = estimator.smooth(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples))
-    for start in range(0, len(samples.t), CHUNK_ROWS):
-        rows = slice(start, start + CHUNK_ROWS)
-        yield samples.t[rows], result[rows]
+    total, shown = len(samples.t), sys.stderr.isatty()
+    done = 0
+    try:
+        if shown:
+            progress(done, total, SMOOTHED_LABEL)
+        result = estimator.smooth(samples.gyr, samples.acc, samples.mag, **run_timing(estimator, samples))
+        for start in range(0, total, CHUNK_ROWS):
+            rows = slice(start, start + CHUNK_ROWS)
+            yield samples.t[rows], result[rows]
+            done = min(start + CHUNK_ROWS, total)
+            if shown:
+                progress(done, total, SMOOTHED_LABEL)
+    except BaseException:
+        if shown and done < total:
+            sys.stderr.write("\n")
+        raise
 
 
 def run_timing(estimator, samples, first=True):
