@@ -46,7 +46,7 @@ from sepahrs.tools.data_paths import WHERE, broad_folder
 from sepahrs.tools.evaluate import (METRICS, bar_chart, json_safe, progress, sepahrs_estimate, summary,
                                       trial_figures)
 from sepahrs.tools.metrics import quaternion_product
-from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM, Params
 
 DEFAULT_DATA = broad_folder()  # None without BROAD: then PATH is required (broad_paths)
 DEFAULT_HELP = "the BROAD folder: $SEPAHRS_BROAD, else ../shared/data/broad beside the repo where present"
@@ -67,8 +67,11 @@ PACKAGES = {"VQF default": "vqf", "VQF basic": "vqf", "VQF no mag. rejection": "
             "Madgwick beta=0.12": "ahrs", "Mahony Kp=0.74 Ki=0.0012": "ahrs", "Fusion README settings": "imufusion"}
 REPRODUCTION_TOLERANCE = 0.05  # deg, for VQF default
 SEPAHRS = tuple((attitude, scheme) for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude])
+DEFAULT = f"sepahrs {Params.attitude}/{Params.scheme}"  # the default estimator's name
+# The paper's plain filter in each form: the paper mode without its form.
+PAPER_FILTER = {name: value for name, value in PAPER_MODE.items() if name != "attitude"}
 # --offline: each smoother, and the online filter it runs forward and time-reversed.
-SMOOTHERS = {"sepahrs dcm/orthogonal offline": "sepahrs dcm/orthogonal", "VQF offline": "VQF default"}
+SMOOTHERS = {f"{DEFAULT} offline": DEFAULT, "VQF offline": "VQF default"}
 
 
 def vqf_default(trial, offline=False):
@@ -138,9 +141,9 @@ def estimators():
                  "Fusion README settings": fusion, "VQF default": vqf_default,
                  "VQF no mag. rejection": vqf_no_mag_rejection, "VQF basic": vqf_basic}
     own = {f"sepahrs {attitude}/{scheme}{label}": functools.partial(sepahrs, attitude, scheme, params)
-           for label, params in (("", {}), (" paper's filter", PAPER_MODE)) for attitude, scheme in SEPAHRS}
+           for label, params in (("", {}), (" paper's filter", PAPER_FILTER)) for attitude, scheme in SEPAHRS}
     smoothers = {"VQF offline": functools.partial(vqf_default, offline=True),
-                 "sepahrs dcm/orthogonal offline": functools.partial(sepahrs, "dcm", "orthogonal", {}, offline=True)}
+                 f"{DEFAULT} offline": functools.partial(sepahrs, Params.attitude, Params.scheme, {}, offline=True)}
     return {**published, **own, **smoothers}
 
 
@@ -253,7 +256,7 @@ def parse_args(argv):
     parser.add_argument("--plot", type=Path, metavar="FILE", help="write a PNG bar chart of the means")
     parser.add_argument("--json", type=Path, metavar="FILE", help="write every summary as JSON")
     parser.add_argument("--cross-validated", action="store_true",
-                        help="also print the cross-validated figures of bench/tune.py's protocol (dcm/orthogonal; "
+                        help="also print the cross-validated figures of bench/tune.py's protocol (the defaults' form; "
                              "about a minute on 2 cores the first time, then from its cache)")
     args = parser.parse_args(argv)
     args.paths = broad_paths(parser, args.paths)
@@ -277,7 +280,7 @@ def cross_validated_table(paths, jobs):
     """Markdown: what bench/tune.py's default protocol (channel by channel) is worth on a trial it did not choose
     on, nested cross-validation over these trials, and the defaults it picks."""
     held_out, picked, count = cross_validated(paths, jobs)
-    lines = ["| sepahrs dcm/orthogonal, bench/tune.py's protocol | total | heading | inclination |", "|---|---:|---:|---:|"]
+    lines = [f"| {DEFAULT}, bench/tune.py's protocol | total | heading | inclination |", "|---|---:|---:|---:|"]
     for name, figures in held_out.items():
         lines.append(f"| nested CV, outer {name} ({len(figures)} folds) | "
                      + " | ".join(f"{m:.3f}" for m in figures.mean(axis=0)) + " |")

@@ -5,7 +5,8 @@
 For each correction_period P (s), every other parameter at its default:
 - the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
   C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
-- instructions per sepahrs_update (dcm/orthogonal, double) under callgrind, as bench/speed.py counts them:
+- instructions per sepahrs_update (the defaults' form and scheme, double) under callgrind, as bench/speed.py
+  counts them:
   bench/speed_driver.c with correction_period=P on speed.py's samples (the first 20,000 of its default
   BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s (285.7 Hz).
 Prints a markdown table; progress on stderr. Needs valgrind for the instruction columns.
@@ -16,6 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
+from sepahrs.runtime import Params
 from sepahrs.tools.broad import load_trials
 from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
@@ -27,7 +29,7 @@ PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
 
 def broad_means(trials, period):
     """{"total", "heading", "inclination"}: the mean RMSE over the trials with this correction_period."""
-    estimate = sepahrs_estimate("orthogonal", "dcm", {"correction_period": period})
+    estimate = sepahrs_estimate(Params.scheme, Params.attitude, {"correction_period": period})
     return mean_figures([trial_figures(estimate(trial), trial) for trial in trials])
 
 
@@ -57,8 +59,8 @@ def main(argv=None):
             figures = broad_means(trials, period)
             counts = [instructions_per_update(driver, samples, period, rate) for rate in ("100 Hz", "285.7 Hz")]
             rows.append((period, figures, counts))
-    print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update (dcm/orthogonal, callgrind, "
-          "double, -O2)\n")
+    print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update "
+          f"({Params.attitude}/{Params.scheme}, callgrind, double, -O2)\n")
     print("| correction_period (s) | total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz |")
     print("|---:|---:|---:|---:|---:|---:|")
     for period, f, counts in rows:

@@ -31,7 +31,7 @@ import accuracy  # bench/accuracy.py, beside this script
 from sepahrs.tools.broad import recording_files
 from sepahrs.tools.evaluate import METRICS, progress, saved_png, trial_figures
 
-ESTIMATORS = ("sepahrs dcm/orthogonal", "sepahrs dcm/orthogonal offline", "VQF default", "VQF offline")
+ESTIMATORS = (accuracy.DEFAULT, f"{accuracy.DEFAULT} offline", "VQF default", "VQF offline")
 
 
 def rotations(q):

@@ -9,9 +9,8 @@ Kp 0.74 Ki 0.0012: the ahrs package's filters); sepahrs' defaults cross-validate
 (nested, the outer folds leaving one trial out: what the defaults are worth on a recording they were not chosen
 on; --in-sample: the defaults scored on the trials they were chosen on, and labelled so); sepahrs' paper mode
 (fixed gains, nothing chosen on BROAD) on every trial. "sepahrs 9D + 6D" is the 9D run with its 6D quaternion
-read too, from a second state updated without the magnetometer (the DCM form); "sepahrs heading-offset 9D + 6D"
-reads both from one state (the form whose 6D attitude the magnetometer never writes; its BROAD figure in-sample,
-the tuning protocol's cross-validation being the DCM's); either costs the instructions shown and no accuracy.
+read too, from the same state (the heading-offset form's 6D attitude, which the magnetometer never writes): it
+costs the instructions shown and no accuracy.
 
 Cost (x), two panels:
 - instructions per update with the quaternion read after it, at 285.7 Hz (BROAD's rate) and 100 Hz: callgrind,
@@ -41,7 +40,6 @@ import numpy as np
 
 import accuracy  # bench/accuracy.py, bench/speed.py, beside this script
 import speed
-from sepahrs.runtime.params import ATTITUDES
 from sepahrs.tools.broad import recording_files
 from sepahrs.tools.evaluate import json_safe, saved_png, summary
 
@@ -53,22 +51,19 @@ SEPAHRS_PATH = "sepahrs"  # the M4F row of sepahrs' per-sample path
 @dataclass(frozen=True)
 class Entry:
     """One point of the chart: its accuracy.py estimator, its instruction driver with options, its M4F path, and
-    whether its accuracy is sepahrs' defaults (chosen on BROAD: cross-validated where the tuning protocol runs,
-    the DCM form's, else in-sample) or fixed settings."""
+    whether its accuracy is sepahrs' defaults (chosen on BROAD: cross-validated by the tuning protocol, or
+    in-sample with --in-sample) or fixed settings."""
     name: str
     estimator: str
     driver: str
     options: dict = field(default_factory=dict)
     m4f: str | None = None
     cross_validated: bool = False
-    defaults: bool = False
 
 
 ENTRIES = (
-    Entry("sepahrs 9D", "sepahrs dcm/orthogonal", "sepahrs", m4f=SEPAHRS_PATH, cross_validated=True),
-    Entry("sepahrs 9D + 6D", "sepahrs dcm/orthogonal", "sepahrs", {"with_6d": 1}, SEPAHRS_PATH, True),
-    Entry("sepahrs heading-offset 9D + 6D", "sepahrs heading_offset/orthogonal", "sepahrs",
-          {"attitude": ATTITUDES.index("heading_offset"), "with_6d": "own"}, defaults=True),
+    Entry("sepahrs 9D", accuracy.DEFAULT, "sepahrs", m4f=SEPAHRS_PATH, cross_validated=True),
+    Entry("sepahrs 9D + 6D", accuracy.DEFAULT, "sepahrs", {"with_6d": "own"}, SEPAHRS_PATH, True),
     Entry("sepahrs paper mode", "sepahrs dcm/orthogonal paper's filter", "sepahrs", {"preset": "paper_mode"},
           SEPAHRS_PATH),
     Entry("VQF", "VQF default", "vqf"),
@@ -153,7 +148,7 @@ def m4f_sizes():
         subprocess.run([sys.executable, str(ROOT / "embedded" / "report.py"), "--build", build, "--cross", CROSS,
                         "--json", str(report)], check=True, capture_output=True, text=True)
         result = json.loads(report.read_text())
-    path = result["orthogonal_dcm"]
+    path = result["default_path"]
     sizes = {SEPAHRS_PATH: path["text_runtime_and_kernels"] + path["text_by_origin"].get("library", 0)}
     sizes.update({name: peer["text"] + peer["text_library"] for name, peer in result["peer_updates"].items()
                   if peer is not None})
@@ -176,7 +171,7 @@ def accuracies(paths, jobs, in_sample):
             how[entry.name] = f"nested CV, leave one trial out ({len(held_out)} folds)"
         else:
             result[entry.name] = totals.get(entry.estimator)
-            how[entry.name] = ("defaults, in-sample" if entry.cross_validated or entry.defaults else "its settings") + \
+            how[entry.name] = ("defaults, in-sample" if entry.cross_validated else "its settings") + \
                 (f" ({len(trials)} trials)" if entry.estimator in totals else ": package not installed")
     return result, how
 

@@ -10,7 +10,7 @@ R(q) = C^T.
 import casadi as ca
 
 from .numerics import (COS_HALF, ONE_MINUS_COS_OVER_ANGLE_SQ, SIN_HALF_OVER_ANGLE, SIN_OVER_ANGLE, TINY_SQUARE,
-                       half_angle_terms, normalized_or, safe_sqrt, series)
+                       half_angle_terms, normalized_or, safe_sqrt, series, sine)
 
 
 def skew(v):
@@ -152,6 +152,15 @@ def quaternion_from_rotation_vector(phi):
     return ca.vertcat(cos_half, sin_half * inverse_angle * phi)
 
 
+def quaternion_of_correction(delta):
+    """Exp(delta) of a correction's rotation vector without library trigonometry: sin of half its angle by its
+    series, cos from it (>= 0), exact to rounding for angles up to pi; a longer delta turns by pi (no correction
+    turns further)."""
+    angle = ca.sqrt(ca.dot(delta, delta) + TINY_SQUARE)
+    sin_half = sine(ca.fmin(angle, ca.pi) / 2)
+    return ca.vertcat(safe_sqrt(1 - sin_half * sin_half), sin_half / angle * delta)
+
+
 def up_in_body(q):
     """Column 3 of C: the ENU up axis in body axes, for a quaternion."""
     return dcm_from_quaternion(q)[:, 2]
@@ -202,6 +211,16 @@ def quaternion_turned_by(turn, q):
     the angle (8 products)."""
     w, z = turn[0], turn[1]
     return ca.vertcat(w * q[0] - z * q[3], w * q[1] - z * q[2], w * q[2] + z * q[1], w * q[3] + z * q[0])
+
+
+def dcm_turned_by(turn, q):
+    """The DCM C_{n->b} of quaternion_turned_by(turn, q): R(q)^T Rz^T, Rz the turn's rotation about up (cos and
+    sin of its whole angle from the half angle's w and z). Its column 3 is R(q)^T's bit for bit: the heading-offset
+    form's 9D DCM has the 6D tilt exactly."""
+    w, z = turn[0], turn[1]
+    c, s = w * w - z * z, 2 * w * z
+    C = dcm_from_quaternion(q)
+    return ca.horzcat(c * C[:, 0] - s * C[:, 1], s * C[:, 0] + c * C[:, 1], C[:, 2])
 
 
 def turn_between(q, q_from):

@@ -37,7 +37,7 @@ SHAPES = {
     "bias": (3, 1), "bias_forward": (3, 1), "bias_backward": (3, 1), "covariance_forward": (6, 1),
     "covariance_backward": (6, 1), "acc_strapdown": (3, 1), "y": (3, 1), "v": (3, 1), "y_next": (3, 1),
     "v_next": (3, 1), "weight": (1, 1), "correction": (4, 1), "correction_next": (4, 1), "q_6d": (4, 1),
-    "q_forward": (4, 1), "q_9d": (4, 1),
+    "q_forward": (4, 1), "q_9d": (4, 1), "turn": (2, 1),
 }
 
 
@@ -101,6 +101,9 @@ def frame_kernels():
         Kernel("euler_from_dcm", ("C",), ("euler",), frames.euler_from_dcm, "(2) inverted: [heading, pitch, roll] "
                "(rad), heading in (-pi, pi]", "filter"),
         Kernel("dcm_from_quaternion", ("q",), ("C",), frames.dcm_from_quaternion, "C = R(q)^T", "filter"),
+        Kernel("dcm_turned_by", ("q", "turn"), ("C",), lambda q, turn: frames.dcm_turned_by(turn, q),
+               "C = R(q)^T Rz^T, the DCM of [w 0 0 z] (x) q for the turn [w, z] about up, column 3 R(q)^T's exactly "
+               "(the heading-offset form's 9D DCM from its 6D quaternion)", "filter"),
         Kernel("quaternion_from_dcm", ("C",), ("q",), frames.quaternion_from_dcm, "the unit quaternion of R = C^T, "
                "w >= 0", "filter"),
         Kernel("euler_zyx_from_quaternion", ("q",), ("rpy",), frames.euler_zyx_from_quaternion,

@@ -76,8 +76,8 @@ ACC, MAG, BIAS, REST, CALIBRATION, DISTURBANCE, FIELD, CHECKS, RATE = (
 
 PARAMETERS = (
     Parameter("scheme", SCHEME.name, "orthogonal", "-", "", "correction scheme of the 9D update", "form and scheme"),
-    Parameter("attitude", ATTITUDE.name, "dcm", "-", "", "form the state is kept and integrated in; columns needs "
-              "the DCM", "form and scheme"),
+    Parameter("attitude", ATTITUDE.name, "heading_offset", "-", "", "form the state is kept and integrated in; "
+              "heading_offset keeps only the orthogonal scheme, columns needs the DCM", "form and scheme"),
     Parameter("frame", FRAME.name, "enu", "-", "", "navigation frame of the outputs: the quaternion body -> frame, "
               "the DCM C_{frame->b} and the ZYX Euler angles are given in it (the filter runs in ENU; the paper's "
               "Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)",
@@ -198,11 +198,11 @@ GROUPS = tuple(dict.fromkeys(p.group for p in PARAMETERS))
 
 # Presets: parameters that differ from the defaults.
 PRESETS = {
-    # The paper's plain filter: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
+    # The paper's plain filter, on the DCM: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
     # and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
-    "paper_mode": dict(tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, bias_clip=0.0, rest_min_time=INF,
-                       mag_rejection=False, tau_field_reference=INF, correction_period=0.0, tau_heading_bias=INF,
-                       mag_fast_start=False),
+    "paper_mode": dict(attitude="dcm", tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, bias_clip=0.0,
+                       rest_min_time=INF, mag_rejection=False, tau_field_reference=INF, correction_period=0.0,
+                       tau_heading_bias=INF, mag_fast_start=False),
 }
 assert all(name in BY_NAME for preset in PRESETS.values() for name in preset)
 

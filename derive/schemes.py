@@ -16,7 +16,7 @@ reach the tilt through it.
 import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage
-from .frames import dcm_from_quaternion, orthonormalized_keeping_up, quaternion_from_rotation_vector, quaternion_product
+from .frames import dcm_from_quaternion, orthonormalized_keeping_up, quaternion_of_correction, quaternion_product
 from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
@@ -105,8 +105,8 @@ def quaternion_mag_rotation_orthogonal(q_hat, mag, K_m, H):
 
 
 def rotated(q, delta):
-    """q (x) Exp(delta)."""
-    return quaternion_product(q, quaternion_from_rotation_vector(delta))
+    """q (x) Exp(delta), the correction's turn."""
+    return quaternion_product(q, quaternion_of_correction(delta))
 
 
 def quaternion_accel_stage(q_hat, acc, K_a, g):

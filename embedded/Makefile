@@ -58,11 +58,11 @@ $(BUILD)/libsepahrs_m4f.a: $(LIB_OBJECTS)
 	rm -f $@ && $(ARM_AR) rcs $@ $^
 
 # The estimator's kernels built for the default estimator only (sepahrs_filter.h: SEPAHRS_ONLY_*: its kernel
-# table refers to the DCM's orthogonal kernels alone), in its own folder (its .su stays out of the report's
-# frames): the minimal firmware's, without the online magnetometer calibration (off by default).
-ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL \
+# table refers to the heading-offset form's orthogonal kernels alone), in its own folder (its .su stays out of
+# the report's frames): the minimal firmware's, without the online magnetometer calibration (off by default).
+ONLY_DEFAULT := -DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_HEADING_OFFSET -DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL \
                 -DSEPAHRS_NO_MAG_CALIBRATION
-ONLY_FILTER := $(BUILD)/only/sepahrs_filter_dcm_orthogonal.o
+ONLY_FILTER := $(BUILD)/only/sepahrs_filter_default.o
 $(ONLY_FILTER): $(GENERATED)/sepahrs_filter_float.c $(GENERATED)/sepahrs_filter.h $(GENERATED)/sepahrs_model.h \
                 | $(BUILD)
 	mkdir -p $(BUILD)/only

@@ -1,7 +1,7 @@
 /*
- * The smallest firmware using the runtime: the default (orthogonal scheme, DCM)
+ * The smallest firmware using the runtime: the default (orthogonal scheme, heading-offset form)
  * estimator fed from volatile "sensor registers", the generated filter file built with
- * SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME (its kernel table refers to the DCM's orthogonal
+ * SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME (its kernel table refers to that form's orthogonal
  * kernels alone). Linked with --gc-sections, its .text is what the full estimator costs in flash
  * (see docs/embedding.md).
  */

@@ -5,14 +5,14 @@ Usage: python3 -m embedded.report --build DIR [--cross arm-none-eabi-] [--json F
        model's kernel names)
 Reads DIR/{sepahrs,sepahrs_filter_float,sepahrs_paper_float}.{o,su}, DIR/state_size.o, DIR/minimal_orthogonal.elf
 (sizes; the default estimator only: the estimator's kernels built with SEPAHRS_ONLY_*,
-DIR/only/sepahrs_filter_dcm_orthogonal.o), DIR/all_functions.elf (the same program with the whole library,
+DIR/only/sepahrs_filter_default.o), DIR/all_functions.elf (the same program with the whole library,
 keeping every public function: the call graph) and DIR/paper_orthogonal.elf (the generated 9D orthogonal update
 called alone); prints the tables and exits 1 if a check fails:
   - the float objects reference a double-precision maths function or a soft-float/double helper;
   - the worst-case stack of a public function cannot be bounded (recursion, unknown frame);
   - the 9D orthogonal update, sepahrs_update_dcm_orthogonal with everything it calls (library
     included), exceeds the budgets of 4 KiB of .text or 256 B of stack;
-  - the full estimator on the orthogonal DCM path (sepahrs_update: input checks, bias, low-pass, field
+  - the full estimator on the default path (the default form and scheme; sepahrs_update: input checks, bias, low-pass, field
     monitor; and sepahrs_get_quaternion, what the minimal firmware calls per sample; the calibration left out,
     SEPAHRS_NO_MAG_CALIBRATION, its kernel's size printed beside) exceeds its guard against growth,
     PATH_GUARD_TEXT / PATH_GUARD_STACK (it is also printed against the 4 KiB / 256 B budgets, which it misses).
@@ -35,8 +35,8 @@ Worst-case stack method:
   call may reach the k-th function of every table sepahrs_filter_kernels_of refers to (relocations of the
   filter object: its code -> .rodata.TABLE -> functions, at offset 4 k); any other indirect call of a runtime
   function may reach the functions of the tables its own code refers to (the frame conversions of the
-  getters), or every kernel if none. On the orthogonal DCM path the kernels are narrowed further to that
-  table's that an update calls (ORTHOGONAL_DCM_KERNELS).
+  getters), or every kernel if none. On the default path the kernels are narrowed further to the default
+  form's and scheme's table, those an update calls (DEFAULT_KERNELS).
   The worst case of a function is its frame plus the largest worst case of its callees (max over paths).
   -fcallgraph-info=su writes the same graph per object (the .ci files); the objdump graph is used because
   it also covers the library and shows the calls left after inlining.
@@ -48,7 +48,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sepahrs.generated.python.model import FILTER_KERNELS
+from sepahrs.generated.python.model import FILTER_KERNELS, Params
 
 REPO = Path(__file__).resolve().parents[1]
 # The headers whose functions a firmware calls: the runtime's and the model's parameter functions.
@@ -58,7 +58,7 @@ RUNTIME_OBJECT = "sepahrs.o"
 FILTER_OBJECT = "sepahrs_filter_float.o"
 PAPER_OBJECT = "sepahrs_paper_float.o"
 OBJECTS = (RUNTIME_OBJECT, FILTER_OBJECT, PAPER_OBJECT)  # the library's, checked for double maths
-MINIMAL_FILTER_OBJECT = "only/sepahrs_filter_dcm_orthogonal.o"
+MINIMAL_FILTER_OBJECT = "only/sepahrs_filter_default.o"
 KERNEL_TABLES = "sepahrs_filter_kernels_of"  # the function that refers to the kernel tables
 # Double-precision maths; the float forms end in f (sinf, sqrtf, ...).
 DOUBLE_MATHS = {
@@ -70,18 +70,20 @@ DOUBLE_MATHS = {
 # ARM EABI double helpers (__aeabi_dadd, __aeabi_f2d, __aeabi_d2f, ...), libgcc's (__adddf3, ...), and the
 # single-precision soft-float helpers (__aeabi_fadd, ...), which would mean the FPU is not used.
 FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f\w*|__\w*[ds]f\d\w*|__\w*df\w*)$")
-# The 9D orthogonal DCM update: budgets, and the kernels an indirect call of the full estimator's update
-# may reach on its path: the DCM's orthogonal table without reset, which sepahrs_init alone calls, and without
-# the magnetometer calibration, which the minimal firmware leaves out (SEPAHRS_NO_MAG_CALIBRATION; its kernel's
-# size is reported beside).
+# The 9D orthogonal DCM update's budgets; the kernels an indirect call of the full estimator's update may reach
+# on the default path: the default form's and scheme's table without reset, which sepahrs_init alone calls, and
+# without the magnetometer calibration, which the minimal firmware leaves out (SEPAHRS_NO_MAG_CALIBRATION; its
+# kernel's size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-# The full estimator's orthogonal DCM path: a guard against growth at today's size (CI fails above it): 24.4 KB and
-# 744 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
-PATH_GUARD_TEXT = 24 * 1024
+# The full estimator's default path: a guard against growth at today's size (CI fails above it): 27.9 KB and
+# 752 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
+PATH_GUARD_TEXT = 28 * 1024
 PATH_GUARD_STACK = 768
-ORTHOGONAL_DCM_KERNELS = frozenset(name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items()
-                                   if role not in ("reset", "calibrate"))
+DEFAULT_FILTER = (Params.attitude, Params.scheme)
+DEFAULT_KERNELS = frozenset(name for role, name in FILTER_KERNELS[DEFAULT_FILTER].items()
+                            if role not in ("reset", "calibrate"))
+DEFAULT_PATH = "/".join(DEFAULT_FILTER)
 PATH_ROOTS = ("sepahrs_update", "sepahrs_get_quaternion")  # what the minimal firmware calls per sample
 PAPER_UPDATE = "sepahrs_update_dcm_orthogonal"
 
@@ -387,18 +389,18 @@ def budget_problems(result):
         problems.append(f"{PAPER_UPDATE}: .text {paper['text']} B > {BUDGET_TEXT} B")
     if paper["stack"] > BUDGET_STACK:
         problems.append(f"{PAPER_UPDATE}: stack {paper['stack']} B > {BUDGET_STACK} B")
-    path = result["orthogonal_dcm"]
+    path = result["default_path"]
     if path["text_runtime_and_kernels"] > PATH_GUARD_TEXT:
-        problems.append(f"orthogonal DCM path: .text {path['text_runtime_and_kernels']} B > {PATH_GUARD_TEXT} B")
+        problems.append(f"{DEFAULT_PATH} path: .text {path['text_runtime_and_kernels']} B > {PATH_GUARD_TEXT} B")
     if path["stack"] > PATH_GUARD_STACK:
-        problems.append(f"orthogonal DCM path: stack {path['stack']} B > {PATH_GUARD_STACK} B")
+        problems.append(f"{DEFAULT_PATH} path: stack {path['stack']} B > {PATH_GUARD_STACK} B")
     return problems
 
 
-def orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions, kernels):
+def default_path(graph, frames, sizes, targets, runtime_functions, kernel_functions, kernels):
     """Stack of sepahrs_update and .text of what PATH_ROOTS may reach, the indirect calls' kernels (of `kernels`,
-    the tables') narrowed to ORTHOGONAL_DCM_KERNELS."""
-    narrowed = {f: {t for t in ts if t not in kernels or t in ORTHOGONAL_DCM_KERNELS} for f, ts in targets.items()}
+    the tables') narrowed to DEFAULT_KERNELS."""
+    narrowed = {f: {t for t in ts if t not in kernels or t in DEFAULT_KERNELS} for f, ts in targets.items()}
     depth, path = worst_stack("sepahrs_update", graph, frames, narrowed)
     path_functions = set().union(*(reachable(root, graph, narrowed) for root in PATH_ROOTS))
     by_origin = {}
@@ -451,11 +453,11 @@ def peer_update(build, cross, folder, program, own_object, roots):
 
 def print_peer_updates(result):
     """sepahrs' per-sample path and the peers', side by side."""
-    ortho = result["orthogonal_dcm"]
+    ortho = result["default_path"]
     print("\n== beside the peers (fusion_update.c: x-io's settings; classic_update.c; the same flags, --gc-sections; "
           "bytes)")
     print("| per-sample path | .text (own code) | .text (library) | worst-case stack |\n|---|---:|---:|---:|")
-    print(f"| sepahrs: {' + '.join(PATH_ROOTS)}, orthogonal DCM | {ortho['text_runtime_and_kernels']} "
+    print(f"| sepahrs: {' + '.join(PATH_ROOTS)}, {DEFAULT_PATH} | {ortho['text_runtime_and_kernels']} "
           f"| {ortho['text_by_origin'].get('library', 0)} | {ortho['stack']} |")
     for name, (_, _, _, roots) in PEERS.items():
         peer = result["peer_updates"][name]
@@ -496,11 +498,10 @@ def report(build, cross):
         if function in graph:
             depth, path = worst_stack(function, graph, frames, targets)
             result["stack"][function] = {"bytes": depth, "path": path, "frame": frames[function]}
-    result["orthogonal_dcm"] = orthogonal_dcm_path(graph, frames, sizes, targets, runtime_functions, kernel_functions,
-                                                   kernels)
+    result["default_path"] = default_path(graph, frames, sizes, targets, runtime_functions, kernel_functions, kernels)
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
-    calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
+    calibrate = FILTER_KERNELS[DEFAULT_FILTER]["calibrate"]
     result["calibration_kernel"] = symbol_sizes(cross, build / "all_functions.elf").get(calibrate)
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
     result["peer_updates"] = {name: peer_update(build, cross, *peer) for name, peer in PEERS.items()}
@@ -525,8 +526,8 @@ def print_report(result):
           + ", ".join(f"{f} {s}" for s, f in paper["functions"]))
     print(f"stack {paper['stack']} B (budget {BUDGET_STACK}: {'met' if paper['stack'] <= BUDGET_STACK else 'NOT met'}):"
           f" {' -> '.join(paper['stack_path'])}")
-    ortho = result["orthogonal_dcm"]
-    print(f"\n== the full estimator, orthogonal DCM: {' and '.join(PATH_ROOTS)} with the indirect calls narrowed to "
+    ortho = result["default_path"]
+    print(f"\n== the full estimator, {DEFAULT_PATH}: {' and '.join(PATH_ROOTS)} with the indirect calls narrowed to "
           + ", ".join(ortho["targets"]))
     text = ortho["text_runtime_and_kernels"]
     print(f".text runtime + kernels on the path: {text} B (guard {PATH_GUARD_TEXT}: "
@@ -539,7 +540,7 @@ def print_report(result):
           f" deepest: {' -> '.join(f'{f} [{b}]' for f, b in zip(ortho['stack_path'], ortho['stack_frames']))};"
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
-    calibrate = FILTER_KERNELS[("dcm", "orthogonal")]["calibrate"]
+    calibrate = FILTER_KERNELS[DEFAULT_FILTER]["calibrate"]
     print(f"with mag_calibration (built without SEPAHRS_NO_MAG_CALIBRATION): + {calibrate} "
           f"{result['calibration_kernel']} B")
     print(f"\n== linked minimal firmware (the default estimator, kernels built with SEPAHRS_ONLY_*, --gc-sections):"

@@ -15,6 +15,7 @@ ATTITUDE, QUATERNION = LAYOUTS["motion"]["attitude"], LAYOUTS["motion"]["quatern
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 BIAS_COVARIANCE = LAYOUTS["memory"]["bias_covariance"]
 HARD_IRON, SOFT_IRON = LAYOUTS["memory"]["hard_iron"], LAYOUTS["memory"]["soft_iron"]
+HEADING_OFFSET = LAYOUTS["memory"]["heading_offset"]
 
 
 def is_finite_vector(v):
@@ -246,7 +247,9 @@ class PythonBackend:
         attitude = part(self.motion, ATTITUDE)
         if self.params.attitude == "dcm":
             return np.array(attitude).reshape(3, 3, order="F")
-        return np.asarray(kernels.sepahrs_dcm_from_quaternion(part(self.motion, QUATERNION)))  # the 9D quaternion
+        if self.params.attitude == "heading_offset":  # the 6D attitude turned by the offset: the 6D up exactly
+            return np.asarray(kernels.sepahrs_dcm_turned_by(attitude[0:4], part(self.memory, HEADING_OFFSET)))
+        return np.asarray(kernels.sepahrs_dcm_from_quaternion(part(self.motion, QUATERNION)))
 
     def dcm(self):
         if self.params.frame == "enu":

@@ -138,6 +138,7 @@ class Trial:
             "correction": lambda: quaternion_of_dcm(gen.perturbed(np.eye(3), 0.05)),
             "q_6d": lambda: quaternion_of_dcm(gen.perturbed(C, 0.3)),
             "q_forward": lambda: quaternion_of_dcm(gen.perturbed(C, 0.3)),
+            "turn": gen.turn,
         }
         if name not in draws:
             raise KeyError(f"no random generator for kernel input {name!r}: add one to tests/conftest.py Trial")
@@ -301,6 +302,11 @@ class RandomInputs:
     def unit(self):
         v = self.rng.normal(size=3)
         return v / np.linalg.norm(v)
+
+    def turn(self):
+        """A unit turn about up, [cos, sin] of half a uniform angle."""
+        half = self.rng.uniform(-np.pi / 2, np.pi / 2)
+        return np.array([np.cos(half), np.sin(half)])
 
     def vector(self):
         """A nonzero vector of norm 0.5..20."""
@@ -477,7 +483,7 @@ SLOW_TESTS = (
     "tests/test_robustness.py::test_constant_rotation_with_the_magnetometer_keeps_heading_and_tilt",
     # 60 s alone: 10 cases x 6 s (their recordings are the 9D cases')
     "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt",
-    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit",  # 11 s: 14 cases
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit",  # 16 s: 21 cases
     "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion",  # 9 s: 5 cases
     "tests/test_robustness.py::test_a_magnet_that_came_at_rest_leaves_no_heading_error_once_it_is_gone",  # 3 s
     "tests/test_runtime.py::test_backends_agree_over_1e5_samples",  # 64 s: 10 cases of 4-12 s
@@ -503,7 +509,8 @@ QUICK_EXCEPTIONS = (
     "[rotation 3deg/s vertical +motion 9D]",
     "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt"
     "[rotation 3deg/s vertical +motion 6D]",  # the recording of the 9D case kept: 0.05 s after it
-    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit[gyr 1e6 rad/s 1 s-orthogonal]",
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit"
+    "[gyr 1e6 rad/s 1 s-heading_offset-orthogonal]",
     "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion[bias 2deg/s each axis]",
     "tests/test_runtime.py::test_backends_agree_over_1e5_samples[orthogonal-dcm-multi-rate]",
     "tests/test_runtime.py::test_separated_9d_tilt_equals_6d_tilt_on_a_broad_trial_with_a_magnet"

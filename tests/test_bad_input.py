@@ -300,7 +300,7 @@ def test_paper_mode_is_the_papers_filter(backend, scheme, attitude):
         ([NAN, 0.0, 0.0], None, f"sepahrs_predict_{attitude}", (DT,)),
     ]
     for acc, mag, name, inputs in cases:
-        est = aligned_estimator(backend, attitude, scheme, **PAPER_MODE)
+        est = aligned_estimator(backend, **dict(PAPER_MODE, attitude=attitude, scheme=scheme))
         x = est.dcm if attitude == "dcm" else est.quaternion
         expected = quaternion_of(attitude, getattr(paper, name)(x, GYR, *inputs))
         est.update(GYR, acc, mag, dt=DT)

@@ -59,10 +59,10 @@ def test_the_own_6d_read_needs_the_heading_offset_form(built):
     """with_6d=own reads sepahrs_get_quaternion_6d beside the 9D quaternion: no flag in the heading-offset form (the
     9D output as without it), SEPAHRS_ERROR_PARAMS in the DCM form, which keeps no 6D attitude."""
     drivers, samples, dt = built
-    offset = ["attitude=2"]  # SEPAHRS_ATTITUDE_HEADING_OFFSET
-    alone, own = (output(drivers["speed"], samples, dt, 3000, *offset, *options) for options in ([], ["with_6d=own"]))
-    assert alone == own and own[-1] == "0"
-    assert int(output(drivers["speed"], samples, dt, 10, "with_6d=own")[-1]) & int(Status.ERROR_PARAMS)
+    alone, own = (output(drivers["speed"], samples, dt, 3000, *options) for options in ([], ["with_6d=own"]))
+    assert alone == own and own[-1] == "0"  # the default form, the heading offset's
+    dcm = "attitude=0"  # SEPAHRS_ATTITUDE_DCM
+    assert int(output(drivers["speed"], samples, dt, 10, dcm, "with_6d=own")[-1]) & int(Status.ERROR_PARAMS)
 
 
 def test_the_paper_preset_runs_another_filter_and_an_unknown_preset_is_refused(built):

@@ -173,10 +173,11 @@ int main(void)
 {
     sepahrs_params p;
     sepahrs_state s;
-    const sepahrs_attitude attitudes[2] = {SEPAHRS_ATTITUDE_DCM, SEPAHRS_ATTITUDE_QUATERNION};
+    const sepahrs_attitude attitudes[3] = {SEPAHRS_ATTITUDE_DCM, SEPAHRS_ATTITUDE_QUATERNION,
+                                           SEPAHRS_ATTITUDE_HEADING_OFFSET};
     const sepahrs_scheme schemes[3] = {SEPAHRS_SCHEME_UNSEPARATED, SEPAHRS_SCHEME_COLUMNS, SEPAHRS_SCHEME_ORTHOGONAL};
     int a, k;
-    for (a = 0; a < 2; ++a) {
+    for (a = 0; a < 3; ++a) {
         for (k = 0; k < 3; ++k) {
             sepahrs_default_params(&p);
             p.attitude = attitudes[a];
@@ -194,12 +195,12 @@ int main(void)
 
 @pytest.mark.parametrize("calibration", [True, False], ids=["with_calibration", "no_mag_calibration"])
 def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler, calibration):
-    """generated/c/sepahrs_filter_double.c with -DSEPAHRS_ONLY_ATTITUDE=DCM -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL: a
-    program linked with --gc-sections keeps the DCM's orthogonal kernels alone, and sepahrs_init accepts that
-    combination only; with -DSEPAHRS_NO_MAG_CALIBRATION also the calibration kernel is gone, and sepahrs_init
+    """generated/c/sepahrs_filter_double.c with -DSEPAHRS_ONLY_ATTITUDE=HEADING_OFFSET -DSEPAHRS_ONLY_SCHEME=ORTHOGONAL
+    (the defaults' form and scheme, as the README gives it): a program linked with --gc-sections keeps that
+    form's orthogonal kernels alone, and sepahrs_init accepts that combination only; with -DSEPAHRS_NO_MAG_CALIBRATION also the calibration kernel is gone, and sepahrs_init
     refuses mag_calibration."""
     need("nm")
-    defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_DCM", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
+    defines = ["-DSEPAHRS_ONLY_ATTITUDE=SEPAHRS_ATTITUDE_HEADING_OFFSET", "-DSEPAHRS_ONLY_SCHEME=SEPAHRS_SCHEME_ORTHOGONAL"]
     defines += [] if calibration else ["-DSEPAHRS_NO_MAG_CALIBRATION"]
     flags = [*kernel_loader.strict_flags("double"), "-ffunction-sections", "-fdata-sections", f"-I{RUNTIME_C}",
              f"-I{GENERATED_C}"]
@@ -213,12 +214,13 @@ def test_only_the_configured_filter_kernels_are_built_in(tmp_path, compiler, cal
                     "-Wl,--gc-sections", "-o", str(program)], check=True)
     every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
     linked = set(subprocess.run(["nm", str(program)], capture_output=True, text=True, check=True).stdout.split())
-    built = {name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items() if calibration or role != "calibrate"}
+    built = {name for role, name in FILTER_KERNELS[("heading_offset", "orthogonal")].items()
+             if calibration or role != "calibrate"}
     assert linked & every == built
     *combinations, calibration_line = subprocess.run([str(program)], capture_output=True, text=True,
                                                      check=True).stdout.splitlines()
     accepted = {tuple(map(int, line.split()[:2])) for line in combinations if int(line.split()[2]) == Status.OK}
-    assert accepted == {(0, 2)}  # attitudes[0], schemes[2]: DCM, ORTHOGONAL
+    assert accepted == {(2, 2)}  # attitudes[2], schemes[2]: HEADING_OFFSET, ORTHOGONAL
     assert int(calibration_line.split()[1]) == (Status.OK if calibration else Status.ERROR_PARAMS)
 
 

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from sepahrs.runtime import Estimator
+from sepahrs.runtime import Estimator, Params
 from sepahrs.tools import broad, csv_io, demo
 from sepahrs.tools.csv_io import OUTPUT_HEADER, write_sensor_csv
 from sepahrs.tools.data_paths import WHERE, broad_folder
@@ -180,7 +180,8 @@ def test_demo_shows_the_smoother_beside_the_online_filter_its_tilt_untouched_by_
     with contextlib.redirect_stdout(printed):
         assert sepahrs("demo", "--out", tmp_path, "--duration", 20, "--no-plot") == 0
     rows = table_rows(printed.getvalue())
-    assert list(rows)[-2:] == ["default:dcm/orthogonal", "default offline:dcm/orthogonal"]
-    offline = rows["default offline:dcm/orthogonal"]
+    form = f"{Params.attitude}/{Params.scheme}"
+    assert list(rows)[-2:] == [f"default:{form}", f"default offline:{form}"]
+    offline = rows[f"default offline:{form}"]
     assert len(offline) == 9 and np.all(np.isfinite(offline))
     assert offline[0:2] == offline[4:6] and offline[8] <= 1e-9  # the tilt with the magnet as without it

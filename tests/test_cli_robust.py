@@ -21,7 +21,7 @@ import pytest
 from scipy.io import savemat
 
 import sepahrs as package
-from sepahrs.runtime import Estimator, Status
+from sepahrs.runtime import Estimator, Params, Status
 from sepahrs.tools import broad, console, csv_io, demo, evaluate
 from sepahrs.tools.csv_io import read_sensor_csv, write_sensor_csv
 from sepahrs.tools.simulate import SimulationSettings, simulate
@@ -500,7 +500,7 @@ def test_evaluate_takes_dt_from_a_csvs_timestamps_as_run_does(tmp_path, recordin
                                                   + [f"{a},{b}" for a, b in zip(lines[1:], reference)]) + "\n")
     assert sepahrs("run", tmp_path / "trial.csv", "-o", tmp_path / "out.csv") == 0
     trial = broad.load_trial(tmp_path / "trial.csv")
-    quaternion = evaluate.sepahrs_estimate("orthogonal", "dcm", {})(trial)
+    quaternion = evaluate.sepahrs_estimate(Params().scheme, Params().attitude, {})(trial)
     assert np.array_equal(quaternion, output_values(tmp_path / "out.csv")[:, 1:5])
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from sepahrs import cli
+from sepahrs.runtime import Params
 from sepahrs.tools.csv_io import read_sensor_csv
 from sepahrs.tools.demo import RUNS, demo_settings, largest_tilt_change, run_errors
 from sepahrs.tools.metrics import rmse
@@ -13,7 +14,7 @@ from sepahrs.tools.simulate import simulate, without_disturbance
 
 DURATION = 20.0  # s; the magnet passes during 6.7-11.7 s
 SEPARATED = ("dcm/columns", "dcm/orthogonal", "quaternion/orthogonal", "heading_offset/orthogonal")  # paper mode
-DEFAULT = "default:dcm/orthogonal"  # the default estimator, with disturbance rejection
+DEFAULT = f"default:{Params.attitude}/{Params.scheme}"  # the default estimator, with disturbance rejection
 UNSEPARATED = ("dcm/unseparated", "quaternion/unseparated")
 
 

@@ -134,9 +134,9 @@ def test_orthogonal_update_stack_budget(arm_report):
 
 
 def test_full_estimator_path_within_its_guard(arm_report):
-    """The full estimator's orthogonal DCM path (update and quaternion getter, the calibration left out) does not
-    grow past its guard, and the calibration kernel it leaves out is reported."""
-    path = arm_report["orthogonal_dcm"]
+    """The full estimator's default path (update and quaternion getter, the calibration left out) does not grow
+    past its guard, and the calibration kernel it leaves out is reported."""
+    path = arm_report["default_path"]
     assert path["text_runtime_and_kernels"] <= report.PATH_GUARD_TEXT, path["text_runtime_and_kernels"]
     assert path["stack"] <= report.PATH_GUARD_STACK, path["stack"]
     assert arm_report["calibration_kernel"] > 0
@@ -145,10 +145,10 @@ def test_full_estimator_path_within_its_guard(arm_report):
 
 def test_minimal_firmware_links_only_its_filter_kernel(arm_report):
     """Built with SEPAHRS_ONLY_ATTITUDE / SEPAHRS_ONLY_SCHEME and SEPAHRS_NO_MAG_CALIBRATION, the generated filter
-    file's kernel table holds the DCM's orthogonal kernels alone, without the calibration (the library build's
-    tables hold every form's and scheme's)."""
-    orthogonal_dcm = {name for role, name in FILTER_KERNELS[("dcm", "orthogonal")].items() if role != "calibrate"}
-    assert arm_report["minimal_firmware_targets"] == sorted(orthogonal_dcm)
+    file's kernel table holds the default form's and scheme's kernels alone, without the calibration (the library
+    build's tables hold every form's and scheme's)."""
+    default = {name for role, name in FILTER_KERNELS[report.DEFAULT_FILTER].items() if role != "calibrate"}
+    assert arm_report["minimal_firmware_targets"] == sorted(default)
     every = set().union(*(set(kernels.values()) for kernels in FILTER_KERNELS.values()))
     assert arm_report["indirect_targets"] == sorted(every)
     assert len([name for name in every if name.startswith("sepahrs_filter_correct_")]) == len(FILTER_KERNELS)
@@ -166,21 +166,21 @@ def test_indirect_calls_are_narrowed_per_call_site(arm_report):
     assert targets["started"] == of_role["start"]
     for getter in ("sepahrs_get_quaternion", "sepahrs_get_dcm"):
         assert targets[getter] and not set(targets[getter]) & every, targets[getter]
-    path = arm_report["orthogonal_dcm"]["stack_path"]
-    assert path[0] == "sepahrs_update" and path[-1] == FILTER_KERNELS[("dcm", "orthogonal")]["correct"], path
+    path = arm_report["default_path"]["stack_path"]
+    assert path[0] == "sepahrs_update" and path[-1] == FILTER_KERNELS[report.DEFAULT_FILTER]["correct"], path
     assert "heading_aligned" not in path  # it does not call the correction
 
 
-def test_orthogonal_dcm_path_is_the_update_s_kernels_and_the_getter(arm_report):
-    """The report's orthogonal DCM path: the indirect calls narrowed to the DCM's orthogonal kernels but reset
+def test_the_default_path_is_the_update_s_kernels_and_the_getter(arm_report):
+    """The report's default path: the indirect calls narrowed to the default form's and scheme's kernels but reset
     (sepahrs_init's), the text including the tunings, the restart of an interval and the quaternion getter."""
-    kernels = FILTER_KERNELS[("dcm", "orthogonal")]
-    path = arm_report["orthogonal_dcm"]
-    assert path["targets"] == sorted(report.ORTHOGONAL_DCM_KERNELS)
+    kernels = FILTER_KERNELS[report.DEFAULT_FILTER]
+    path = arm_report["default_path"]
+    assert path["targets"] == sorted(report.DEFAULT_KERNELS)
     functions = {name for _, name in path["functions"]}
-    assert report.ORTHOGONAL_DCM_KERNELS | {"sepahrs_update", "sepahrs_filter_sample_tuning",
-                                            "sepahrs_filter_correction_tuning", "sepahrs_filter_interval_restarted",
-                                            "sepahrs_get_quaternion"} <= functions
+    assert report.DEFAULT_KERNELS | {"sepahrs_update", "sepahrs_filter_sample_tuning",
+                                     "sepahrs_filter_correction_tuning", "sepahrs_filter_interval_restarted",
+                                     "sepahrs_get_quaternion"} <= functions
     assert kernels["reset"] not in functions
     assert path["stack"] >= path["stack_without_library"] > 0
 

@@ -58,9 +58,12 @@ def test_the_install_builds_the_fast_path_and_update_takes_it():
     assert len(calls) == 1 and estimator.samples == UNIT_CHECK_SAMPLES + 1
 
 
-def test_no_fast_path_for_the_python_backend_or_with_6d():
+def test_no_fast_path_for_the_python_backend_or_with_a_second_6d_filter():
+    """with_6d keeps the fast path where the state has its own 6D attitude (the default heading-offset form), not
+    where a second filter runs beside it (the DCM form)."""
     assert Estimator(backend="python")._fast_update is None
-    assert Estimator(with_6d=True)._fast_update is None
+    assert Estimator(with_6d=True, attitude="dcm")._fast_update is None
+    assert Estimator(with_6d=True)._fast_update is not None
 
 
 def test_the_fast_path_equals_the_general_one_to_the_bit(rng):

@@ -6,7 +6,9 @@ that only the magnetometer channel writes.
 - with one it is the quaternion form re-expressed: the same filter, the same quaternions to rounding, over a
   recording with a magnet passing (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's);
 - its 6D quaternion (sepahrs_get_quaternion_6d, Estimator.quaternion_6d) is the run without the magnetometer's,
-  from the same state; the other forms keep none.
+  from the same state; the other forms keep none;
+- its DCM (sepahrs_get_dcm) is the 9D quaternion's to rounding, and its column 3, the up vector in body axes, is the
+  run without the magnetometer's bit for bit.
 """
 from functools import lru_cache
 
@@ -44,6 +46,24 @@ def test_the_quaternion_is_the_6d_attitude_turned_by_the_offset(backend):
             np.testing.assert_allclose(est.quaternion, turned(state["heading_offset"], state["attitude"][0:4]),
                                        atol=1e-15)
     assert abs(state["heading_offset"][1]) > 0.01  # the magnetometer did turn the heading
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("frame", ["enu", "ned"])
+def test_the_dcm_is_the_quaternion_s_and_its_up_column_the_6d_run_s(backend, frame):
+    r = recording()
+    nine, six = (Estimator(attitude="heading_offset", frame=frame, backend=backend) for _ in range(2))
+    for k in range(len(r.gyr)):
+        nine.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
+        six.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
+        if k % 250 == 249:
+            w, x, y, z = nine.quaternion
+            body_to_frame = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+            np.testing.assert_allclose(nine.dcm, body_to_frame.T, atol=1e-14)  # C_{frame->b}
+            np.testing.assert_array_equal(nine.dcm[:, 2], six.dcm[:, 2])
+    assert np.max(np.abs(nine.dcm - six.dcm)) > 0.01  # the 9D heading is the magnetometer's
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -128,7 +128,7 @@ def test_the_6d_quaternion_is_the_run_without_magnetometer(backend):
     single = Estimator(backend=backend)
     single.run(rec.gyr[:n + 1], rec.acc[:n + 1], None, dt=1 / rec.rate)
     np.testing.assert_array_equal(est.quaternion_6d, single.quaternion)
-    assert Estimator(backend=backend).quaternion_6d is None
+    assert Estimator(backend=backend, attitude="dcm").quaternion_6d is None
 
 
 def test_a_slice_of_a_result_is_the_result_of_those_samples():

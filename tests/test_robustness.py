@@ -1,4 +1,5 @@
-"""The robustness suite's properties, on bench/robustness.py's own cases (C backend, dcm/orthogonal unless said):
+"""The robustness suite's properties, on bench/robustness.py's own cases (C backend, the default estimator unless
+said):
 
 a. 9D, constant rotation 0.1-10 °/s about the vertical and about a horizontal axis (pure and on the random
    motion): steady heading error <= 1°, steady tilt error <= 0.5° (steady: RMS over the last third, the last
@@ -7,8 +8,8 @@ b. after a 10 s gap (every sensor NaN) during 0.5 rad/s motion: the bias back wi
    the gap within 60 s, the heading within 1° of the run without the gap within 30 s (the suite's recovery times:
    from the gap's end until the distance stays within the threshold);
 c. separation, bit for bit: over whole recordings of suite cases with disturbances, gaps and rotations, the up
-   vector (the third column of the estimator's own DCM, C_{n->b}) of the 9D run equals the 6D run's, for the
-   separated DCM schemes orthogonal and columns;
+   vector (the third column of the estimator's DCM, C_{n->b}) of the 9D run equals the 6D run's, for the
+   separated schemes of the default heading-offset form and of the DCM (orthogonal and columns);
 d. 6D, constant rotation about the vertical: the tilt error stays <= 0.5° after the start-up (SETTLE s);
 e. a magnetometer with 20 µT of hard iron and a soft-iron matrix, turned through every side: with the online
    calibration the steady heading error is <= 0.3°, without it it is not;
@@ -24,9 +25,10 @@ import numpy as np
 import pytest
 
 from bench.robustness import CASES, SETTLE, case_named, evaluated, recorded
-from sepahrs.runtime.estimator import Estimator
+from sepahrs.runtime import Estimator, Params
 
-FILTER = (("attitude", "dcm"), ("scheme", "orthogonal"))
+FILTER = (("attitude", Params.attitude), ("scheme", Params.scheme))
+SEPARATED_FORMS = [("heading_offset", "orthogonal"), ("dcm", "orthogonal"), ("dcm", "columns")]
 ROTATIONS_9D = [case for case in CASES if case.name.startswith("rotation") and case.use_mag]
 ROTATIONS_6D = [case for case in CASES if case.name.startswith("rotation") and not case.use_mag]
 SEPARATION_CASES = ("rotation 10°/s horizontal +motion 9D", "gap 10 s", "magnet 60 s", "acc +5 g sideways 5 s",
@@ -55,9 +57,10 @@ def test_after_a_10_s_gap_bias_and_heading_come_back():
         f"bias back after {figures['recovery_bias']} s (<= 60), heading after {figures['recovery_heading']} s (<= 30)"
 
 
-def up_vectors(samples, scheme, use_mag, dt, params=()):
-    """(N, 3) the third column of the estimator's DCM (its state for attitude dcm) after each sample."""
-    estimator = Estimator(scheme=scheme, attitude="dcm", backend="c", **dict(params))
+def up_vectors(samples, attitude, scheme, use_mag, dt, params=()):
+    """(N, 3) the third column of the estimator's DCM (the DCM form's state; the heading-offset form's 6D attitude
+    turned about up) after each sample."""
+    estimator = Estimator(scheme=scheme, attitude=attitude, backend="c", **dict(params))
     up = np.empty_like(samples.gyr)
     for k, (gyr, acc, mag) in enumerate(zip(*samples)):
         estimator.update(gyr, acc, mag if use_mag else None, dt=dt)
@@ -65,14 +68,14 @@ def up_vectors(samples, scheme, use_mag, dt, params=()):
     return up
 
 
-@pytest.mark.parametrize("scheme", ["orthogonal", "columns"])
+@pytest.mark.parametrize("attitude,scheme", SEPARATED_FORMS, ids=[f"{a}-{s}" for a, s in SEPARATED_FORMS])
 @pytest.mark.parametrize("name", SEPARATION_CASES, ids=map(ascii_id, SEPARATION_CASES))
-def test_the_magnetometer_never_moves_the_tilt_to_the_bit(scheme, name):
+def test_the_magnetometer_never_moves_the_tilt_to_the_bit(attitude, scheme, name):
     case = case_named(name)
     recording = recorded(case.settings)
     samples = case.spoiled(recording)
     dt = 1.0 / case.settings.rate
-    up_9d, up_6d = up_vectors(samples, scheme, True, dt, case.params), up_vectors(samples, scheme, False, dt, case.params)
+    up_9d, up_6d = (up_vectors(samples, attitude, scheme, use_mag, dt, case.params) for use_mag in (True, False))
     differs = np.flatnonzero(np.any(up_9d != up_6d, axis=1))
     assert differs.size == 0, (f"{differs.size} of {len(up_9d)} samples differ, first at t = "
                                f"{recording.t[differs[0]]:.2f} s, largest by {np.max(np.abs(up_9d - up_6d)):.1e}")

@@ -587,7 +587,7 @@ def test_python_defaults_are_the_c_defaults_and_the_documented_ones():
         assert getattr(c, name) == python_value, name
     assert [name for name, _ in c._fields_] == list(PARAMETERS)
     assert (p.scheme, p.attitude, p.tau_acc, p.tau_acc_stage, p.tau_mag, p.bias_sigma_motion, p.bias_clip) == (
-        "orthogonal", "dcm", 3.0, 0.01, 20.0, math.radians(0.1), math.radians(2))
+        "orthogonal", "heading_offset", 3.0, 0.01, 20.0, math.radians(0.1), math.radians(2))
     assert (p.acc_rejection, p.acc_max, p.mag_rejection, p.mag_norm_th, p.mag_dip_th, p.correction_period) == (
         math.inf, 160.0, True, 0.1, math.radians(10), 0.1)
 
@@ -650,6 +650,14 @@ def test_the_c_and_python_checks_name_the_same_parameter():
         p = Params(**params)
         c_problem = c_backend.library().sepahrs_params_problem(c_backend.c_params(p)).decode()
         assert params_problem(p).split()[0] == c_problem, params
+
+
+@pytest.mark.parametrize("scheme,forms", [("columns", "'dcm'"), ("unseparated", "'dcm' or 'quaternion'")])
+def test_a_scheme_the_default_form_does_not_keep_names_the_forms_that_do(scheme, forms):
+    """The default heading-offset form keeps the orthogonal scheme alone: another scheme names the forms it needs."""
+    with pytest.raises(ValueError, match=f"scheme '{scheme}' needs attitude {forms} "):
+        Estimator(scheme=scheme)
+    assert Estimator(scheme=scheme, attitude="dcm").params.scheme == scheme
 
 
 def test_an_unknown_parameter_is_a_type_error_naming_it():

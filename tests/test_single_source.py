@@ -46,7 +46,7 @@ COMPARE = textwrap.dedent('''
     from sepahrs import Estimator
     from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
     sim = simulate(SimulationSettings(duration=30.0, seed=4, magnets=(MagnetPass(t_start=10.0, t_end=20.0),)))
-    runs = {b: Estimator(backend=b).run(sim.gyr, sim.acc, sim.mag, dt=0.01) for b in ("c", "python")}
+    runs = {b: Estimator(attitude="dcm", backend=b).run(sim.gyr, sim.acc, sim.mag, dt=0.01) for b in ("c", "python")}
     print(float(np.max(np.abs(runs["c"].quaternion - runs["python"].quaternion))))
     print(" ".join(repr(float(x)) for x in runs["c"].quaternion[-1]))
 ''')
@@ -252,13 +252,13 @@ def test_a_variant_scheme_added_in_derive_runs_in_both_backends(tmp_path, compil
         from sepahrs import Estimator
         from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
         sim = simulate(SimulationSettings(duration=20.0, seed=5, magnets=(MagnetPass(t_start=5.0, t_end=15.0),)))
-        c, py = (Estimator(scheme="orthogonal_half", backend=b).run(sim.gyr, sim.acc, sim.mag, dt=0.01)
+        c, py = (Estimator(scheme="orthogonal_half", attitude="dcm", backend=b).run(sim.gyr, sim.acc, sim.mag, dt=0.01)
                  for b in ("c", "python"))
         assert np.max(np.abs(c.quaternion - py.quaternion)) <= 1e-12
 
 
         def ups(mags):
-            est, out = Estimator(scheme="orthogonal_half"), []
+            est, out = Estimator(scheme="orthogonal_half", attitude="dcm"), []
             for gyr, acc, mag in zip(sim.gyr, sim.acc, mags):
                 est.update(gyr, acc, mag, dt=0.01)
                 out.append(est.dcm[:, 2])

@@ -10,7 +10,8 @@ def add_form_arguments(parser):
     """--scheme and --attitude: the correction scheme and the attitude form, the defaults' unless given; in any case
     (--scheme ORTHOGONAL is orthogonal, as runtime.params.coerced takes a choice)."""
     parser.add_argument("--scheme", type=str.lower, choices=SCHEMES, default=Params.scheme,
-                        help=f"correction scheme (default {Params.scheme}; columns needs --attitude dcm)")
+                        help=f"correction scheme (default {Params.scheme}; columns needs --attitude dcm, unseparated "
+                             "--attitude dcm or quaternion)")
     parser.add_argument("--attitude", type=str.lower, choices=ATTITUDES, default=Params.attitude,
                         help=f"attitude form integrated by the estimator (default {Params.attitude})")
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from sepahrs.runtime import Estimator
-from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM
+from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES_OF_FORM, Params
 from sepahrs.tools.console import markdown_table, progress
 from sepahrs.tools.csv_io import write_sensor_csv
 from sepahrs.tools.metrics import error_angles, rmse
@@ -29,8 +29,8 @@ from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate, wit
 # name -> Estimator arguments: the paper's filter for every scheme, then the default estimator.
 RUNS = {**{f"{attitude}/{scheme}": dict(PAPER_MODE, attitude=attitude, scheme=scheme)
            for attitude in ATTITUDES for scheme in SCHEMES_OF_FORM[attitude]},
-        "default:dcm/orthogonal": {}}
-OFFLINE_RUNS = {"default offline:dcm/orthogonal": {}}  # name -> Estimator arguments, run by Estimator.smooth
+        f"default:{Params.attitude}/{Params.scheme}": {}}
+OFFLINE_RUNS = {f"default offline:{Params.attitude}/{Params.scheme}": {}}  # name -> Estimator arguments, run by Estimator.smooth
 CASES = ("with", "without")  # the recording with the magnet, and the same recording with the magnet removed
 ERRORS = ("tilt", "heading")
 EPISODE = (1 / 3, 7 / 12)  # the magnet's pass as fractions of the duration (20-35 s of 60 s)

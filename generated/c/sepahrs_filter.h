@@ -26,6 +26,10 @@ void sepahrs_euler_from_dcm(const sepahrs_real C[9], sepahrs_real euler[3]);
  * (q[4]) -> (C[9]) */
 void sepahrs_dcm_from_quaternion(const sepahrs_real q[4], sepahrs_real C[9]);
 
+/* dcm_turned_by: C = R(q)^T Rz^T, the DCM of [w 0 0 z] (x) q for the turn [w, z] about up, column 3 R(q)^T's exactly (the heading-offset form's 9D DCM from its 6D quaternion).
+ * (q[4], turn[2]) -> (C[9]) */
+void sepahrs_dcm_turned_by(const sepahrs_real q[4], const sepahrs_real turn[2], sepahrs_real C[9]);
+
 /* quaternion_from_dcm: the unit quaternion of R = C^T, w >= 0.
  * (C[9]) -> (q[4]) */
 void sepahrs_quaternion_from_dcm(const sepahrs_real C[9], sepahrs_real q[4]);

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "1d9cb5d84b001623"
+#define SEPAHRS_MODEL_HASH "dd363035a9838092"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -185,7 +185,8 @@ typedef struct {
     /* form and scheme */
     /* correction scheme of the 9D update; default orthogonal */
     sepahrs_scheme scheme;
-    /* form the state is kept and integrated in; columns needs the DCM; default dcm */
+    /* form the state is kept and integrated in; heading_offset keeps only the orthogonal scheme, columns
+     * needs the DCM; default heading_offset */
     sepahrs_attitude attitude;
     /* navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the ZYX Euler
      * angles are given in it (the filter runs in ENU; the paper's Euler angles and the field reference [H,

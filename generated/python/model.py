@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "1d9cb5d84b001623"
+MODEL_HASH = "dd363035a9838092"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -25,7 +25,8 @@ class Params:
 
     form and scheme:
       scheme: correction scheme of the 9D update; default orthogonal
-      attitude: form the state is kept and integrated in; columns needs the DCM; default dcm
+      attitude: form the state is kept and integrated in; heading_offset keeps only the orthogonal scheme,
+          columns needs the DCM; default heading_offset
       frame: navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the
           ZYX Euler angles are given in it (the filter runs in ENU; the paper's Euler angles and the field
           reference [H, Z], horizontal and up, do not depend on it); default enu
@@ -149,7 +150,7 @@ class Params:
           accurate as every sample on BROAD at a third of the instructions; default 0.1
     """
     scheme: str = 'orthogonal'
-    attitude: str = 'dcm'
+    attitude: str = 'heading_offset'
     frame: str = 'enu'
     tau_acc: float = 3.0
     tau_acc_stage: float = 0.01
@@ -200,7 +201,7 @@ class Params:
 # Per parameter: (kind: 'real', 'bool' or a CHOICES key, unit, valid range, doc).
 PARAMETERS = {
     'scheme': ('scheme', '-', '', 'correction scheme of the 9D update'),
-    'attitude': ('attitude', '-', '', 'form the state is kept and integrated in; columns needs the DCM'),
+    'attitude': ('attitude', '-', '', 'form the state is kept and integrated in; heading_offset keeps only the orthogonal scheme, columns needs the DCM'),
     'frame': ('frame', '-', '', "navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the ZYX Euler angles are given in it (the filter runs in ENU; the paper's Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)"),
     'tau_acc': ('real', 's', '[0, inf)', "time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it: then each correction sees only the interval's last sample, so use correction_period = 0"),
     'tau_acc_stage': ('real', 's', '(0, inf]', 'accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3'),
@@ -250,7 +251,7 @@ PARAMETERS = {
 
 # Parameters that differ from the defaults, by preset.
 PRESETS = {
-    'paper_mode': {'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'bias_clip': 0.0, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
+    'paper_mode': {'attitude': 'dcm', 'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'bias_clip': 0.0, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
 }
 
 
@@ -341,7 +342,9 @@ def params_problem(p):
     if not (p.correction_period >= 0.0 and p.correction_period < math.inf):
         return f"correction_period must be in [0, inf) s, got {p.correction_period!r}"
     if p.scheme not in SCHEMES_OF_FORM[p.attitude]:
-        return f"scheme {p.scheme!r} is not one of attitude {p.attitude!r}'s: {SCHEMES_OF_FORM[p.attitude]}"
+        forms = ' or '.join(repr(form) for form, schemes in SCHEMES_OF_FORM.items() if p.scheme in schemes)
+        return (f"scheme {p.scheme!r} needs attitude {forms} (attitude {p.attitude!r} keeps "
+                f"{', '.join(SCHEMES_OF_FORM[p.attitude])})")
     return None
 
 

@@ -350,7 +350,9 @@ static void dcm_in_enu(const sepahrs_state *state, sepahrs_real dcm[9])
         memcpy(dcm, IDENTITY_DCM, sizeof IDENTITY_DCM);
     } else if (state->params.attitude == SEPAHRS_ATTITUDE_DCM) {
         memcpy(dcm, motion(state)->attitude, 9 * sizeof *dcm);
-    } else { /* the quaternion forms: the getters' quaternion (the heading-offset form's 9D one) */
+    } else if (state->params.attitude == SEPAHRS_ATTITUDE_HEADING_OFFSET) { /* column 3: the 6D up, exactly */
+        sepahrs_dcm_turned_by(motion(state)->attitude, memory(state)->heading_offset, dcm);
+    } else {
         sepahrs_dcm_from_quaternion(motion(state)->quaternion, dcm);
     }
 }
