@@ -1,10 +1,10 @@
 """Float against double: the C runtime in both precisions on the BROAD trials and on 10^7 simulated updates.
 
-Usage: python3 bench/float_accuracy.py [--broad FOLDER] [--updates 10000000] [--attitude dcm]
+Usage: python3 bench/float_accuracy.py [--broad FOLDER] [--updates 10000000] [--attitude heading_offset]
                                       [--scheme orthogonal] [--mode default|no-lowpass|paper]
 Compiles runtime/c/sepahrs.c + generated/c/sepahrs_filter_{float,double}.c + embedded/accuracy_shim.c
 into two shared libraries with the system compiler ($CC, else cc) in a temporary folder, and drives both through
-ctypes from the default parameters (orthogonal scheme, DCM), or with --mode no-lowpass (tau_acc = 0,
+ctypes from the default parameters (orthogonal scheme, heading-offset form), or with --mode no-lowpass (tau_acc = 0,
 tau_acc_stage = 3 s) or --mode paper (the model's paper mode preset) to locate a difference.
 
 Prints

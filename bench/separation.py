@@ -5,7 +5,7 @@
 PATH: BROAD files or folders (default the magnet trials 28, 30, 32, 34 in the BROAD folder: $SEPAHRS_BROAD,
 else ../shared/data/broad beside the repo where present). Every scheme runs with the default parameters and
 with the paper's filter (runtime/params.py PAPER_MODE), each with the magnetometer (9D) and without (6D), C
-backend.
+backend (the paper's filter in each form: accuracy.py's PAPER_FILTER).
 Prints a markdown table of the inclination RMSE (deg, BROAD's metric over `movement`) per
 trial and mode, their means, and the largest distance between the up vectors (the DCM's third
 column, unit vectors) of the 9D and 6D runs over all samples and trials. A separated scheme
@@ -21,12 +21,10 @@ import numpy as np
 from sepahrs.tools.broad import recording_files
 from sepahrs.runtime.rotations import dcms_from_quaternions
 from sepahrs.tools.evaluate import sepahrs_estimate, trial_figures
-from sepahrs.runtime.params import PAPER_MODE
-
-from accuracy import SEPAHRS, broad_paths, cached_trial  # bench/accuracy.py, beside this script
+from accuracy import PAPER_FILTER, SEPAHRS, broad_paths, cached_trial  # bench/accuracy.py, beside this script
 
 MAGNET_TRIALS = ("28_", "30_", "32_", "34_")  # file name prefixes: stationary magnet, magnet attached to the IMU
-MODES = (("defaults", {}), ("paper's filter", PAPER_MODE))
+MODES = (("defaults", {}), ("paper's filter", PAPER_FILTER))
 
 
 def magnet_files(folder):

@@ -14,14 +14,14 @@ driver is built with gcc / g++ -O2 -g (x86-64, no -march; -g names the functions
 counted at dt = 0.0035 s (BROAD's 285.7 Hz) and at dt = 0.01 s (100 Hz, the same samples), with the update alone
 and with the quaternion read after every update (stored to a volatile, so it cannot be optimised away):
 - sepahrs (bench/speed_driver.c, the public API of runtime/c/sepahrs.h alone): sepahrs_update with the default
-  parameters (DCM, orthogonal scheme), then sepahrs_get_quaternion; double (runtime/c/sepahrs.c with
+  parameters (heading-offset form, orthogonal scheme), then sepahrs_get_quaternion; double (runtime/c/sepahrs.c with
   generated/c/sepahrs_filter_double.c) and float (-DSEPAHRS_FLOAT with _float.c, the samples converted at load);
 - x-io Fusion (bench/fusion_driver.c, float): FusionAhrsUpdate with x-io's recommended settings (ENU, gain 0.5,
   gyroscope range 2000 deg/s, rejections 10 deg, timeout 5 s, sample rate 1 / dt; inputs in deg/s and g), then
   FusionAhrsGetQuaternion; FusionAhrs.c from the imufusion 1.3.3 sdist (bench/peers.py downloads it);
 - VQF (bench/vqf_driver.cpp, double): VQF(dt) with its defaults, update(gyr, acc, mag), then getQuat9D; vqf.cpp
   from the installed vqf package (bench/peers.py).
-Then sepahrs variants (double, update alone) set through its parameters: the quaternion and heading-offset forms, a
+Then sepahrs variants (double, update alone) set through its parameters: the DCM and quaternion forms, a
 dt 1 % longer on every other sample (the tunings recomputed every sample), corrections on every sample
 (correction_period = 0).
 Then where sepahrs' instructions go (the update with the quaternion read): each function's self cost from
@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 import peers  # bench/peers.py, beside this script
-from sepahrs.runtime.params import ATTITUDES
+from sepahrs.runtime.params import ATTITUDES, Params
 from sepahrs.tools.data_paths import WHERE, broad_folder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,8 +67,8 @@ COMPILE_FLAGS = ("-O2", "-g")  # every driver's
 SEPAHRS_DOUBLE, SEPAHRS_FLOAT = "sepahrs double", "sepahrs float"
 FUSION = f"x-io Fusion {peers.FUSION_VERSION} (float)"
 # sepahrs_update variants (bench/speed_driver.c options; double, update alone) beside the defaults.
-VARIANTS = {"quaternion form (orthogonal scheme)": {"attitude": ATTITUDES.index("quaternion")},
-            "heading-offset form (orthogonal scheme)": {"attitude": ATTITUDES.index("heading_offset")},
+VARIANTS = {"DCM form (orthogonal scheme)": {"attitude": ATTITUDES.index("dcm")},
+            "quaternion form (orthogonal scheme)": {"attitude": ATTITUDES.index("quaternion")},
             "dt 1 % longer on every other sample": {"jitter": 0.01},
             "corrections on every sample (correction_period = 0)": {"correction_period": 0}}
 # Where sepahrs' instructions go: (group, test of a function's source file and name), the first that holds. The
@@ -386,7 +386,7 @@ def instruction_table(table):
 
 def variant_table(table, variants):
     lines = ["| sepahrs double, update alone | " + " | ".join(RATES) + " |", "|---" + "|---:" * len(RATES) + "|",
-             "| defaults (DCM, orthogonal scheme) | "
+             f"| defaults ({Params.attitude} form, {Params.scheme} scheme) | "
              + " | ".join(cell(table[SEPAHRS_DOUBLE][column(rate, "update")]) for rate in RATES)
              + " |"]
     lines += [f"| {variant} | " + " | ".join(cell(counts[rate]) for rate in RATES) + " |"

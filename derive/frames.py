@@ -161,6 +161,12 @@ def quaternion_of_correction(delta):
     return ca.vertcat(safe_sqrt(1 - sin_half * sin_half), sin_half / angle * delta)
 
 
+def quaternion_turning(v_from, v_to):
+    """The minimal rotation that turns the unit vector v_from onto the unit vector v_to: [1 + v_from . v_to,
+    v_from x v_to] normalised (no trigonometry); the identity where they are opposite (no unique axis)."""
+    return normalized_or(ca.vertcat(1 + ca.dot(v_from, v_to), ca.cross(v_from, v_to)), ca.DM([1, 0, 0, 0]))
+
+
 def up_in_body(q):
     """Column 3 of C: the ENU up axis in body axes, for a quaternion."""
     return dcm_from_quaternion(q)[:, 2]

@@ -16,7 +16,8 @@ reach the tilt through it.
 import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage
-from .frames import dcm_from_quaternion, orthonormalized_keeping_up, quaternion_of_correction, quaternion_product
+from .frames import (dcm_from_quaternion, orthonormalized_keeping_up, quaternion_of_correction, quaternion_product,
+                     quaternion_turning)
 from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
@@ -63,12 +64,13 @@ def dcm_corrected(scheme, C_hat, acc, mag, K_a, K_m, g, H, Z):
     return DCM_MAG_STAGES[scheme](C_hat, accel_stage(C_hat, acc, K_a, g), mag, K_m, H, Z)
 
 
-# Quaternion schemes. A correction is a small rotation delta in body axes,
-# q <- q (x) Exp(delta), which moves the body-axes columns by c x delta.
-# The rotation-vector signals below are the quaternion counterparts of (12)
-# and (13). For K = k I and small errors the accelerometer signal and the
-# orthogonal one move c3 and c2 as the DCM stages do (less the radial part that
-# re-orthonormalisation removes). The unseparated one is the classic full-vector
+# Quaternion schemes. A correction is a rotation in body axes, q <- q (x) r, which moves the
+# body-axes columns c to R(r)^T c. The accelerometer stage is (14) as a rotation: the minimal one
+# that turns c3 onto (14)'s corrected column 3, so the tilt after it is the DCM's after (14) and
+# its re-orthonormalisation (which keeps column 3), for any gain and any error. The magnetometer
+# stages are small rotations delta, r = Exp(delta), the quaternion counterparts of (13): for
+# K = k I and small errors the orthogonal one moves c2 as the DCM stage does (less the radial part
+# that re-orthonormalisation removes). The unseparated one is the classic full-vector
 # correction (as in Mahony's filter), scaled by 1 / H^2 so that its heading part is the
 # others' (by 1 / (H^2 + Z^2) it would turn heading H^2 / (H^2 + Z^2), about 0.16 at
 # BROAD's dip, as fast); its tilt part is then Z / H per rad of tilt error.
@@ -77,12 +79,6 @@ def dcm_corrected(scheme, C_hat, acc, mag, K_a, K_m, g, H, Z):
 def normalized_quaternion(q):
     """q / |q|; a zero q (impossible for valid input) maps to identity."""
     return normalized_or(q, ca.DM([1, 0, 0, 0]))
-
-
-def quaternion_accel_rotation(q_hat, acc, K_a, g):
-    """(12) as a rotation: K_a (a/g x c3), turning c3 toward a/g."""
-    up = dcm_from_quaternion(q_hat)[:, 2]
-    return K_a @ ca.cross(up_column_from_accel(acc, g), up)
 
 
 def quaternion_mag_rotation_unseparated(q_hat, mag, K_m, H, Z):
@@ -110,8 +106,12 @@ def rotated(q, delta):
 
 
 def quaternion_accel_stage(q_hat, acc, K_a, g):
-    """(14) for the quaternion."""
-    return rotated(q_hat, quaternion_accel_rotation(q_hat, acc, K_a, g))
+    """(14) for the quaternion: q (x) r, r the minimal rotation that brings c3 to (14)'s column 3, c3 - K_a (c3 -
+    a/g) normalised (c3 itself where that vanishes). The rotation turns that column onto c3 as a vector, so the
+    body's up column becomes it."""
+    up = dcm_from_quaternion(q_hat)[:, 2]
+    target = normalized_or(up - K_a @ (up - up_column_from_accel(acc, g)), up)
+    return quaternion_product(q_hat, quaternion_turning(target, up))
 
 
 def quaternion_mag_stage_unseparated(q_hat, q_a, mag, K_m, H, Z):

@@ -1,8 +1,8 @@
 """Instructions per sepahrs_update executed on the Cortex-M4F (QEMU), and a cycle estimate.
 
 Usage: python3 -m embedded.qemu_count [--build DIR] [--first 100] [--samples 200]   (from the repository root)
-Builds replay.c twice for the default estimator (orthogonal scheme, DCM) with -DREPLAY_QUIET (no getter,
-no output): once for the first FIRST samples and once for FIRST + SAMPLES. QEMU runs each one instruction
+Builds replay.c twice for the default estimator (orthogonal scheme, heading-offset form) with -DREPLAY_QUIET (no
+getter, no output): once for the first FIRST samples and once for FIRST + SAMPLES. QEMU runs each one instruction
 per translation block (-singlestep) and logs every block executed (-d exec,nochain), so the log has one
 line per executed instruction; the difference of the two counts over SAMPLES is the mean per update of
 the samples FIRST .. FIRST + SAMPLES of the simulated recording (9D updates, filter running).
@@ -21,13 +21,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sepahrs.generated.python.model import FILTER_KERNELS
+from sepahrs.generated.python.model import FILTER_KERNELS, Params
 
 from . import replay_samples
 
 HERE = Path(__file__).resolve().parent
 # replay.c's index of the default estimator (the model's order of filters, SEPAHRS_FILTER_KINDS).
-DEFAULT_FILTER = list(FILTER_KERNELS).index(("dcm", "orthogonal"))
+DEFAULT_FILTER = list(FILTER_KERNELS).index((Params.attitude, Params.scheme))
 QEMU = ["qemu-system-arm", "-M", "mps2-an386", "-cpu", "cortex-m4", "-nographic", "-monitor", "none",
         "-serial", "none"]
 TRACE_PC = re.compile(r"^Trace \d+: \S+ \[[0-9a-f]+/([0-9a-f]+)/")

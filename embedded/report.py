@@ -502,7 +502,9 @@ def report(build, cross):
     result["paper_update"] = paper_update(build, cross, su)
     result["kernel_sizes"] = sorted(((sizes[f], f) for f in kernel_functions if f in sizes), reverse=True)
     calibrate = FILTER_KERNELS[DEFAULT_FILTER]["calibrate"]
-    result["calibration_kernel"] = symbol_sizes(cross, build / "all_functions.elf").get(calibrate)
+    every_size = symbol_sizes(cross, build / "all_functions.elf")  # the kernel with the code it calls (its body)
+    result["calibration_kernel"] = sum(every_size.get(f, 0) for f in reachable(calibrate, graph, {})
+                                       if origin(f, runtime_functions, kernel_functions) == "kernels")
     result["linked_text"] = int(run(f"{cross}size", str(elf)).splitlines()[1].split()[0])
     result["peer_updates"] = {name: peer_update(build, cross, *peer) for name, peer in PEERS.items()}
     return result
@@ -541,8 +543,8 @@ def print_report(result):
           f" runtime + kernel frames on it: {ortho['stack_without_library']} B")
     print("largest functions on the path: " + ", ".join(f"{f} {s}" for s, f in ortho["functions"][:8]))
     calibrate = FILTER_KERNELS[DEFAULT_FILTER]["calibrate"]
-    print(f"with mag_calibration (built without SEPAHRS_NO_MAG_CALIBRATION): + {calibrate} "
-          f"{result['calibration_kernel']} B")
+    print(f"with mag_calibration (built without SEPAHRS_NO_MAG_CALIBRATION): + {calibrate} and the kernel code it "
+          f"calls, {result['calibration_kernel']} B")
     print(f"\n== linked minimal firmware (the default estimator, kernels built with SEPAHRS_ONLY_*, --gc-sections):"
           f" .text {result['linked_text']} B; its kernel tables hold {', '.join(result['minimal_firmware_targets'])}")
     print("kernel sizes (nm --size-sort, bytes): " + ", ".join(f"{f} {s}" for s, f in result["kernel_sizes"][:12]))

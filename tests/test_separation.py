@@ -422,3 +422,20 @@ def test_every_scheme_converges_from_30_degrees(generated, gen, form, scheme):
         error = np.degrees(rotation_angle(C_est, C_true))
         assert error < TARGET_DEG, (f"{generated.label} {form} {scheme}: {error:.4f} deg after {n} steps "
                                     f"from a {START_ERROR_DEG} deg {axis_name} error")
+
+
+# ---------------------------------------------------------------- the quaternion's (14)
+
+@pytest.mark.parametrize("gain", [0.01, 0.3, 1.0])
+def test_the_quaternion_accelerometer_stage_gives_the_dcms_14_tilt(generated, gen, gain):
+    """(14) as a rotation (the minimal turn of c3 onto (14)'s corrected column 3): from the same attitude, the
+    quaternion's 6D update leaves the up vector of the DCM's (14) and its re-orthonormalisation, at any gain and
+    for errors up to 90 deg and accelerometers of any norm, not only to first order."""
+    for _ in range(TRIALS):
+        C = gen.dcm()
+        acc = Rotation.from_rotvec(np.radians(gen.rng.uniform(0, 90)) * gen.unit()).as_matrix() @ C[:, 2]
+        acc *= 9.81 * gen.rng.uniform(0.2, 5.0)
+        gyr, dt, K = gen.rng.normal(0.0, 0.5, 3), 0.01, gain * np.eye(3)
+        C_next = generated["update_dcm_6d"](C, gyr, acc, dt, K, 9.81)
+        q_next = generated["update_quaternion_6d"](quaternion_of_dcm(C), gyr, acc, dt, K, 9.81)
+        assert_close(up_vector("quaternion", q_next), up_vector("dcm", C_next), 1e-12, f"{generated.label} up vector")

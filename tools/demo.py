@@ -2,9 +2,9 @@
 
 One recording is simulated (tools/simulate.py; default 60 s at 100 Hz) in which a
 magnet is carried past the sensor, 20 cm away, during the middle of the run. Every
-scheme runs as the paper's plain filter (params.PAPER_MODE), and the default estimator
-(orthogonal DCM with low-pass, bias and disturbance rejection) runs beside them, online
-and offline (Estimator.smooth: the whole recording forward and time-reversed). Each
+scheme runs as the paper's plain filter (params.PAPER_MODE), and the default estimator (the
+heading-offset form, orthogonal scheme, with low-pass, bias and disturbance rejection) runs beside
+them, online and offline (Estimator.smooth: the whole recording forward and time-reversed). Each
 runs on the recording twice: as recorded, and with the magnet removed (the same seed, so the
 same motion and the same noise). The table gives the tilt (inclination) and heading RMSE
 in degrees with BROAD's metric (tools/metrics.py) over the disturbed samples and over

@@ -43,7 +43,7 @@ def main(argv=None):
         return 2
 
     trial = load_trial(files[0])
-    estimator = Estimator(backend=args.backend)  # the default estimator (orthogonal DCM scheme)
+    estimator = Estimator(backend=args.backend)  # the default estimator (orthogonal scheme, heading-offset form)
     result = estimator.run(trial.gyr, trial.acc, trial.mag, **trial.timing)
     figures = rmse_degrees(result.quaternion, trial.quat_ref, trial.movement)
     print(f"{trial.name}: {len(trial.movement)} samples at {trial.rate:.1f} Hz, {trial.movement.sum()} in movement")

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "dd363035a9838092"
+MODEL_HASH = "9ccd33652f595e1f"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
