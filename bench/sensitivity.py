@@ -26,7 +26,7 @@ from sweep import run_task  # bench/sweep.py: one setting on one trial
 
 TUNED = ("tau_acc", "bias_sigma_motion", "tau_mag", "tau_heading_bias")  # the defaults bench/tune.py chooses among
 FACTORS = (0.5, 1.0, 2.0)
-FORM = ("dcm", "orthogonal")
+FORM = (Params.attitude, Params.scheme)  # the defaults' attitude form and scheme
 
 
 def totals(settings, paths, params, jobs):

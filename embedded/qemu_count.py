@@ -125,8 +125,8 @@ def main():
         build.mkdir(parents=True, exist_ok=True)
         replay_samples.write(build)
         instructions, estimate, fpu = per_update(build, build, args.first, args.samples)
-    print(f"sepahrs_update, orthogonal scheme, DCM, float, Cortex-M4F (QEMU mps2-an386), samples "
-          f"{args.first}..{args.first + args.samples} of the simulated recording:")
+    print(f"sepahrs_update, the default estimator ({Params.attitude}/{Params.scheme}), float, Cortex-M4F (QEMU "
+          f"mps2-an386), samples {args.first}..{args.first + args.samples} of the simulated recording:")
     print(f"  instructions executed per update: {instructions:.0f} (FPU instructions: {fpu:.0f})")
     print(f"  estimated cycles per update (TRM timings, zero wait states): {estimate:.0f}"
           f" -> {estimate / 168:.1f} us at 168 MHz, {estimate / 80:.1f} us at 80 MHz")

@@ -18,6 +18,8 @@ import pytest
 from sepahrs import Estimator
 from sepahrs.tools.simulate import MagnetPass, SimulationSettings, simulate
 
+from conftest import dcm_of_quaternion
+
 BACKENDS = ["c", "python"]
 
 
@@ -26,6 +28,18 @@ def recording():
     """60 s of motion with a gyro bias and a magnet passing during 20-35 s."""
     return simulate(SimulationSettings(duration=60.0, seed=4, gyr_bias=tuple(np.radians([0.4, -0.3, 0.2])),
                                        magnets=(MagnetPass(t_start=20.0, t_end=35.0),)))
+
+
+def paired_runs(backend, frame):
+    """(9D, 6D): heading-offset estimators run on recording() with and without the magnetometer, every 250th
+    sample."""
+    r = recording()
+    nine, six = (Estimator(attitude="heading_offset", frame=frame, backend=backend) for _ in range(2))
+    for k in range(len(r.gyr)):
+        nine.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
+        six.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
+        if k % 250 == 249:
+            yield nine, six
 
 
 def turned(turn, q):
@@ -51,18 +65,9 @@ def test_the_quaternion_is_the_6d_attitude_turned_by_the_offset(backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("frame", ["enu", "ned"])
 def test_the_dcm_is_the_quaternion_s_and_its_up_column_the_6d_run_s(backend, frame):
-    r = recording()
-    nine, six = (Estimator(attitude="heading_offset", frame=frame, backend=backend) for _ in range(2))
-    for k in range(len(r.gyr)):
-        nine.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
-        six.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
-        if k % 250 == 249:
-            w, x, y, z = nine.quaternion
-            body_to_frame = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                                      [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                                      [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-            np.testing.assert_allclose(nine.dcm, body_to_frame.T, atol=1e-14)  # C_{frame->b}
-            np.testing.assert_array_equal(nine.dcm[:, 2], six.dcm[:, 2])
+    for nine, six in paired_runs(backend, frame):
+        np.testing.assert_allclose(nine.dcm, dcm_of_quaternion(nine.quaternion), atol=1e-14)  # C_{frame->b}
+        np.testing.assert_array_equal(nine.dcm[:, 2], six.dcm[:, 2])
     assert np.max(np.abs(nine.dcm - six.dcm)) > 0.01  # the 9D heading is the magnetometer's
 
 
@@ -91,13 +96,8 @@ def test_with_a_magnetometer_it_is_the_quaternion_form_to_rounding(backend):
 def test_the_6d_quaternion_is_the_state_s_own_and_the_6d_run_s(backend, frame):
     """quaternion_6d (sepahrs_get_quaternion_6d) in the heading-offset form: the 9D run's own 6D attitude, bit for
     bit the quaternion of the run without the magnetometer, in the output frame, without a second filter."""
-    r = recording()
-    nine, six = (Estimator(attitude="heading_offset", frame=frame, backend=backend) for _ in range(2))
-    for k in range(len(r.gyr)):
-        nine.update(r.gyr[k], r.acc[k], r.mag[k], dt=1.0 / r.rate)
-        six.update(r.gyr[k], r.acc[k], None, dt=1.0 / r.rate)
-        if k % 250 == 249:
-            np.testing.assert_array_equal(nine.quaternion_6d, six.quaternion)
+    for nine, six in paired_runs(backend, frame):
+        np.testing.assert_array_equal(nine.quaternion_6d, six.quaternion)
     assert np.max(np.abs(nine.quaternion - nine.quaternion_6d)) > 0.01  # the 9D heading is the magnetometer's
 
 
