@@ -214,10 +214,13 @@ def plot(path, rows, title):
               (axes[1], lambda r: r["m4f_text"], "Cortex-M4F .text of the per-sample path (bytes)"))
     plain = FuncFormatter(lambda value, _: f"{value:,.0f}" if value >= 1 else f"{value:g}")
     for ax, cost, label in panels:
-        for (x, y), names in points(rows, cost).items():
+        at_height = {}  # labels already at a figure: the next one goes above them (close points, one accuracy)
+        for (x, y), names in sorted(points(rows, cost).items()):
             own = names[0].startswith("sepahrs")
             ax.scatter([x], [y], s=60, marker="o" if own else "s", color="tab:red" if own else "tab:blue", zorder=3)
-            ax.annotate(", ".join(names), (x, y), textcoords="offset points", xytext=(6, 4), fontsize=8)
+            above = at_height.get(y, 0)
+            at_height[y] = above + 1
+            ax.annotate(", ".join(names), (x, y), textcoords="offset points", xytext=(6, 4 + 11 * above), fontsize=8)
         ax.set_xscale("log")
         ax.set_yscale("log")
         for axis in (ax.xaxis, ax.yaxis):
