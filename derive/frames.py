@@ -229,6 +229,14 @@ def dcm_turned_by(turn, q):
     return ca.horzcat(c * C[:, 0] - s * C[:, 1], s * C[:, 0] + c * C[:, 1], C[:, 2])
 
 
+def turn_of_direction(cosine_part, sine_part):
+    """The unit turn [w, z] (cos, sin of half the angle) of the angle whose cos and sin are proportional to
+    cosine_part and sine_part: [r + cosine_part, sine_part] / |...|, r = |[cosine_part, sine_part]| (no
+    trigonometry); [1, 0] where both vanish."""
+    length = ca.sqrt(cosine_part * cosine_part + sine_part * sine_part)
+    return normalized_or(ca.vertcat(length + cosine_part, sine_part), ca.DM([1, 0]))
+
+
 def turn_between(q, q_from):
     """The unit turn [w, z] about up with q = [w 0 0 z] (x) q_from (two quaternions of one up): the w and z of
     q (x) q_from^-1, normalised (their x and y are rounding); [1, 0] where both vanish."""

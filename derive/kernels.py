@@ -208,6 +208,8 @@ def paper_kernels():
                "(8)-(9) the initial alignment and the field [H, Z] it measures", "paper"),
         Kernel("accel_stage", ("C_hat", "acc", "K_a", "g"), ("C_a",), accel_stage, "(14)", "paper"),
         Kernel("mag_stage", ("C_hat", "mag", "K_m", "H", "Z"), ("C_m",), mag_stage, "(15)", "paper"),
+        Kernel("orthogonal_mag_turn", ("C", "mag", "K_m", "H"), ("turn",), schemes.orthogonal_mag_turn,
+               "method 2 as the turn about up it is: [w, z] with C turned by it = method 2's corrected DCM", "paper"),
     ]
     for form, attitude in (("dcm", "C"), ("quaternion", "q")):
         step = kinematics.dcm_step_series if form == "dcm" else kinematics.quaternion_step_series

@@ -17,7 +17,7 @@ import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage
 from .frames import (dcm_from_quaternion, orthonormalized_keeping_up, quaternion_of_correction, quaternion_product,
-                     quaternion_turning)
+                     quaternion_turning, turn_of_direction)
 from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
@@ -45,6 +45,17 @@ def dcm_mag_stage_orthogonal(C_hat, C_a, mag, K_m, H, Z):
     north_ps = horizontal_field(mag, up) * reciprocal_or_zero(H)
     c2 = corrected(C_a[:, 1], K_m, correction_signal(C_a[:, 1], north_ps))
     return orthonormalized_keeping_up(ca.horzcat(C_a[:, 0], c2, C_a[:, 2]), C_hat)
+
+
+def orthogonal_mag_turn(C, mag, K_m, H):
+    """Method 2 as the turn about up it is. For an orthonormal C, column 2 pulled toward m_perp / H by K_m and
+    re-orthonormalised with column 3 kept (dcm_mag_stage_orthogonal) is C turned about up, C Rz^T, by the angle of
+    the pulled column's horizontal components [c1 . c2', c2 . c2'] (its vertical one is what the
+    re-orthonormalisation drops): returned as the turn [w, z] of frames.quaternion_turned_by (cos and sin of half
+    the angle, no trigonometry; the identity where the pulled column has no horizontal part)."""
+    c1, c2, up = C[:, 0], C[:, 1], C[:, 2]
+    pulled = corrected(c2, K_m, correction_signal(c2, horizontal_field(mag, up) * reciprocal_or_zero(H)))
+    return turn_of_direction(ca.dot(c2, pulled), ca.dot(c1, pulled))
 
 
 def dcm_corrected_6d(C_hat, acc, K_a, g):

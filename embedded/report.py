@@ -76,8 +76,8 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # kernel's size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-# The full estimator's default path: a guard against growth at today's size (CI fails above it): 27.9 KB and
-# 752 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
+# The full estimator's default path: a guard against growth at today's size (CI fails above it): 28.1 KB and
+# 744 B with the gyro bias's Kalman filter in the correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
 PATH_GUARD_TEXT = 28 * 1024
 PATH_GUARD_STACK = 768
 DEFAULT_FILTER = (Params.attitude, Params.scheme)

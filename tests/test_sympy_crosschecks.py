@@ -491,3 +491,57 @@ def test_two_stage_jacobian_kernels_match_sympy(implementation, gen):
         for name, a, c, e in zip(names, ad, closed, expected):
             assert_close(a, e, 1e-12, f"{implementation.label} AD {name}")
             assert_close(c, e, 1e-12, f"{implementation.label} closed form {name}")
+
+
+# ---------------------------------------------------------------- method 2 as a turn about up
+
+def pulled_column_2(K):
+    """Method 2's first step at C = I, from the paper: column 2 pulled toward m_perp / H by K (m_perp: the field
+    without its part along c3 = e3)."""
+    e2 = sp.eye(3)[:, 1]
+    return e2 - K * (e2 - sp.Matrix([MAG[0], MAG[1], 0]) / H_s)
+
+
+def method_2_column_2(pulled):
+    """Method 2's second step: re-orthonormalised with column 3 kept (c1 = unit(c2 x c3), c2 = c3 x c1)."""
+    e3 = sp.eye(3)[:, 2]
+    c1 = pulled.cross(e3) / sp.sqrt(pulled[0] ** 2 + pulled[1] ** 2)
+    return e3.cross(c1)
+
+
+def turned_column_2(pulled):
+    """Column 2 of C = I turned about up by the turn [w, z] derive/schemes.py's orthogonal_mag_turn gives: s e1 + c e2
+    with c = w^2 - z^2, s = 2 w z, [w, z] = [r + B, A] / |[r + B, A]| for the pulled column's horizontal parts A, B."""
+    A, B = pulled[0], pulled[1]
+    w, z = sp.sqrt(A ** 2 + B ** 2) + B, A
+    norm_sq = w ** 2 + z ** 2
+    return sp.Matrix([2 * w * z / norm_sq, (w ** 2 - z ** 2) / norm_sq, 0])
+
+
+@pytest.mark.parametrize("gain", ["scalar", "matrix"])
+def test_method_2_is_a_turn_about_up_symbolically(gain):
+    """The paper's method 2 is a turn about up: at C = I (any orthonormal C is this one in its own axes, every
+    quantity being a dot product with C's columns) its corrected column 2 is the turned column 2 of the turn
+    [w, z], for a gain k I or any gain matrix K_m, exactly; column 3 is kept by both."""
+    pulled = pulled_column_2(sp.Symbol("k", positive=True) * sp.eye(3) if gain == "scalar" else K_M)
+    length_sq = pulled[0] ** 2 + pulled[1] ** 2
+    r = sp.Symbol("r", positive=True)  # |[A, B]| > 0: the pulled column has a horizontal part
+    difference = (method_2_column_2(pulled) - turned_column_2(pulled)).subs(sp.sqrt(length_sq), r)
+    assert_symbolically_zero(difference.applyfunc(lambda e: sp.together(e).subs(r ** 2, length_sq)),
+                             f"method 2 against the turn ({gain} gain)")
+
+
+def test_method_2_turn_kernel_is_the_papers_correction(implementation, gen):
+    """The generated orthogonal_mag_turn applied to C (C Rz^T, frames.dcm_turned_by's form) is the paper's fused
+    orthogonal update with no rotation and no accelerometer gain: method 2 alone, to rounding."""
+    zero = np.zeros(3)
+    for _ in range(TRIALS):
+        t = gen.trial()
+        C, mag, K_m = gen.dcm(), t["mag"], t["K_m"]
+        mag = C @ np.array([0.0, t.H, t.Z]) + gen.rng.normal(0.0, 0.3 * t.H, 3)  # a disturbed field
+        w, z = np.ravel(implementation["orthogonal_mag_turn"](C, mag, K_m, t.H))
+        c, s = w * w - z * z, 2 * w * z
+        turned = np.column_stack([c * C[:, 0] - s * C[:, 1], s * C[:, 0] + c * C[:, 1], C[:, 2]])
+        paper = implementation["update_dcm_orthogonal"](C, zero, t["acc"], mag, 0.01, np.zeros((3, 3)), K_m, t.g,
+                                                        t.H, t.Z)
+        assert_close(turned, paper, 1e-12, f"{implementation.label} method 2 as a turn")

@@ -46,6 +46,10 @@ void sepahrs_accel_stage(const sepahrs_real C_hat[9], const sepahrs_real acc[3],
  * (C_hat[9], mag[3], K_m[9], H, Z) -> (C_m[9]) */
 void sepahrs_mag_stage(const sepahrs_real C_hat[9], const sepahrs_real mag[3], const sepahrs_real K_m[9], sepahrs_real H, sepahrs_real Z, sepahrs_real C_m[9]);
 
+/* orthogonal_mag_turn: method 2 as the turn about up it is: [w, z] with C turned by it = method 2's corrected DCM.
+ * (C[9], mag[3], K_m[9], H) -> (turn[2]) */
+void sepahrs_orthogonal_mag_turn(const sepahrs_real C[9], const sepahrs_real mag[3], const sepahrs_real K_m[9], sepahrs_real H, sepahrs_real turn[2]);
+
 /* update_dcm_unseparated: the paper's filter, scheme unseparated: one sample.
  * (C[9], gyr[3], acc[3], mag[3], dt, K_a[9], K_m[9], g, H, Z) -> (C_next[9]) */
 void sepahrs_update_dcm_unseparated(const sepahrs_real C[9], const sepahrs_real gyr[3], const sepahrs_real acc[3], const sepahrs_real mag[3], sepahrs_real dt, const sepahrs_real K_a[9], const sepahrs_real K_m[9], sepahrs_real g, sepahrs_real H, sepahrs_real Z, sepahrs_real C_next[9]);

@@ -1092,6 +1092,115 @@ void sepahrs_mag_stage(const sepahrs_real C_hat[9], const sepahrs_real mag[3], c
     mag_stage_body(arg, res);
 }
 
+static void orthogonal_mag_turn_body(const casadi_real **arg, casadi_real **res)
+{
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  a00=arg[0][3];
+  a01=arg[2][0];
+  a02=arg[1][0];
+  a03=arg[0][6];
+  a04=(a02*a03);
+  a05=arg[1][1];
+  a06=arg[0][7];
+  a07=(a05*a06);
+  a04=(a04+a07);
+  a07=arg[1][2];
+  a08=arg[0][8];
+  a09=(a07*a08);
+  a04=(a04+a09);
+  a03=(a04*a03);
+  a02=(a02-a03);
+  a03=arg[3][0];
+  a09=casadi_sq(a03);
+  a10=9.9999999999999994e-37;
+  a09=(a09+a10);
+  a03=(a03/a09);
+  a02=(a02*a03);
+  a02=(a00-a02);
+  a01=(a01*a02);
+  a09=arg[2][3];
+  a11=arg[0][4];
+  a06=(a04*a06);
+  a05=(a05-a06);
+  a05=(a05*a03);
+  a05=(a11-a05);
+  a09=(a09*a05);
+  a01=(a01+a09);
+  a09=arg[2][6];
+  a06=arg[0][5];
+  a04=(a04*a08);
+  a07=(a07-a04);
+  a07=(a07*a03);
+  a07=(a06-a07);
+  a09=(a09*a07);
+  a01=(a01+a09);
+  a01=(a00-a01);
+  a00=(a00*a01);
+  a09=arg[2][1];
+  a09=(a09*a02);
+  a03=arg[2][4];
+  a03=(a03*a05);
+  a09=(a09+a03);
+  a03=arg[2][7];
+  a03=(a03*a07);
+  a09=(a09+a03);
+  a09=(a11-a09);
+  a11=(a11*a09);
+  a00=(a00+a11);
+  a11=arg[2][2];
+  a11=(a11*a02);
+  a02=arg[2][5];
+  a02=(a02*a05);
+  a11=(a11+a02);
+  a02=arg[2][8];
+  a02=(a02*a07);
+  a11=(a11+a02);
+  a11=(a06-a11);
+  a06=(a06*a11);
+  a00=(a00+a06);
+  a06=casadi_sq(a00);
+  a02=arg[0][0];
+  a02=(a02*a01);
+  a01=arg[0][1];
+  a01=(a01*a09);
+  a02=(a02+a01);
+  a01=arg[0][2];
+  a01=(a01*a11);
+  a02=(a02+a01);
+  a01=casadi_sq(a02);
+  a06=(a06+a01);
+  a06=sqrt(a06);
+  a06=(a06+a00);
+  a00=casadi_sq(a06);
+  a00=(a00+a01);
+  a01=9.9999999999999992e-25;
+  a01=(a00<=a01);
+  a11=1.;
+  a11=(a01?a11:0);
+  a01=(!a01);
+  a00=(a00+a10);
+  a00=sqrt(a00);
+  a06=(a06/a00);
+  a06=(a01?a06:0);
+  a11=(a11+a06);
+  res[0][0]=a11;
+  a02=(a02/a00);
+  a01=(a01?a02:0);
+  res[0][1]=a01;
+}
+
+void sepahrs_orthogonal_mag_turn(const sepahrs_real C[9], const sepahrs_real mag[3], const sepahrs_real K_m[9], sepahrs_real H, sepahrs_real turn[2])
+{
+    const casadi_real *arg[4];
+    casadi_real *res[1];
+    arg[0] = C;
+    arg[1] = mag;
+    arg[2] = K_m;
+    arg[3] = &H;
+    res[0] = turn;
+    orthogonal_mag_turn_body(arg, res);
+}
+
 static void update_dcm_unseparated_body(const casadi_real **arg, casadi_real **res)
 {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -5,7 +5,7 @@ from math import atan2, fabs
 
 from .arithmetic import _cos, _dense, _div, _fmin, _nonzeros, _sin, _sqrt
 
-__all__ = ['sepahrs_dcm_step_first_order', 'sepahrs_dcm_step_exact', 'sepahrs_quaternion_step_exact', 'sepahrs_canonical_transform', 'sepahrs_dcm_from_vector_pair', 'sepahrs_dcm_from_accel_mag', 'sepahrs_accel_stage', 'sepahrs_mag_stage', 'sepahrs_update_dcm_unseparated', 'sepahrs_update_dcm_columns', 'sepahrs_update_dcm_orthogonal', 'sepahrs_update_dcm_6d', 'sepahrs_predict_dcm', 'sepahrs_update_quaternion_unseparated', 'sepahrs_update_quaternion_orthogonal', 'sepahrs_update_quaternion_6d', 'sepahrs_predict_quaternion']
+__all__ = ['sepahrs_dcm_step_first_order', 'sepahrs_dcm_step_exact', 'sepahrs_quaternion_step_exact', 'sepahrs_canonical_transform', 'sepahrs_dcm_from_vector_pair', 'sepahrs_dcm_from_accel_mag', 'sepahrs_accel_stage', 'sepahrs_mag_stage', 'sepahrs_orthogonal_mag_turn', 'sepahrs_update_dcm_unseparated', 'sepahrs_update_dcm_columns', 'sepahrs_update_dcm_orthogonal', 'sepahrs_update_dcm_6d', 'sepahrs_predict_dcm', 'sepahrs_update_quaternion_unseparated', 'sepahrs_update_quaternion_orthogonal', 'sepahrs_update_quaternion_6d', 'sepahrs_predict_quaternion']
 
 
 def sepahrs_dcm_step_first_order(C, gyr, dt):
@@ -1016,6 +1016,108 @@ def sepahrs_mag_stage(C_hat, mag, K_m, H, Z):
     w18 = (w18 - w7)
     out0[8] = w18
     return _dense(out0, (3, 3))
+
+
+def sepahrs_orthogonal_mag_turn(C, mag, K_m, H):
+    """method 2 as the turn about up it is: [w, z] with C turned by it = method 2's corrected DCM: (C[3x3], mag[3x1], K_m[3x3], H) -> (turn[2x1])."""
+    C = _nonzeros(C, 9, 'C')
+    mag = _nonzeros(mag, 3, 'mag')
+    K_m = _nonzeros(K_m, 9, 'K_m')
+    H = _nonzeros(H, 1, 'H')
+    out0 = [0.0] * 2
+    w0 = C[3]
+    w1 = K_m[0]
+    w2 = mag[0]
+    w3 = C[6]
+    w4 = (w2 * w3)
+    w5 = mag[1]
+    w6 = C[7]
+    w7 = (w5 * w6)
+    w4 = (w4 + w7)
+    w7 = mag[2]
+    w8 = C[8]
+    w9 = (w7 * w8)
+    w4 = (w4 + w9)
+    w3 = (w4 * w3)
+    w2 = (w2 - w3)
+    w3 = H[0]
+    w9 = (w3 * w3)
+    w10 = 1e-36
+    w9 = (w9 + w10)
+    w3 = _div(w3, w9)
+    w2 = (w2 * w3)
+    w2 = (w0 - w2)
+    w1 = (w1 * w2)
+    w9 = K_m[3]
+    w11 = C[4]
+    w6 = (w4 * w6)
+    w5 = (w5 - w6)
+    w5 = (w5 * w3)
+    w5 = (w11 - w5)
+    w9 = (w9 * w5)
+    w1 = (w1 + w9)
+    w9 = K_m[6]
+    w6 = C[5]
+    w4 = (w4 * w8)
+    w7 = (w7 - w4)
+    w7 = (w7 * w3)
+    w7 = (w6 - w7)
+    w9 = (w9 * w7)
+    w1 = (w1 + w9)
+    w1 = (w0 - w1)
+    w0 = (w0 * w1)
+    w9 = K_m[1]
+    w9 = (w9 * w2)
+    w3 = K_m[4]
+    w3 = (w3 * w5)
+    w9 = (w9 + w3)
+    w3 = K_m[7]
+    w3 = (w3 * w7)
+    w9 = (w9 + w3)
+    w9 = (w11 - w9)
+    w11 = (w11 * w9)
+    w0 = (w0 + w11)
+    w11 = K_m[2]
+    w11 = (w11 * w2)
+    w2 = K_m[5]
+    w2 = (w2 * w5)
+    w11 = (w11 + w2)
+    w2 = K_m[8]
+    w2 = (w2 * w7)
+    w11 = (w11 + w2)
+    w11 = (w6 - w11)
+    w6 = (w6 * w11)
+    w0 = (w0 + w6)
+    w6 = (w0 * w0)
+    w2 = C[0]
+    w2 = (w2 * w1)
+    w1 = C[1]
+    w1 = (w1 * w9)
+    w2 = (w2 + w1)
+    w1 = C[2]
+    w1 = (w1 * w11)
+    w2 = (w2 + w1)
+    w1 = (w2 * w2)
+    w6 = (w6 + w1)
+    w6 = _sqrt(w6)
+    w6 = (w6 + w0)
+    w0 = (w6 * w6)
+    w0 = (w0 + w1)
+    w1 = 1e-24
+    w1 = float(w0 <= w1)
+    w11 = 1.0
+    w11 = (w11 if w1 else 0.0)
+    w1 = float(not w1)
+    w0 = (w0 + w10)
+    w0 = _sqrt(w0)
+    w6 = _div(w6, w0)
+    w6 = (w6 if w1 else 0.0)
+    w11 = (w11 + w6)
+    out0[0] = w11
+    w2 = _div(w2, w0)
+    w1 = (w2 if w1 else 0.0)
+    out0[1] = w1
+    return _dense(out0, (2, 1))
 
 
 def sepahrs_update_dcm_unseparated(C, gyr, acc, mag, dt, K_a, K_m, g, H, Z):
