@@ -279,7 +279,7 @@ def python_model(model_hash):
             test = f"{'' if parameter.applies_if.startswith('!') else 'not '}p.{flag} or ({test})"
         out += [f"    if not ({test}):", f"        return {message}"]
     out += ["    if p.scheme not in SCHEMES_OF_FORM[p.attitude]:",
-            "        forms = ' or '.join(repr(form) for form, schemes in SCHEMES_OF_FORM.items() if p.scheme in schemes)",
+            "        forms = ' or '.join(repr(form) for form, kept in SCHEMES_OF_FORM.items() if p.scheme in kept)",
             "        return (f\"scheme {p.scheme!r} needs attitude {forms} (attitude {p.attitude!r} keeps \"",
             "                f\"{', '.join(SCHEMES_OF_FORM[p.attitude])})\")",
             "    return None", "", ""]

@@ -198,8 +198,8 @@ GROUPS = tuple(dict.fromkeys(p.group for p in PARAMETERS))
 
 # Presets: parameters that differ from the defaults.
 PRESETS = {
-    # The paper's plain filter, on the DCM: no low-pass, bias, rest detection or disturbance rejection; the stages (14)
-    # and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
+    # The paper's plain filter, on the DCM: no low-pass, bias, rest detection or disturbance rejection; the stages
+    # (14) and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
     "paper_mode": dict(attitude="dcm", tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, bias_clip=0.0,
                        rest_min_time=INF, mag_rejection=False, tau_field_reference=INF, correction_period=0.0,
                        tau_heading_bias=INF, mag_fast_start=False),

@@ -12,9 +12,9 @@ called alone); prints the tables and exits 1 if a check fails:
   - the worst-case stack of a public function cannot be bounded (recursion, unknown frame);
   - the 9D orthogonal update, sepahrs_update_dcm_orthogonal with everything it calls (library
     included), exceeds the budgets of 4 KiB of .text or 256 B of stack;
-  - the full estimator on the default path (the default form and scheme; sepahrs_update: input checks, bias, low-pass, field
-    monitor; and sepahrs_get_quaternion, what the minimal firmware calls per sample; the calibration left out,
-    SEPAHRS_NO_MAG_CALIBRATION, its kernel's size printed beside) exceeds its guard against growth,
+  - the full estimator on the default path (the default form and scheme; sepahrs_update: input checks, bias,
+    low-pass, field monitor; and sepahrs_get_quaternion, what the minimal firmware calls per sample; the
+    calibration left out, SEPAHRS_NO_MAG_CALIBRATION, its kernel's size printed beside) exceeds its guard against growth,
     PATH_GUARD_TEXT / PATH_GUARD_STACK (it is also printed against the 4 KiB / 256 B budgets, which it misses).
 
 Beside the peers (PEERS): .text and worst-case stack of x-io Fusion's FusionAhrsUpdate and FusionAhrsGetQuaternion

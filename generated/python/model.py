@@ -342,7 +342,7 @@ def params_problem(p):
     if not (p.correction_period >= 0.0 and p.correction_period < math.inf):
         return f"correction_period must be in [0, inf) s, got {p.correction_period!r}"
     if p.scheme not in SCHEMES_OF_FORM[p.attitude]:
-        forms = ' or '.join(repr(form) for form, schemes in SCHEMES_OF_FORM.items() if p.scheme in schemes)
+        forms = ' or '.join(repr(form) for form, kept in SCHEMES_OF_FORM.items() if p.scheme in kept)
         return (f"scheme {p.scheme!r} needs attitude {forms} (attitude {p.attitude!r} keeps "
                 f"{', '.join(SCHEMES_OF_FORM[p.attitude])})")
     return None
