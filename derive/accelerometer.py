@@ -1,5 +1,5 @@
-"""The accelerometer channel (beyond the paper): validity, the low-pass in the gyro frame, the
-interval's means, rest detection, the gyro bias's Kalman filter and the target of the accelerometer stage (14).
+"""The accelerometer channel (beyond the paper): validity, the low-pass in the gyro-propagated frame,
+the interval's means, rest detection, the gyro bias's Kalman filter and the target of the accelerometer stage (14).
 
 Nothing here takes a magnetometer input: whatever the magnetometer sees cannot reach the
 tilt, the bias or the rest detector through this channel.
@@ -28,34 +28,34 @@ def low_passed(previous, sample, k):
 
 def lowpass_coefficients(tau, dt):
     """[c_y, c_x, c_v, c_rate] of the accelerometer low-pass: 2nd order, Butterworth damping
-    1/sqrt(2) and natural frequency sqrt(2) / tau (cutoff sqrt(2) / (2 pi tau) Hz, as VQF's),
-    discretised by semi-implicit Euler (stable for tau > 1.4 dt):
-    v' = v + c_x (a - y) - c_v v, y' = y + c_y v' with c_y = dt, c_x = 2 dt / tau^2,
-    c_v = 2 dt / tau; the output's rate is c_rate v with c_rate = 1. Each step adds a small
-    increment to the output y, so the state stays accurate in single precision (a direct
-    form with poles near 1 does not). tau <= LOWPASS_MIN_TAU_PER_DT dt (tau = 0 included) gives
-    [1, 1, 1, 0]: the sample passed through, no rate."""
+    1/sqrt(2) and natural frequency sqrt(2) / tau (cutoff sqrt(2) / (2 pi tau) Hz, as VQF's), in the
+    increment form v' = v + c_x (a - y) - c_v v, y' = y + c_y v' (c_y = dt; the output's rate is c_rate v,
+    c_rate = 1), with the continuous filter's poles exp((-1 +- i) dt / tau) exactly: 1 - c_v = exp(-2 x) and
+    c_y c_x = (1 - exp(-x))^2 + 4 exp(-x) sin^2(x / 2), x = dt / tau (semi-implicit Euler's 2 dt / tau and
+    2 dt^2 / tau^2 to first order, but exact at the corrections' interval too, where Euler's response is 3 % high).
+    Each step adds a small increment to the output y, so the state stays accurate in single precision (a direct
+    form with poles near 1 does not), and the DC gain is 1 for any rounding of the coefficients; neither formula
+    cancels for small x. tau <= LOWPASS_MIN_TAU_PER_DT dt (tau = 0 included) gives [1, 1, 1, 0]: the input passed
+    through, no rate."""
     on = tau > LOWPASS_MIN_TAU_PER_DT * dt
-    return ca.if_else(on, ca.vertcat(dt, 2 * dt / tau**2, 2 * dt / tau, 1), ca.DM([1, 1, 1, 0]))
+    x = dt / tau
+    decay = ca.expm1(-x)
+    c_x = (decay * decay + 4 * ca.exp(-x) * ca.sin(x / 2) ** 2) / dt
+    return ca.if_else(on, ca.vertcat(dt, c_x, -ca.expm1(-2 * x), 1), ca.DM([1, 1, 1, 0]))
 
 
-def start_mean_coefficients(coefficients, starting, averaged):
-    """The low-pass's coefficients, but [1, 1 / (averaged + 1), 1, 0] for the first tau_acc s after a (re)start
-    (`starting`, `averaged` valid samples so far, the rate v held at 0): lowpass_step is then the running mean of
-    the valid samples, y' = y + (a - y) / (averaged + 1), each carried by the steps into the latest sample's frame.
+def start_mean_coefficients(coefficients, starting, averaged, count):
+    """The low-pass's coefficients, but [1, count / (averaged + count), 1, 0] for the first tau_acc s after a
+    (re)start (`starting`; `averaged` valid samples so far, `count` in the interval's mean, the rate v held at 0):
+    lowpass_step is then the running mean of the valid samples, y' = (averaged y + count a) / (averaged + count).
     VQF's low-passes start the same way: one sample read during a bump or a vibration is no tilt to hold for tau_acc."""
-    return ca.if_else(starting, ca.vertcat(1, 1 / (averaged + 1), 1, 0), coefficients)
+    return ca.if_else(starting, ca.vertcat(1, count / ca.fmax(averaged + count, 1), 1, 0), coefficients)
 
 
-def lowpass_step(y, v, acc, weight, rotation, coefficients):
-    """(y, v) after one sample: the accelerometer low-passed in the gyro-propagated frame.
-
-    The state (output y and its rate v) is carried with the body by the step's rotation
-    (x_b' = R x_b), so the filter runs in an inertial frame, where linear acceleration
-    averages out (velocity stays bounded). weight 0 (no valid sample) takes the sample as
-    the filter's own output: no new information, no select."""
+def lowpass_step(y, v, acc, weight, coefficients):
+    """(y, v) after one step of the low-pass: v' = v + c_x (a - y) - c_v v, y' = y + c_y v'. weight 0 (no valid
+    input) takes the input as the filter's own output: no new information, no select."""
     c_y, c_x, c_v = coefficients[0], coefficients[1], coefficients[2]
-    y, v = rotation @ y, rotation @ v
     v_next = v + (weight * c_x) * (acc - y) - c_v * v
     return y + c_y * v_next, v_next
 
@@ -70,7 +70,7 @@ def lowpass_ahead(y, v, c_rate, lead):
 def interval_means(rotation_sum, acc_sum, acc_count, bias, interval):
     """(rate, acc, acc_valid): the means over a correction interval of `interval` s of the
     step rotation vectors (plus the bias, constant over the interval) and of the valid accelerometer
-    samples; acc_valid 0 (and acc 0) if the interval had none."""
+    samples (in the frame they were summed in); acc_valid 0 (and acc 0) if the interval had none."""
     return rotation_sum / interval + bias, acc_sum / ca.fmax(acc_count, 1), acc_count > 0
 
 
@@ -110,13 +110,13 @@ def accel_rotation_error(up_hat, acc, g):
 
 
 def bias_measurement_lowpassed(M, M_rate, L, L_rate, bias, rotation, coefficients):
-    """(M, M_rate, L, L_rate) after a correction interval: the accelerometer's low-pass, run at the interval's
-    rate in the same gyro-propagated frame (carried by the interval's rotation), of the identity and of the
-    bias estimate. A constant body-frame rate error e turns the low-passed acc, and so the accelerometer
-    stage's correction, at the rate M e, not e: the body turned while the low-pass averaged (VQF's LP(R) and
-    LP(R b), here in body axes)."""
-    M, M_rate = lowpass_step(M, M_rate, ca.SX.eye(3), 1, rotation, coefficients)
-    L, L_rate = lowpass_step(L, L_rate, bias, 1, rotation, coefficients)
+    """(M, M_rate, L, L_rate) after a correction interval: the accelerometer's low-pass at the interval's rate, in
+    the gyro-propagated frame (the state carried into the body frame by the interval's rotation), of the identity
+    and of the bias estimate. A constant body-frame rate error e turns the low-passed acc, and so the
+    accelerometer stage's correction, at the rate M e, not e: the body turned while the low-pass averaged (VQF's
+    LP(R) and LP(R b), here in body axes)."""
+    M, M_rate = lowpass_step(rotation @ M, rotation @ M_rate, ca.SX.eye(3), 1, coefficients)
+    L, L_rate = lowpass_step(rotation @ L, rotation @ L_rate, bias, 1, coefficients)
     return M, M_rate, L, L_rate
 
 

@@ -43,6 +43,7 @@ HELPERS = {
     "fmax": "static casadi_real casadi_fmax(casadi_real x, casadi_real y) { return x > y ? x : y; }",
     "fmin": "static casadi_real casadi_fmin(casadi_real x, casadi_real y) { return x < y ? x : y; }",
     "sign": "static casadi_real casadi_sign(casadi_real x) { return x < 0 ? -1 : x > 0 ? 1 : x; }",
+    "expm1": "static casadi_real casadi_expm1(casadi_real x) { return expm1(x); }",
     "inf": "#define casadi_inf INFINITY",
 }
 

@@ -28,13 +28,13 @@ _BINARY = {
 _UNARY = {
     ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {0})", ca.OP_INV: "_div(1.0, {0})",
     ca.OP_SQRT: "_sqrt({0})", ca.OP_SIN: "_sin({0})", ca.OP_COS: "_cos({0})", ca.OP_TAN: "_tan({0})",
-    ca.OP_EXP: "_exp({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})", ca.OP_ASSIGN: "{0}",
+    ca.OP_EXP: "_exp({0})", ca.OP_EXPM1: "_expm1({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})", ca.OP_ASSIGN: "{0}",
     ca.OP_FLOOR: "floor({0})", ca.OP_CEIL: "ceil({0})", ca.OP_SIGN: "_sign({0})",
 }
 
 ARITHMETIC = '''"""C's arithmetic for the generated Python kernels: where Python raises (x / 0, sqrt(-1), exp(1000),
 sin(inf)), the IEEE result."""
-from math import copysign, cos, exp, fabs, inf, nan, sin, sqrt, tan
+from math import copysign, cos, exp, expm1, fabs, inf, nan, sin, sqrt, tan
 
 import numpy as np
 
@@ -52,6 +52,10 @@ def _sqrt(x):
 
 def _exp(x):
     return exp(x) if x < 709.0 else (inf if x == x else nan)
+
+
+def _expm1(x):
+    return expm1(x) if x < 709.0 else (inf if x == x else nan)
 
 
 def _pow(x, y):
@@ -109,7 +113,7 @@ def _dense(values, shape):
     return np.array(values).reshape(shape, order="F")
 '''
 _FROM_MATH = ("atan2", "ceil", "copysign", "fabs", "floor", "hypot", "inf", "nan")
-_FROM_ARITHMETIC = ("_cos", "_dense", "_div", "_exp", "_fmax", "_fmin", "_nonzeros", "_pow", "_sign", "_sin", "_sqrt",
+_FROM_ARITHMETIC = ("_cos", "_dense", "_div", "_exp", "_expm1", "_fmax", "_fmin", "_nonzeros", "_pow", "_sign", "_sin", "_sqrt",
                     "_tan", "_values")
 
 

@@ -1,7 +1,7 @@
 """The estimator (beyond the paper), as the data flow of its three channels.
 
-Every sample the gyroscope channel steps the attitude and carries the body-frame memory
-(`predicted`); once per correction interval T the accelerometer channel corrects the tilt
+Every sample the gyroscope channel steps the attitude and sums the accelerometer in the attitude's
+navigation frame (`predicted`); once per correction interval T the accelerometer channel corrects the tilt
 and the bias, then the magnetometer channel corrects the heading (`corrected`). The
 accelerometer channel takes no magnetometer input and runs first, and everything the
 magnetometer channel does keeps column 3 (the separated schemes' stage, the turns about up by
@@ -25,7 +25,7 @@ from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, b
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector,
                             start_mean_coefficients)
 from .frames import (dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up,
-                     quaternion_turned_by, turn_between)
+                     quaternion_turned_by, rotated_by_quaternion, turn_between)
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
@@ -54,21 +54,24 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
          "attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every "
          "kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to "
          "it to rounding); in the heading-offset form the attitude turned by the offset, set by every kernel"),
-    Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output, in the body frame of the last sample"),
-    Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate"),
     Part("interval_rotation", 3, "rad", "sum of the step rotation vectors (gyr - bias) dt since the last correction"),
-    Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction"),
+    Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction, each in the "
+         "navigation frame of the attitude stepped to it (the frame the low-pass runs in)"),
     Part("interval_acc_count", 1, "-", "their count"),
     Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the "
          "heading is aligned), as read"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
     Part("mag_latest_rotation", 3, "rad", "the sum of the step rotation vectors since that sample, by whose "
          "rotation the correction carries it into its own sample's frame (latest_mag)"),
+))
+MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
+    Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output at the interval's rate, in the navigation frame "
+         "of the stored attitude (the 6D one in the heading-offset form): a body-frame vector, re-expressed "
+         "whenever a kernel sets the attitude anew"),
+    Part("acc_lowpass_rate", 3, "m/s^3", "the low-pass output's rate, in the same frame"),
     Part("tilt_time", 1, "s", "time since the tilt was (re)started, counted at the corrections"),
     Part("start_samples", 1, "-", "the valid accelerometer samples averaged into the low-pass since the (re)start, "
          "while it is the start's mean (tilt_time < tau_acc)"),
-))
-MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
     Part("bias", 3, "rad/s", "the estimated gyroscope bias, subtracted before the prediction"),
     Part("bias_covariance", 6, "(rad/s)^2", "its Kalman filter's covariance [P11 P22 P33 P12 P13 P23]"),
     Part("bias_lowpass_matrix", 9, "-", "M: the accelerometer's low-pass of the identity in the gyro frame, by which "
@@ -109,7 +112,6 @@ SAMPLE = Layout("sample", "one sample's readings", (
 ))
 SAMPLE_TUNING = Layout("sample_tuning", "what the prediction needs for samples of dt", (
     Part("dt", 1, "s", "the sample interval these are for (0: none yet)"),
-    Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass"),
     Part("interval_end", 1, "s", "an interval closes on the first sample at which the time since the last "
          "correction reaches this"),
     Part("rate_limit", 1, "rad/s", "the gyroscope's clip: gyr_saturation, or less where a step would overflow "
@@ -122,7 +124,8 @@ CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a
     Part("k_heading_bias", 1, "rad/s per rad", "heading-rate integral of the magnetometer's heading error"),
     Part("k_rest", 1, "-", "low-pass factor of the rest detector's signals"),
     Part("rest_drift_th", 1, "m/s^2", "the rest detector's largest acc_drift"),
-    Part("bias_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer's low-pass at the interval's rate"),
+    Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass at the interval's rate (the "
+         "tilt's target, and the bias measurement's M and L)"),
     Part("bias_growth", 1, "(rad/s)^2", "the bias variance's growth per interval, sigma_motion^2 T / t_forget"),
     Part("bias_variance_max", 1, "(rad/s)^2", "the largest bias variance, bias_sigma_init^2"),
     Part("bias_motion_noise", 1, "(rad/s)^2", "the variance of the accelerometer's bias measurement in motion"),
@@ -165,6 +168,17 @@ def attitude_parts(form, attitude, turn):
 
 def dcm_of(form, attitude):
     return attitude if form == "dcm" else dcm_from_quaternion(attitude)
+
+
+def to_navigation(form, attitude, v):
+    """A body-frame vector in the attitude's navigation frame: C^T v, or R(q) v."""
+    return attitude.T @ v if form == "dcm" else rotated_by_quaternion(attitude, v)
+
+
+def reexpressed(form, before, after, vectors):
+    """Vectors kept in the navigation frame of the attitude `before`, in that of `after`: the same body-frame
+    vectors (C_after^T C_before v)."""
+    return [to_navigation(form, after, dcm_of(form, before) @ v) for v in vectors]
 
 
 def in_form(form, C):
@@ -238,10 +252,8 @@ def interval_end(p, dt):
 
 
 def sample_tuning(p, dt):
-    """The prediction's tuning for samples of dt [s]: the low-pass coefficients, the interval's end and the
-    gyroscope's clip."""
-    return SAMPLE_TUNING.join(dt=dt, acc_lowpass=lowpass_coefficients(p.tau_acc, dt), interval_end=interval_end(p, dt),
-                              rate_limit=rate_limit(p.gyr_saturation, dt))
+    """The prediction's tuning for samples of dt [s]: the interval's end and the gyroscope's clip."""
+    return SAMPLE_TUNING.join(dt=dt, interval_end=interval_end(p, dt), rate_limit=rate_limit(p.gyr_saturation, dt))
 
 
 def correction_tuning(p, interval):
@@ -264,10 +276,10 @@ def bias_noises(p, interval):
     """The bias filter's tuning for an interval of T s (VQF's): the variance grows by sigma_motion^2 over the
     forgetting time, and each measurement's variance is the one for which a measurement every interval holds
     the bias's std at bias_sigma_motion in motion (at bias_sigma_rest at rest): a steady Kalman filter whose
-    P = P + V, P = P W / (P + W) settles at P = s^2 has W = s^4 / V + s^2. The low-pass of the bias
-    measurement is the accelerometer's, at the interval's rate."""
+    P = P + V, P = P W / (P + W) settles at P = s^2 has W = s^4 / V + s^2. The accelerometer's low-pass, at the
+    interval's rate, is also the bias measurement's."""
     growth = p.bias_sigma_motion**2 * interval / p.bias_forgetting_time
-    return dict(bias_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_growth=growth,
+    return dict(acc_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_growth=growth,
                 bias_variance_max=p.bias_sigma_init**2,
                 bias_motion_noise=p.bias_sigma_motion**4 / growth + p.bias_sigma_motion**2,
                 bias_rest_noise=p.bias_sigma_rest**4 / growth + p.bias_sigma_rest**2)
@@ -322,7 +334,7 @@ def started(form, p, sample, motion, memory):
     first sample, the state of before a gap at a restart): the tilt by (8) from this sample alone with the
     heading of the state before, without integrating the gyroscope (the runtime then aligns the heading by
     heading_aligned if the sample has a magnetometer and the heading was never aligned); the filter at rest on
-    the sample: low-pass output acc, rest detector on the clipped rate and acc; what the filter learned (bias,
+    the sample: low-pass output acc (the start's mean of one sample), rest detector on the clipped rate and acc; what the filter learned (bias,
     field monitor, heading rate) kept, the bias measurement's low-passes settled on the sample, and the heading
     restarted (heading_time 0)."""
     s, m = SAMPLE.split(sample), MOTION.split(motion)
@@ -331,10 +343,11 @@ def started(form, p, sample, motion, memory):
     acc_valid = acc_valid * (1 - clipped_now)
     before = dcm_of(form, attitude_of(form, m["attitude"]))
     attitude = in_form(form, tilt_from_accel(s["acc"], north_guess(before, s["acc"])))
-    motion = zeros(MOTION, **attitude_parts(form, attitude, MEMORY.split(memory)["heading_offset"]),
-                   acc_lowpass=s["acc"], start_samples=1)
-    memory = MEMORY.updated(memory, gyr_lp=rate, acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0,
-                            heading_time=0, **bias_lowpasses_started(MEMORY.split(memory)["bias"]))
+    motion = zeros(MOTION, **attitude_parts(form, attitude, MEMORY.split(memory)["heading_offset"]))
+    memory = MEMORY.updated(memory, acc_lowpass=to_navigation(STORED[form], attitude, s["acc"]),
+                            acc_lowpass_rate=ca.SX.zeros(3), tilt_time=0, start_samples=1, gyr_lp=rate,
+                            acc_lp=s["acc"], acc_drift=ca.SX.zeros(3), rest_time=0, heading_time=0,
+                            **bias_lowpasses_started(MEMORY.split(memory)["bias"]))
     return motion, memory, outcome(acc_valid, ACC_REJECTED=1 - acc_valid, GYR_SATURATED=clipped_now)
 
 
@@ -357,10 +370,13 @@ def heading_aligned(form, p, sample, motion, memory):
     reference = ca.if_else(p.estimate_field, field, given_field(p))
     field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], norm_without_overflow(mag))
     kept = before if form == "heading_offset" else attitude
+    lowpass = (r["acc_lowpass"], r["acc_lowpass_rate"])
+    if form != "heading_offset":  # the stored attitude turned: the low-pass follows it
+        lowpass = reexpressed(form, before, attitude, lowpass)
     return (MOTION.updated(motion, **attitude_parts(form, kept, turn)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
                            disturbed_time=0, heading_aligned=1, heading_time=0, field_norm=field_norm,
-                           heading_offset=turn),
+                           heading_offset=turn, acc_lowpass=lowpass[0], acc_lowpass_rate=lowpass[1]),
             outcome(valid, MAG_REJECTED=1 - valid))
 
 
@@ -368,57 +384,59 @@ def heading_aligned(form, p, sample, motion, memory):
 
 def predicted(form, p, tuning, sample, motion, memory):
     """(motion, outcome) after one sample: the exact step of the bias-corrected rate, of the attitude and of the
-    quaternion the getters read (GYR_SATURATED where it is
-    clipped or limited to 1 rad), the accelerometer low-pass fed with a valid acc (ACC_REJECTED otherwise), the
-    interval's sums, and the latest magnetometer sample: this one's once the heading is aligned, else the one
-    before with the step's rotation added to its carry. Gyroscope and accelerometer only for the tilt. Invalid
-    (SAMPLE_REJECTED) if the low-pass overflows."""
+    quaternion the getters read (GYR_SATURATED where it is clipped or limited to 1 rad), the interval's sums (a
+    valid acc in the navigation frame of the stepped attitude, ACC_REJECTED otherwise), and the latest
+    magnetometer sample: this one's once the heading is aligned, else the one before with the step's rotation
+    added to its carry. Gyroscope and accelerometer only for the tilt. Invalid (SAMPLE_REJECTED) if the sums
+    overflow."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
     phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], t["rate_limit"])
-    rotation = step_rotation(phi, angle_sq)
     acc_valid = accel_valid(s["acc"], p.acc_max)
     acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
-    starting = m["tilt_time"] < p.tau_acc
-    coefficients = start_mean_coefficients(t["acc_lowpass"], starting, m["start_samples"])
-    y, v = lowpass_step(m["acc_lowpass"], m["acc_lowpass_rate"], acc, acc_valid, rotation, coefficients)
-    v = (1 - starting) * v  # the start's mean has no rate
     kept = s["mag_valid"] * r["heading_aligned"]
-    attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq, rotation)
-    quaternion = (attitude_stepped("quaternion", m["quaternion"], phi, angle_sq, rotation) if form == "dcm"
+    attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq)
+    quaternion = (attitude_stepped("quaternion", m["quaternion"], phi, angle_sq) if form == "dcm"
                   else attitude_parts(form, attitude, r["heading_offset"])["quaternion"])
+    interval_acc = m["interval_acc"] + to_navigation(STORED[form], attitude, acc)
     motion = MOTION.join(
-        attitude=attitude_entries(form, attitude), quaternion=quaternion,
-        acc_lowpass=y, acc_lowpass_rate=v, interval_rotation=m["interval_rotation"] + phi,
-        interval_acc=m["interval_acc"] + acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
+        attitude=attitude_entries(form, attitude), quaternion=quaternion, interval_rotation=m["interval_rotation"] + phi,
+        interval_acc=interval_acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
         mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
-        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi), tilt_time=m["tilt_time"],
-        start_samples=m["start_samples"] + starting * acc_valid)
-    valid = finite_sum([y, v])
+        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi))
+    valid = finite_sum([interval_acc])
     return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
 
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
 
-def accelerometer_channel(form, p, sample_tuning, tuning, attitude_hat, bias_state, rotation, lowpass, rest, means,
-                          tilt_time):
-    """(tilted attitude, bias state, rest detector state, at_rest, acc_weight): rest detection and gating on the
-    interval's mean rate and acc, the accelerometer stage (14) toward the low-passed acc aimed at the middle of
-    the next interval, and the gyro bias's Kalman filter (bias_estimated). Takes no magnetometer input."""
-    interval, (rate_mean, acc_mean, acc_valid) = tuning["interval"], means
-    detected = rest_detector(*rest, rate_mean, acc_mean, interval, tuning["k_rest"], p.rest_gyr_th, p.rest_acc_th,
-                             tuning["rest_drift_th"], p.bias_clip)
+def accelerometer_channel(form, p, tuning, attitude_hat, bias_state, rotation, lowpass, rest, means, start):
+    """(tilted attitude, bias state, rest detector state, at_rest, acc_weight, low-pass): rest detection and
+    gating on the interval's mean rate and acc, the accelerometer low-pass stepped on the mean acc (the start's
+    running mean while tilt_time < tau_acc), the accelerometer stage (14) toward its output aimed at the middle of
+    the next interval, and the gyro bias's Kalman filter (bias_estimated). The low-pass runs in the navigation
+    frame of attitude_hat, where linear acceleration averages out, at the interval's rate: the same filter as the
+    bias measurement's M and L. Takes no magnetometer input."""
+    interval, (rate_mean, acc_mean, acc_count), (tilt_time, start_samples) = tuning["interval"], means, start
+    acc_valid = acc_count > 0
+    C_hat = dcm_of(form, attitude_hat)
+    detected = rest_detector(*rest, rate_mean, C_hat @ acc_mean, interval, tuning["k_rest"], p.rest_gyr_th,
+                             p.rest_acc_th, tuning["rest_drift_th"], p.bias_clip)
     rest = [ca.if_else(acc_valid, new, old) for new, old in zip(detected[:3], rest[:3])] + [acc_valid * detected[3]]
     at_rest = rest[3] >= p.rest_min_time
     acc_weight = accel_accepted(acc_mean, p.gravity, acc_valid, p.acc_rejection)
-    target = lowpass_ahead(*lowpass, SAMPLE_TUNING.split(sample_tuning)["acc_lowpass"][3], interval / 2)
-    up = up_of(form, attitude_hat)
+    starting = tilt_time < p.tau_acc
+    coefficients = start_mean_coefficients(tuning["acc_lowpass"], starting, start_samples, acc_count)
+    y, v = lowpass_step(*lowpass, acc_mean, acc_valid, coefficients)
+    v = (1 - starting) * v  # the start's mean has no rate
+    target = C_hat @ lowpass_ahead(y, v, coefficients[3], interval / 2)
+    up = C_hat[:, 2]
     accel_error = accel_rotation_error(up, target, p.gravity)
     bias_state = bias_estimated(p, tuning, bias_state, rotation, up, tuning["k_acc"] * accel_error,
                                 acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest, rest[0])
     K_a = tuning["k_acc"] * ca.SX.eye(3)
     tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
-    return tilted, bias_state, rest, at_rest, acc_weight
+    return tilted, bias_state, rest, at_rest, acc_weight, (y, v)
 
 
 def bias_estimated(p, tuning, bias_state, rotation, up, correction, motion_weight, at_rest, rest_rate):
@@ -431,8 +449,8 @@ def bias_estimated(p, tuning, bias_state, rotation, up, correction, motion_weigh
     BIAS_CORRECTION_MAX (a disturbance of the accelerometer, not a bias)."""
     bias, covariance, *lowpasses = bias_state
     M, M_rate, L, L_rate = bias_measurement_lowpassed(ca.reshape(lowpasses[0], 3, 3), ca.reshape(lowpasses[1], 3, 3),
-                                                      *lowpasses[2:], bias, rotation, tuning["bias_lowpass"])
-    interval, c_rate = tuning["interval"], tuning["bias_lowpass"][3]
+                                                      *lowpasses[2:], bias, rotation, tuning["acc_lowpass"])
+    interval, c_rate = tuning["interval"], tuning["acc_lowpass"][3]
     motion_error, H_motion = bias_rate_error(correction, interval, up, lowpass_ahead(M, M_rate, c_rate, interval / 2),
                                              lowpass_ahead(L, L_rate, c_rate, interval / 2), bias)
     motion_weight = motion_weight * (ca.dot(correction, correction) < BIAS_CORRECTION_MAX**2)
@@ -563,22 +581,22 @@ def mag_calibration_report(p, memory):
     return r["hard_iron"], symmetric_matrix(r["soft_iron"]), uncertainty, uncertainty <= p.mag_calibration_std_max
 
 
-def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
+def corrected(form, scheme, p, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
     accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
-    MAG_REJECTED), and the next interval started. Invalid (SAMPLE_REJECTED) if the result is not orthonormal or
-    not finite."""
+    MAG_REJECTED), the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
+    Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     attitude_hat = attitude_of(form, m["attitude"])
-    means = interval_means(m["interval_rotation"], m["interval_acc"], m["interval_acc_count"], r["bias"],
-                           t["interval"])
+    rate_mean, acc_mean, _ = interval_means(m["interval_rotation"], m["interval_acc"], m["interval_acc_count"],
+                                            r["bias"], t["interval"])
     carry, angle_sq, _ = within_series_range(m["interval_rotation"])
     bias_state = tuple(r[name] for name in BIAS_STATE)
-    starting = m["tilt_time"] < p.tau_acc
-    lowpass = m["acc_lowpass"], m["acc_lowpass_rate"]  # the start's mean while starting (predicted)
-    tilted, bias_state, rest, at_rest, acc_weight = accelerometer_channel(
-        STORED[form], p, sample_tuning, t, attitude_hat, bias_state, step_rotation(carry, angle_sq), lowpass,
-        (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]), means, m["tilt_time"])
+    starting = r["tilt_time"] < p.tau_acc
+    tilted, bias_state, rest, at_rest, acc_weight, lowpass = accelerometer_channel(
+        STORED[form], p, t, attitude_hat, bias_state, step_rotation(carry, angle_sq),
+        (r["acc_lowpass"], r["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]),
+        (rate_mean, acc_mean, m["interval_acc_count"]), (r["tilt_time"], r["start_samples"]))
     turn = r["heading_offset"]
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
         STORED[form], scheme, p, t, *[quaternion_turned_by(turn, q) if form == "heading_offset" else q
@@ -589,14 +607,17 @@ def corrected(form, scheme, p, sample_tuning, tuning, motion, memory):
     if form == "heading_offset":  # the magnetometer's turns about up go to the offset; the 6D attitude is tilted's
         tilted = normalized_quaternion(tilted)  # as the quaternion's magnetometer stage ends
         turn, attitude = turn_between(attitude, tilted), tilted
-    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn),
-                                               tilt_time=m["tilt_time"] + t["interval"]))
-    memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), gyr_lp=rest[0], acc_lp=rest[1],
-                            acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
-                            candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],
-                            heading_time=heading[1], calibration_state=heading[2], heading_offset=turn)
+    lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
+    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
+    memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), acc_lowpass=lowpass[0],
+                            acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
+                            start_samples=r["start_samples"] + starting * m["interval_acc_count"], gyr_lp=rest[0],
+                            acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0],
+                            field_candidate=monitor[1], candidate_time=monitor[2], disturbed_time=monitor[3],
+                            heading_rate=heading[0], heading_time=heading[1], calibration_state=heading[2],
+                            heading_offset=turn)
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
-             * finite_sum([*bias_state, *rest, *monitor, *heading, turn]))
+             * finite_sum([*bias_state, *rest, *monitor, *heading, turn, *lowpass]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

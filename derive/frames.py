@@ -110,6 +110,13 @@ def rotation_from_quaternion(q):
     )
 
 
+def rotated_by_quaternion(q, v):
+    """R(q) v, body -> ENU, without the matrix: v + w t + u x t with t = 2 u x v (u the vector part)."""
+    u = q[1:4]
+    t = 2 * ca.cross(u, v)
+    return v + q[0] * t + ca.cross(u, t)
+
+
 def dcm_from_quaternion(q):
     """C_{n->b} = R(q)^T."""
     return rotation_from_quaternion(q).T

@@ -1,7 +1,7 @@
 """The gyroscope channel (beyond the paper): the step of one sample, (3) integrated exactly.
 
-The step's rotation turns the attitude and carries everything kept in the body frame
-(the accelerometer low-pass, the latest magnetometer sample) into the next sample's frame.
+The step's rotation turns the attitude and carries what is kept in the body frame (the latest
+magnetometer sample) into the next sample's frame.
 """
 import casadi as ca
 
@@ -49,9 +49,8 @@ def step_rotation(phi, angle_sq):
     return kinematics.rotation_of_vector_series(phi, angle_sq)
 
 
-def attitude_stepped(form, attitude, phi, angle_sq, rotation):
-    """The attitude after the step: C' = R C for the DCM (the same rotation), q' = q (x) Exp(phi)."""
+def attitude_stepped(form, attitude, phi, angle_sq):
+    """The attitude after the step: C' = R C for the DCM (step_rotation), q' = q (x) Exp(phi)."""
     if form == "dcm":
-        return rotation @ attitude
+        return step_rotation(phi, angle_sq) @ attitude
     return kinematics.quaternion_turned_series(attitude, phi, angle_sq)
-

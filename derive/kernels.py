@@ -158,10 +158,9 @@ def filter_kernels():
                    lambda p, s, m, r, form=form: estimator.heading_aligned(form, p, s, m, r),
                    "the heading aligned about the estimated up", "filter"),
         ]
-        kernels += [Kernel(f"filter_correct_{form}_{scheme}", (PARAMS, "sample_tuning", "correction_tuning") + state,
+        kernels += [Kernel(f"filter_correct_{form}_{scheme}", (PARAMS, "correction_tuning") + state,
                            ("motion_next", "memory_next", "outcome"),
-                           lambda p, st, ct, m, r, form=form, scheme=scheme:
-                           estimator.corrected(form, scheme, p, st, ct, m, r),
+                           lambda p, t, m, r, form=form, scheme=scheme: estimator.corrected(form, scheme, p, t, m, r),
                            f"the corrections of an interval, scheme {scheme}", "filter")
                     for scheme in schemes.SCHEMES_OF_FORM[form]]
     return kernels

@@ -12,7 +12,8 @@ that tilt (`heading_kept`): the magnetometer's only way in, and it changes no ti
 import casadi as ca
 
 from .accelerometer import accel_valid, lowpass_coefficients, lowpass_step
-from .frames import quaternion_product, quaternion_turned_by, rotation_from_quaternion, scaled_to_unit, turn_between
+from .frames import (quaternion_product, quaternion_turned_by, rotated_by_quaternion, rotation_from_quaternion,
+                     scaled_to_unit, turn_between)
 from .kinematics import quaternion_step_exact
 from .numerics import inverse_of_symmetric, symmetric_matrix
 from .schemes import normalized_quaternion
@@ -36,13 +37,13 @@ def acc_in_strapdown_frame(p, q, acc):
     """(R(q) acc, 1): the accelerometer in the strapdown frame, where gravity stays (nearly) fixed; (0, 0) for
     an invalid sample (not finite, beyond acc_max, zero)."""
     valid = accel_valid(acc, p.acc_max)
-    return ca.if_else(valid, rotation_from_quaternion(q) @ acc, ca.SX.zeros(3)), valid
+    return ca.if_else(valid, rotated_by_quaternion(q, acc), ca.SX.zeros(3)), valid
 
 
 def lowpass_stepped(p, dt, y, v, acc, weight):
     """(y, v) of the accelerometer low-pass (tau_acc, the online filter's) after one sample in the strapdown
     frame: no rotation between samples. weight 0: a sample without a valid accelerometer."""
-    return lowpass_step(y, v, acc, weight, ca.SX.eye(3), lowpass_coefficients(p.tau_acc, dt))
+    return lowpass_step(y, v, acc, weight, lowpass_coefficients(p.tau_acc, dt))
 
 
 def minimal_turn_to_up(e):

@@ -103,8 +103,7 @@ class PythonBackend:
             self.correction_tuning = kernels.sepahrs_filter_correction_tuning(p, self.interval_time)
         self.interval_time = 0.0
         before = self.motion
-        status, valid = self.adopted(self.kernels["correct"](p, self.sample_tuning, self.correction_tuning,
-                                                             self.motion, self.memory))
+        status, valid = self.adopted(self.kernels["correct"](p, self.correction_tuning, self.motion, self.memory))
         if not valid:
             self.motion = kernels.sepahrs_filter_interval_restarted(self.motion)
             return status

@@ -173,15 +173,15 @@ class Trial:
             mag_calibration_hard_iron_std=rng.uniform(0.1, 1.0), mag_calibration_soft_iron_std=rng.uniform(0.02, 0.2),
             mag_calibration_drift=rng.uniform(0.0, 1e-3))
 
-    def _lowpass(self, step="dt"):
-        """[c_y, c_x, c_v] = dt [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
-        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler with the step self[step]; c_rate = 1 (v is
-        dy/dt)."""
+    def _lowpass(self):
+        """[c_y, c_x, c_v] = T [1, a2, a1] of the analog 2nd-order Butterworth s^2 + a1 s + a2 (SciPy) with
+        cutoff sqrt(2)/(2 pi tau), discretised by semi-implicit Euler with the correction interval's step T;
+        c_rate = 1 (v is dy/dt)."""
         from scipy.signal import butter
 
         fc = np.sqrt(2) / (2 * np.pi * self["tau"])
         _, a = butter(2, 2 * np.pi * fc, analog=True)
-        return np.append(self[step] * np.array([1.0, a[2], a[1]]), 1.0)
+        return np.append(self["interval"] * np.array([1.0, a[2], a[1]]), 1.0)
 
     def _layout(self, name, parts):
         """A layout's vector from generators of its parts (generated/python/model.py LAYOUTS)."""
@@ -202,24 +202,25 @@ class Trial:
                                        "dt": lambda: self["dt"]})
 
     def _motion(self):
-        """An attitude near the truth in the trial's form, a low-pass near g up, an interval of 0 to 30 samples."""
+        """An attitude near the truth in the trial's form, an interval of 0 to 30 samples (its acc summed in the
+        estimate's navigation frame)."""
         rng = self.gen.rng
         count = rng.integers(0, 31)
         attitude = self["C_hat"].reshape(-1, order="F") if self.form == "dcm" else np.concatenate(
             [self["q_hat"], np.zeros(5)])
         return self._layout("motion", {
             "attitude": lambda: attitude, "quaternion": lambda: self["q_hat"],
-            "acc_lowpass": lambda: self["acc"], "acc_lowpass_rate": lambda: rng.normal(0.0, 0.05, 3),
             "interval_rotation": lambda: rng.normal(0.0, 0.02, 3) * count,
-            "interval_acc": lambda: count * self.g * self.C_true[:, 2] + rng.normal(0.0, 0.3, 3) * np.sqrt(count),
+            "interval_acc": lambda: self["C_hat"].T @ (count * self.g * self.C_true[:, 2]
+                                                       + rng.normal(0.0, 0.3, 3) * np.sqrt(count)),
             "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
-            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3),
-            "tilt_time": lambda: rng.uniform(0.0, 20.0, 1),
-            "start_samples": lambda: [float(rng.integers(0, 300))]})
+            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3)})
 
     def _memory(self):
         rng, field = self.gen.rng, np.array([self.H, self.Z])
         return self._layout("memory", {
+            "acc_lowpass": lambda: self["C_hat"].T @ self["acc"], "acc_lowpass_rate": lambda: rng.normal(0.0, 0.05, 3),
+            "tilt_time": lambda: rng.uniform(0.0, 20.0, 1), "start_samples": lambda: [float(rng.integers(0, 300))],
             "bias": lambda: rng.normal(0.0, 0.01, 3), "gyr_lp": lambda: rng.normal(0.0, 0.05, 3),
             "acc_lp": lambda: self.g * self.C_true[:, 2] + rng.normal(0.0, 0.1, 3),
             "rest_time": lambda: rng.uniform(0.0, 3.0, 1), "field_reference": lambda: field * rng.uniform(0.9, 1.1, 2),
@@ -253,7 +254,7 @@ class Trial:
         return P[np.triu_indices(9)]
 
     def _sample_tuning(self):
-        return self._layout("sample_tuning", {"dt": lambda: self["dt"], "acc_lowpass": lambda: self._lowpass(),
+        return self._layout("sample_tuning", {"dt": lambda: self["dt"],
                                               "interval_end": lambda: self.gen.rng.uniform(0.0, 0.2, 1),
                                               "rate_limit": lambda: [34.9]})
 
@@ -267,7 +268,7 @@ class Trial:
                   "bias_rest_noise": (1e-7, 1e-5)}
         parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
         return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"],
-                                                      bias_lowpass=lambda: self._lowpass("interval")))
+                                                      acc_lowpass=lambda: self._lowpass()))
 
 
 class RandomInputs:

@@ -63,7 +63,7 @@ def filter_step(est, gyr, acc, mag):
     sample_tuning = K.sepahrs_filter_sample_tuning(p, DT)
     motion, _ = kernels["predict"](p, sample_tuning, sample, layout_vector(est, "motion"),
                                    layout_vector(est, "memory"))
-    motion, memory, _ = kernels["correct"](p, sample_tuning, K.sepahrs_filter_correction_tuning(p, DT), motion,
+    motion, memory, _ = kernels["correct"](p, K.sepahrs_filter_correction_tuning(p, DT), motion,
                                            layout_vector(est, "memory"))
     start, size = LAYOUTS["motion"]["quaternion"]
     if p.attitude == "dcm":  # the runtime's, after a correction (the quaternion forms' kernels set it)

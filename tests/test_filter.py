@@ -184,8 +184,8 @@ def identity_attitude(attitude):
 @pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
 @pytest.mark.parametrize("acc", [[0.3, -0.1, 9.7], [np.nan, 0.0, 9.7]], ids=["valid", "invalid"])
 def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc):
-    """[sum of (gyr - bias) dt, sum of the valid acc, their count] grow by the sample (an invalid acc adds
-    nothing); the attitude and the low-pass do not depend on the sums."""
+    """[sum of (gyr - bias) dt, sum of the valid acc in the navigation frame of the stepped attitude, their count]
+    grow by the sample (an invalid acc adds nothing); the attitude does not depend on the sums."""
     from sepahrs.generated.python import filter as K
     from sepahrs.runtime.params import checked_params
     rng = np.random.default_rng(3)
@@ -193,27 +193,30 @@ def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc):
     bias, gyr, dt = rng.normal(0, 0.01, 3), rng.normal(0, 1, 3), 0.004
     valid = float(np.all(np.isfinite(acc)))
     sums = dict(interval_rotation=rng.normal(0, 0.01, 3), interval_acc=[1.0, 2.0, 29.0], interval_acc_count=[3.0])
-    lowpass = dict(acc_lowpass=[0.1, -0.2, 9.8], acc_lowpass_rate=[0.01, 0.02, -0.03])
-    motion = layout("motion", attitude=identity_attitude(attitude), **lowpass, **sums)
+    motion = layout("motion", attitude=identity_attitude(attitude), **sums)
     memory = layout("memory", bias=bias, heading_aligned=[1.0])
     sample = layout("sample", gyr=gyr, acc=acc, dt=[dt])
     predict = getattr(K, f"sepahrs_filter_predict_{attitude}")
     out, _ = predict(p, K.sepahrs_filter_sample_tuning(p, dt), sample, motion, memory)
+    stepped = part_of(out, "motion", "attitude")
+    C = stepped.reshape(3, 3, order="F") if attitude == "dcm" else np.asarray(K.sepahrs_dcm_from_quaternion(stepped[0:4]))
     expected = {"interval_rotation": sums["interval_rotation"] + (gyr - bias) * dt,
-                "interval_acc": np.add(sums["interval_acc"], np.nan_to_num(acc) * valid),
+                "interval_acc": np.add(sums["interval_acc"], C.T @ np.nan_to_num(acc) * valid),
                 "interval_acc_count": [3.0 + valid]}
     for name, value in expected.items():
         np.testing.assert_allclose(part_of(out, "motion", name), value, rtol=0, atol=1e-15, err_msg=name)
     empty, _ = predict(p, K.sepahrs_filter_sample_tuning(p, dt), sample,
-                       layout("motion", attitude=identity_attitude(attitude), **lowpass), memory)
-    for name in ("attitude", "acc_lowpass", "acc_lowpass_rate"):
+                       layout("motion", attitude=identity_attitude(attitude)), memory)
+    for name in ("attitude", "quaternion"):
         np.testing.assert_array_equal(part_of(empty, "motion", name), part_of(out, "motion", name), err_msg=name)
 
 
-def random_memory(rng, bias):
-    """A rest detector and field monitor state."""
-    return layout("memory", bias=bias, gyr_lp=rng.normal(0, 0.01, 3), acc_lp=[0.05, 0.1, 9.79], rest_time=[0.7],
-                  field_reference=[19.0, -47.0], field_candidate=[19.0, -47.0], heading_aligned=[1.0])
+def random_memory(rng, bias, **parts):
+    """A rest detector and field monitor state, a low-pass near up, and the given parts."""
+    return layout("memory", **dict(dict(bias=bias, gyr_lp=rng.normal(0, 0.01, 3), acc_lp=[0.05, 0.1, 9.79],
+                                        rest_time=[0.7], field_reference=[19.0, -47.0], field_candidate=[19.0, -47.0],
+                                        heading_aligned=[1.0], acc_lowpass=[0.1, -0.2, 9.8],
+                                        acc_lowpass_rate=rng.normal(0, 0.05, 3)), **parts))
 
 
 @pytest.mark.parametrize("count", [4, 0])
@@ -226,13 +229,12 @@ def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count
     p = checked_params()
     T, bias = 0.1, rng.normal(0, 0.01, 3)
     mean_rate, mean_acc = rng.normal(0, 0.01, 3), np.array([0.02, 0.12, 9.8])
-    motion = layout("motion", attitude=np.eye(3).ravel(), acc_lowpass=[0.1, -0.2, 9.8],
-                    acc_lowpass_rate=rng.normal(0, 0.05, 3), interval_rotation=(mean_rate - bias) * T,
+    motion = layout("motion", attitude=np.eye(3).ravel(), interval_rotation=(mean_rate - bias) * T,
                     interval_acc=mean_acc * count, interval_acc_count=[count], mag_latest=[19.0, 0.0, -47.0],
                     mag_latest_valid=[1.0])
     memory = random_memory(rng, bias)
-    motion_next, memory_next, _ = K.sepahrs_filter_correct_dcm_orthogonal(
-        p, K.sepahrs_filter_sample_tuning(p, 0.01), K.sepahrs_filter_correction_tuning(p, T), motion, memory)
+    motion_next, memory_next, _ = K.sepahrs_filter_correct_dcm_orthogonal(p, K.sepahrs_filter_correction_tuning(p, T),
+                                                                          motion, memory)
     k_rest = 1 - math.exp(-T / p.tau_rest)
     gyr_lp, acc_lp = (part_of(memory, "memory", name) for name in ("gyr_lp", "acc_lp"))
     if count:
@@ -253,23 +255,28 @@ def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count
 @pytest.mark.parametrize("attitude", ["dcm", "quaternion"])
 @pytest.mark.parametrize("tau_acc", [3.0, 0.0], ids=["low-pass", "no low-pass"])
 def test_the_accelerometer_stage_aims_at_the_middle_of_the_next_interval(attitude, tau_acc):
-    """With a full accelerometer stage (tau_acc_stage << T) the corrected up is the low-pass output extrapolated
-    T / 2 along its rate, y + (T / 2) v: the hold until the next correction is centred on the low-pass;
-    without a low-pass (c_rate = 0) it is y itself."""
+    """With a full accelerometer stage (tau_acc_stage << T) the corrected up is the low-pass output, stepped on the
+    interval's mean acc, extrapolated T / 2 along its rate, y + (T / 2) v: the hold until the next correction is
+    centred on the low-pass; without a low-pass (c_rate = 0) it is the interval's mean itself."""
     from sepahrs.generated.python import filter as K
     from sepahrs.runtime.params import checked_params
     rng = np.random.default_rng(5)
     p = checked_params(attitude=attitude, tau_acc=tau_acc, tau_acc_stage=1e-6)
     T = 0.1
-    y, v = np.array([0.1, -0.2, 9.8]), rng.normal(0, 0.05, 3)
-    motion = layout("motion", attitude=identity_attitude(attitude), acc_lowpass=y, acc_lowpass_rate=v,
-                    interval_acc=[0.5, 1.0, 98.0], interval_acc_count=[10.0])  # ten accelerometer samples
+    y, v, mean = np.array([0.1, -0.2, 9.8]), rng.normal(0, 0.05, 3), np.array([0.05, 0.1, 9.8])
+    motion = layout("motion", attitude=identity_attitude(attitude), interval_acc=10 * mean,
+                    interval_acc_count=[10.0])  # ten accelerometer samples
     correct = getattr(K, f"sepahrs_filter_correct_{attitude}_orthogonal")
-    motion_next, _, _ = correct(p, K.sepahrs_filter_sample_tuning(p, 0.01), K.sepahrs_filter_correction_tuning(p, T),
-                                motion, random_memory(rng, np.zeros(3)))
+    memory = random_memory(rng, np.zeros(3), acc_lowpass=y, acc_lowpass_rate=v, tilt_time=[10.0])
+    tuning = K.sepahrs_filter_correction_tuning(p, T)
+    motion_next, _, _ = correct(p, tuning, motion, memory)
     x = part_of(motion_next, "motion", "attitude")
     C = x.reshape(3, 3, order="F") if attitude == "dcm" else np.asarray(K.sepahrs_dcm_from_quaternion(x[0:4]))
-    target = y + (T / 2) * v if tau_acc > 0 else y
+    if tau_acc > 0:  # the low-pass's step at the interval's rate
+        c_y, c_x, c_v, _ = part_of(tuning, "correction_tuning", "acc_lowpass")
+        v = v + c_x * (mean - y) - c_v * v
+        y = y + c_y * v
+    target = y + (T / 2) * v if tau_acc > 0 else mean
     # the DCM stage with K_a = I sets c3 onto a / |a|; the quaternion stage turns by the error's rotation
     # vector, exact to first order (2e-5 here, for a 1.3 deg error; the lead itself moves the target 3e-4)
     tolerance = 1e-12 if attitude == "dcm" else 5e-5

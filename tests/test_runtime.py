@@ -7,6 +7,7 @@ import re
 from dataclasses import FrozenInstanceError, replace
 from types import SimpleNamespace
 
+import mpmath
 import numpy as np
 import pytest
 
@@ -29,9 +30,10 @@ BACKENDS = ["c", "python"]
 G, H, Z = 9.81, 19.0, -47.0
 DT = 0.01
 BIAS = tuple(np.radians([0.5, -0.3, 0.4]))  # rad/s
-# The separated 9D and 6D runs of the quaternion form differ by rounding only (the up of a quaternion is not
-# kept bit for bit by a rotation about it); the bias loop integrates those 1e-16 steps to ~2e-12 on a real trial.
-QUATERNION_SEPARATION = 1e-11
+# The separated 9D and 6D runs of the DCM and quaternion forms differ by rounding only (their accelerometer low-pass
+# runs in the navigation frame of an attitude that holds the heading, and the up of a quaternion is not kept bit for
+# bit by a rotation about it); the bias loop integrates those 1e-16 steps to ~2e-12 on a real trial.
+ROUNDING_SEPARATION = 1e-11
 
 
 # ---------------------------------------------------------------- simulated recordings (runtime/simulate.py)
@@ -217,7 +219,7 @@ def test_alignment_reproduces_the_true_attitude_and_starts_the_filter(backend, a
         assert est.field == pytest.approx((H, Z), abs=1e-12)
         np.testing.assert_array_equal(est.bias, [0.0, 0.0, 0.0])
         m = est.state
-        np.testing.assert_array_equal(m["acc_lowpass"], acc)
+        np.testing.assert_allclose(m["acc_lowpass"], [0.0, 0.0, G], rtol=0, atol=1e-13)  # up, in the attitude's frame
         np.testing.assert_array_equal(m["acc_lowpass_rate"], np.zeros(3))
         np.testing.assert_array_equal(m["gyr_lp"], gyr)
         np.testing.assert_array_equal(m["acc_lp"], acc)
@@ -273,14 +275,14 @@ def up_and_bias_per_sample(est, gyr, acc, mag, dt):
 
 
 def assert_separated(attitude, with_mag, without_mag):
-    """The DCM's up column and the heading-offset form's 6D attitude are the 6D run's bit for bit, and so is the
-    bias; the quaternion form's up equals it to rounding."""
+    """The heading-offset form's 6D attitude is the 6D run's bit for bit, and so is the bias; the DCM's and the
+    quaternion form's up equal it to rounding."""
     (up_9d, bias_9d), (up_6d, bias_6d) = with_mag, without_mag
-    if attitude in ("dcm", "heading_offset"):
+    if attitude == "heading_offset":
         np.testing.assert_array_equal(up_9d, up_6d)
         np.testing.assert_array_equal(bias_9d, bias_6d)
     else:
-        assert np.max(np.abs(up_9d - up_6d)) <= QUATERNION_SEPARATION
+        assert np.max(np.abs(up_9d - up_6d)) <= ROUNDING_SEPARATION
         assert np.max(np.abs(bias_9d - bias_6d)) <= 1e-13
 
 
@@ -358,11 +360,18 @@ def test_unseparated_tilt_follows_the_disturbance(backend, attitude):
 # ---------------------------------------------------------------- tunings: the kernels' formulas, the runtimes' use
 
 def documented_tuning(params, dt, interval):
-    """The tunings by the formulas documented in docs/parameters.md: the low-pass for samples of dt, the gains and
-    thresholds for a correction interval (k = 1 - exp(-T / tau))."""
+    """The tunings by the formulas documented in docs/parameters.md: the interval's end and the clip for samples of
+    dt; the low-pass, the gains and thresholds for a correction interval (k = 1 - exp(-T / tau))."""
     p = params
-    lowpass = (lambda step: [step, 2 * step / p.tau_acc**2, 2 * step / p.tau_acc, 1.0] if p.tau_acc > 2 * step
-               else [1.0, 1.0, 1.0, 0.0])
+    def lowpass(step):
+        """The continuous filter's poles exp((-1 +- i) x), x = step / tau_acc, in the increment form: their product
+        is 1 - c_v, their sum 2 - c_v - c_y c_x (30 digits: the differences cancel)."""
+        if not p.tau_acc > 2 * step:
+            return [1.0, 1.0, 1.0, 0.0]
+        with mpmath.workdps(30):
+            pole = mpmath.exp(mpmath.mpc(-1, 1) * mpmath.mpf(step) / mpmath.mpf(p.tau_acc))
+            c_v = 1 - abs(pole) ** 2
+            return [step, float((2 - c_v - 2 * pole.real) / step), float(c_v), 1.0]
     gain = (lambda tau: 1 - math.exp(-interval / tau))
     k_acc = p.gain_acc if p.use_raw_gains else gain(p.tau_acc_stage)
     k_mag = p.gain_mag if p.use_raw_gains else gain(p.tau_mag)
@@ -371,15 +380,19 @@ def documented_tuning(params, dt, interval):
     steady_noise = (lambda sigma: sigma**4 / growth + sigma**2)
     ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
-    return {"dt": [dt], "acc_lowpass": lowpass(dt), "interval_end": [p.correction_period - dt / 2],
+    return {"dt": [dt], "interval_end": [p.correction_period - dt / 2],
             "rate_limit": [min(p.gyr_saturation, 1e6 / dt)]}, {
         "interval": [interval], "k_acc": [k_acc], "k_mag": [k_mag], "k_heading_bias": [k_mag / p.tau_heading_bias],
         "k_rest": [k_rest], "rest_drift_th": [p.rest_tilt_rate_th * p.gravity * ramp_lag],
         "k_field_reference": [gain(p.tau_field_reference)],
         "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
-        "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf], "bias_lowpass": lowpass(interval),
+        "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf], "acc_lowpass": lowpass(interval),
         "bias_growth": [growth], "bias_variance_max": [p.bias_sigma_init**2],
         "bias_motion_noise": [steady_noise(p.bias_sigma_motion)], "bias_rest_noise": [steady_noise(p.bias_sigma_rest)]}
+
+
+# The low-pass's coefficients from exp, expm1 and sin: a few roundings each.
+TUNING_RTOL = {"acc_lowpass": 1e-14}
 
 
 def by_part(vector, layout):
@@ -409,14 +422,14 @@ def test_the_tuning_kernels_follow_the_documented_formulas(params, implementatio
         for expected, got in ((expected_sample, got_sample), (expected_correction, got_correction)):
             assert set(got) == set(expected)
             for name, value in expected.items():
-                np.testing.assert_allclose(got[name], value, rtol=1e-15, atol=0, err_msg=name)
+                np.testing.assert_allclose(got[name], value, rtol=TUNING_RTOL.get(name, 1e-15), atol=0, err_msg=name)
 
 
 def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
     """correction_period 0.05 s with dt 0.01 s, then 0.004 s: the corrections run on the sample nearest to 0.05 s
     (the first whose interval reaches 0.05 s less half a sample), each with the tuning for the interval that ends
-    there; the low-pass's is per dt (the Python backend's state; the C backend takes the same decisions:
-    test_backends_agree_over_1e5_samples)."""
+    there; the sample tuning's interval end is per dt (the Python backend's state; the C backend takes the same
+    decisions: test_backends_agree_over_1e5_samples)."""
     C = dcm_from_euler(0.3, 0.2, 0.1)
     est = Estimator(backend="python", correction_period=0.05)
     est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=0.01)
@@ -425,13 +438,13 @@ def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
         est.update([0, 0, 0], G * C[:, 2], C @ [0.0, H, Z], dt=dt)
         interval += dt
         sample, correction = documented_tuning(est.params, dt, interval)
-        np.testing.assert_allclose(by_part(est._state.sample_tuning, "sample_tuning")["acc_lowpass"],
-                                   sample["acc_lowpass"], rtol=1e-15)
+        np.testing.assert_allclose(by_part(est._state.sample_tuning, "sample_tuning")["interval_end"],
+                                   sample["interval_end"], rtol=1e-15)
         if interval >= 0.05 - dt / 2:
             rest_times.append(est.state["rest_time"][0])
             got = by_part(est._state.correction_tuning, "correction_tuning")
             for name, value in correction.items():
-                np.testing.assert_allclose(got[name], value, rtol=1e-15, atol=0, err_msg=name)
+                np.testing.assert_allclose(got[name], value, rtol=TUNING_RTOL.get(name, 1e-15), atol=0, err_msg=name)
             interval = 0.0
     assert len(rest_times) == 5 and np.all(np.diff(rest_times) > 0.047)  # 4 intervals of 5 samples, 1 of 12
 

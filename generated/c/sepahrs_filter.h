@@ -56,7 +56,7 @@ void sepahrs_dcm_in_nwu(const sepahrs_real C[9], sepahrs_real C_frame[9]);
 
 /* filter_sample_tuning: the prediction's tuning for samples of dt.
  * (dt) -> (sample_tuning)
- * reads params->tau_acc, correction_period, gyr_saturation */
+ * reads params->correction_period, gyr_saturation */
 void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt, sepahrs_sample_tuning *sample_tuning);
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
@@ -85,7 +85,7 @@ void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample
 
 /* filter_predict_dcm: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max, tau_acc */
+ * reads params->acc_max */
 void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_dcm: the online magnetometer calibration's step on an interval.
@@ -99,19 +99,19 @@ void sepahrs_filter_calibrate_dcm(const sepahrs_params *params, const sepahrs_co
 void sepahrs_filter_align_heading_dcm(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_unseparated: the corrections of an interval, scheme unseparated.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
-void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_unseparated(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_columns: the corrections of an interval, scheme columns.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
-void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_columns(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_dcm_orthogonal: the corrections of an interval, scheme orthogonal.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
-void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_dcm_orthogonal(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_quaternion: the state before the first sample.
  * () -> (motion, memory)
@@ -125,7 +125,7 @@ void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs
 
 /* filter_predict_quaternion: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max, tau_acc */
+ * reads params->acc_max */
 void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_quaternion: the online magnetometer calibration's step on an interval.
@@ -139,14 +139,14 @@ void sepahrs_filter_calibrate_quaternion(const sepahrs_params *params, const sep
 void sepahrs_filter_align_heading_quaternion(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_unseparated: the corrections of an interval, scheme unseparated.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, heading_bias_clip */
-void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_quaternion_unseparated(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_quaternion_orthogonal: the corrections of an interval, scheme orthogonal.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
-void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_quaternion_orthogonal(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_reset_heading_offset: the state before the first sample.
  * () -> (motion, memory)
@@ -160,7 +160,7 @@ void sepahrs_filter_start_heading_offset(const sepahrs_params *params, const sep
 
 /* filter_predict_heading_offset: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max, tau_acc */
+ * reads params->acc_max */
 void sepahrs_filter_predict_heading_offset(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_heading_offset: the online magnetometer calibration's step on an interval.
@@ -174,9 +174,9 @@ void sepahrs_filter_calibrate_heading_offset(const sepahrs_params *params, const
 void sepahrs_filter_align_heading_heading_offset(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_correct_heading_offset_orthogonal: the corrections of an interval, scheme orthogonal.
- * (sample_tuning, correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
  * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
-void sepahrs_filter_correct_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+void sepahrs_filter_correct_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* smoother_fused_bias: the gyro bias of both passes, weighted by their information.
  * (bias_forward[3], covariance_forward[6], bias_backward[3], covariance_backward[6]) -> (bias[3]) */
@@ -210,7 +210,7 @@ typedef struct {
     void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*predict)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
     void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
-    void (*correct)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+    void (*correct)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*calibrate)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 } sepahrs_filter_kernels;
 

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "9ccd33652f595e1f"
+#define SEPAHRS_MODEL_HASH "fe2ef2def4afbd4e"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -68,22 +68,22 @@ typedef enum {
 typedef struct {
     sepahrs_real attitude[9];           /* the DCM C_{n->b}, column-major, or the quaternion [w x y z] in entries 0-3 (in the heading-offset form the 6D attitude's, which the magnetometer never writes) */
     sepahrs_real quaternion[4];         /* the attitude as the getters read it, the quaternion [w x y z] body -> ENU: the attitude's own in the quaternion form; for the DCM, set from it (w >= 0) by the runtime after every kernel but the step (quaternion_from_dcm), and carried with it by each step (q (x) Exp(phi), equal to it to rounding); in the heading-offset form the attitude turned by the offset, set by every kernel */
-    sepahrs_real acc_lowpass[3];        /* m/s^2, the accelerometer low-pass output, in the body frame of the last sample */
-    sepahrs_real acc_lowpass_rate[3];   /* m/s^3, the low-pass output's rate */
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
-    sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction */
+    sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction, each in the navigation frame of the attitude stepped to it (the frame the low-pass runs in) */
     sepahrs_real interval_acc_count[1]; /* their count */
     sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction (once the heading is aligned), as read */
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
     sepahrs_real mag_latest_rotation[3]; /* rad, the sum of the step rotation vectors since that sample, by whose rotation the correction carries it into its own sample's frame (latest_mag) */
-    sepahrs_real tilt_time[1];          /* s, time since the tilt was (re)started, counted at the corrections */
-    sepahrs_real start_samples[1];      /* the valid accelerometer samples averaged into the low-pass since the (re)start, while it is the start's mean (tilt_time < tau_acc) */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 35
+#define SEPAHRS_MOTION_SIZE 27
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
 typedef struct {
+    sepahrs_real acc_lowpass[3];        /* m/s^2, the accelerometer low-pass output at the interval's rate, in the navigation frame of the stored attitude (the 6D one in the heading-offset form): a body-frame vector, re-expressed whenever a kernel sets the attitude anew */
+    sepahrs_real acc_lowpass_rate[3];   /* m/s^3, the low-pass output's rate, in the same frame */
+    sepahrs_real tilt_time[1];          /* s, time since the tilt was (re)started, counted at the corrections */
+    sepahrs_real start_samples[1];      /* the valid accelerometer samples averaged into the low-pass since the (re)start, while it is the start's mean (tilt_time < tau_acc) */
     sepahrs_real bias[3];               /* rad/s, the estimated gyroscope bias, subtracted before the prediction */
     sepahrs_real bias_covariance[6];    /* (rad/s)^2, its Kalman filter's covariance [P11 P22 P33 P12 P13 P23] */
     sepahrs_real bias_lowpass_matrix[9]; /* M: the accelerometer's low-pass of the identity in the gyro frame, by which a body-frame rate error shows in the accelerometer stage (column-major) */
@@ -110,7 +110,7 @@ typedef struct {
     sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
     sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 122
+#define SEPAHRS_MEMORY_SIZE 130
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -127,11 +127,10 @@ typedef char sepahrs_sample_is_packed[sizeof(sepahrs_sample) == SEPAHRS_SAMPLE_S
 /* sepahrs_sample_tuning: what the prediction needs for samples of dt. */
 typedef struct {
     sepahrs_real dt[1];                 /* s, the sample interval these are for (0: none yet) */
-    sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass */
     sepahrs_real interval_end[1];       /* s, an interval closes on the first sample at which the time since the last correction reaches this */
     sepahrs_real rate_limit[1];         /* rad/s, the gyroscope's clip: gyr_saturation, or less where a step would overflow (gyroscope.rate_limit) */
 } sepahrs_sample_tuning;
-#define SEPAHRS_SAMPLE_TUNING_SIZE 7
+#define SEPAHRS_SAMPLE_TUNING_SIZE 3
 typedef char sepahrs_sample_tuning_is_packed[sizeof(sepahrs_sample_tuning) == SEPAHRS_SAMPLE_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_correction_tuning: what the corrections need for a correction interval T. */
@@ -142,7 +141,7 @@ typedef struct {
     sepahrs_real k_heading_bias[1];     /* rad/s per rad, heading-rate integral of the magnetometer's heading error */
     sepahrs_real k_rest[1];             /* low-pass factor of the rest detector's signals */
     sepahrs_real rest_drift_th[1];      /* m/s^2, the rest detector's largest acc_drift */
-    sepahrs_real bias_lowpass[4];       /* [c_y, c_x, c_v, c_rate] of the accelerometer's low-pass at the interval's rate */
+    sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass at the interval's rate (the tilt's target, and the bias measurement's M and L) */
     sepahrs_real bias_growth[1];        /* (rad/s)^2, the bias variance's growth per interval, sigma_motion^2 T / t_forget */
     sepahrs_real bias_variance_max[1];  /* (rad/s)^2, the largest bias variance, bias_sigma_init^2 */
     sepahrs_real bias_motion_noise[1];  /* (rad/s)^2, the variance of the accelerometer's bias measurement in motion */

@@ -3,7 +3,7 @@
 # change derive/ and run `sepahrs generate`.
 """C's arithmetic for the generated Python kernels: where Python raises (x / 0, sqrt(-1), exp(1000),
 sin(inf)), the IEEE result."""
-from math import copysign, cos, exp, fabs, inf, nan, sin, sqrt, tan
+from math import copysign, cos, exp, expm1, fabs, inf, nan, sin, sqrt, tan
 
 import numpy as np
 
@@ -21,6 +21,10 @@ def _sqrt(x):
 
 def _exp(x):
     return exp(x) if x < 709.0 else (inf if x == x else nan)
+
+
+def _expm1(x):
+    return expm1(x) if x < 709.0 else (inf if x == x else nan)
 
 
 def _pow(x, y):

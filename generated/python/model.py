@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "9ccd33652f595e1f"
+MODEL_HASH = "fe2ef2def4afbd4e"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -373,11 +373,11 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'acc_lowpass': (13, 3), 'acc_lowpass_rate': (16, 3), 'interval_rotation': (19, 3), 'interval_acc': (22, 3), 'interval_acc_count': (25, 1), 'mag_latest': (26, 3), 'mag_latest_valid': (29, 1), 'mag_latest_rotation': (30, 3), 'tilt_time': (33, 1), 'start_samples': (34, 1)},
-    'memory': {'bias': (0, 3), 'bias_covariance': (3, 6), 'bias_lowpass_matrix': (9, 9), 'bias_lowpass_matrix_rate': (18, 9), 'bias_lowpass': (27, 3), 'bias_lowpass_rate': (30, 3), 'gyr_lp': (33, 3), 'acc_lp': (36, 3), 'acc_drift': (39, 3), 'rest_time': (42, 1), 'field_reference': (43, 2), 'field_candidate': (45, 2), 'candidate_time': (47, 1), 'disturbed_time': (48, 1), 'heading_aligned': (49, 1), 'heading_rate': (50, 1), 'heading_time': (51, 1), 'heading_offset': (52, 2), 'hard_iron': (54, 3), 'soft_iron': (57, 6), 'field_norm': (63, 1), 'calibration_coefficients': (64, 9), 'calibration_covariance': (73, 45), 'calibration_last': (118, 3), 'calibration_state': (121, 1)},
+    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'mag_latest': (20, 3), 'mag_latest_valid': (23, 1), 'mag_latest_rotation': (24, 3)},
+    'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'gyr_lp': (41, 3), 'acc_lp': (44, 3), 'acc_drift': (47, 3), 'rest_time': (50, 1), 'field_reference': (51, 2), 'field_candidate': (53, 2), 'candidate_time': (55, 1), 'disturbed_time': (56, 1), 'heading_aligned': (57, 1), 'heading_rate': (58, 1), 'heading_time': (59, 1), 'heading_offset': (60, 2), 'hard_iron': (62, 3), 'soft_iron': (65, 6), 'field_norm': (71, 1), 'calibration_coefficients': (72, 9), 'calibration_covariance': (81, 45), 'calibration_last': (126, 3), 'calibration_state': (129, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
-    'sample_tuning': {'dt': (0, 1), 'acc_lowpass': (1, 4), 'interval_end': (5, 1), 'rate_limit': (6, 1)},
-    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'bias_lowpass': (6, 4), 'bias_growth': (10, 1), 'bias_variance_max': (11, 1), 'bias_motion_noise': (12, 1), 'bias_rest_noise': (13, 1), 'k_field_reference': (14, 1), 'mag_norm_th': (15, 1), 'mag_sin_dip_th': (16, 1)},
+    'sample_tuning': {'dt': (0, 1), 'interval_end': (1, 1), 'rate_limit': (2, 1)},
+    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'acc_lowpass': (6, 4), 'bias_growth': (10, 1), 'bias_variance_max': (11, 1), 'bias_motion_noise': (12, 1), 'bias_rest_noise': (13, 1), 'k_field_reference': (14, 1), 'mag_norm_th': (15, 1), 'mag_sin_dip_th': (16, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
 SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUTS.items()}

@@ -150,8 +150,8 @@ static sepahrs_status corrected(sepahrs_state *state)
         sepahrs_filter_correction_tuning(&state->params, state->interval_time, &state->correction_tuning);
     }
     state->interval_time = 0;
-    state->kernels->correct(&state->params, &state->sample_tuning, &state->correction_tuning, motion(state),
-                            memory(state), spare_motion(state), spare_memory(state), &outcome);
+    state->kernels->correct(&state->params, &state->correction_tuning, motion(state), memory(state),
+                            spare_motion(state), spare_memory(state), &outcome);
     status = adopted(state, &outcome, 1);
     if (outcome.valid[0] == 0) {
         sepahrs_filter_interval_restarted(motion(state), spare_motion(state));

@@ -146,13 +146,13 @@ static int accelerometer_spike(void)
  * inputs). They were found with an earlier layout (a Butterworth low-pass in direct form, a tuning vector with
  * the gains, g and the thresholds, no interval sums, the accelerometer's and magnetometer's validity given as
  * inputs, both 1), ported to the current one: the old low-pass state's first 3 entries (about the filtered
- * accelerometer) are the low-pass output and its rate is 0; the interval is empty (the prediction adds the
- * sample); the old tuning's gains and low-pass factors are the correction tuning's, its thresholds and g the
- * parameters', its low-pass coefficients the sample tuning's for tau_acc = 3 s; mag_min_horizontal = 0 takes the
- * magnetometer unless it is parallel to up, as the old validity input did.
+ * accelerometer) are the memory's low-pass output and its rate is 0 (tilt_time 0: the start's mean, which the
+ * interval's sample replaces); the interval is empty (the prediction adds the sample); the old tuning's gains and
+ * low-pass factors are the correction tuning's, its thresholds and g the parameters' (tau_acc = 3 s);
+ * mag_min_horizontal = 0 takes the magnetometer unless it is parallel to up, as the old validity input did.
  */
-typedef void (*correction_kernel)(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning,
-                                  const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion,
+typedef void (*correction_kernel)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning,
+                                  const sepahrs_motion *motion,
                                   const sepahrs_memory *memory, sepahrs_motion *motion_next,
                                   sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
@@ -185,7 +185,7 @@ static int corrected_attitude_is_orthonormal(const kernel_case *c, correction_ke
     sepahrs_filter_sample_tuning(&c->params, c->sample.dt[0], &sample_tuning);
     sepahrs_filter_predict_dcm(&c->params, &sample_tuning, &c->sample, &c->motion, &c->memory, &predicted,
                                &predicted_outcome);
-    correct(&c->params, &sample_tuning, &c->tuning, &predicted, &c->memory, &corrected, &memory, &outcome);
+    correct(&c->params, &c->tuning, &predicted, &c->memory, &corrected, &memory, &outcome);
     error = dcm_orthonormality_error(corrected.attitude);
     printf("  prediction valid %g, correction valid %g (status 0x%x): max |C^T C - I| = %.3g (tolerance %.0e)\n",
            predicted_outcome.valid[0], outcome.valid[0], (unsigned)outcome.status[0], error, NORM_TOLERANCE);
@@ -214,9 +214,9 @@ static int gram_schmidt_huge(void)
                    .mag = {0x0p+0, 0x0p+0, 0x1.ep+2}, .mag_valid = {1}, .dt = {0x1.ccccccccccccdp-7}},
         .motion = {.attitude = {0x1.142436707a3ffp-7, -0x1.7771cad1322fap-3, 0x1.f74df724ff864p-1,
                                 -0x1.5a772a1a27acp-8, 0x1.f74fab62b8b7dp-1, 0x1.778ad322b224cp-3,
-                                -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8},
-                   .acc_lowpass = {-0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112}},
-        .memory = {.bias = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5},
+                                -0x1.fff98396bc585p-1, -0x1.b9da86c6e5655p-8, 0x1.df65450a18e0dp-8}},
+        .memory = {.acc_lowpass = {-0x1.eb9cd16049f1ap+119, -0x1.a847c575875f9p+112, 0x1.cc5447731a9a8p+112},
+                   .bias = {0x1.2179f37e5030fp-6, 0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5},
                    .gyr_lp = {-0x1.88feb9b73d8f4p+2, 0x1.3a1244a38acdep-4, 0x1.deeb0302a5dbap+0},
                    .acc_lp = {-0x1.433a083133dc4p+125, -0x1.0f28dc8b9de09p-1, 0x1.975c794746dfbp+2},
                    .field_reference = {0x1.2e5025f2d07c4p+4, -0x1.5b1bf57a35925p+5}, .heading_aligned = {1}},
@@ -248,9 +248,9 @@ static int gram_schmidt_fallback(void)
                    .mag_valid = {1}, .dt = {0x1p-1}},
         .motion = {.attitude = {-0x1.b2780ec585c84p-1, -0x1.0e276c6406e74p-5, 0x1.0e5cacfac08p-1,
                                 0x1.d3c3da115caafp-2, -0x1.1933c4780ddb2p-1, 0x1.664902567f1ebp-1,
-                                0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2},
-                   .acc_lowpass = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2}},
-        .memory = {.bias = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5},
+                                0x1.1158e2fedbbd7p-2, 0x1.ab88600ab22cp-1, 0x1.ecaaa8587bb8cp-2}},
+        .memory = {.acc_lowpass = {0x1.e505ca174688fp-3, 0x1.69e8ae3faa49cp-1, 0x1.a79302d9861a8p-2},
+                   .bias = {0x1.1df46a2529d39p-5, 0x1.1df46a2529d39p-5, -0x1.1df46a2529d39p-5},
                    .gyr_lp = {0x1p-1, 0x1p-1, -0x1.0e95393a6219p-3}, .acc_lp = {0x1p-1, 0x1p-1, 0x1p-1},
                    .field_reference = {0x1p-1, 0x1p-1}, .heading_aligned = {1}},
     };

@@ -128,17 +128,15 @@ static inline void check_attitude(const sepahrs_state *state)
     CHECK(all_finite(bias, 3), "bias [%g %g %g]", (double)bias[0], (double)bias[1], (double)bias[2]);
 }
 
-/* The memory and the motion's low-pass are finite (the kernels' validity checks keep them so), the bias getter
- * reads the memory's, and a known field is finite. */
+/* The memory (the accelerometer low-pass among it) is finite (the kernels' validity checks keep it so), the bias
+ * getter reads the memory's, and a known field is finite. */
 static inline void check_memory(const sepahrs_state *state)
 {
     const sepahrs_memory *memory = sepahrs_get_memory(state);
-    const sepahrs_motion *motion = sepahrs_get_motion(state);
     sepahrs_real bias[3], field[2];
     CHECK(all_finite((const sepahrs_real *)memory, SEPAHRS_MEMORY_SIZE), "memory not finite");
     CHECK(memory->heading_aligned[0] == 0 || memory->heading_aligned[0] == 1, "heading_aligned %g",
           (double)memory->heading_aligned[0]);
-    CHECK(all_finite(motion->acc_lowpass, 3) && all_finite(motion->acc_lowpass_rate, 3), "low-pass not finite");
     sepahrs_get_bias(state, bias);
     CHECK(memcmp(bias, memory->bias, sizeof bias) == 0, "sepahrs_get_bias differs from the memory's bias");
     CHECK(!sepahrs_get_field(state, field) || all_finite(field, 2), "field [%g %g]", (double)field[0],
