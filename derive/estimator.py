@@ -392,12 +392,13 @@ def predicted(form, p, tuning, sample, motion, memory):
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
     phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], t["rate_limit"])
     acc_valid = accel_valid(s["acc"], p.acc_max)
-    acc = ca.if_else(acc_valid, s["acc"], ca.SX.zeros(3))
     kept = s["mag_valid"] * r["heading_aligned"]
     attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq)
     quaternion = (attitude_stepped("quaternion", m["quaternion"], phi, angle_sq) if form == "dcm"
                   else attitude_parts(form, attitude, r["heading_offset"])["quaternion"])
-    interval_acc = m["interval_acc"] + to_navigation(STORED[form], attitude, acc)
+    # selected after the rotation: an invalid sample (NaN included) adds zeros
+    acc = ca.if_else(acc_valid, to_navigation(STORED[form], attitude, s["acc"]), ca.SX.zeros(3))
+    interval_acc = m["interval_acc"] + acc
     motion = MOTION.join(
         attitude=attitude_entries(form, attitude), quaternion=quaternion, interval_rotation=m["interval_rotation"] + phi,
         interval_acc=interval_acc, interval_acc_count=m["interval_acc_count"] + acc_valid,

@@ -83,8 +83,9 @@ PARAMETERS = (
               "Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)",
               "form and scheme"),
     _real("tau_acc", 3.0, "s", "[0, inf)", "time constant of the accelerometer's 2nd-order low-pass (Butterworth "
-          "damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) "
-          "disables it: then each correction sees only the interval's last sample, so use correction_period = 0",
+          "damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), stepped at each correction on the interval's mean acc in the "
+          "navigation frame of the gyro-propagated attitude (where linear acceleration averages out); 0 (or tau_acc "
+          "<= 2 T, T the correction interval) disables it: then each correction sees the interval's mean acc",
           ACC),
     _real("tau_acc_stage", 0.01, "s", "(0, inf]", "accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I "
           "per correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3",

@@ -199,7 +199,8 @@ def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc):
     predict = getattr(K, f"sepahrs_filter_predict_{attitude}")
     out, _ = predict(p, K.sepahrs_filter_sample_tuning(p, dt), sample, motion, memory)
     stepped = part_of(out, "motion", "attitude")
-    C = stepped.reshape(3, 3, order="F") if attitude == "dcm" else np.asarray(K.sepahrs_dcm_from_quaternion(stepped[0:4]))
+    C = (stepped.reshape(3, 3, order="F") if attitude == "dcm"
+         else np.asarray(K.sepahrs_dcm_from_quaternion(stepped[0:4])))
     expected = {"interval_rotation": sums["interval_rotation"] + (gyr - bias) * dt,
                 "interval_acc": np.add(sums["interval_acc"], C.T @ np.nan_to_num(acc) * valid),
                 "interval_acc_count": [3.0 + valid]}

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "fe2ef2def4afbd4e"
+#define SEPAHRS_MODEL_HASH "6e2716b3688b4716"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -193,8 +193,9 @@ typedef struct {
     sepahrs_frame frame;
     /* accelerometer */
     /* s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff
-     * sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it:
-     * then each correction sees only the interval's last sample, so use correction_period = 0; default 3 */
+     * sqrt(2) / (2 pi tau_acc) Hz), stepped at each correction on the interval's mean acc in the navigation
+     * frame of the gyro-propagated attitude (where linear acceleration averages out); 0 (or tau_acc <= 2 T, T
+     * the correction interval) disables it: then each correction sees the interval's mean acc; default 3 */
     sepahrs_real tau_acc;
     /* s, (0, inf]; accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per correction interval T
      * (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3 (paper: K_a); default

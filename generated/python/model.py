@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "fe2ef2def4afbd4e"
+MODEL_HASH = "6e2716b3688b4716"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -32,9 +32,10 @@ class Params:
           reference [H, Z], horizontal and up, do not depend on it); default enu
     accelerometer:
       tau_acc: s, [0, inf); time constant of the accelerometer's 2nd-order low-pass (Butterworth damping,
-          cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt)
-          disables it: then each correction sees only the interval's last sample, so use correction_period =
-          0; default 3
+          cutoff sqrt(2) / (2 pi tau_acc) Hz), stepped at each correction on the interval's mean acc in the
+          navigation frame of the gyro-propagated attitude (where linear acceleration averages out); 0 (or
+          tau_acc <= 2 T, T the correction interval) disables it: then each correction sees the interval's
+          mean acc; default 3
       tau_acc_stage: s, (0, inf]; accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per
           correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3
           (paper: K_a); default 0.01
@@ -203,7 +204,7 @@ PARAMETERS = {
     'scheme': ('scheme', '-', '', 'correction scheme of the 9D update'),
     'attitude': ('attitude', '-', '', 'form the state is kept and integrated in; heading_offset keeps only the orthogonal scheme, columns needs the DCM'),
     'frame': ('frame', '-', '', "navigation frame of the outputs: the quaternion body -> frame, the DCM C_{frame->b} and the ZYX Euler angles are given in it (the filter runs in ENU; the paper's Euler angles and the field reference [H, Z], horizontal and up, do not depend on it)"),
-    'tau_acc': ('real', 's', '[0, inf)', "time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), run in the gyro-propagated frame; 0 (or tau_acc <= 2 dt) disables it: then each correction sees only the interval's last sample, so use correction_period = 0"),
+    'tau_acc': ('real', 's', '[0, inf)', "time constant of the accelerometer's 2nd-order low-pass (Butterworth damping, cutoff sqrt(2) / (2 pi tau_acc) Hz), stepped at each correction on the interval's mean acc in the navigation frame of the gyro-propagated attitude (where linear acceleration averages out); 0 (or tau_acc <= 2 T, T the correction interval) disables it: then each correction sees the interval's mean acc"),
     'tau_acc_stage': ('real', 's', '(0, inf]', 'accelerometer stage (14): K_a = (1 - exp(-T / tau_acc_stage)) I per correction interval T (inf: no correction); the low-pass sets the bandwidth, with tau_acc = 0 use ~3'),
     'acc_rejection': ('real', '-', '(0, inf]', "| |a| / g - 1 | of the interval's mean accelerometer beyond which the accelerometer stage is skipped (inf: off; with the low-pass, gating removes samples selectively, so linear acceleration no longer averages out and the tilt is biased)"),
     'acc_max': ('real', 'm/s^2', '(0, inf]', 'largest |accelerometer component| of a valid sample (16 g and a little): beyond, the sample is invalid, so a garbage reading cannot swamp the low-pass (inf: off)'),
