@@ -6,7 +6,7 @@ tilt, the bias or the rest detector through this channel.
 """
 import casadi as ca
 
-from .numerics import TINY_SQUARED_NORM, clipped, inverse_of_symmetric, symmetric_entries, symmetric_matrix
+from .numerics import TINY_SQUARED_NORM, clipped, inverse_of_symmetric, sine, symmetric_entries, symmetric_matrix
 from .position_sensors import up_column_from_accel
 
 # A low-pass with tau_acc <= this * dt is off: its discretisation is stable above 1.4 dt.
@@ -40,7 +40,7 @@ def lowpass_coefficients(tau, dt):
     on = tau > LOWPASS_MIN_TAU_PER_DT * dt
     x = dt / tau
     decay = ca.expm1(-x)
-    c_x = (decay * decay + 4 * ca.exp(-x) * ca.sin(x / 2) ** 2) / dt
+    c_x = (decay * decay + 4 * ca.exp(-x) * sine(x / 2) ** 2) / dt  # x < 1/2 where on: the series, no libm
     return ca.if_else(on, ca.vertcat(dt, c_x, -ca.expm1(-2 * x), 1), ca.DM([1, 1, 1, 0]))
 
 

@@ -484,7 +484,7 @@ SLOW_TESTS = (
     "tests/test_robustness.py::test_constant_rotation_with_the_magnetometer_keeps_heading_and_tilt",
     # 60 s alone: 10 cases x 6 s (their recordings are the 9D cases')
     "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt",
-    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit",  # 16 s: 21 cases
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt",  # 16 s: 21 cases
     "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion",  # 9 s: 5 cases
     "tests/test_robustness.py::test_a_magnet_that_came_at_rest_leaves_no_heading_error_once_it_is_gone",  # 3 s
     "tests/test_runtime.py::test_backends_agree_over_1e5_samples",  # 64 s: 10 cases of 4-12 s
@@ -510,7 +510,7 @@ QUICK_EXCEPTIONS = (
     "[rotation 3deg/s vertical +motion 9D]",
     "tests/test_robustness.py::test_constant_rotation_without_the_magnetometer_keeps_the_tilt"
     "[rotation 3deg/s vertical +motion 6D]",  # the recording of the 9D case kept: 0.05 s after it
-    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt_to_the_bit"
+    "tests/test_robustness.py::test_the_magnetometer_never_moves_the_tilt"
     "[gyr 1e6 rad/s 1 s-heading_offset-orthogonal]",
     "tests/test_robustness.py::test_the_gyro_bias_is_learnt_in_motion[bias 2deg/s each axis]",
     "tests/test_runtime.py::test_backends_agree_over_1e5_samples[orthogonal-dcm-multi-rate]",

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "6e2716b3688b4716"
+MODEL_HASH = "cd8ad246ecb4668e"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
