@@ -35,9 +35,9 @@ def lowpass_coefficients(tau, dt):
     2 dt^2 / tau^2 to first order, but exact at the corrections' interval too, where Euler's response is 3 % high).
     Each step adds a small increment to the output y, so the state stays accurate in single precision (a direct
     form with poles near 1 does not), and the DC gain is 1 for any rounding of the coefficients; neither formula
-    cancels for small x. tau <= LOWPASS_MIN_TAU_PER_DT dt (tau = 0 included) gives [1, 1, 1, 0]: the input passed
-    through, no rate."""
-    on = tau > LOWPASS_MIN_TAU_PER_DT * dt
+    cancels for small x. tau <= LOWPASS_MIN_TAU_PER_DT dt (tau = 0 included), or dt = 0, gives [1, 1, 1, 0]: the
+    input passed through, no rate."""
+    on = (tau > LOWPASS_MIN_TAU_PER_DT * dt) * (dt > 0)
     x = dt / tau
     decay = ca.expm1(-x)
     c_x = (decay * decay + 4 * ca.exp(-x) * sine(x / 2) ** 2) / dt  # x < 1/2 where on: the series, no libm

@@ -286,6 +286,37 @@ def test_the_accelerometer_stage_aims_at_the_middle_of_the_next_interval(attitud
         assert np.linalg.norm(target / np.linalg.norm(target) - y / np.linalg.norm(y)) > 2e-4
 
 
+def lowpass_gain(coefficients, step, frequency, samples_per_step=1):
+    """|H| at `frequency` [Hz] of the low-pass v' = v + c_x (a - y) - c_v v, y' = y + c_y v' stepped every `step`
+    s on the mean of `samples_per_step` equally spaced samples."""
+    c_y, c_x, c_v = coefficients[:3]
+    A = np.array([[1 - c_y * c_x, c_y * (1 - c_v)], [-c_x, 1 - c_v]])
+    z = np.exp(2j * np.pi * frequency * step)
+    mean = np.mean(np.exp(-2j * np.pi * frequency * step / samples_per_step * np.arange(samples_per_step)))
+    return abs(np.linalg.solve(z * np.eye(2) - A, [c_y * c_x, c_x])[0] * z * mean)
+
+
+def test_the_low_pass_at_the_corrections_keeps_the_continuous_filters_response():
+    """The accelerometer low-pass stepped once per correction (0.1 s) on the interval's mean of ten samples has the
+    continuous 2nd-order Butterworth's gain (cutoff sqrt(2) / (2 pi tau_acc)) within 1 % from 0.02 to 0.5 Hz,
+    where linear acceleration is averaged out: its poles are the continuous filter's. Semi-implicit Euler's
+    coefficients at that step (2 T / tau^2, 2 T / tau) are 3 % high there."""
+    from sepahrs.generated.python import filter as K
+    from sepahrs.runtime.params import checked_params
+    p, T = checked_params(), 0.1
+    coefficients = part_of(K.sepahrs_filter_correction_tuning(p, T), "correction_tuning", "acc_lowpass")
+    natural = math.sqrt(2) / p.tau_acc
+
+    def continuous(frequency):
+        w = 2 * np.pi * frequency
+        return natural**2 / abs(natural**2 - w**2 + 2j * w * natural / math.sqrt(2))
+
+    for frequency in (0.02, 0.05, 0.1, 0.2, 0.5):
+        assert lowpass_gain(coefficients, T, frequency, 10) == pytest.approx(continuous(frequency), rel=0.01), frequency
+    euler = [T, 2 * T / p.tau_acc**2, 2 * T / p.tau_acc]
+    assert lowpass_gain(euler, T, 0.2, 10) > 1.02 * continuous(0.2)
+
+
 def test_corrections_at_10_hz_keep_the_accuracy_of_corrections_on_every_sample():
     """The default correction_period (0.1 s) against corrections on every sample, on a recording with motion,
     gyro bias and a magnet pass: the inclination and heading RMS errors stay within 10 % (the interval means and

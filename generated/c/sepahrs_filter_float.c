@@ -721,6 +721,9 @@ static void filter_correction_tuning_body(const casadi_real **arg, casadi_real *
   a03=(2.f*a00);
   a02=arg[15][0];
   a03=(a03<a02);
+  a01=0.f;
+  a01=(a01<a00);
+  a03=(a03*a01);
   a01=(a03?a00:0);
   a05=(!a03);
   a05=(a05?a04:0);
@@ -24205,6 +24208,9 @@ static void smoother_lowpass_step_body(const casadi_real **arg, casadi_real **re
   a02=(2.f*a01);
   a03=arg[0][0];
   a02=(a02<a03);
+  a04=0.f;
+  a04=(a04<a01);
+  a02=(a02*a04);
   a04=(a02?a01:0);
   a05=(!a02);
   a06=1.f;

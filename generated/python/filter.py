@@ -624,6 +624,9 @@ def sepahrs_filter_correction_tuning(params, interval):
     w3 = (2.0 * w0)
     w2 = float(params.tau_acc)
     w3 = float(w3 < w2)
+    w1 = 0.0
+    w1 = float(w1 < w0)
+    w3 = (w3 * w1)
     w1 = (w0 if w3 else 0.0)
     w5 = float(not w3)
     w5 = (w4 if w5 else 0.0)
@@ -23580,6 +23583,9 @@ def sepahrs_smoother_lowpass_step(params, dt, y, v, acc_strapdown, weight):
     w2 = (2.0 * w1)
     w3 = float(params.tau_acc)
     w2 = float(w2 < w3)
+    w4 = 0.0
+    w4 = float(w4 < w1)
+    w2 = (w2 * w4)
     w4 = (w1 if w2 else 0.0)
     w5 = float(not w2)
     w6 = 1.0

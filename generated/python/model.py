@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "cd8ad246ecb4668e"
+MODEL_HASH = "daf8e0d514b129bf"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
