@@ -334,9 +334,9 @@ def started(form, p, sample, motion, memory):
     first sample, the state of before a gap at a restart): the tilt by (8) from this sample alone with the
     heading of the state before, without integrating the gyroscope (the runtime then aligns the heading by
     heading_aligned if the sample has a magnetometer and the heading was never aligned); the filter at rest on
-    the sample: low-pass output acc (the start's mean of one sample), rest detector on the clipped rate and acc; what the filter learned (bias,
-    field monitor, heading rate) kept, the bias measurement's low-passes settled on the sample, and the heading
-    restarted (heading_time 0)."""
+    the sample: low-pass output acc (the start's mean of one sample), rest detector on the clipped rate and acc;
+    what the filter learned (bias, field monitor, heading rate) kept, the bias measurement's low-passes settled
+    on the sample, and the heading restarted (heading_time 0)."""
     s, m = SAMPLE.split(sample), MOTION.split(motion)
     rate, clipped_now = clipped_rate(s["gyr"], p.gyr_saturation)
     acc_valid = accel_accepted(s["acc"], p.gravity, accel_valid(s["acc"], p.acc_max), START_ACC_TOLERANCE)
@@ -371,7 +371,9 @@ def heading_aligned(form, p, sample, motion, memory):
     field_norm = ca.if_else(r["field_norm"] > 0, r["field_norm"], norm_without_overflow(mag))
     kept = before if form == "heading_offset" else attitude
     lowpass = (r["acc_lowpass"], r["acc_lowpass_rate"])
-    if form != "heading_offset":  # the stored attitude turned: the low-pass follows it
+    # the stored attitude turned: the low-pass follows it (the heading-offset form keeps its 6D attitude, and so
+    # its low-pass, bit for bit the 6D run's)
+    if form != "heading_offset":
         lowpass = reexpressed(form, before, attitude, lowpass)
     return (MOTION.updated(motion, **attitude_parts(form, kept, turn)),
             MEMORY.updated(memory, field_reference=reference, field_candidate=reference, candidate_time=0,
@@ -400,7 +402,8 @@ def predicted(form, p, tuning, sample, motion, memory):
     acc = ca.if_else(acc_valid, to_navigation(STORED[form], attitude, s["acc"]), ca.SX.zeros(3))
     interval_acc = m["interval_acc"] + acc
     motion = MOTION.join(
-        attitude=attitude_entries(form, attitude), quaternion=quaternion, interval_rotation=m["interval_rotation"] + phi,
+        attitude=attitude_entries(form, attitude), quaternion=quaternion,
+        interval_rotation=m["interval_rotation"] + phi,
         interval_acc=interval_acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
         mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
