@@ -28,7 +28,8 @@ _BINARY = {
 _UNARY = {
     ca.OP_NEG: "(-{0})", ca.OP_SQ: "({0} * {0})", ca.OP_TWICE: "(2.0 * {0})", ca.OP_INV: "_div(1.0, {0})",
     ca.OP_SQRT: "_sqrt({0})", ca.OP_SIN: "_sin({0})", ca.OP_COS: "_cos({0})", ca.OP_TAN: "_tan({0})",
-    ca.OP_EXP: "_exp({0})", ca.OP_EXPM1: "_expm1({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})", ca.OP_ASSIGN: "{0}",
+    ca.OP_EXP: "_exp({0})", ca.OP_EXPM1: "_expm1({0})", ca.OP_FABS: "fabs({0})", ca.OP_NOT: "float(not {0})",
+    ca.OP_ASSIGN: "{0}",
     ca.OP_FLOOR: "floor({0})", ca.OP_CEIL: "ceil({0})", ca.OP_SIGN: "_sign({0})",
 }
 
@@ -113,8 +114,8 @@ def _dense(values, shape):
     return np.array(values).reshape(shape, order="F")
 '''
 _FROM_MATH = ("atan2", "ceil", "copysign", "fabs", "floor", "hypot", "inf", "nan")
-_FROM_ARITHMETIC = ("_cos", "_dense", "_div", "_exp", "_expm1", "_fmax", "_fmin", "_nonzeros", "_pow", "_sign", "_sin", "_sqrt",
-                    "_tan", "_values")
+_FROM_ARITHMETIC = ("_cos", "_dense", "_div", "_exp", "_expm1", "_fmax", "_fmin", "_nonzeros", "_pow", "_sign", "_sin",
+                    "_sqrt", "_tan", "_values")
 
 
 def _imports(body):
