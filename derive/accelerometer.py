@@ -139,8 +139,12 @@ def bias_covariance_grown(covariance, growth, variance_max):
 def bias_kalman_updated(bias, covariance, error, H, noise_variance, weight, bias_clip):
     """(bias, covariance) after the Kalman measurement update y = H b + noise (variance noise_variance per
     component) with the innovation `error` clipped to +-bias_clip; weight 0: no update. The bias stays within
-    +-bias_clip (0: no bias estimation). The covariance is [P11 P22 P33 P12 P13 P23] in (rad/s)^2."""
+    +-bias_clip (0: no bias estimation). The covariance is [P11 P22 P33 P12 P13 P23] in (rad/s)^2. The gain
+    P H^T (H P H^T + R I)^-1 is taken as (P H^T / R) (H P H^T / R + I)^-1, whose determinant is at least 1: the
+    innovation covariance's own, about R^3 ~ 1e-16 (rad/s)^6, would be near the inverse's guard of a zero
+    determinant, and in single precision its square below the smallest normal number."""
     P = symmetric_matrix(covariance)
     PHt = P @ H.T
-    K = (weight * PHt) @ inverse_of_symmetric(H @ PHt + noise_variance * ca.SX.eye(3))
+    scale = 1 / noise_variance
+    K = (weight * scale * PHt) @ inverse_of_symmetric(scale * (H @ PHt) + ca.SX.eye(3))
     return clipped(bias + K @ clipped(error, bias_clip), bias_clip), symmetric_entries(P - K @ PHt.T)

@@ -2,7 +2,8 @@
 
 Every sample the gyroscope channel steps the attitude and sums the accelerometer in the attitude's
 navigation frame (`predicted`); once per correction interval T the accelerometer channel corrects the tilt
-and the bias, then the magnetometer channel corrects the heading (`corrected`). The
+and measures the gyro bias, then the magnetometer channel corrects the heading (`corrected`); every
+bias_update_period the bias's Kalman filter updates on the latest measurement (`bias_updated`). The
 accelerometer channel takes no magnetometer input and runs first, and everything the
 magnetometer channel does keeps column 3 (the separated schemes' stage, the turns about up by
 the heading bias and at rest, the calibration of its own input): nothing the magnetometer sees
@@ -79,6 +80,12 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("bias_lowpass_matrix_rate", 9, "1/s", "its rate"),
     Part("bias_lowpass", 3, "rad/s", "L: the same low-pass of the bias estimate"),
     Part("bias_lowpass_rate", 3, "rad/s^2", "its rate"),
+    Part("bias_turn", 3, "rad", "the accelerometer stage's turn at the last correction (0 where gated), body axes: "
+         "the bias filter's motion measurement (bias_updated)"),
+    Part("bias_up", 3, "-", "the predicted up at that correction, body axes"),
+    Part("bias_weight", 1, "-", "1 if that correction measures the bias: at rest, or in motion with the low-pass "
+         "settled, the stage not gated and its turn within BIAS_CORRECTION_MAX"),
+    Part("bias_interval", 1, "s", "time since the bias filter's last update, counted at the corrections"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
     Part("acc_drift", 3, "m/s^2", "the rest detector's low-passed deviation of the accelerometer from acc_lp"),
@@ -126,10 +133,8 @@ CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a
     Part("rest_drift_th", 1, "m/s^2", "the rest detector's largest acc_drift"),
     Part("acc_lowpass", 4, "-", "[c_y, c_x, c_v, c_rate] of the accelerometer low-pass at the interval's rate (the "
          "tilt's target, and the bias measurement's M and L)"),
-    Part("bias_growth", 1, "(rad/s)^2", "the bias variance's growth per interval, sigma_motion^2 T / t_forget"),
-    Part("bias_variance_max", 1, "(rad/s)^2", "the largest bias variance, bias_sigma_init^2"),
-    Part("bias_motion_noise", 1, "(rad/s)^2", "the variance of the accelerometer's bias measurement in motion"),
-    Part("bias_rest_noise", 1, "(rad/s)^2", "the variance of the bias measurement at rest (the rest rate)"),
+    Part("bias_update_end", 1, "s", "the bias filter's update is due at the correction at which its bias_interval "
+         "reaches this: half an interval short of bias_update_period"),
     Part("k_field_reference", 1, "-", "low-pass factor of the field reference and candidate"),
     Part("mag_norm_th", 1, "-", "the field monitor's norm threshold (inf: off)"),
     Part("mag_sin_dip_th", 1, "-", "the sine of its dip threshold (inf: off)"),
@@ -138,9 +143,12 @@ OUTCOME = Layout("outcome", "a kernel's verdict on its result", (
     Part("status", 1, "-", "the status flags the kernel decided (the sum of their bits)"),
     Part("valid", 1, "-", "1 if the result is a valid state, to replace the old one"),
 ))
-# The bias filter's parts of MEMORY, in the order accelerometer_channel takes and returns them.
-BIAS_STATE = ("bias", "bias_covariance", "bias_lowpass_matrix", "bias_lowpass_matrix_rate", "bias_lowpass",
-              "bias_lowpass_rate")
+# The bias measurement's low-passes in MEMORY and the measurement each correction leaves for the bias filter, in
+# the order accelerometer_channel takes and returns them.
+BIAS_LOWPASSES = ("bias_lowpass_matrix", "bias_lowpass_matrix_rate", "bias_lowpass", "bias_lowpass_rate")
+BIAS_MEASUREMENT = ("bias_turn", "bias_up", "bias_weight")
+# The bias filter's estimate in MEMORY, in the order bias_kalman_updated returns it.
+BIAS_ESTIMATE = ("bias", "bias_covariance")
 LAYOUTS = (MOTION, MEMORY, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
 
 
@@ -269,20 +277,18 @@ def correction_tuning(p, interval):
         k_field_reference=gain_for(interval, p.tau_field_reference),
         mag_norm_th=ca.if_else(p.mag_rejection, p.mag_norm_th, ca.inf),
         mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf),
-        **bias_noises(p, interval))
+        acc_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_update_end=p.bias_update_period - interval / 2)
 
 
 def bias_noises(p, interval):
-    """The bias filter's tuning for an interval of T s (VQF's): the variance grows by sigma_motion^2 over the
-    forgetting time, and each measurement's variance is the one for which a measurement every interval holds
-    the bias's std at bias_sigma_motion in motion (at bias_sigma_rest at rest): a steady Kalman filter whose
-    P = P + V, P = P W / (P + W) settles at P = s^2 has W = s^4 / V + s^2. The accelerometer's low-pass, at the
-    interval's rate, is also the bias measurement's."""
+    """(growth, motion noise, rest noise) in (rad/s)^2 of the bias filter for an update interval of `interval` s
+    (VQF's): the variance grows by sigma_motion^2 over the forgetting time, and each measurement's variance is the
+    one for which a measurement every interval holds the bias's std at bias_sigma_motion in motion (at
+    bias_sigma_rest at rest): a steady Kalman filter whose P = P + V, P = P W / (P + W) settles at P = s^2 has
+    W = s^4 / V + s^2."""
     growth = p.bias_sigma_motion**2 * interval / p.bias_forgetting_time
-    return dict(acc_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_growth=growth,
-                bias_variance_max=p.bias_sigma_init**2,
-                bias_motion_noise=p.bias_sigma_motion**4 / growth + p.bias_sigma_motion**2,
-                bias_rest_noise=p.bias_sigma_rest**4 / growth + p.bias_sigma_rest**2)
+    return (growth, p.bias_sigma_motion**4 / growth + p.bias_sigma_motion**2,
+            p.bias_sigma_rest**4 / growth + p.bias_sigma_rest**2)
 
 
 # ---------------------------------------------------------------- the state before and at the first sample
@@ -414,13 +420,14 @@ def predicted(form, p, tuning, sample, motion, memory):
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
 
-def accelerometer_channel(form, p, tuning, attitude_hat, bias_state, rotation, lowpass, rest, means, start):
-    """(tilted attitude, bias state, rest detector state, at_rest, acc_weight, low-pass): rest detection and
-    gating on the interval's mean rate and acc, the accelerometer low-pass stepped on the mean acc (the start's
-    running mean while tilt_time < tau_acc), the accelerometer stage (14) toward its output aimed at the middle of
-    the next interval, and the gyro bias's Kalman filter (bias_estimated). The low-pass runs in the navigation
-    frame of attitude_hat, where linear acceleration averages out, at the interval's rate: the same filter as the
-    bias measurement's M and L. Takes no magnetometer input."""
+def accelerometer_channel(form, p, tuning, attitude_hat, bias, bias_lowpasses, rotation, lowpass, rest, means,
+                          start):
+    """(tilted attitude, bias low-passes, bias measurement, rest detector state, at_rest, acc_weight, low-pass):
+    rest detection and gating on the interval's mean rate and acc, the accelerometer low-pass stepped on the mean
+    acc (the start's running mean while tilt_time < tau_acc), the accelerometer stage (14) toward its output aimed
+    at the middle of the next interval, and the gyro bias's measurement (bias_measured) for its Kalman filter
+    (bias_updated). The low-pass runs in the navigation frame of attitude_hat, where linear acceleration averages
+    out, at the interval's rate: the same filter as the bias measurement's M and L. Takes no magnetometer input."""
     interval, (rate_mean, acc_mean, acc_count), (tilt_time, start_samples) = tuning["interval"], means, start
     acc_valid = acc_count > 0
     C_hat = dcm_of(form, attitude_hat)
@@ -436,34 +443,52 @@ def accelerometer_channel(form, p, tuning, attitude_hat, bias_state, rotation, l
     target = C_hat @ lowpass_ahead(y, v, coefficients[3], interval / 2)
     up = C_hat[:, 2]
     accel_error = accel_rotation_error(up, target, p.gravity)
-    bias_state = bias_estimated(p, tuning, bias_state, rotation, up, tuning["k_acc"] * accel_error,
-                                acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest, rest[0])
+    bias_lowpasses, measurement = bias_measured(tuning, bias, bias_lowpasses, rotation, up,
+                                                (acc_weight * tuning["k_acc"]) * accel_error,
+                                                acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest)
     K_a = tuning["k_acc"] * ca.SX.eye(3)
     tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
-    return tilted, bias_state, rest, at_rest, acc_weight, (y, v)
+    return tilted, bias_lowpasses, measurement, rest, at_rest, acc_weight, (y, v)
 
 
-def bias_estimated(p, tuning, bias_state, rotation, up, correction, motion_weight, at_rest, rest_rate):
-    """(bias, covariance, M, M_rate, L, L_rate) after an interval: the measurement's low-passes carried and
-    stepped, the covariance grown, then one Kalman update. At rest the measurement is the rest detector's
-    low-passed rate, on every axis. In motion it is the accelerometer stage's turn `correction` (rad) as a
-    rate, horizontal, through the low-pass's M (VQF's motion bias estimation, in body axes): as the body turns
-    every body axis is horizontal at some time, so all three are learned; not while the low-pass of a
-    (re)start still converges or the stage is gated (motion_weight 0), nor from a turn beyond
-    BIAS_CORRECTION_MAX (a disturbance of the accelerometer, not a bias)."""
-    bias, covariance, *lowpasses = bias_state
+def bias_measured(tuning, bias, lowpasses, rotation, up, turn, motion_weight, at_rest):
+    """((M, M_rate, L, L_rate), (turn, up, weight)) after an interval: the measurement's low-passes carried and
+    stepped, and what bias_updated needs of this correction's measurement. At rest the measurement is the rest
+    detector's low-passed rate, on every axis. In motion it is the accelerometer stage's turn (rad) as a rate,
+    horizontal, through the low-pass's M (VQF's motion bias estimation, in body axes): as the body turns every
+    body axis is horizontal at some time, so all three are learned; not while the low-pass of a (re)start still
+    converges or the stage is gated (motion_weight 0), nor from a turn beyond BIAS_CORRECTION_MAX (a disturbance
+    of the accelerometer, not a bias)."""
     M, M_rate, L, L_rate = bias_measurement_lowpassed(ca.reshape(lowpasses[0], 3, 3), ca.reshape(lowpasses[1], 3, 3),
                                                       *lowpasses[2:], bias, rotation, tuning["acc_lowpass"])
-    interval, c_rate = tuning["interval"], tuning["acc_lowpass"][3]
-    motion_error, H_motion = bias_rate_error(correction, interval, up, lowpass_ahead(M, M_rate, c_rate, interval / 2),
-                                             lowpass_ahead(L, L_rate, c_rate, interval / 2), bias)
-    motion_weight = motion_weight * (ca.dot(correction, correction) < BIAS_CORRECTION_MAX**2)
-    covariance = bias_covariance_grown(covariance, tuning["bias_growth"], tuning["bias_variance_max"])
-    bias, covariance = bias_kalman_updated(
-        bias, covariance, ca.if_else(at_rest, rest_rate - bias, motion_error), ca.if_else(at_rest, ca.SX.eye(3), H_motion),
-        ca.if_else(at_rest, tuning["bias_rest_noise"], tuning["bias_motion_noise"]), ca.fmax(at_rest, motion_weight),
+    motion_weight = motion_weight * (ca.dot(turn, turn) < BIAS_CORRECTION_MAX**2)
+    return (ca.reshape(M, 9, 1), ca.reshape(M_rate, 9, 1), L, L_rate), (turn, up, ca.fmax(at_rest, motion_weight))
+
+
+def bias_updated(p, tuning, memory):
+    """(memory, outcome): the gyro bias's Kalman filter on the last correction's measurement (the runtime runs it
+    after a valid correction at which bias_interval reaches the tuning's bias_update_end): the covariance grown
+    over bias_interval, then one update with the measurement noise of that interval, and bias_interval restarted.
+    In motion the measurement is bias_rate_error's, of the stage's turn and the low-passes aimed at the middle of
+    the next interval; at rest (rest_time >= rest_min_time) the rest detector's rate. Invalid (SAMPLE_REJECTED,
+    the memory kept) if the result is not finite."""
+    r, t = MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
+    interval, c_rate, bias = t["interval"], t["acc_lowpass"][3], r["bias"]
+    M, M_rate = (ca.reshape(r[name], 3, 3) for name in ("bias_lowpass_matrix", "bias_lowpass_matrix_rate"))
+    motion_error, H_motion = bias_rate_error(r["bias_turn"], interval, r["bias_up"],
+                                             lowpass_ahead(M, M_rate, c_rate, interval / 2),
+                                             lowpass_ahead(r["bias_lowpass"], r["bias_lowpass_rate"], c_rate,
+                                                           interval / 2), bias)
+    at_rest = r["rest_time"] >= p.rest_min_time
+    growth, motion_noise, rest_noise = bias_noises(p, r["bias_interval"])
+    covariance = bias_covariance_grown(r["bias_covariance"], growth, p.bias_sigma_init**2)
+    estimate = bias_kalman_updated(
+        bias, covariance, ca.if_else(at_rest, r["gyr_lp"] - bias, motion_error),
+        ca.if_else(at_rest, ca.SX.eye(3), H_motion), ca.if_else(at_rest, rest_noise, motion_noise), r["bias_weight"],
         p.bias_clip)
-    return bias, covariance, ca.reshape(M, 9, 1), ca.reshape(M_rate, 9, 1), L, L_rate
+    valid = finite_sum(estimate)
+    return (MEMORY.updated(memory, **dict(zip(BIAS_ESTIMATE, estimate)), bias_interval=0),
+            outcome(valid, SAMPLE_REJECTED=1 - valid))
 
 
 def magnetometer_gain(scheme, p, tuning, heading_time):
@@ -588,17 +613,16 @@ def mag_calibration_report(p, memory):
 def corrected(form, scheme, p, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
     accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
-    MAG_REJECTED), the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
+    MAG_REJECTED), the bias measurement kept for bias_updated, the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
     Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     attitude_hat = attitude_of(form, m["attitude"])
     rate_mean, acc_mean, _ = interval_means(m["interval_rotation"], m["interval_acc"], m["interval_acc_count"],
                                             r["bias"], t["interval"])
     carry, angle_sq, _ = within_series_range(m["interval_rotation"])
-    bias_state = tuple(r[name] for name in BIAS_STATE)
     starting = r["tilt_time"] < p.tau_acc
-    tilted, bias_state, rest, at_rest, acc_weight, lowpass = accelerometer_channel(
-        STORED[form], p, t, attitude_hat, bias_state, step_rotation(carry, angle_sq),
+    tilted, bias_lowpasses, measurement, rest, at_rest, acc_weight, lowpass = accelerometer_channel(
+        STORED[form], p, t, attitude_hat, r["bias"], [r[name] for name in BIAS_LOWPASSES], step_rotation(carry, angle_sq),
         (r["acc_lowpass"], r["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]),
         (rate_mean, acc_mean, m["interval_acc_count"]), (r["tilt_time"], r["start_samples"]))
     turn = r["heading_offset"]
@@ -613,15 +637,16 @@ def corrected(form, scheme, p, tuning, motion, memory):
         turn, attitude = turn_between(attitude, tilted), tilted
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
     motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
-    memory = MEMORY.updated(memory, **dict(zip(BIAS_STATE, bias_state)), acc_lowpass=lowpass[0],
-                            acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
+    memory = MEMORY.updated(memory, **dict(zip(BIAS_LOWPASSES, bias_lowpasses)),
+                            **dict(zip(BIAS_MEASUREMENT, measurement)), bias_interval=r["bias_interval"] + t["interval"],
+                            acc_lowpass=lowpass[0], acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
                             start_samples=r["start_samples"] + starting * m["interval_acc_count"], gyr_lp=rest[0],
                             acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0],
                             field_candidate=monitor[1], candidate_time=monitor[2], disturbed_time=monitor[3],
                             heading_rate=heading[0], heading_time=heading[1], calibration_state=heading[2],
                             heading_offset=turn)
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
-             * finite_sum([*bias_state, *rest, *monitor, *heading, turn, *lowpass]))
+             * finite_sum([*bias_lowpasses, *measurement, *rest, *monitor, *heading, turn, *lowpass]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

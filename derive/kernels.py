@@ -134,6 +134,8 @@ def filter_kernels():
                "the prediction's tuning for samples of dt", "filter"),
         Kernel("filter_correction_tuning", (PARAMS, "interval"), ("correction_tuning",), estimator.correction_tuning,
                "the corrections' tuning for a correction interval", "filter"),
+        Kernel("filter_bias_updated", (PARAMS, "correction_tuning", "memory"), ("memory_next", "outcome"),
+               estimator.bias_updated, "the gyro bias's Kalman update on the last correction's measurement", "filter"),
         Kernel("filter_interval_restarted", ("motion",), ("motion_next",), estimator.interval_restarted,
                "the motion state with an empty correction interval", "filter"),
         Kernel("filter_mag_calibration", (PARAMS, "memory"), ("hard_iron", "W", "uncertainty", "converged"),

@@ -125,6 +125,12 @@ PARAMETERS = (
           "rate's measurement noise", BIAS),
     _real("bias_clip", math.radians(2), "rad/s", "[0, inf]", "largest |bias component| estimated (0: no bias "
           "estimation)", BIAS),
+    _real("bias_update_period", 0.5, "s", "[0, inf)", "the bias's Kalman update runs on the first correction at "
+          "which this much time has passed since its last, on that correction's measurement, with the noise and "
+          "the variance's growth of the whole time (0: every correction). Its measurements, in motion through the "
+          "accelerometer low-pass (tau_acc) and at rest through the rest detector's (tau_rest), change little in "
+          "less than those time constants: updates 0.5 s apart learn the bias as fast and as well as updates "
+          "every correction, at a fraction of the cost", BIAS),
     _real("tau_rest", 0.5, "s", "(0, inf]", "low-pass of the rest detector's gyroscope and accelerometer", REST),
     _real("rest_gyr_th", math.radians(2), "rad/s", "[0, inf]", "largest deviation of the rate from its low-pass at "
           "rest", REST),

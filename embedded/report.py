@@ -76,11 +76,11 @@ FORBIDDEN_HELPER = re.compile(r"^(__aeabi_d\w*|__aeabi_f2d|__aeabi_d2f|__aeabi_f
 # kernel's size is reported beside).
 BUDGET_TEXT = 4096
 BUDGET_STACK = 256
-# The full estimator's default path: a guard against growth at today's size (CI fails above it): 29.2 KB and
-# 768 B with the gyro bias's Kalman filter and the accelerometer low-pass in the correction; the aim is
-# BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
-PATH_GUARD_TEXT = 30 * 1024
-PATH_GUARD_STACK = 768
+# The full estimator's default path: a guard against growth at today's size (CI fails above it): 30.7 KB and
+# 592 B with the gyro bias's Kalman update in a kernel of its own (run every bias_update_period) beside the
+# correction; the aim is BUDGET_TEXT + 4 KiB and BUDGET_STACK + 128 B.
+PATH_GUARD_TEXT = 32 * 1024
+PATH_GUARD_STACK = 640
 DEFAULT_FILTER = (Params.attitude, Params.scheme)
 DEFAULT_KERNELS = frozenset(name for role, name in FILTER_KERNELS[DEFAULT_FILTER].items()
                             if role not in ("reset", "calibrate"))

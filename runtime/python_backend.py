@@ -11,6 +11,8 @@ OK, MAG_MISSING, SAMPLE_REJECTED, NOT_INITIALISED, GYR_SATURATED, RESTARTED = (i
     "OK", "MAG_MISSING", "SAMPLE_REJECTED", "NOT_INITIALISED", "GYR_SATURATED", "RESTARTED"))
 HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
 INTERVAL_END = LAYOUTS["sample_tuning"]["interval_end"][0]
+BIAS_INTERVAL = LAYOUTS["memory"]["bias_interval"][0]
+BIAS_UPDATE_END = LAYOUTS["correction_tuning"]["bias_update_end"][0]
 ATTITUDE, QUATERNION = LAYOUTS["motion"]["attitude"], LAYOUTS["motion"]["quaternion"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 BIAS_COVARIANCE = LAYOUTS["memory"]["bias_covariance"]
@@ -85,6 +87,13 @@ class PythonBackend:
             self.memory = state[1] if len(state) > 1 else self.memory
         return int(status), bool(valid)
 
+    def adopted_memory(self, result):
+        """A kernel's memory alone, (memory, outcome), becomes the estimate's if it is a valid state; its status
+        flags."""
+        memory, (status, valid) = result
+        self.memory = memory if valid else self.memory
+        return int(status)
+
     def quaternion_set(self):
         """After a kernel that set the attitude (not by a step): the DCM's quaternion the getters read (the
         quaternion form's kernels set it themselves)."""
@@ -108,11 +117,10 @@ class PythonBackend:
             self.motion = kernels.sepahrs_filter_interval_restarted(self.motion)
             return status
         self.quaternion_set()
+        if self.memory[BIAS_INTERVAL] >= self.correction_tuning[BIAS_UPDATE_END]:
+            status |= self.adopted_memory(kernels.sepahrs_filter_bias_updated(p, self.correction_tuning, self.memory))
         if p.mag_calibration:  # on the interval just corrected: the motion of before
-            memory, (calibration_status, calibration_valid) = self.kernels["calibrate"](
-                p, self.correction_tuning, before, self.memory)
-            self.memory = memory if calibration_valid else self.memory
-            status |= int(calibration_status)
+            status |= self.adopted_memory(self.kernels["calibrate"](p, self.correction_tuning, before, self.memory))
         self.correction_status = status
         return status
 

@@ -231,6 +231,8 @@ class Trial:
             "bias_lowpass_matrix": lambda: (np.eye(3) + rng.normal(0.0, 0.1, (3, 3))).ravel(order="F"),
             "bias_lowpass_matrix_rate": lambda: rng.normal(0.0, 0.05, 9),
             "bias_lowpass": lambda: rng.normal(0.0, 0.01, 3), "bias_lowpass_rate": lambda: rng.normal(0.0, 0.002, 3),
+            "bias_turn": lambda: rng.normal(0.0, 0.003, 3), "bias_up": lambda: self.C_true[:, 2],
+            "bias_weight": lambda: rng.integers(0, 2, 1), "bias_interval": lambda: rng.uniform(0.01, 2.0, 1),
             "heading_time": lambda: rng.uniform(0.0, 30.0, 1), "hard_iron": lambda: rng.normal(0.0, 0.05, 3),
             "soft_iron": lambda: np.array([1, 1, 1, 0, 0, 0]) + rng.normal(0.0, 0.03, 6),
             "field_norm": lambda: np.hypot(self.H, self.Z) * rng.choice([0.0, rng.uniform(0.8, 1.2)], 1),
@@ -264,8 +266,7 @@ class Trial:
         ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2),
                   "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
                   "mag_sin_dip_th": (0.05, 0.3), "k_heading_bias": (0.0, 0.001), "rest_drift_th": (0.001, 0.05),
-                  "bias_growth": (1e-10, 1e-8), "bias_variance_max": (1e-6, 1e-4), "bias_motion_noise": (1e-4, 1e-2),
-                  "bias_rest_noise": (1e-7, 1e-5)}
+                  "bias_update_end": (-0.05, 1.0)}
         parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
         return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"],
                                                       acc_lowpass=lambda: self._lowpass()))

@@ -55,7 +55,8 @@ def layout_vector(est, layout):
 
 def filter_step(est, gyr, acc, mag):
     """(quaternion, bias, state) after the sequence the runtime documents, on the generated kernels: the sample's
-    prediction, then its corrections (correction_period 0); a magnetometer reading that is not finite is none."""
+    prediction, then its corrections (correction_period 0) and the bias's update if it is due; a magnetometer
+    reading that is not finite is none."""
     p = est.params
     kernels = {role: getattr(K, name) for role, name in FILTER_KERNELS[(p.attitude, p.scheme)].items()}
     mag_valid = mag is not None and bool(np.all(np.isfinite(mag)))
@@ -63,8 +64,10 @@ def filter_step(est, gyr, acc, mag):
     sample_tuning = K.sepahrs_filter_sample_tuning(p, DT)
     motion, _ = kernels["predict"](p, sample_tuning, sample, layout_vector(est, "motion"),
                                    layout_vector(est, "memory"))
-    motion, memory, _ = kernels["correct"](p, K.sepahrs_filter_correction_tuning(p, DT), motion,
-                                           layout_vector(est, "memory"))
+    correction_tuning = K.sepahrs_filter_correction_tuning(p, DT)
+    motion, memory, _ = kernels["correct"](p, correction_tuning, motion, layout_vector(est, "memory"))
+    if memory[LAYOUTS["memory"]["bias_interval"][0]] >= correction_tuning[LAYOUTS["correction_tuning"]["bias_update_end"][0]]:
+        memory, _ = K.sepahrs_filter_bias_updated(p, correction_tuning, memory)
     start, size = LAYOUTS["motion"]["quaternion"]
     if p.attitude == "dcm":  # the runtime's, after a correction (the quaternion forms' kernels set it)
         motion[start:start + size] = quaternion_of("dcm", np.array(motion[0:9]).reshape(3, 3, order="F"))

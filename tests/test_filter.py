@@ -72,6 +72,25 @@ def test_without_bias_estimation_the_bias_stays_zero_and_the_tilt_suffers():
     assert rms(results["estimated"]["inclination"][after_rest]) < 0.5 * rms(results["off"]["inclination"][after_rest])
 
 
+@pytest.mark.parametrize("still", [(), ((5.0, 35.0),)], ids=["motion", "rest then motion"])
+def test_bias_updates_every_half_second_learn_the_bias_as_updates_at_every_correction(still):
+    """The default bias_update_period (0.5 s) against a Kalman update at every correction (0.1 s), 240 s of
+    motion with a bias of 0.5, -0.3 and 0.4 deg/s, with and without 30 s of rest first: the bias's error over
+    time and the tilt's stay within 10 % (the measurement in motion is seen through the accelerometer low-pass,
+    tau_acc = 3 s, and at rest through the rest detector's, tau_rest = 0.5 s: measurements 0.1 s apart add
+    little), and the bias ends within 0.02 deg/s per axis in both."""
+    rec = simulate(SimulationSettings(duration=240.0, seed=5, gyr_bias=tuple(BIAS), still=still))
+    bias_error, tilt = {}, {}
+    for period in (0.0, 0.5):
+        result = Estimator(bias_update_period=period).run(rec.gyr, rec.acc, rec.mag, dt=DT)
+        error = np.degrees(result.bias - BIAS)
+        assert np.all(np.abs(error[-1]) < 0.02), (period, error[-1])
+        bias_error[period] = rms(np.linalg.norm(error[rec.t > 10.0], axis=1))
+        tilt[period] = rms(errors_deg(result, rec)["inclination"][rec.t > 10.0])
+    assert bias_error[0.5] <= 1.1 * bias_error[0.0], bias_error
+    assert tilt[0.5] <= 1.1 * tilt[0.0], tilt
+
+
 # ---------------------------------------------------------------- (b) magnetic disturbance
 
 HEADING_BOUND = 3.0  # deg, during the magnet's pass

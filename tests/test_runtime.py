@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from sepahrs.generated.python import filter as K
-from sepahrs.generated.python.model import CHOICES, PARAMETERS
+from sepahrs.generated.python.model import CHOICES, LAYOUTS, PARAMETERS
 from sepahrs.runtime import Estimator, Status, c_backend
 from sepahrs.runtime.rotations import dcms_from_quaternions, eulers_from_dcms
 from sepahrs.runtime.params import ATTITUDES, PAPER_MODE, SCHEMES, SCHEMES_OF_FORM, Params, checked_params
@@ -376,8 +376,6 @@ def documented_tuning(params, dt, interval):
     k_acc = p.gain_acc if p.use_raw_gains else gain(p.tau_acc_stage)
     k_mag = p.gain_mag if p.use_raw_gains else gain(p.tau_mag)
     k_rest = gain(p.tau_rest)
-    growth = p.bias_sigma_motion**2 * interval / p.bias_forgetting_time  # the variance reaches s^2 in steady state
-    steady_noise = (lambda sigma: sigma**4 / growth + sigma**2)
     ramp_lag = interval * (1 - k_rest) / max(k_rest, 1e-30)  # how far the rest low-pass lags a ramp, s
     dip_on = p.mag_rejection and p.mag_dip_th < math.pi / 2
     return {"dt": [dt], "interval_end": [p.correction_period - dt / 2],
@@ -387,8 +385,7 @@ def documented_tuning(params, dt, interval):
         "k_field_reference": [gain(p.tau_field_reference)],
         "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
         "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf], "acc_lowpass": lowpass(interval),
-        "bias_growth": [growth], "bias_variance_max": [p.bias_sigma_init**2],
-        "bias_motion_noise": [steady_noise(p.bias_sigma_motion)], "bias_rest_noise": [steady_noise(p.bias_sigma_rest)]}
+        "bias_update_end": [p.bias_update_period - interval / 2]}
 
 
 # The low-pass's coefficients from exp, expm1 and sin: a few roundings each.
@@ -396,7 +393,6 @@ TUNING_RTOL = {"acc_lowpass": 1e-14}
 
 
 def by_part(vector, layout):
-    from sepahrs.generated.python.model import LAYOUTS
     return {name: list(vector[offset:offset + size]) for name, (offset, size) in LAYOUTS[layout].items()}
 
 
@@ -447,6 +443,83 @@ def test_the_runtime_keeps_the_tunings_of_the_last_dt_and_interval():
                 np.testing.assert_allclose(got[name], value, rtol=TUNING_RTOL.get(name, 1e-15), atol=0, err_msg=name)
             interval = 0.0
     assert len(rest_times) == 5 and np.all(np.diff(rest_times) > 0.047)  # 4 intervals of 5 samples, 1 of 12
+
+
+def documented_bias_update(p, tuning, memory):
+    """(bias, covariance entries) after the bias's Kalman update as docs/parameters.md and derive/estimator.py
+    describe it, in NumPy: the covariance grown by sigma_motion^2 t / t_forget over the time t since the last
+    update (each variance while below sigma_init^2), the measurement noise s^4 / growth + s^2 of that time; in
+    motion y = -turn / T + P_h L, H = P_h M (P_h = I - u u^T, M and L aimed T / 2 ahead along their rates), at
+    rest y = the rest detector's rate, H = I; the innovation and the bias clipped to bias_clip."""
+    t, r = by_part(tuning, "correction_tuning"), {k: np.array(v) for k, v in by_part(memory, "memory").items()}
+    T, c_rate, elapsed = t["interval"][0], t["acc_lowpass"][3], r["bias_interval"][0]
+    M = (r["bias_lowpass_matrix"] + T / 2 * c_rate * r["bias_lowpass_matrix_rate"]).reshape(3, 3, order="F")
+    L = r["bias_lowpass"] + T / 2 * c_rate * r["bias_lowpass_rate"]
+    horizontal = np.eye(3) - np.outer(r["bias_up"], r["bias_up"])
+    growth = p.bias_sigma_motion**2 * elapsed / p.bias_forgetting_time
+    if r["rest_time"][0] >= p.rest_min_time:
+        y, H, sigma = r["gyr_lp"], np.eye(3), p.bias_sigma_rest
+    else:
+        y, H, sigma = -r["bias_turn"] / T + horizontal @ L, horizontal @ M, p.bias_sigma_motion
+    e = r["bias_covariance"]
+    P = np.array([[e[0], e[3], e[4]], [e[3], e[1], e[5]], [e[4], e[5], e[2]]])
+    P += np.diag(np.where(np.diag(P) < p.bias_sigma_init**2, growth, 0.0))
+    innovation = np.clip(y - H @ r["bias"], -p.bias_clip, p.bias_clip)
+    gain = r["bias_weight"][0] * P @ H.T @ np.linalg.inv(H @ P @ H.T + (sigma**4 / growth + sigma**2) * np.eye(3))
+    P = P - gain @ H @ P
+    return np.clip(r["bias"] + gain @ innovation, -p.bias_clip, p.bias_clip), P[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]
+
+
+@pytest.mark.parametrize("implementation", ["python", "c"])
+def test_the_bias_update_follows_the_documented_kalman_filter(implementation, c_libs):
+    """The bias kernel, Python and C, against the update in NumPy, on states of a simulated recording with motion
+    and a gyro bias: in motion, at rest, and with no measurement (weight 0: the covariance only grows), after 0.1,
+    0.5 and 2 s since the last update; the rest of the memory unchanged and bias_interval restarted."""
+    kernel = (K.sepahrs_filter_bias_updated if implementation == "python"
+              else c_libs["double"].kernel("sepahrs_filter_bias_updated"))
+    rec = simulate(settings(40.0, seed=3))
+    est = Estimator(backend="python")
+    est.run(rec.gyr, rec.acc, rec.mag, dt=DT)
+    memory, tuning, layout = list(est._state.memory), est._state.correction_tuning, LAYOUTS["memory"]
+    checked = 0
+    for rest_time, weight, elapsed in [(0.0, 1.0, 0.5), (3.0, 1.0, 0.5), (0.0, 0.0, 0.5), (0.0, 1.0, 0.1),
+                                       (3.0, 1.0, 2.0)]:
+        for name, value in (("rest_time", rest_time), ("bias_weight", weight), ("bias_interval", elapsed)):
+            memory[layout[name][0]] = value
+        bias, covariance = documented_bias_update(est.params, tuning, memory)
+        got, (status, valid) = kernel(est.params, tuning, memory)
+        got = np.ravel(got)
+        assert valid == 1 and status == 0
+        parts = by_part(got, "memory")
+        np.testing.assert_allclose(parts["bias"], bias, rtol=1e-12, atol=1e-18)
+        np.testing.assert_allclose(parts["bias_covariance"], covariance, rtol=1e-12, atol=1e-22)
+        assert parts["bias_interval"] == [0.0]
+        unchanged = [k for k in range(len(memory)) if not any(
+            layout[name][0] <= k < sum(layout[name]) for name in ("bias", "bias_covariance", "bias_interval"))]
+        np.testing.assert_array_equal(got[unchanged], np.array(memory)[unchanged])
+        checked += weight == 0 or not np.allclose(parts["bias"], by_part(memory, "memory")["bias"], rtol=1e-9)
+    assert checked == 5  # each measurement moved the bias
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("period, every", [(0.0, 1), (0.25, 3), (0.5, 5), (1.0, 10)])
+def test_the_bias_filter_updates_every_bias_update_period(backend, period, every):
+    """The bias's Kalman update runs on the first correction at which bias_update_period has passed since its last
+    (to within half an interval): at 100 Hz with corrections every 0.1 s, on every `every`-th correction. Only it
+    changes the bias's covariance (its variances start at their largest, so they change with the first
+    measurement)."""
+    rec = simulate(settings(12.0, seed=4))
+    est = Estimator(backend=backend, bias_update_period=period)
+    changed = []
+    covariance = est.state["bias_covariance"].copy()
+    for k in range(len(rec.gyr)):
+        est.update(rec.gyr[k], rec.acc[k], rec.mag[k], dt=DT)
+        if not np.array_equal(est.state["bias_covariance"], covariance):
+            changed.append(k)
+        covariance = est.state["bias_covariance"].copy()
+    # from the first measurement on (in motion: once the low-pass has settled, 4.5 s), on every every-th correction
+    assert changed[0] % 10 == 0 and np.all(np.diff(changed) == 10 * every), changed[:12]
+    assert len(changed) >= (len(rec.gyr) - 500) // (10 * every), changed
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

@@ -61,8 +61,13 @@ void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt,
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
  * (interval) -> (correction_tuning)
- * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, mag_rejection, mag_dip_th, tau_heading_bias, rest_tilt_rate_th, gravity, tau_field_reference, mag_norm_th, bias_sigma_motion, bias_forgetting_time, tau_acc, bias_sigma_init, bias_sigma_rest */
+ * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, mag_rejection, mag_dip_th, tau_heading_bias, rest_tilt_rate_th, gravity, tau_field_reference, mag_norm_th, tau_acc, bias_update_period */
 void sepahrs_filter_correction_tuning(const sepahrs_params *params, sepahrs_real interval, sepahrs_correction_tuning *correction_tuning);
+
+/* filter_bias_updated: the gyro bias's Kalman update on the last correction's measurement.
+ * (correction_tuning, memory) -> (memory_next, outcome)
+ * reads params->rest_min_time, bias_sigma_motion, bias_forgetting_time, bias_sigma_rest, bias_sigma_init, bias_clip */
+void sepahrs_filter_bias_updated(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* filter_interval_restarted: the motion state with an empty correction interval.
  * (motion) -> (motion_next) */

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "daf8e0d514b129bf"
+#define SEPAHRS_MODEL_HASH "38ecffd813d262f4"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -90,6 +90,10 @@ typedef struct {
     sepahrs_real bias_lowpass_matrix_rate[9]; /* 1/s, its rate */
     sepahrs_real bias_lowpass[3];       /* rad/s, L: the same low-pass of the bias estimate */
     sepahrs_real bias_lowpass_rate[3];  /* rad/s^2, its rate */
+    sepahrs_real bias_turn[3];          /* rad, the accelerometer stage's turn at the last correction (0 where gated), body axes: the bias filter's motion measurement (bias_updated) */
+    sepahrs_real bias_up[3];            /* the predicted up at that correction, body axes */
+    sepahrs_real bias_weight[1];        /* 1 if that correction measures the bias: at rest, or in motion with the low-pass settled, the stage not gated and its turn within BIAS_CORRECTION_MAX */
+    sepahrs_real bias_interval[1];      /* s, time since the bias filter's last update, counted at the corrections */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
     sepahrs_real acc_drift[3];          /* m/s^2, the rest detector's low-passed deviation of the accelerometer from acc_lp */
@@ -110,7 +114,7 @@ typedef struct {
     sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
     sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 130
+#define SEPAHRS_MEMORY_SIZE 138
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -142,15 +146,12 @@ typedef struct {
     sepahrs_real k_rest[1];             /* low-pass factor of the rest detector's signals */
     sepahrs_real rest_drift_th[1];      /* m/s^2, the rest detector's largest acc_drift */
     sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass at the interval's rate (the tilt's target, and the bias measurement's M and L) */
-    sepahrs_real bias_growth[1];        /* (rad/s)^2, the bias variance's growth per interval, sigma_motion^2 T / t_forget */
-    sepahrs_real bias_variance_max[1];  /* (rad/s)^2, the largest bias variance, bias_sigma_init^2 */
-    sepahrs_real bias_motion_noise[1];  /* (rad/s)^2, the variance of the accelerometer's bias measurement in motion */
-    sepahrs_real bias_rest_noise[1];    /* (rad/s)^2, the variance of the bias measurement at rest (the rest rate) */
+    sepahrs_real bias_update_end[1];    /* s, the bias filter's update is due at the correction at which its bias_interval reaches this: half an interval short of bias_update_period */
     sepahrs_real k_field_reference[1];  /* low-pass factor of the field reference and candidate */
     sepahrs_real mag_norm_th[1];        /* the field monitor's norm threshold (inf: off) */
     sepahrs_real mag_sin_dip_th[1];     /* the sine of its dip threshold (inf: off) */
 } sepahrs_correction_tuning;
-#define SEPAHRS_CORRECTION_TUNING_SIZE 17
+#define SEPAHRS_CORRECTION_TUNING_SIZE 14
 typedef char sepahrs_correction_tuning_is_packed[sizeof(sepahrs_correction_tuning) == SEPAHRS_CORRECTION_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_outcome: a kernel's verdict on its result. */
@@ -246,6 +247,13 @@ typedef struct {
     sepahrs_real bias_sigma_rest;
     /* rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default 0.0349066 */
     sepahrs_real bias_clip;
+    /* s, [0, inf); the bias's Kalman update runs on the first correction at which this much time has passed
+     * since its last, on that correction's measurement, with the noise and the variance's growth of the whole
+     * time (0: every correction). Its measurements, in motion through the accelerometer low-pass (tau_acc)
+     * and at rest through the rest detector's (tau_rest), change little in less than those time constants:
+     * updates 0.5 s apart learn the bias as fast and as well as updates every correction, at a fraction of
+     * the cost; default 0.5 */
+    sepahrs_real bias_update_period;
     /* rest detection */
     /* s, (0, inf]; low-pass of the rest detector's gyroscope and accelerometer; default 0.5 */
     sepahrs_real tau_rest;

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "daf8e0d514b129bf"
+MODEL_HASH = "38ecffd813d262f4"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -75,6 +75,12 @@ class Params:
           default 0.000523599
       bias_clip: rad/s, [0, inf]; largest |bias component| estimated (0: no bias estimation); default
           0.0349066
+      bias_update_period: s, [0, inf); the bias's Kalman update runs on the first correction at which this
+          much time has passed since its last, on that correction's measurement, with the noise and the
+          variance's growth of the whole time (0: every correction). Its measurements, in motion through the
+          accelerometer low-pass (tau_acc) and at rest through the rest detector's (tau_rest), change little
+          in less than those time constants: updates 0.5 s apart learn the bias as fast and as well as updates
+          every correction, at a fraction of the cost; default 0.5
     rest detection:
       tau_rest: s, (0, inf]; low-pass of the rest detector's gyroscope and accelerometer; default 0.5
       rest_gyr_th: rad/s, [0, inf]; largest deviation of the rate from its low-pass at rest; default
@@ -169,6 +175,7 @@ class Params:
     bias_sigma_motion: float = 0.0017453292519943296
     bias_sigma_rest: float = 0.0005235987755982988
     bias_clip: float = 0.03490658503988659
+    bias_update_period: float = 0.5
     tau_rest: float = 0.5
     rest_gyr_th: float = 0.03490658503988659
     rest_acc_th: float = 0.5
@@ -220,6 +227,7 @@ PARAMETERS = {
     'bias_sigma_motion': ('real', 'rad/s', '(0, inf)', "the bias's std in steady motion: sets the accelerometer's bias measurement noise (a turn of the accelerometer stage per interval, as a rate, horizontal, through the low-pass: VQF's motion bias estimation)"),
     'bias_sigma_rest': ('real', 'rad/s', '(0, inf)', "the bias's std at rest: sets the rest rate's measurement noise"),
     'bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |bias component| estimated (0: no bias estimation)'),
+    'bias_update_period': ('real', 's', '[0, inf)', "the bias's Kalman update runs on the first correction at which this much time has passed since its last, on that correction's measurement, with the noise and the variance's growth of the whole time (0: every correction). Its measurements, in motion through the accelerometer low-pass (tau_acc) and at rest through the rest detector's (tau_rest), change little in less than those time constants: updates 0.5 s apart learn the bias as fast and as well as updates every correction, at a fraction of the cost"),
     'tau_rest': ('real', 's', '(0, inf]', "low-pass of the rest detector's gyroscope and accelerometer"),
     'rest_gyr_th': ('real', 'rad/s', '[0, inf]', 'largest deviation of the rate from its low-pass at rest'),
     'rest_acc_th': ('real', 'm/s^2', '[0, inf]', 'largest deviation of acc from its low-pass at rest'),
@@ -292,6 +300,8 @@ def params_problem(p):
         return f"bias_sigma_rest must be in (0, inf) rad/s, got {p.bias_sigma_rest!r}"
     if not (p.bias_clip >= 0.0):
         return f"bias_clip must be in [0, inf] rad/s, got {p.bias_clip!r}"
+    if not (p.bias_update_period >= 0.0 and p.bias_update_period < math.inf):
+        return f"bias_update_period must be in [0, inf) s, got {p.bias_update_period!r}"
     if not (p.tau_rest > 0.0):
         return f"tau_rest must be in (0, inf] s, got {p.tau_rest!r}"
     if not (p.rest_gyr_th >= 0.0):
@@ -375,10 +385,10 @@ REJECTIONS = {
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
     'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'mag_latest': (20, 3), 'mag_latest_valid': (23, 1), 'mag_latest_rotation': (24, 3)},
-    'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'gyr_lp': (41, 3), 'acc_lp': (44, 3), 'acc_drift': (47, 3), 'rest_time': (50, 1), 'field_reference': (51, 2), 'field_candidate': (53, 2), 'candidate_time': (55, 1), 'disturbed_time': (56, 1), 'heading_aligned': (57, 1), 'heading_rate': (58, 1), 'heading_time': (59, 1), 'heading_offset': (60, 2), 'hard_iron': (62, 3), 'soft_iron': (65, 6), 'field_norm': (71, 1), 'calibration_coefficients': (72, 9), 'calibration_covariance': (81, 45), 'calibration_last': (126, 3), 'calibration_state': (129, 1)},
+    'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'bias_turn': (41, 3), 'bias_up': (44, 3), 'bias_weight': (47, 1), 'bias_interval': (48, 1), 'gyr_lp': (49, 3), 'acc_lp': (52, 3), 'acc_drift': (55, 3), 'rest_time': (58, 1), 'field_reference': (59, 2), 'field_candidate': (61, 2), 'candidate_time': (63, 1), 'disturbed_time': (64, 1), 'heading_aligned': (65, 1), 'heading_rate': (66, 1), 'heading_time': (67, 1), 'heading_offset': (68, 2), 'hard_iron': (70, 3), 'soft_iron': (73, 6), 'field_norm': (79, 1), 'calibration_coefficients': (80, 9), 'calibration_covariance': (89, 45), 'calibration_last': (134, 3), 'calibration_state': (137, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'interval_end': (1, 1), 'rate_limit': (2, 1)},
-    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'acc_lowpass': (6, 4), 'bias_growth': (10, 1), 'bias_variance_max': (11, 1), 'bias_motion_noise': (12, 1), 'bias_rest_noise': (13, 1), 'k_field_reference': (14, 1), 'mag_norm_th': (15, 1), 'mag_sin_dip_th': (16, 1)},
+    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'acc_lowpass': (6, 4), 'bias_update_end': (10, 1), 'k_field_reference': (11, 1), 'mag_norm_th': (12, 1), 'mag_sin_dip_th': (13, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
 SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUTS.items()}
@@ -416,6 +426,7 @@ class CParams(ctypes.Structure):
         ('bias_sigma_motion', ctypes.c_double),
         ('bias_sigma_rest', ctypes.c_double),
         ('bias_clip', ctypes.c_double),
+        ('bias_update_period', ctypes.c_double),
         ('tau_rest', ctypes.c_double),
         ('rest_gyr_th', ctypes.c_double),
         ('rest_acc_th', ctypes.c_double),

@@ -159,6 +159,11 @@ static sepahrs_status corrected(sepahrs_state *state)
         return status;
     }
     quaternion_set(state);
+    if (memory(state)->bias_interval[0] >= state->correction_tuning.bias_update_end[0]) {
+        sepahrs_filter_bias_updated(&state->params, &state->correction_tuning, memory(state), spare_memory(state),
+                                    &outcome);
+        status |= adopted_memory(state, &outcome);
+    }
     if (state->params.mag_calibration) { /* on the interval just corrected: the motion of before, now the spare */
         state->kernels->calibrate(&state->params, &state->correction_tuning, spare_motion(state), memory(state),
                                   spare_memory(state), &outcome);
