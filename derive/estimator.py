@@ -25,8 +25,9 @@ from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, b
                             bias_kalman_updated, bias_measurement_lowpassed, bias_rate_error, interval_means,
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector,
                             start_mean_coefficients)
-from .frames import (dcm_from_quaternion, dcm_turned_about_up, quaternion_from_dcm, quaternion_turned_about_up,
-                     quaternion_turned_by, rotated_by_quaternion, turn_between)
+from .frames import (dcm_from_quaternion, dcm_turned_about_up, dcm_turned_by, quaternion_from_dcm,
+                     quaternion_turned_about_up, quaternion_turned_by, rotated_by_quaternion, turn_about_up, turn_between,
+                     turns_composed)
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
@@ -40,6 +41,9 @@ FORMS = ("dcm", "quaternion", "heading_offset")
 # The form a filter form keeps its attitude in: the heading offset's is the quaternion of the 6D attitude (gyroscope
 # and accelerometer only), the magnetometer's turns about up kept apart in MEMORY's heading_offset.
 STORED = {"dcm": "dcm", "quaternion": "quaternion", "heading_offset": "quaternion"}
+# The form of the 9D attitude the magnetometer channel turns: the heading-offset form's is "turned_quaternion", the
+# pair (6D quaternion, turn) of [w 0 0 z] (x) q, so that its turns about up compose with the offset's.
+NINE_D = {"dcm": "dcm", "quaternion": "quaternion", "heading_offset": "turned_quaternion"}
 # The accelerometer low-pass, started as the mean of its first tau_acc s, is settled for the bias filter after
 # this many tau_acc (the filter's own transient from the mean has halved).
 LOWPASS_SETTLING = 1.5
@@ -175,6 +179,9 @@ def attitude_parts(form, attitude, turn):
 
 
 def dcm_of(form, attitude):
+    """The DCM of an attitude in its form (NINE_D's "turned_quaternion": the pair (q, turn))."""
+    if form == "turned_quaternion":
+        return dcm_turned_by(attitude[1], attitude[0])
     return attitude if form == "dcm" else dcm_from_quaternion(attitude)
 
 
@@ -201,6 +208,8 @@ def up_of(form, attitude):
 
 def turned_about_up(form, attitude, angle):
     """The attitude with the navigation frame turned by `angle` [rad] about up: the tilt is kept."""
+    if form == "turned_quaternion":  # (q, turn): the turn turned
+        return attitude[0], turns_composed(turn_about_up(angle), attitude[1])
     return dcm_turned_about_up(attitude, angle) if form == "dcm" else quaternion_turned_about_up(attitude, angle)
 
 
@@ -613,7 +622,9 @@ def mag_calibration_report(p, memory):
 def corrected(form, scheme, p, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
     accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
-    MAG_REJECTED), the bias measurement kept for bias_updated, the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
+    MAG_REJECTED; in the heading-offset form on the 9D attitude as the pair (6D quaternion, offset), so its turns
+    about up, method 2's exact one included, compose with the offset), the bias measurement kept for
+    bias_updated, the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
     Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     attitude_hat = attitude_of(form, m["attitude"])
@@ -626,15 +637,15 @@ def corrected(form, scheme, p, tuning, motion, memory):
         (r["acc_lowpass"], r["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]),
         (rate_mean, acc_mean, m["interval_acc_count"]), (r["tilt_time"], r["start_samples"]))
     turn = r["heading_offset"]
+    # the heading-offset form's 9D attitude is the pair (6D quaternion, turn): its magnetometer channel turns the turn
+    nine_d = (lambda q: (q, turn)) if form == "heading_offset" else (lambda q: q)
     attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
-        STORED[form], scheme, p, t, *[quaternion_turned_by(turn, q) if form == "heading_offset" else q
-                                      for q in (attitude_hat, tilted)], rest[3], starting, m["interval_rotation"],
+        NINE_D[form], scheme, p, t, nine_d(attitude_hat), nine_d(tilted), rest[3], starting, m["interval_rotation"],
         latest_mag(motion, memory), m["mag_latest_valid"],
         (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
         (r["heading_rate"], r["heading_time"], r["calibration_state"]))
-    if form == "heading_offset":  # the magnetometer's turns about up go to the offset; the 6D attitude is tilted's
-        tilted = normalized_quaternion(tilted)  # as the quaternion's magnetometer stage ends
-        turn, attitude = turn_between(attitude, tilted), tilted
+    if form == "heading_offset":  # the magnetometer's turns about up went to the offset; the 6D attitude is tilted's
+        turn, attitude = attitude[1], normalized_quaternion(tilted)
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
     motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_LOWPASSES, bias_lowpasses)),

@@ -236,6 +236,19 @@ def dcm_turned_by(turn, q):
     return ca.horzcat(c * C[:, 0] - s * C[:, 1], s * C[:, 0] + c * C[:, 1], C[:, 2])
 
 
+def turn_about_up(angle):
+    """The unit turn [w, z] of quaternion_turned_by that is quaternion_turned_about_up's by `angle` [rad]: [cos,
+    -sin] of half the angle, by their series (up to SERIES_MAX_ANGLE)."""
+    angle_sq = angle * angle
+    return ca.vertcat(series(angle_sq, COS_HALF), -angle * series(angle_sq, SIN_HALF_OVER_ANGLE))
+
+
+def turns_composed(a, b):
+    """The turn of a after b (or b after a: turns about one axis commute): [w 0 0 z] products, complex
+    multiplication of [w, z]."""
+    return ca.vertcat(a[0] * b[0] - a[1] * b[1], a[0] * b[1] + a[1] * b[0])
+
+
 def turn_of_direction(cosine_part, sine_part):
     """The unit turn [w, z] (cos, sin of half the angle) of the angle whose cos and sin are proportional to
     cosine_part and sine_part: [r + cosine_part, sine_part] / |...|, r = |[cosine_part, sine_part]| (no

@@ -16,8 +16,8 @@ reach the tilt through it.
 import casadi as ca
 
 from .correction import accel_stage, corrected, correction_signal, mag_stage
-from .frames import (dcm_from_quaternion, orthonormalized_keeping_up, quaternion_of_correction, quaternion_product,
-                     quaternion_turning, turn_of_direction)
+from .frames import (dcm_from_quaternion, dcm_turned_by, orthonormalized_keeping_up, quaternion_of_correction,
+                     quaternion_product, quaternion_turning, turn_of_direction, turns_composed)
 from .numerics import normalized_or, reciprocal_or_zero
 from .position_sensors import horizontal_field, up_column_from_accel
 
@@ -52,10 +52,12 @@ def orthogonal_mag_turn(C, mag, K_m, H):
     re-orthonormalised with column 3 kept (dcm_mag_stage_orthogonal) is C turned about up, C Rz^T, by the angle of
     the pulled column's horizontal components [c1 . c2', c2 . c2'] (its vertical one is what the
     re-orthonormalisation drops): returned as the turn [w, z] of frames.quaternion_turned_by (cos and sin of half
-    the angle, no trigonometry; the identity where the pulled column has no horizontal part)."""
+    the angle, no trigonometry; the identity where the pulled column has no horizontal part). The parts are taken
+    as 1 + c2 . d and c1 . d, d = pulled - c2 = -K_m (10)'s signal (c2 . c2 = 1 and c1 . c2 = 0 for an orthonormal
+    C), so no gain (K_m = 0) turns by exactly nothing, not by C's rounding."""
     c1, c2, up = C[:, 0], C[:, 1], C[:, 2]
-    pulled = corrected(c2, K_m, correction_signal(c2, horizontal_field(mag, up) * reciprocal_or_zero(H)))
-    return turn_of_direction(ca.dot(c2, pulled), ca.dot(c1, pulled))
+    pull = -K_m @ correction_signal(c2, horizontal_field(mag, up) * reciprocal_or_zero(H))  # (11): pulled - c2
+    return turn_of_direction(1 + ca.dot(c2, pull), ca.dot(c1, pull))
 
 
 def dcm_corrected_6d(C_hat, acc, K_a, g):
@@ -146,6 +148,15 @@ QUATERNION_MAG_STAGES = {
 }
 
 
+def turned_quaternion_mag_stage_orthogonal(attitude_hat, turned, mag, K_m, H, Z):
+    """Method 2 for a quaternion turned about up, (q, turn) for [w 0 0 z] (x) q (the heading-offset form's 9D
+    attitude): the turn composed with method 2's own on that attitude's DCM (orthogonal_mag_turn: the DCM stage
+    exactly, for any gain), q kept."""
+    q, turn = turned
+    stage_turn = orthogonal_mag_turn(dcm_turned_by(turn, q), mag, K_m, H)
+    return q, normalized_or(turns_composed(stage_turn, turn), ca.DM([1, 0]))
+
+
 def quaternion_corrected(scheme, q_hat, acc, mag, K_a, K_m, g, H, Z):
     """One correction of the quaternion by `scheme`: (14), then the scheme's magnetometer stage."""
     return QUATERNION_MAG_STAGES[scheme](q_hat, quaternion_accel_stage(q_hat, acc, K_a, g), mag, K_m, H, Z)
@@ -153,6 +164,7 @@ def quaternion_corrected(scheme, q_hat, acc, mag, K_a, K_m, g, H, Z):
 
 # By attitude form: (accelerometer stage, {scheme: magnetometer stage}, full correction, 6D correction).
 ACCEL_STAGES = {"dcm": accel_stage, "quaternion": quaternion_accel_stage}
-MAG_STAGES = {"dcm": DCM_MAG_STAGES, "quaternion": QUATERNION_MAG_STAGES}
+MAG_STAGES = {"dcm": DCM_MAG_STAGES, "quaternion": QUATERNION_MAG_STAGES,
+              "turned_quaternion": {"orthogonal": turned_quaternion_mag_stage_orthogonal}}
 CORRECTIONS = {"dcm": dcm_corrected, "quaternion": quaternion_corrected}
 CORRECTIONS_6D = {"dcm": dcm_corrected_6d, "quaternion": quaternion_corrected_6d}

@@ -3,8 +3,10 @@ that only the magnetometer channel writes.
 
 - the 9D quaternion the getters read is the stored 6D attitude turned by the offset, [w 0 0 z] (x) q_6D;
 - without a magnetometer the offset stays the identity, bit for bit, and the form is the quaternion form's 6D run;
-- with one it is the quaternion form re-expressed: the same filter, the same quaternions to rounding, over a
-  recording with a magnet passing (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's);
+- with one, its magnetometer stage is the paper's method 2 as the exact turn about up it is (the DCM form's
+  stage, schemes.orthogonal_mag_turn), where the quaternion form's is a small rotation: over a recording with a
+  magnet passing it is the DCM form's to 1e-5 and the quaternion form's to 1e-4, the second-order differences of
+  the stages (the 9D tilt's bit-for-bit equality with the 6D run is tests/test_runtime.py's);
 - its 6D quaternion (sepahrs_get_quaternion_6d, Estimator.quaternion_6d) is the run without the magnetometer's,
   from the same state; the other forms keep none;
 - its DCM (sepahrs_get_dcm) is the 9D quaternion's to rounding, and its column 3, the up vector in body axes, is the
@@ -83,12 +85,16 @@ def test_without_a_magnetometer_the_offset_stays_the_identity_and_the_run_is_the
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_with_a_magnetometer_it_is_the_quaternion_form_to_rounding(backend):
+def test_with_a_magnetometer_it_is_the_dcm_form_s_method_2_to_second_order(backend):
+    """Both turn the heading by method 2 exactly; they differ in second order by the accelerometer stage's effect on
+    the heading (a minimal rotation here, (14) and the re-orthonormalisation there): within 1e-5. The quaternion
+    form's small-rotation stage agrees to first order: within 1e-4."""
     r = recording()
     q = {attitude: Estimator(attitude=attitude, backend=backend).run(r.gyr, r.acc, r.mag, dt=1.0 / r.rate).quaternion
-         for attitude in ("heading_offset", "quaternion")}
-    signs = np.sign(np.sum(q["heading_offset"] * q["quaternion"], axis=1))[:, None]
-    assert np.max(np.abs(q["heading_offset"] - signs * q["quaternion"])) < 1e-9
+         for attitude in ("heading_offset", "dcm", "quaternion")}
+    for other, bound in (("dcm", 1e-5), ("quaternion", 1e-4)):
+        signs = np.sign(np.sum(q["heading_offset"] * q[other], axis=1))[:, None]
+        assert np.max(np.abs(q["heading_offset"] - signs * q[other])) < bound, other
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

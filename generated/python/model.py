@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "38ecffd813d262f4"
+MODEL_HASH = "ea93d05ba34925fe"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

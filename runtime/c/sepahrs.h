@@ -28,16 +28,19 @@
  *   unit (the field reference H, Z in the same unit), dt s.
  *
  * The filter (derive/estimator.py) is multi-rate. Every sample runs the form's prediction kernel:
- * the exact step of the bias-corrected rate (of the DCM and of the quaternion the getter reads),
- * the accelerometer low-pass in the gyro-propagated frame, the interval's sums, and the
+ * the exact step of the bias-corrected rate (of the attitude and of the quaternion the getter reads),
+ * the interval's sums (the accelerometer in the stepped attitude's navigation frame), and the
  * magnetometer sample kept (or the sum of the step rotations since the latest one, by which the
  * correction carries it into its own sample's frame). Once the time since the last correction
- * reaches correction_period, that sample also runs the scheme's correction kernel on the interval: the accelerometer channel (rest
- * detection and gating on the interval's means, the gyroscope bias, the accelerometer stage (14)
- * toward the low-pass aimed at the middle of the next interval), then the magnetometer channel
+ * reaches correction_period, that sample also runs the scheme's correction kernel on the interval: the
+ * accelerometer channel (rest detection and gating on the interval's means, the accelerometer low-pass
+ * stepped on the mean, the accelerometer stage (14) toward its output aimed at the middle of the next
+ * interval, the gyro bias's measurement), then the magnetometer channel
  * (a turn about up by the heading bias over the interval, and at rest by the interval's gyro
  * rotation about up undone; the field monitor on the calibrated field; the scheme's magnetometer
- * stage (15); the heading bias's integral; the online magnetometer calibration if enabled). Nothing
+ * stage (15); the heading bias's integral; the online magnetometer calibration if enabled). After the
+ * correction at which bias_update_period has passed since its last, the bias kernel runs the gyro
+ * bias's Kalman update on that correction's measurement. Nothing
  * the magnetometer sees reaches the bias, the rest detector or the accelerometer stage, and the
  * turns about up keep column 3, so with the COLUMNS and ORTHOGONAL schemes the tilt of a 9D run
  * equals the 6D run's (bit for bit for the DCM). The paper's plain
