@@ -63,6 +63,8 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
     Part("interval_acc", 3, "m/s^2", "sum of the valid accelerometer samples since the last correction, each in the "
          "navigation frame of the attitude stepped to it (the frame the low-pass runs in)"),
     Part("interval_acc_count", 1, "-", "their count"),
+    Part("interval_saturated", 1, "-", "1 if a step since the last correction was clipped or limited "
+         "(GYR_SATURATED): the interval's rotation is then no bias measurement"),
     Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the "
          "heading is aligned), as read"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
@@ -87,8 +89,9 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("bias_turn", 3, "rad", "the accelerometer stage's turn at the last correction (0 where gated), body axes: "
          "the bias filter's motion measurement (bias_updated)"),
     Part("bias_up", 3, "-", "the predicted up at that correction, body axes"),
-    Part("bias_weight", 1, "-", "1 if that correction measures the bias: at rest, or in motion with the low-pass "
-         "settled, the stage not gated and its turn within BIAS_CORRECTION_MAX"),
+    Part("bias_weight", 1, "-", "1 if every correction since the bias filter's last update measured the bias: at rest, "
+         "or in motion with the low-pass settled, the stage not gated, its turn within BIAS_CORRECTION_MAX and no "
+         "step saturated (period_measurement)"),
     Part("bias_interval", 1, "s", "time since the bias filter's last update, counted at the corrections"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
@@ -420,6 +423,7 @@ def predicted(form, p, tuning, sample, motion, memory):
         attitude=attitude_entries(form, attitude), quaternion=quaternion,
         interval_rotation=m["interval_rotation"] + phi,
         interval_acc=interval_acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
+        interval_saturated=ca.fmax(saturated, m["interval_saturated"]),  # 0/1: either
         mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
         mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
         mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi))
@@ -437,7 +441,7 @@ def accelerometer_channel(form, p, tuning, attitude_hat, bias, bias_lowpasses, r
     at the middle of the next interval, and the gyro bias's measurement (bias_measured) for its Kalman filter
     (bias_updated). The low-pass runs in the navigation frame of attitude_hat, where linear acceleration averages
     out, at the interval's rate: the same filter as the bias measurement's M and L. Takes no magnetometer input."""
-    interval, (rate_mean, acc_mean, acc_count), (tilt_time, start_samples) = tuning["interval"], means, start
+    interval, (rate_mean, acc_mean, acc_count, saturated), (tilt_time, start_samples) = tuning["interval"], means, start
     acc_valid = acc_count > 0
     C_hat = dcm_of(form, attitude_hat)
     detected = rest_detector(*rest, rate_mean, C_hat @ acc_mean, interval, tuning["k_rest"], p.rest_gyr_th,
@@ -454,24 +458,36 @@ def accelerometer_channel(form, p, tuning, attitude_hat, bias, bias_lowpasses, r
     accel_error = accel_rotation_error(up, target, p.gravity)
     bias_lowpasses, measurement = bias_measured(tuning, bias, bias_lowpasses, rotation, up,
                                                 (acc_weight * tuning["k_acc"]) * accel_error,
-                                                acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest)
+                                                acc_weight * (tilt_time >= LOWPASS_SETTLING * p.tau_acc), at_rest,
+                                                saturated)
     K_a = tuning["k_acc"] * ca.SX.eye(3)
     tilted = ACCEL_STAGES[form](attitude_hat, target, acc_weight * K_a, p.gravity)
     return tilted, bias_lowpasses, measurement, rest, at_rest, acc_weight, (y, v)
 
 
-def bias_measured(tuning, bias, lowpasses, rotation, up, turn, motion_weight, at_rest):
+def bias_measured(tuning, bias, lowpasses, rotation, up, turn, motion_weight, at_rest, saturated):
     """((M, M_rate, L, L_rate), (turn, up, weight)) after an interval: the measurement's low-passes carried and
     stepped, and what bias_updated needs of this correction's measurement. At rest the measurement is the rest
     detector's low-passed rate, on every axis. In motion it is the accelerometer stage's turn (rad) as a rate,
     horizontal, through the low-pass's M (VQF's motion bias estimation, in body axes): as the body turns every
     body axis is horizontal at some time, so all three are learned; not while the low-pass of a (re)start still
     converges or the stage is gated (motion_weight 0), nor from a turn beyond BIAS_CORRECTION_MAX (a disturbance
-    of the accelerometer, not a bias)."""
+    of the accelerometer, not a bias). No measurement from an interval with a clipped or limited step
+    (`saturated`): its rotation, and what was carried by it, is not the body's."""
     M, M_rate, L, L_rate = bias_measurement_lowpassed(ca.reshape(lowpasses[0], 3, 3), ca.reshape(lowpasses[1], 3, 3),
                                                       *lowpasses[2:], bias, rotation, tuning["acc_lowpass"])
     motion_weight = motion_weight * (ca.dot(turn, turn) < BIAS_CORRECTION_MAX**2)
-    return (ca.reshape(M, 9, 1), ca.reshape(M_rate, 9, 1), L, L_rate), (turn, up, ca.fmax(at_rest, motion_weight))
+    weight = ca.fmax(at_rest, motion_weight) * (1 - saturated)
+    return (ca.reshape(M, 9, 1), ca.reshape(M_rate, 9, 1), L, L_rate), (turn, up, weight)
+
+
+def period_measurement(measurement, weight_so_far, elapsed):
+    """The bias measurement kept for the update of the period (bias_updated): this correction's, weighted 1 only
+    if every correction since the last update (elapsed > 0 s: this is not the period's first) measured too. The
+    one measurement stands for the whole period, with its noise, so a period in which the accelerometer was
+    disturbed or gated, or the gyroscope saturated, measures nothing."""
+    turn, up, weight = measurement
+    return turn, up, weight * ca.if_else(elapsed > 0, weight_so_far, 1)
 
 
 def bias_updated(p, tuning, memory):
@@ -635,7 +651,8 @@ def corrected(form, scheme, p, tuning, motion, memory):
     tilted, bias_lowpasses, measurement, rest, at_rest, acc_weight, lowpass = accelerometer_channel(
         STORED[form], p, t, attitude_hat, r["bias"], [r[name] for name in BIAS_LOWPASSES], step_rotation(carry, angle_sq),
         (r["acc_lowpass"], r["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]),
-        (rate_mean, acc_mean, m["interval_acc_count"]), (r["tilt_time"], r["start_samples"]))
+        (rate_mean, acc_mean, m["interval_acc_count"], m["interval_saturated"]), (r["tilt_time"], r["start_samples"]))
+    measurement = period_measurement(measurement, r["bias_weight"], r["bias_interval"])
     turn = r["heading_offset"]
     # the heading-offset form's 9D attitude is the pair (6D quaternion, turn): its magnetometer channel turns the turn
     nine_d = (lambda q: (q, turn)) if form == "heading_offset" else (lambda q: q)
@@ -667,5 +684,5 @@ def corrected(form, scheme, p, tuning, motion, memory):
 def interval_restarted(motion):
     """The motion state with an empty correction interval: its sums zero, no magnetometer sample."""
     return MOTION.updated(motion, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
-                          interval_acc_count=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0,
+                          interval_acc_count=0, interval_saturated=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0,
                           mag_latest_rotation=ca.SX.zeros(3))

@@ -213,7 +213,8 @@ class Trial:
             "interval_rotation": lambda: rng.normal(0.0, 0.02, 3) * count,
             "interval_acc": lambda: self["C_hat"].T @ (count * self.g * self.C_true[:, 2]
                                                        + rng.normal(0.0, 0.3, 3) * np.sqrt(count)),
-            "interval_acc_count": lambda: [float(count)], "mag_latest": lambda: self["mag"],
+            "interval_acc_count": lambda: [float(count)], "interval_saturated": lambda: rng.integers(0, 2, 1),
+            "mag_latest": lambda: self["mag"],
             "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3)})
 
     def _memory(self):

@@ -136,6 +136,27 @@ INVALID_ACC = {"nan": [NAN, 0.0, G], "inf": [0.0, INF, 0.0], "zero": [0.0, 0.0, 
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+def test_a_saturated_gyroscope_teaches_the_bias_nothing(backend):
+    """1 s of a gyroscope at 1e6 rad/s (clipped: GYR_SATURATED) in the middle of 60 s of motion with a bias: no
+    interval with a clipped step is a bias measurement, and neither is a bias period that holds one, so the bias
+    after the burst is the bias before it, bit for bit (the integrated rotation, the low-passes carried by it and
+    the accelerometer stage's turn are then not the body's); after the gap it ends the filter restarts, keeping it."""
+    from sepahrs.tools.simulate import SimulationSettings, simulate
+    rec = simulate(SimulationSettings(duration=60.0, seed=6, gyr_bias=tuple(np.radians([0.4, -0.3, 0.5]))))
+    gyr = rec.gyr.copy()
+    burst = slice(4000, 4100)
+    gyr[burst] = 1e6
+    est = Estimator(backend=backend)
+    est.run(gyr[:burst.start], rec.acc[:burst.start], rec.mag[:burst.start], dt=DT)
+    before = est.bias.copy()
+    statuses = est.run(gyr[burst], rec.acc[burst], rec.mag[burst], dt=DT).status
+    assert np.all(statuses & Status.GYR_SATURATED)
+    np.testing.assert_array_equal(est.bias, before)
+    assert est.update(rec.gyr[burst.stop], rec.acc[burst.stop], rec.mag[burst.stop], dt=DT) & Status.RESTARTED
+    np.testing.assert_array_equal(est.bias, before)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("attitude", ATTITUDES)
 @pytest.mark.parametrize("case", INVALID_ACC)
 def test_an_invalid_accelerometer_counts_as_none_and_the_magnetometer_still_corrects(backend, attitude, case):

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "ea93d05ba34925fe"
+#define SEPAHRS_MODEL_HASH "bde14b12c78a2c91"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -71,11 +71,12 @@ typedef struct {
     sepahrs_real interval_rotation[3];  /* rad, sum of the step rotation vectors (gyr - bias) dt since the last correction */
     sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction, each in the navigation frame of the attitude stepped to it (the frame the low-pass runs in) */
     sepahrs_real interval_acc_count[1]; /* their count */
+    sepahrs_real interval_saturated[1]; /* 1 if a step since the last correction was clipped or limited (GYR_SATURATED): the interval's rotation is then no bias measurement */
     sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction (once the heading is aligned), as read */
     sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
     sepahrs_real mag_latest_rotation[3]; /* rad, the sum of the step rotation vectors since that sample, by whose rotation the correction carries it into its own sample's frame (latest_mag) */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 27
+#define SEPAHRS_MOTION_SIZE 28
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
@@ -92,7 +93,7 @@ typedef struct {
     sepahrs_real bias_lowpass_rate[3];  /* rad/s^2, its rate */
     sepahrs_real bias_turn[3];          /* rad, the accelerometer stage's turn at the last correction (0 where gated), body axes: the bias filter's motion measurement (bias_updated) */
     sepahrs_real bias_up[3];            /* the predicted up at that correction, body axes */
-    sepahrs_real bias_weight[1];        /* 1 if that correction measures the bias: at rest, or in motion with the low-pass settled, the stage not gated and its turn within BIAS_CORRECTION_MAX */
+    sepahrs_real bias_weight[1];        /* 1 if every correction since the bias filter's last update measured the bias: at rest, or in motion with the low-pass settled, the stage not gated, its turn within BIAS_CORRECTION_MAX and no step saturated (period_measurement) */
     sepahrs_real bias_interval[1];      /* s, time since the bias filter's last update, counted at the corrections */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */

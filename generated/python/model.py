@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "ea93d05ba34925fe"
+MODEL_HASH = "bde14b12c78a2c91"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -384,7 +384,7 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'mag_latest': (20, 3), 'mag_latest_valid': (23, 1), 'mag_latest_rotation': (24, 3)},
+    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'interval_saturated': (20, 1), 'mag_latest': (21, 3), 'mag_latest_valid': (24, 1), 'mag_latest_rotation': (25, 3)},
     'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'bias_turn': (41, 3), 'bias_up': (44, 3), 'bias_weight': (47, 1), 'bias_interval': (48, 1), 'gyr_lp': (49, 3), 'acc_lp': (52, 3), 'acc_drift': (55, 3), 'rest_time': (58, 1), 'field_reference': (59, 2), 'field_candidate': (61, 2), 'candidate_time': (63, 1), 'disturbed_time': (64, 1), 'heading_aligned': (65, 1), 'heading_rate': (66, 1), 'heading_time': (67, 1), 'heading_offset': (68, 2), 'hard_iron': (70, 3), 'soft_iron': (73, 6), 'field_norm': (79, 1), 'calibration_coefficients': (80, 9), 'calibration_covariance': (89, 45), 'calibration_last': (134, 3), 'calibration_state': (137, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'interval_end': (1, 1), 'rate_limit': (2, 1)},

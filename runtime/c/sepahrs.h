@@ -51,6 +51,7 @@
  *     SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
  *   - |gyroscope component| > gyr_saturation: clipped, SEPAHRS_GYR_SATURATED; a step angle
  *     |gyr - bias| dt above 1 rad (a gap while turning): the rate scaled down to it, the same flag.
+ *     The gyro bias learns nothing from a bias_update_period that holds such a step.
  *   - accelerometer with a NaN or inf component, a component beyond +-acc_max, |a|^2 <= 1e-24 or
  *     overflowing: SEPAHRS_ACC_REJECTED; the low-pass takes its own output (no new information),
  *     the sample is not in the interval's mean; a correction without one has no accelerometer stage
