@@ -1,43 +1,85 @@
-"""The correction_period trade-off: BROAD accuracy and C instructions per update for each period.
+"""The multi-rate trade-offs: BROAD accuracy and C instructions per update for each correction_period and
+each bias_update_period, and the bias update's period on simulated gyro biases beside VQF and x-io Fusion.
 
-    python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [PATH...]
+    python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [--bias-periods 0 0.2 0.5 1 2] [PATH...]
 
-For each correction_period P (s), every other parameter at its default:
+For each correction_period P (s), and then each bias_update_period B (s), every other parameter at its default:
 - the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
   C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
 - instructions per sepahrs_update (the defaults' form and scheme, double) under callgrind, as bench/speed.py
   counts them:
-  bench/speed_driver.c with correction_period=P on speed.py's samples (the first 20,000 of its default
-  BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s (285.7 Hz).
-Prints a markdown table; progress on stderr. Needs valgrind for the instruction columns.
+  bench/speed_driver.c with correction_period=P (bias_update_period=B) on speed.py's samples (the first 20,000
+  of its default BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s (285.7 Hz);
+- for B, two simulated recordings of bench/robustness.py (600 s at 100 Hz, a gyro bias of 0.5 deg/s on each
+  axis under its random motion; and the same held still for its first AT_REST_UNTIL s): the steady tilt and
+  heading errors and the final bias error, as robustness.py gives them, with VQF's and Fusion's on the same
+  samples beside (their rows: no BROAD or instruction columns).
+Prints two markdown tables; progress on stderr. Needs valgrind for the instruction columns.
 """
 import argparse
 import shutil
 import sys
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 from sepahrs.runtime import Params
 from sepahrs.tools.broad import load_trials
 from sepahrs.tools.evaluate import mean_figures, sepahrs_estimate, trial_figures
 
-from accuracy import DEFAULT_HELP, broad_paths  # bench/accuracy.py, beside this script
+import peer_filters  # bench/peer_filters.py, beside this script
+import robustness
+from accuracy import DEFAULT_HELP, broad_paths
 from speed import DEFAULT_TRIAL, RATES, driver_command, per_update, recording, samples_file, sepahrs_driver
 
-PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s
+PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s, correction_period
+BIAS_PERIODS = (0.0, 0.2, 0.5, 1.0, 2.0)  # s, bias_update_period
+BIAS_CASE = "bias 0.5°/s each axis"  # bench/robustness.py's case
 
 
-def broad_means(trials, period):
-    """{"total", "heading", "inclination"}: the mean RMSE over the trials with this correction_period."""
-    estimate = sepahrs_estimate(Params.scheme, Params.attitude, {"correction_period": period})
+def broad_means(trials, name, value):
+    """{"total", "heading", "inclination"}: the mean RMSE over the trials with the parameter `name` at `value`."""
+    estimate = sepahrs_estimate(Params.scheme, Params.attitude, {name: value})
     return mean_figures([trial_figures(estimate(trial), trial) for trial in trials])
 
 
-def instructions_per_update(driver, samples, period, rate):
-    """Instructions per sepahrs_update of the defaults with this correction_period at a rate of speed.RATES, or
-    None without the driver."""
-    return None if driver is None else per_update(driver_command(driver, samples, RATES[rate],
-                                                                 options={"correction_period": period}))
+def instructions_per_update(driver, samples, name, value, rate):
+    """Instructions per sepahrs_update of the defaults with the parameter `name` at `value` at a rate of
+    speed.RATES, or None without the driver."""
+    return None if driver is None else per_update(driver_command(driver, samples, RATES[rate], options={name: value}))
+
+
+def simulated_bias_cases():
+    """bench/robustness.py's BIAS_CASE, and the same held still until AT_REST_UNTIL s."""
+    case = robustness.case_named(BIAS_CASE)
+    at_rest = replace(case.settings, still=((0.0, robustness.AT_REST_UNTIL),))
+    return [case, replace(case, name=f"{BIAS_CASE}, still for {robustness.AT_REST_UNTIL:g} s", settings=at_rest)]
+
+
+def simulated_cells(cases, params=(), peer=None):
+    """'tilt / heading steady (deg), bias error (deg/s)' of each case, for sepahrs with `params` or for `peer`."""
+    cells = []
+    for case in cases:
+        f = robustness.evaluated(case, params, peer).figures
+        bias = "—" if f["final_bias_error"] is None else f"{f['final_bias_error']:.4f}"
+        cells.append(f"{f['tilt_steady']:.3f} / {f['heading_steady']:.3f}, {bias}")
+    return cells
+
+
+def parameter_rows(trials, driver, samples, name, values):
+    """[(value, BROAD figures, [instructions at 100 Hz, at 285.7 Hz])] of the parameter `name`."""
+    rows = []
+    for value in values:
+        print(f"multirate: {name} {value} s", file=sys.stderr)
+        counts = [instructions_per_update(driver, samples, name, value, rate) for rate in ("100 Hz", "285.7 Hz")]
+        rows.append((value, broad_means(trials, name, value), counts))
+    return rows
+
+
+def row_cells(value, figures, counts):
+    counted = " | ".join("n/a" if c is None else f"{c:,.0f}" for c in counts)
+    return (f"| {value:g} | {figures['total']:.4f} | {figures['heading']:.4f} | {figures['inclination']:.4f} | "
+            f"{counted} |")
 
 
 def main(argv=None):
@@ -45,27 +87,36 @@ def main(argv=None):
     parser.add_argument("paths", nargs="*", type=Path, metavar="PATH",
                         help=f"BROAD recordings or folders (default {DEFAULT_HELP})")
     parser.add_argument("--periods", nargs="+", type=float, default=PERIODS, help="correction periods, s")
+    parser.add_argument("--bias-periods", nargs="+", type=float, default=BIAS_PERIODS, help="bias update periods, s")
     args = parser.parse_args(argv)
     trials = load_trials(broad_paths(parser, args.paths))
     counting = shutil.which("valgrind") is not None
     if not counting:
         print("multirate: valgrind not found: no instruction counts", file=sys.stderr)
-    rows = []
     with tempfile.TemporaryDirectory() as build:
         driver = sepahrs_driver(Path(build)) if counting else None
         samples = samples_file(Path(build), *recording(DEFAULT_TRIAL)[:3])
-        for period in args.periods:
-            print(f"multirate: correction_period {period} s", file=sys.stderr)
-            figures = broad_means(trials, period)
-            counts = [instructions_per_update(driver, samples, period, rate) for rate in ("100 Hz", "285.7 Hz")]
-            rows.append((period, figures, counts))
+        periods = parameter_rows(trials, driver, samples, "correction_period", args.periods)
+        bias_periods = parameter_rows(trials, driver, samples, "bias_update_period", args.bias_periods)
+    cases = simulated_bias_cases()
+    header = "total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz"
     print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update "
           f"({Params.attitude}/{Params.scheme}, callgrind, double, -O2)\n")
-    print("| correction_period (s) | total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz |")
+    print(f"| correction_period (s) | {header} |")
     print("|---:|---:|---:|---:|---:|---:|")
-    for period, f, counts in rows:
-        cells = " | ".join("n/a" if c is None else f"{c:,.0f}" for c in counts)
-        print(f"| {period:g} | {f['total']:.4f} | {f['heading']:.4f} | {f['inclination']:.4f} | {cells} |")
+    for row in periods:
+        print(row_cells(*row))
+    print(f"\nThe bias update's period; simulated (bench/robustness.py, 600 s at 100 Hz): tilt / heading steady "
+          f"(deg), final bias error (deg/s)\n")
+    print(f"| bias_update_period (s) | {header} | {' | '.join(case.name for case in cases)} |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for (value, figures, counts) in bias_periods:
+        print(f"{row_cells(value, figures, counts)} {' | '.join(simulated_cells(cases, (('bias_update_period', value),)))} |")
+    peers, notes = peer_filters.installed(peer_filters.PEERS)
+    for note in notes:
+        print(f"multirate: {note}", file=sys.stderr)
+    for peer in peers:
+        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(simulated_cells(cases, peer=peer))} |")
     return 0
 
 
