@@ -110,8 +110,9 @@ def main(argv=None):
           f"(deg), final bias error (deg/s)\n")
     print(f"| bias_update_period (s) | {header} | {' | '.join(case.name for case in cases)} |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for (value, figures, counts) in bias_periods:
-        print(f"{row_cells(value, figures, counts)} {' | '.join(simulated_cells(cases, (('bias_update_period', value),)))} |")
+    for value, figures, counts in bias_periods:
+        simulated = simulated_cells(cases, (("bias_update_period", value),))
+        print(f"{row_cells(value, figures, counts)} {' | '.join(simulated)} |")
     peers, notes = peer_filters.installed(peer_filters.PEERS)
     for note in notes:
         print(f"multirate: {note}", file=sys.stderr)

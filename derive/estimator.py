@@ -26,8 +26,8 @@ from .accelerometer import (accel_accepted, accel_rotation_error, accel_valid, b
                             lowpass_ahead, lowpass_coefficients, lowpass_step, ramp_lag, rest_detector,
                             start_mean_coefficients)
 from .frames import (dcm_from_quaternion, dcm_turned_about_up, dcm_turned_by, quaternion_from_dcm,
-                     quaternion_turned_about_up, quaternion_turned_by, rotated_by_quaternion, turn_about_up, turn_between,
-                     turns_composed)
+                     quaternion_turned_about_up, quaternion_turned_by, rotated_by_quaternion, turn_about_up,
+                     turn_between, turns_composed)
 from .gyroscope import attitude_stepped, bounded_step, clipped_rate, rate_limit, step_rotation, within_series_range
 from .layout import Layout, Part
 from .mag_calibration import (COEFFICIENTS, COVARIANCE, calibrated, calibration_of, calibration_uncertainty,
@@ -649,7 +649,8 @@ def corrected(form, scheme, p, tuning, motion, memory):
     carry, angle_sq, _ = within_series_range(m["interval_rotation"])
     starting = r["tilt_time"] < p.tau_acc
     tilted, bias_lowpasses, measurement, rest, at_rest, acc_weight, lowpass = accelerometer_channel(
-        STORED[form], p, t, attitude_hat, r["bias"], [r[name] for name in BIAS_LOWPASSES], step_rotation(carry, angle_sq),
+        STORED[form], p, t, attitude_hat, r["bias"], [r[name] for name in BIAS_LOWPASSES],
+        step_rotation(carry, angle_sq),
         (r["acc_lowpass"], r["acc_lowpass_rate"]), (r["gyr_lp"], r["acc_lp"], r["acc_drift"], r["rest_time"]),
         (rate_mean, acc_mean, m["interval_acc_count"], m["interval_saturated"]), (r["tilt_time"], r["start_samples"]))
     measurement = period_measurement(measurement, r["bias_weight"], r["bias_interval"])
@@ -666,8 +667,9 @@ def corrected(form, scheme, p, tuning, motion, memory):
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
     motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_LOWPASSES, bias_lowpasses)),
-                            **dict(zip(BIAS_MEASUREMENT, measurement)), bias_interval=r["bias_interval"] + t["interval"],
-                            acc_lowpass=lowpass[0], acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
+                            **dict(zip(BIAS_MEASUREMENT, measurement)),
+                            bias_interval=r["bias_interval"] + t["interval"], acc_lowpass=lowpass[0],
+                            acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
                             start_samples=r["start_samples"] + starting * m["interval_acc_count"], gyr_lp=rest[0],
                             acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0],
                             field_candidate=monitor[1], candidate_time=monitor[2], disturbed_time=monitor[3],

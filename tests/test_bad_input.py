@@ -66,7 +66,9 @@ def filter_step(est, gyr, acc, mag):
                                    layout_vector(est, "memory"))
     correction_tuning = K.sepahrs_filter_correction_tuning(p, DT)
     motion, memory, _ = kernels["correct"](p, correction_tuning, motion, layout_vector(est, "memory"))
-    if memory[LAYOUTS["memory"]["bias_interval"][0]] >= correction_tuning[LAYOUTS["correction_tuning"]["bias_update_end"][0]]:
+    bias_due = (memory[LAYOUTS["memory"]["bias_interval"][0]]
+                >= correction_tuning[LAYOUTS["correction_tuning"]["bias_update_end"][0]])
+    if bias_due:
         memory, _ = K.sepahrs_filter_bias_updated(p, correction_tuning, memory)
     start, size = LAYOUTS["motion"]["quaternion"]
     if p.attitude == "dcm":  # the runtime's, after a correction (the quaternion forms' kernels set it)
