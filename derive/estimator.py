@@ -666,17 +666,17 @@ def corrected(form, scheme, p, tuning, motion, memory):
         turn, attitude = attitude[1], normalized_quaternion(tilted)
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
     motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
+    counted = dict(tilt_time=r["tilt_time"] + t["interval"], bias_interval=r["bias_interval"] + t["interval"],
+                   start_samples=r["start_samples"] + starting * m["interval_acc_count"])
     memory = MEMORY.updated(memory, **dict(zip(BIAS_LOWPASSES, bias_lowpasses)),
-                            **dict(zip(BIAS_MEASUREMENT, measurement)),
-                            bias_interval=r["bias_interval"] + t["interval"], acc_lowpass=lowpass[0],
-                            acc_lowpass_rate=lowpass[1], tilt_time=r["tilt_time"] + t["interval"],
-                            start_samples=r["start_samples"] + starting * m["interval_acc_count"], gyr_lp=rest[0],
-                            acc_lp=rest[1], acc_drift=rest[2], rest_time=rest[3], field_reference=monitor[0],
-                            field_candidate=monitor[1], candidate_time=monitor[2], disturbed_time=monitor[3],
-                            heading_rate=heading[0], heading_time=heading[1], calibration_state=heading[2],
-                            heading_offset=turn)
+                            **dict(zip(BIAS_MEASUREMENT, measurement)), **counted, acc_lowpass=lowpass[0],
+                            acc_lowpass_rate=lowpass[1], gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2],
+                            rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
+                            candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],
+                            heading_time=heading[1], calibration_state=heading[2], heading_offset=turn)
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
-             * finite_sum([*bias_lowpasses, *measurement, *rest, *monitor, *heading, turn, *lowpass]))
+             * finite_sum([*bias_lowpasses, *measurement, *rest, *monitor, *heading, turn, *lowpass,
+                           *counted.values()]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),

@@ -21,8 +21,9 @@ ROTATION_COMPONENT_MAX = 1e6
 
 
 def rate_limit(gyr_saturation, dt):
-    """The clip [rad/s] of the gyroscope for samples of dt: gyr_saturation, or less where a step's rotation
-    vector would exceed ROTATION_COMPONENT_MAX (such a step is scaled down to SERIES_MAX_ANGLE anyway)."""
+    """The clip [rad/s] of the gyroscope and of its bias-corrected rate for samples of dt: gyr_saturation, or less
+    where a step's rotation vector would exceed ROTATION_COMPONENT_MAX (such a step is scaled down to
+    SERIES_MAX_ANGLE anyway)."""
     return ca.fmin(gyr_saturation, ROTATION_COMPONENT_MAX / dt)
 
 
@@ -36,11 +37,13 @@ def within_series_range(phi):
 
 
 def bounded_step(gyr, bias, dt, limit):
-    """(phi, angle_sq, saturated) of a step: the rotation vector (gyr - bias) dt with gyr clipped to +-limit
-    [rad/s] (rate_limit), within_series_range (a gap while turning); saturated is 1 if the clip or the scaling
-    changed it."""
-    rate, clipped = clipped_rate(gyr, limit)
-    phi, angle_sq, scaled = within_series_range((rate - bias) * dt)
+    """(phi, angle_sq, saturated) of a step: the rotation vector (gyr - bias) dt with the bias-corrected rate
+    clipped to +-limit [rad/s] (rate_limit: so each component stays within ROTATION_COMPONENT_MAX, whatever the
+    bias and dt), within_series_range (a gap while turning); saturated is 1 if the gyroscope read beyond the
+    limit or the scaling changed the step."""
+    rate, _ = clipped_rate(gyr - bias, limit)
+    _, clipped = clipped_rate(gyr, limit)  # the reading's clip: a pinned reading is flagged whatever the bias
+    phi, angle_sq, scaled = within_series_range(rate * dt)
     return phi, angle_sq, ca.fmax(clipped, scaled)
 
 

@@ -324,7 +324,10 @@ def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
     dcm_not_orthonormal_after_init left |C^T C - I| = 0.11 until the runtime checked all of C^T C = I;
     field_norm_overflow_at_reset (float) left the memory's field norm inf when a given field_horizontal of
     3.4e38 was squared; field_norm_beyond_float_at_reset (float) when the norm of a given field of 3e38 along
-    both axes is itself beyond the largest float."""
+    both axes is itself beyond the largest float; tilt_time_overflow_in_float (float) left the memory's tilt_time
+    inf when correction intervals of samples up to a dt_max of 3e38 s summed beyond it (the correction's validity
+    check now counts the times it adds up); step_square_overflow_in_float (float) made the attitude NaN when the
+    bias times a dt of 3e38 s gave a step whose square overflowed (the bias-corrected rate is now clipped)."""
     sanitizers_available(host_folder)
     replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
     files = sorted((FUZZ / "crashes").iterdir())

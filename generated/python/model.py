@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "bde14b12c78a2c91"
+MODEL_HASH = "11bdb75b892fb4cd"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -49,8 +49,9 @@
  * Bad input (the Python runtime behaves identically; the flags are documented with SEPAHRS_*):
  *   - gyroscope with a NaN or inf component, dt <= 0, dt not finite or dt > dt_max:
  *     SEPAHRS_SAMPLE_REJECTED, the state is unchanged.
- *   - |gyroscope component| > gyr_saturation: clipped, SEPAHRS_GYR_SATURATED; a step angle
- *     |gyr - bias| dt above 1 rad (a gap while turning): the rate scaled down to it, the same flag.
+ *   - |gyroscope component| > gyr_saturation: the bias-corrected rate clipped to it,
+ *     SEPAHRS_GYR_SATURATED; a step angle |gyr - bias| dt above 1 rad (a gap while turning): the rate
+ *     scaled down to it, the same flag.
  *     The gyro bias learns nothing from a bias_update_period that holds such a step.
  *   - accelerometer with a NaN or inf component, a component beyond +-acc_max, |a|^2 <= 1e-24 or
  *     overflowing: SEPAHRS_ACC_REJECTED; the low-pass takes its own output (no new information),
