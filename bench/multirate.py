@@ -1,20 +1,28 @@
-"""The multi-rate trade-offs: BROAD accuracy and C instructions per update for each correction_period and
-each bias_update_period, and the bias update's period on simulated gyro biases beside VQF and x-io Fusion.
+"""The multi-rate trade-offs: BROAD accuracy and C instructions per update for each correction_period, each
+bias_update_period and each heading_update_period, and the two update periods on simulated cases beside VQF and
+x-io Fusion.
 
-    python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [--bias-periods 0 0.2 0.5 1 2] [PATH...]
+    python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [--bias-periods 0 0.2 0.5 1 2]
+                              [--heading-periods 0 0.2 0.5 1 2] [PATH...]
 
-For each correction_period P (s), and then each bias_update_period B (s), every other parameter at its default:
+For each correction_period P (s), then each bias_update_period B (s) and each heading_update_period M (s), every
+other parameter at its default:
 - the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
   C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
 - instructions per sepahrs_update (the defaults' form and scheme, double) under callgrind, as bench/speed.py
   counts them:
-  bench/speed_driver.c with correction_period=P (bias_update_period=B) on speed.py's samples (the first 20,000
-  of its default BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s (285.7 Hz);
+  bench/speed_driver.c with correction_period=P (bias_update_period=B, heading_update_period=M) on speed.py's
+  samples (the first 20,000 of its default BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s
+  (285.7 Hz);
 - for B, two simulated recordings of bench/robustness.py (600 s at 100 Hz, a gyro bias of 0.5 deg/s on each
   axis under its random motion; and the same held still for its first AT_REST_UNTIL s): the steady tilt and
   heading errors and the final bias error, as robustness.py gives them, with VQF's and Fusion's on the same
-  samples beside (their rows: no BROAD or instruction columns).
-Prints two markdown tables; progress on stderr. Needs valgrind for the instruction columns.
+  samples beside (their rows: no BROAD or instruction columns);
+- for M, simulated recordings of the magnetometer channel's mechanisms: bench/robustness.py's default motion (300 s)
+  with ten times the default magnetometer noise (3 uT per sample; the steady heading error), and its cases of a
+  magnet parked near the moving sensor for 10 s and of a magnet of 0.3 times the Earth field attached in motion
+  (the largest heading error after the start), with VQF's and Fusion's beside.
+Prints three markdown tables; progress on stderr. Needs valgrind for the instruction columns.
 """
 import argparse
 import shutil
@@ -34,7 +42,10 @@ from speed import DEFAULT_TRIAL, RATES, driver_command, per_update, recording, s
 
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s, correction_period
 BIAS_PERIODS = (0.0, 0.2, 0.5, 1.0, 2.0)  # s, bias_update_period
+HEADING_PERIODS = (0.0, 0.2, 0.5, 1.0, 2.0)  # s, heading_update_period
 BIAS_CASE = "bias 0.5°/s each axis"  # bench/robustness.py's case
+NOISY_MAG_DENSITY = 0.3  # µT/√Hz: ten times the simulator's default magnetometer noise (3 µT per sample at 100 Hz)
+MAGNET_CASES = ("magnet 10 s", "attached magnet 0.3x in motion")  # bench/robustness.py's cases
 
 
 def broad_means(trials, name, value):
@@ -56,6 +67,13 @@ def simulated_bias_cases():
     return [case, replace(case, name=f"{BIAS_CASE}, still for {robustness.AT_REST_UNTIL:g} s", settings=at_rest)]
 
 
+def simulated_heading_cases():
+    """The default motion with NOISY_MAG_DENSITY, and bench/robustness.py's MAGNET_CASES."""
+    noisy = replace(robustness.lasting(robustness.MOTION, 300.0), mag_noise_density=NOISY_MAG_DENSITY)
+    return ([robustness.Case(f"magnetometer noise {NOISY_MAG_DENSITY * 10:g} µT per sample", noisy)]
+            + [robustness.case_named(name) for name in MAGNET_CASES])
+
+
 def simulated_cells(cases, params=(), peer=None):
     """'tilt / heading steady (deg), bias error (deg/s)' of each case, for sepahrs with `params` or for `peer`."""
     cells = []
@@ -64,6 +82,13 @@ def simulated_cells(cases, params=(), peer=None):
         bias = "—" if f["final_bias_error"] is None else f"{f['final_bias_error']:.4f}"
         cells.append(f"{f['tilt_steady']:.3f} / {f['heading_steady']:.3f}, {bias}")
     return cells
+
+
+def heading_cells(cases, params=(), peer=None):
+    """The heading error (deg) of each simulated_heading_cases case: steady for the first, the peak after the
+    start for the magnets."""
+    figures = [robustness.evaluated(case, params, peer).figures for case in cases]
+    return [f"{f['heading_steady' if k == 0 else 'heading_peak']:.3f}" for k, f in enumerate(figures)]
 
 
 def parameter_rows(trials, driver, samples, name, values):
@@ -88,6 +113,8 @@ def main(argv=None):
                         help=f"BROAD recordings or folders (default {DEFAULT_HELP})")
     parser.add_argument("--periods", nargs="+", type=float, default=PERIODS, help="correction periods, s")
     parser.add_argument("--bias-periods", nargs="+", type=float, default=BIAS_PERIODS, help="bias update periods, s")
+    parser.add_argument("--heading-periods", nargs="+", type=float, default=HEADING_PERIODS,
+                        help="magnetometer channel periods, s")
     args = parser.parse_args(argv)
     trials = load_trials(broad_paths(parser, args.paths))
     counting = shutil.which("valgrind") is not None
@@ -98,6 +125,7 @@ def main(argv=None):
         samples = samples_file(Path(build), *recording(DEFAULT_TRIAL)[:3])
         periods = parameter_rows(trials, driver, samples, "correction_period", args.periods)
         bias_periods = parameter_rows(trials, driver, samples, "bias_update_period", args.bias_periods)
+        heading_periods = parameter_rows(trials, driver, samples, "heading_update_period", args.heading_periods)
     cases = simulated_bias_cases()
     header = "total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz"
     print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update "
@@ -118,6 +146,16 @@ def main(argv=None):
         print(f"multirate: {note}", file=sys.stderr)
     for peer in peers:
         print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(simulated_cells(cases, peer=peer))} |")
+    heading_cases = simulated_heading_cases()
+    print(f"\nThe magnetometer channel's period (the heading-offset form); simulated (bench/robustness.py, 100 Hz): "
+          f"heading error (deg), steady with the noisy magnetometer, the peak after the start with the magnets\n")
+    print(f"| heading_update_period (s) | {header} | {' | '.join(case.name for case in heading_cases)} |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for value, figures, counts in heading_periods:
+        print(f"{row_cells(value, figures, counts)} "
+              f"{' | '.join(heading_cells(heading_cases, (('heading_update_period', value),)))} |")
+    for peer in peers:
+        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(heading_cells(heading_cases, peer=peer))} |")
     return 0
 
 

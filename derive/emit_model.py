@@ -10,7 +10,7 @@ import math
 
 from . import status
 from .estimator import LAYOUTS
-from .kernels import FILTER_ROLES, filter_combinations
+from .kernels import FILTER_ROLES, filter_combinations, has_role
 from .parameters import BY_NAME, CHOICES, GROUPS, PARAMETERS, PRESETS
 from .schemes import SCHEMES_OF_FORM
 
@@ -187,9 +187,10 @@ def c_kernel_table_declarations(kernels_by_name):
     """The header part of the kernel table: sepahrs_filter_kernels and sepahrs_filter_kernels_of."""
     from .emit_c import declarations
 
-    form, scheme = filter_combinations()[0]
-    out = ["/* The filter kernels of one attitude form and scheme, by role. */", "typedef struct {"]
+    out = ["/* The filter kernels of one attitude form and scheme, by role (correct_heading NULL in the forms whose",
+           " * correction runs their magnetometer channel). */", "typedef struct {"]
     for role, pattern in FILTER_ROLES.items():
+        form, scheme = next((f, s) for f, s in filter_combinations() if has_role(role, f))
         kernel = kernels_by_name[pattern.format(form=form, scheme=scheme)]
         out.append(f"    void (*{role})({', '.join(declarations(kernel))});")
     out += ["} sepahrs_filter_kernels;", "",
@@ -214,7 +215,8 @@ def c_kernel_table_code():
            "const sepahrs_filter_kernels *sepahrs_filter_kernels_of(sepahrs_attitude attitude, sepahrs_scheme scheme)",
            "{"]
     for form, scheme in filter_combinations():
-        names = [f"sepahrs_{pattern.format(form=form, scheme=scheme)}" for pattern in FILTER_ROLES.values()]
+        names = [f"sepahrs_{pattern.format(form=form, scheme=scheme)}" if has_role(role, form) else "0"
+                 for role, pattern in FILTER_ROLES.items()]
         names = [f"CALIBRATION_KERNEL({name})" if role == "calibrate" else name
                  for role, name in zip(FILTER_ROLES, names)]
         out += [f"    static const sepahrs_filter_kernels {form}_{scheme} = {{", "        " + ",\n        ".join(names),
@@ -296,7 +298,8 @@ def python_model(model_hash):
             "FILTER_KERNELS = {"]
     for form, scheme in filter_combinations():
         out.append(f"    ({form!r}, {scheme!r}): {{" + ", ".join(
-            f"{role!r}: 'sepahrs_{pattern.format(form=form, scheme=scheme)}'" for role, pattern in FILTER_ROLES.items())
+            f"{role!r}: 'sepahrs_{pattern.format(form=form, scheme=scheme)}'" for role, pattern in FILTER_ROLES.items()
+            if has_role(role, form))
             + "},")
     out += ["}", "", "", "class CParams(ctypes.Structure):",
             '    """The C sepahrs_params in double precision, field by field (enums and booleans are C ints)."""',

@@ -2,8 +2,9 @@
 
 Every sample the gyroscope channel steps the attitude and sums the accelerometer in the attitude's
 navigation frame (`predicted`); once per correction interval T the accelerometer channel corrects the tilt
-and measures the gyro bias, then the magnetometer channel corrects the heading (`corrected`); every
-bias_update_period the bias's Kalman filter updates on the latest measurement (`bias_updated`). The
+and measures the gyro bias, then the magnetometer channel corrects the heading (`corrected`; in the
+heading-offset form every heading_update_period, `heading_corrected`); every bias_update_period the bias's
+Kalman filter updates on the latest measurement (`bias_updated`). The
 accelerometer channel takes no magnetometer input and runs first, and everything the
 magnetometer channel does keeps column 3 (the separated schemes' stage, the turns about up by
 the heading bias and at rest, the calibration of its own input): nothing the magnetometer sees
@@ -44,6 +45,11 @@ STORED = {"dcm": "dcm", "quaternion": "quaternion", "heading_offset": "quaternio
 # The form of the 9D attitude the magnetometer channel turns: the heading-offset form's is "turned_quaternion", the
 # pair (6D quaternion, turn) of [w 0 0 z] (x) q, so that its turns about up compose with the offset's.
 NINE_D = {"dcm": "dcm", "quaternion": "quaternion", "heading_offset": "turned_quaternion"}
+# The forms whose magnetometer channel is a kernel of its own (heading_corrected), run every heading_update_period:
+# the heading-offset form's writes its offset alone, so it runs at a rate of its own. The other forms' turns the
+# stored attitude, which the accelerometer stage of the same interval has to have corrected first ((14), then
+# (15)), so it stays in their correction.
+OWN_HEADING_KERNEL = ("heading_offset",)
 # The accelerometer low-pass, started as the mean of its first tau_acc s, is settled for the bias filter after
 # this many tau_acc (the filter's own transient from the mean has halved).
 LOWPASS_SETTLING = 1.5
@@ -65,8 +71,8 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
     Part("interval_acc_count", 1, "-", "their count"),
     Part("interval_saturated", 1, "-", "1 if a step since the last correction was clipped or limited "
          "(GYR_SATURATED): the interval's rotation is then no bias measurement"),
-    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the "
-         "heading is aligned), as read"),
+    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the heading "
+         "is aligned), as read"),
     Part("mag_latest_valid", 1, "-", "1 if there is one"),
     Part("mag_latest_rotation", 3, "rad", "the sum of the step rotation vectors since that sample, by whose "
          "rotation the correction carries it into its own sample's frame (latest_mag)"),
@@ -93,6 +99,12 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
          "or in motion with the low-pass settled, the stage not gated, its turn within BIAS_CORRECTION_MAX and no "
          "step saturated (period_measurement)"),
     Part("bias_interval", 1, "s", "time since the bias filter's last update, counted at the corrections"),
+    Part("heading_interval", 1, "s", "time since the magnetometer channel's last run, counted at the corrections (in "
+         "the forms with a kernel of their own for it, OWN_HEADING_KERNEL)"),
+    Part("heading_mag_sum", 3, "mag units", "the sum of the magnetometer samples with heading information since its "
+         "last run, one per correction (the interval's latest, calibrated), each in the navigation frame of the 9D "
+         "attitude its correction left"),
+    Part("heading_mag_count", 1, "-", "their count"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
     Part("acc_drift", 3, "m/s^2", "the rest detector's low-passed deviation of the accelerometer from acc_lp"),
@@ -142,6 +154,8 @@ CORRECTION_TUNING = Layout("correction_tuning", "what the corrections need for a
          "tilt's target, and the bias measurement's M and L)"),
     Part("bias_update_end", 1, "s", "the bias filter's update is due at the correction at which its bias_interval "
          "reaches this: half an interval short of bias_update_period"),
+    Part("heading_update_end", 1, "s", "the magnetometer channel's kernel is due at the correction at which "
+         "heading_interval reaches this: half an interval short of heading_update_period"),
     Part("k_field_reference", 1, "-", "low-pass factor of the field reference and candidate"),
     Part("mag_norm_th", 1, "-", "the field monitor's norm threshold (inf: off)"),
     Part("mag_sin_dip_th", 1, "-", "the sine of its dip threshold (inf: off)"),
@@ -156,6 +170,10 @@ BIAS_LOWPASSES = ("bias_lowpass_matrix", "bias_lowpass_matrix_rate", "bias_lowpa
 BIAS_MEASUREMENT = ("bias_turn", "bias_up", "bias_weight")
 # The bias filter's estimate in MEMORY, in the order bias_kalman_updated returns it.
 BIAS_ESTIMATE = ("bias", "bias_covariance")
+# The magnetometer channel's state in MEMORY, in the order magnetometer_channel takes and returns it: the field
+# monitor's, and the heading's.
+MONITOR = ("field_reference", "field_candidate", "candidate_time", "disturbed_time")
+HEADING = ("heading_rate", "heading_time", "calibration_state")
 LAYOUTS = (MOTION, MEMORY, SAMPLE, SAMPLE_TUNING, CORRECTION_TUNING, OUTCOME)
 
 
@@ -289,7 +307,8 @@ def correction_tuning(p, interval):
         k_field_reference=gain_for(interval, p.tau_field_reference),
         mag_norm_th=ca.if_else(p.mag_rejection, p.mag_norm_th, ca.inf),
         mag_sin_dip_th=ca.if_else(dip_on, sine(p.mag_dip_th), ca.inf),
-        acc_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_update_end=p.bias_update_period - interval / 2)
+        acc_lowpass=lowpass_coefficients(p.tau_acc, interval), bias_update_end=p.bias_update_period - interval / 2,
+        heading_update_end=p.heading_update_period - interval / 2)
 
 
 def bias_noises(p, interval):
@@ -544,25 +563,22 @@ def heading_turn(heading_rate, up, interval_rotation, at_rest, interval):
     return heading_rate * interval + at_rest * ca.dot(interval_rotation, up)
 
 
-def magnetometer_channel(form, scheme, p, tuning, attitude_hat, tilted, rest_time, starting, interval_rotation,
-                         mag_latest, mag_latest_valid, monitor, heading):
-    """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected):
-    the tilted attitude turned about up (heading_turn); the interval's latest magnetometer sample checked against
-    the predicted up; the field monitor on the field seen in the tilted frame (restarted on it, with the heading,
-    when a new calibration has just been taken); the scheme's magnetometer stage (15) weighted by the monitor,
-    with the fast start's gain (its average and the monitor restarted while the tilt is `starting`: a field seen
-    about a tilt still settling is no sample to average or to compare with); and the heading rate
-    (heading_rate_learned). Takes no accelerometer
-    input but the rest time and the start, and every change it makes keeps the tilt (the separated schemes'
-    stage, the turn)."""
+def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest_time, starting, mag_latest,
+                         mag_latest_valid, monitor, heading):
+    """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected) of
+    the attitude `turned` (the corrected one, turned about its unit `up` by heading_turn): the magnetometer sample
+    mag_latest (body axes, calibrated) checked against the predicted up (of attitude_hat); the field monitor on the field seen about `up`
+    (restarted on it, with the heading, when a new calibration has just been taken); the scheme's magnetometer
+    stage (15) weighted by the monitor, with the fast start's gain (its average and the monitor restarted while
+    the tilt is `starting`: a field seen about a tilt still settling is no sample to average or to compare with);
+    and the heading rate (heading_rate_learned), all for the tuning's interval. Takes no accelerometer input but
+    the rest time and the start, and every change it makes keeps the tilt (the separated schemes' stage)."""
     heading_rate, heading_time, calibration_state = heading
     interval = tuning["interval"]
     informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
     mag_valid = mag_latest_valid * informative
     mag = ca.if_else(mag_valid, mag_latest, ca.SX.zeros(3))
-    up = normalized_or(up_of(form, tilted), up_of(form, attitude_hat))
     at_rest = rest_time >= p.rest_min_time
-    turned = turned_about_up(form, tilted, heading_turn(heading_rate, up, interval_rotation, at_rest, interval))
     field = field_components(mag, up)
     recalibrated = mag_valid * (calibration_state == 1)  # a new magnetometer, as it were: restart on its field
     monitor = monitor_restarted(p, monitor, field, mag_valid * ca.fmax(recalibrated, starting))  # 0/1: either
@@ -637,10 +653,12 @@ def mag_calibration_report(p, memory):
 
 def corrected(form, scheme, p, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
-    accelerometer channel, then the magnetometer channel (ACC_REJECTED where gated, AT_REST, MAG_DISTURBED,
-    MAG_REJECTED; in the heading-offset form on the 9D attitude as the pair (6D quaternion, offset), so its turns
-    about up, method 2's exact one included, compose with the offset), the bias measurement kept for
-    bias_updated, the low-pass re-expressed in the corrected attitude's frame, and the next interval started.
+    accelerometer channel (ACC_REJECTED where gated, AT_REST), the heading turned about the corrected up
+    (heading_turn), then the magnetometer channel (MAG_DISTURBED, MAG_REJECTED) on the interval's latest
+    magnetometer sample (in OWN_HEADING_KERNEL's forms the sample summed for heading_corrected instead, in the
+    corrected 9D frame, MAG_REJECTED if it has no heading information); the bias measurement kept for bias_updated,
+    the low-pass re-expressed in the corrected attitude's frame, and the next interval started. In the
+    heading-offset form the 9D attitude is the pair (6D quaternion, offset), so its turns about up go to the offset.
     Invalid (SAMPLE_REJECTED) if the result is not orthonormal or not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     attitude_hat = attitude_of(form, m["attitude"])
@@ -655,30 +673,67 @@ def corrected(form, scheme, p, tuning, motion, memory):
         (rate_mean, acc_mean, m["interval_acc_count"], m["interval_saturated"]), (r["tilt_time"], r["start_samples"]))
     measurement = period_measurement(measurement, r["bias_weight"], r["bias_interval"])
     turn = r["heading_offset"]
-    # the heading-offset form's 9D attitude is the pair (6D quaternion, turn): its magnetometer channel turns the turn
+    # the heading-offset form's 9D attitude is the pair (6D quaternion, turn): its turns about up turn the turn
     nine_d = (lambda q: (q, turn)) if form == "heading_offset" else (lambda q: q)
-    attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
-        NINE_D[form], scheme, p, t, nine_d(attitude_hat), nine_d(tilted), rest[3], starting, m["interval_rotation"],
-        latest_mag(motion, memory), m["mag_latest_valid"],
-        (r["field_reference"], r["field_candidate"], r["candidate_time"], r["disturbed_time"]),
-        (r["heading_rate"], r["heading_time"], r["calibration_state"]))
+    up = normalized_or(up_of(STORED[form], tilted), up_of(STORED[form], attitude_hat))
+    attitude = turned_about_up(NINE_D[form], nine_d(tilted),
+                               heading_turn(r["heading_rate"], up, m["interval_rotation"], at_rest, t["interval"]))
+    counted = dict(tilt_time=r["tilt_time"] + t["interval"], bias_interval=r["bias_interval"] + t["interval"],
+                   start_samples=r["start_samples"] + starting * m["interval_acc_count"])
+    monitor, heading = [r[name] for name in MONITOR], [r[name] for name in HEADING]
+    disturbed = mag_rejected = 0
+    if form not in OWN_HEADING_KERNEL:  # the tilt's time counted with this interval, as heading_corrected sees it
+        attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
+            NINE_D[form], scheme, p, t, nine_d(attitude_hat), attitude, up, rest[3],
+            counted["tilt_time"] < p.tau_acc, latest_mag(motion, memory), m["mag_latest_valid"], monitor, heading)
     if form == "heading_offset":  # the magnetometer's turns about up went to the offset; the 6D attitude is tilted's
         turn, attitude = attitude[1], normalized_quaternion(tilted)
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
-    motion = interval_restarted(MOTION.updated(motion, **attitude_parts(form, attitude, turn)))
-    counted = dict(tilt_time=r["tilt_time"] + t["interval"], bias_interval=r["bias_interval"] + t["interval"],
-                   start_samples=r["start_samples"] + starting * m["interval_acc_count"])
+    parts = attitude_parts(form, attitude, turn)
+    if form in OWN_HEADING_KERNEL:  # the sample summed for heading_corrected, in the corrected 9D attitude's frame
+        mag_nav = rotated_by_quaternion(parts["quaternion"], latest_mag(motion, memory))
+        usable = m["mag_latest_valid"] * mag_informative(ca.DM([0, 0, 1]), mag_nav, p.mag_min_horizontal)
+        mag_rejected = m["mag_latest_valid"] * (1 - usable)
+        counted.update(heading_interval=r["heading_interval"] + t["interval"],
+                       heading_mag_sum=r["heading_mag_sum"] + ca.if_else(usable, mag_nav, ca.SX.zeros(3)),
+                       heading_mag_count=r["heading_mag_count"] + usable)
+    motion = interval_restarted(MOTION.updated(motion, **parts))
     memory = MEMORY.updated(memory, **dict(zip(BIAS_LOWPASSES, bias_lowpasses)),
                             **dict(zip(BIAS_MEASUREMENT, measurement)), **counted, acc_lowpass=lowpass[0],
                             acc_lowpass_rate=lowpass[1], gyr_lp=rest[0], acc_lp=rest[1], acc_drift=rest[2],
-                            rest_time=rest[3], field_reference=monitor[0], field_candidate=monitor[1],
-                            candidate_time=monitor[2], disturbed_time=monitor[3], heading_rate=heading[0],
-                            heading_time=heading[1], calibration_state=heading[2], heading_offset=turn)
+                            rest_time=rest[3], **dict(zip(MONITOR, monitor)), **dict(zip(HEADING, heading)),
+                            heading_offset=turn)
     valid = (orthonormal(form, attitude, p.orthonormality_tolerance)
              * finite_sum([*bias_lowpasses, *measurement, *rest, *monitor, *heading, turn, *lowpass,
                            *counted.values()]))
     flags = status.bits(ACC_REJECTED=1 - acc_weight, MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed,
                         AT_REST=at_rest)
+    return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),
+                                        valid=valid)
+
+
+def heading_corrected(form, scheme, p, tuning, motion, memory):
+    """(motion, memory, outcome): the magnetometer channel of OWN_HEADING_KERNEL's forms (MAG_DISTURBED,
+    MAG_REJECTED), which the runtime runs after the correction at which heading_interval reaches the tuning's
+    heading_update_end, with the tuning of that interval: on the mean of the magnetometer samples the corrections
+    summed since its last run (each in the 9D frame its correction left: a mean of their headings, so the errors
+    of single samples average out as with a stage at every correction), in the body axes of the corrected
+    attitude, turning the heading offset alone (the 6D attitude is kept bit for bit); the sum and
+    heading_interval restarted. Invalid (SAMPLE_REJECTED, the state kept) if the result is not finite."""
+    m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
+    q = attitude_of(STORED[form], m["attitude"])
+    attitude = (q, r["heading_offset"])
+    count = r["heading_mag_count"]
+    mag = dcm_of(NINE_D[form], attitude) @ (r["heading_mag_sum"] / ca.fmax(count, 1))
+    (_, turn), monitor, heading, disturbed, mag_rejected = magnetometer_channel(
+        NINE_D[form], scheme, p, t, attitude, attitude, up_of(STORED[form], q), r["rest_time"],
+        r["tilt_time"] < p.tau_acc, mag, count > 0, [r[name] for name in MONITOR], [r[name] for name in HEADING])
+    motion = MOTION.updated(motion, **attitude_parts(form, q, turn))
+    memory = MEMORY.updated(memory, **dict(zip(MONITOR, monitor)), **dict(zip(HEADING, heading)),
+                            heading_offset=turn, heading_interval=0, heading_mag_sum=ca.SX.zeros(3),
+                            heading_mag_count=0)
+    valid = finite_sum([*monitor, *heading, turn])
+    flags = status.bits(MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),
                                         valid=valid)
 

@@ -118,7 +118,13 @@ def frame_kernels():
 # The filter kernels of one attitude form and scheme by role (the runtimes pick them once, at init).
 FILTER_ROLES = {"reset": "filter_reset_{form}", "start": "filter_start_{form}", "predict": "filter_predict_{form}",
                 "align_heading": "filter_align_heading_{form}", "correct": "filter_correct_{form}_{scheme}",
-                "calibrate": "filter_calibrate_{form}"}
+                "calibrate": "filter_calibrate_{form}", "correct_heading": "filter_mag_channel_{form}_{scheme}"}
+
+
+def has_role(role, form):
+    """True if the form has a kernel for the role: the magnetometer channel's own kernel only in the forms that
+    run it at a rate of its own (estimator.OWN_HEADING_KERNEL)."""
+    return role != "correct_heading" or form in estimator.OWN_HEADING_KERNEL
 
 
 def filter_combinations():
@@ -165,6 +171,12 @@ def filter_kernels():
                            lambda p, t, m, r, form=form, scheme=scheme: estimator.corrected(form, scheme, p, t, m, r),
                            f"the corrections of an interval, scheme {scheme}", "filter")
                     for scheme in schemes.SCHEMES_OF_FORM[form]]
+        kernels += [Kernel(f"filter_mag_channel_{form}_{scheme}", (PARAMS, "correction_tuning") + state,
+                           ("motion_next", "memory_next", "outcome"),
+                           lambda p, t, m, r, form=form, scheme=scheme: estimator.heading_corrected(form, scheme, p, t,
+                                                                                                   m, r),
+                           f"the magnetometer channel, scheme {scheme}, every heading_update_period", "filter")
+                    for scheme in schemes.SCHEMES_OF_FORM[form] if has_role("correct_heading", form)]
     return kernels
 
 

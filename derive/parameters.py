@@ -105,6 +105,14 @@ PARAMETERS = (
           MAG),
     _real("heading_bias_clip", math.radians(4), "rad/s", "[0, inf]", "largest |heading rate|: the rest "
           "detector takes rotations up to bias_clip about each body axis for a bias", MAG),
+    _real("heading_update_period", 0.5, "s", "[0, inf)", "in the heading-offset form the magnetometer channel (the "
+          "stage (15), the field monitor, the heading rate's learning) runs on the first correction at which this "
+          "much time has passed since its last, with the gains of the whole time, on the mean of the samples the "
+          "corrections took since then (the interval's latest each, in the navigation frame): errors of single "
+          "samples average out as with a stage at every correction (0: every correction; the other forms correct "
+          "the heading at every correction). The turns about up by the heading rate and at rest still apply at "
+          "every correction. Up to 0.5 s the heading follows as with a run at every correction; the monitor sees "
+          "the period's mean, into which a disturbance that starts within the period enters diluted", MAG),
     _bool("mag_fast_start", True, "true: after the heading is (re)aligned the magnetometer stage averages: K_m = "
           "max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of "
           "keeping the first sample's", MAG),

@@ -13,6 +13,8 @@ HEADING_ALIGNED = LAYOUTS["memory"]["heading_aligned"][0]
 INTERVAL_END = LAYOUTS["sample_tuning"]["interval_end"][0]
 BIAS_INTERVAL = LAYOUTS["memory"]["bias_interval"][0]
 BIAS_UPDATE_END = LAYOUTS["correction_tuning"]["bias_update_end"][0]
+HEADING_INTERVAL = LAYOUTS["memory"]["heading_interval"][0]
+HEADING_UPDATE_END = LAYOUTS["correction_tuning"]["heading_update_end"][0]
 ATTITUDE, QUATERNION = LAYOUTS["motion"]["attitude"], LAYOUTS["motion"]["quaternion"]
 BIAS, FIELD = LAYOUTS["memory"]["bias"], LAYOUTS["memory"]["field_reference"]
 BIAS_COVARIANCE = LAYOUTS["memory"]["bias_covariance"]
@@ -73,9 +75,10 @@ class PythonBackend:
         self.motion, self.memory = self.kernels["reset"](params)
         self.sample_tuning = [0.0] * SIZES["sample_tuning"]
         self.correction_tuning = [0.0] * SIZES["correction_tuning"]
+        self.heading_tuning = [0.0] * SIZES["correction_tuning"]
         self.interval_time = 0.0
         self.unobserved_time = 0.0
-        self.correction_status = OK
+        self.correction_status = self.heading_status = OK
         self.initialised = False
 
     def adopted(self, result):
@@ -104,6 +107,18 @@ class PythonBackend:
     def initialisation_flag(self):
         return OK if self.initialised else NOT_INITIALISED
 
+    def heading_corrected(self):
+        """The magnetometer channel, in the forms that run it in a kernel of its own, with the tuning of the time
+        since its last run; the flags of a valid run are held until the next."""
+        p, interval = self.params, self.memory[HEADING_INTERVAL]
+        if self.heading_tuning[0] != interval:
+            self.heading_tuning = kernels.sepahrs_filter_correction_tuning(p, interval)
+        kernel = self.kernels["correct_heading"]
+        status, valid = self.adopted(kernel(p, self.heading_tuning, self.motion, self.memory))
+        if valid:
+            self.heading_status = status
+        return status
+
     def corrected(self):
         """The corrections of the interval that ends with this sample; on an invalid result the prediction is
         kept and the next interval starts."""
@@ -122,7 +137,10 @@ class PythonBackend:
         if p.mag_calibration:  # on the interval just corrected: the motion of before
             status |= self.adopted_memory(self.kernels["calibrate"](p, self.correction_tuning, before, self.memory))
         self.correction_status = status
-        return status
+        due = self.memory[HEADING_INTERVAL] >= self.correction_tuning[HEADING_UPDATE_END]
+        if "correct_heading" in self.kernels and due:
+            status |= self.heading_corrected()
+        return status | self.heading_status
 
     def heading_aligned(self, sample):
         """The heading's alignment by the sample's magnetometer, about the estimated up."""
@@ -141,7 +159,7 @@ class PythonBackend:
         status |= RESTARTED if self.initialised else OK
         self.initialised = True
         self.unobserved_time = self.interval_time = 0.0
-        self.correction_status = OK
+        self.correction_status = self.heading_status = OK
         if self.memory[HEADING_ALIGNED] == 0 and sample[-2]:
             status |= self.heading_aligned(sample)
         return status, True
@@ -162,7 +180,8 @@ class PythonBackend:
         if not valid:
             return status
         self.interval_time += dt
-        status |= self.correction_status if self.interval_time < self.sample_tuning[INTERVAL_END] else self.corrected()
+        status |= (self.correction_status | self.heading_status if self.interval_time < self.sample_tuning[INTERVAL_END]
+                   else self.corrected())
         if heading_pending and mag_valid and not status & SAMPLE_REJECTED:
             status |= self.heading_aligned(sample)
         return status

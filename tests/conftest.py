@@ -234,6 +234,9 @@ class Trial:
             "bias_lowpass": lambda: rng.normal(0.0, 0.01, 3), "bias_lowpass_rate": lambda: rng.normal(0.0, 0.002, 3),
             "bias_turn": lambda: rng.normal(0.0, 0.003, 3), "bias_up": lambda: self.C_true[:, 2],
             "bias_weight": lambda: rng.integers(0, 2, 1), "bias_interval": lambda: rng.uniform(0.01, 2.0, 1),
+            "heading_interval": lambda: rng.uniform(0.01, 2.0, 1), "heading_mag_count": lambda: rng.integers(0, 6, 1),
+            "heading_mag_sum": lambda: rng.uniform(0.0, 5.0) * (np.array([0.0, self.H, self.Z])
+                                                                + rng.normal(0.0, 0.05 * self.H, 3)),
             "heading_time": lambda: rng.uniform(0.0, 30.0, 1), "hard_iron": lambda: rng.normal(0.0, 0.05, 3),
             "soft_iron": lambda: np.array([1, 1, 1, 0, 0, 0]) + rng.normal(0.0, 0.03, 6),
             "field_norm": lambda: np.hypot(self.H, self.Z) * rng.choice([0.0, rng.uniform(0.8, 1.2)], 1),
@@ -267,7 +270,7 @@ class Trial:
         ranges = {"k_acc": (0.001, 0.5), "k_mag": (0.001, 0.1), "k_rest": (0.01, 0.2),
                   "k_field_reference": (0.001, 0.05), "mag_norm_th": (0.05, 0.3),
                   "mag_sin_dip_th": (0.05, 0.3), "k_heading_bias": (0.0, 0.001), "rest_drift_th": (0.001, 0.05),
-                  "bias_update_end": (-0.05, 1.0)}
+                  "bias_update_end": (-0.05, 1.0), "heading_update_end": (-0.05, 1.0)}
         parts = {name: (lambda lo_hi=lo_hi: rng.uniform(*lo_hi, 1)) for name, lo_hi in ranges.items()}
         return self._layout("correction_tuning", dict(parts, interval=lambda: self["interval"],
                                                       acc_lowpass=lambda: self._lowpass()))

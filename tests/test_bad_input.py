@@ -27,9 +27,11 @@ ZERO = [0.0, 0.0, 0.0]
 
 
 def aligned_estimator(backend, attitude="dcm", scheme="orthogonal", **kw):
-    """An estimator aligned by (8)-(9) at C0 from noise-free samples; corrections on every sample unless
-    correction_period is given (each sample's decisions then reach its own correction)."""
+    """An estimator aligned by (8)-(9) at C0 from noise-free samples; corrections, and the magnetometer channel, on
+    every sample unless correction_period and heading_update_period are given (each sample's decisions then reach
+    its own correction)."""
     kw.setdefault("correction_period", 0.0)
+    kw.setdefault("heading_update_period", 0.0)
     est = Estimator(scheme=scheme, attitude=attitude, backend=backend, **kw)
     assert est.update([0.0, 0.0, 0.0], ACC0, MAG0, dt=DT) == Status.OK
     return est
@@ -55,8 +57,9 @@ def layout_vector(est, layout):
 
 def filter_step(est, gyr, acc, mag):
     """(quaternion, bias, state) after the sequence the runtime documents, on the generated kernels: the sample's
-    prediction, then its corrections (correction_period 0) and the bias's update if it is due; a magnetometer
-    reading that is not finite is none."""
+    prediction, then its corrections (correction_period 0), the bias's update if it is due and the magnetometer
+    channel's kernel where the form has one (heading_update_period 0); a magnetometer reading that is not finite
+    is none."""
     p = est.params
     kernels = {role: getattr(K, name) for role, name in FILTER_KERNELS[(p.attitude, p.scheme)].items()}
     mag_valid = mag is not None and bool(np.all(np.isfinite(mag)))
@@ -70,6 +73,9 @@ def filter_step(est, gyr, acc, mag):
                 >= correction_tuning[LAYOUTS["correction_tuning"]["bias_update_end"][0]])
     if bias_due:
         memory, _ = K.sepahrs_filter_bias_updated(p, correction_tuning, memory)
+    if "correct_heading" in kernels:
+        heading_tuning = K.sepahrs_filter_correction_tuning(p, memory[LAYOUTS["memory"]["heading_interval"][0]])
+        motion, memory, _ = kernels["correct_heading"](p, heading_tuning, motion, memory)
     start, size = LAYOUTS["motion"]["quaternion"]
     if p.attitude == "dcm":  # the runtime's, after a correction (the quaternion forms' kernels set it)
         motion[start:start + size] = quaternion_of("dcm", np.array(motion[0:9]).reshape(3, 3, order="F"))
@@ -398,7 +404,7 @@ def test_late_heading_alignment_checks_the_magnetometer_against_the_up_after_the
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_strict_run_raises_with_index_and_reason_and_keeps_the_state(backend):
-    est = Estimator(backend=backend, strict=True, correction_period=0.0)  # every sample's magnetometer checked
+    est = Estimator(backend=backend, strict=True, correction_period=0.0, heading_update_period=0.0)  # every sample checked
     n = 10
     gyr, acc, mag = np.zeros((n, 3)), np.tile(ACC0, (n, 1)), np.tile(MAG0, (n, 1))
     mag[2] = NAN  # missing: not a rejection

@@ -91,6 +91,23 @@ def test_bias_updates_every_half_second_learn_the_bias_as_updates_at_every_corre
     assert tilt[0.5] <= 1.1 * tilt[0.0], tilt
 
 
+def test_the_heading_from_half_second_means_is_the_heading_of_a_stage_at_every_correction():
+    """The default heading_update_period (0.5 s) against the magnetometer channel at every correction (0 s), 120 s
+    of motion with ten times the default magnetometer noise (3 uT per sample): the heading's RMS error within
+    10 %. The channel runs on the mean of the samples the corrections summed in the navigation frame; the
+    magnetometer read once every 0.5 s instead, so that the channel sees one sample, has over twice the error."""
+    rec = simulate(SimulationSettings(duration=120.0, seed=6, mag_noise_density=0.3))
+    one_sample = np.full_like(rec.mag, np.nan)
+    one_sample[::50] = rec.mag[::50]
+    heading = {}
+    for name, period, mag in (("every correction", 0.0, rec.mag), ("means", 0.5, rec.mag),
+                              ("one sample", 0.5, one_sample)):
+        result = Estimator(heading_update_period=period).run(rec.gyr, rec.acc, mag, dt=DT)
+        heading[name] = rms(errors_deg(result, rec)["heading"][rec.t > 10.0])
+    assert heading["means"] <= 1.1 * heading["every correction"], heading
+    assert heading["one sample"] >= 2.0 * heading["means"], heading
+
+
 # ---------------------------------------------------------------- (b) magnetic disturbance
 
 HEADING_BOUND = 3.0  # deg, during the magnet's pass

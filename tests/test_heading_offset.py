@@ -86,12 +86,13 @@ def test_without_a_magnetometer_the_offset_stays_the_identity_and_the_run_is_the
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_with_a_magnetometer_it_is_the_dcm_form_s_method_2_to_second_order(backend):
-    """Both turn the heading by method 2 exactly; they differ in second order by the accelerometer stage's effect on
-    the heading (a minimal rotation here, (14) and the re-orthonormalisation there): within 1e-5. The quaternion
-    form's small-rotation stage agrees to first order: within 1e-4."""
+    """Both turn the heading by method 2 exactly (the heading-offset form's magnetometer channel at every correction,
+    as the others run it); they differ in second order by the accelerometer stage's effect on the heading (a
+    minimal rotation here, (14) and the re-orthonormalisation there): within 1e-5. The quaternion form's
+    small-rotation stage agrees to first order: within 1e-4."""
     r = recording()
-    q = {attitude: Estimator(attitude=attitude, backend=backend).run(r.gyr, r.acc, r.mag, dt=1.0 / r.rate).quaternion
-         for attitude in ("heading_offset", "dcm", "quaternion")}
+    q = {attitude: Estimator(attitude=attitude, backend=backend, heading_update_period=0.0).run(
+        r.gyr, r.acc, r.mag, dt=1.0 / r.rate).quaternion for attitude in ("heading_offset", "dcm", "quaternion")}
     for other, bound in (("dcm", 1e-5), ("quaternion", 1e-4)):
         signs = np.sign(np.sum(q["heading_offset"] * q[other], axis=1))[:, None]
         assert np.max(np.abs(q["heading_offset"] - signs * q[other])) < bound, other

@@ -250,8 +250,9 @@ def test_the_field_reference_is_learned_unless_fixed(backend):
     gyr, accs, mags = np.zeros((n, 3)), np.tile(acc, (n, 1)), np.tile(mag, (n, 1))
     adopting = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend)
     res = adopting.run(gyr, accs, mags, dt=DT)
-    # flagged from the first correction (0.1 s) on
-    assert np.all(res.status[12:2290] & Status.MAG_DISTURBED) and not np.any(res.status[2400:] & Status.MAG_DISTURBED)
+    # flagged from the magnetometer channel's first run (heading_update_period = 0.5 s) on
+    assert not np.any(res.status[:49] & Status.MAG_DISTURBED)
+    assert np.all(res.status[52:2290] & Status.MAG_DISTURBED) and not np.any(res.status[2400:] & Status.MAG_DISTURBED)
     assert adopting.field == pytest.approx((1.2 * H, 1.2 * Z), rel=1e-6)
     fixed = Estimator(estimate_field=False, field_horizontal=H, field_up=Z, backend=backend, mag_rejection=False,
                       tau_field_reference=math.inf)
@@ -385,7 +386,8 @@ def documented_tuning(params, dt, interval):
         "k_field_reference": [gain(p.tau_field_reference)],
         "mag_norm_th": [p.mag_norm_th if p.mag_rejection else math.inf],
         "mag_sin_dip_th": [math.sin(p.mag_dip_th) if dip_on else math.inf], "acc_lowpass": lowpass(interval),
-        "bias_update_end": [p.bias_update_period - interval / 2]}
+        "bias_update_end": [p.bias_update_period - interval / 2],
+        "heading_update_end": [p.heading_update_period - interval / 2]}
 
 
 # The low-pass's coefficients from exp, expm1 and sin: a few roundings each.
@@ -520,6 +522,29 @@ def test_the_bias_filter_updates_every_bias_update_period(backend, period, every
     # from the first measurement on (in motion: once the low-pass has settled, 4.5 s), on every every-th correction
     assert changed[0] % 10 == 0 and np.all(np.diff(changed) == 10 * every), changed[:12]
     assert len(changed) >= (len(rec.gyr) - 500) // (10 * every), changed
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("period, every", [(0.0, 1), (0.25, 3), (0.5, 5), (1.0, 10)])
+def test_the_magnetometer_channel_runs_every_heading_update_period(backend, period, every):
+    """In the heading-offset form the magnetometer channel's kernel runs on the first correction at which
+    heading_update_period has passed since its last (to within half an interval): at 100 Hz with corrections every
+    0.1 s, on every `every`-th correction. In motion and without a heading rate (tau_heading_bias = inf) only it
+    turns the heading offset, and it restarts the corrections' sum of magnetometer samples."""
+    rec = simulate(settings(12.0, seed=4))
+    est = Estimator(backend=backend, heading_update_period=period, tau_heading_bias=math.inf)
+    changed, counts = [], []
+    offset = est.state["heading_offset"].copy()
+    for k in range(len(rec.gyr)):
+        est.update(rec.gyr[k], rec.acc[k], rec.mag[k], dt=DT)
+        if not np.array_equal(est.state["heading_offset"], offset):
+            changed.append(k)
+        offset = est.state["heading_offset"].copy()
+        counts.append(est.state["heading_mag_count"][0])
+    # the alignment at the first sample, then every every-th correction
+    assert changed[0] == 0 and np.all(np.diff(changed) == 10 * every), changed[:12]
+    assert len(changed) == 1 + (len(rec.gyr) - 1) // (10 * every), changed
+    assert max(counts) == every - 1 and all(counts[k] == 0 for k in changed)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

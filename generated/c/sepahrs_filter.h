@@ -61,7 +61,7 @@ void sepahrs_filter_sample_tuning(const sepahrs_params *params, sepahrs_real dt,
 
 /* filter_correction_tuning: the corrections' tuning for a correction interval.
  * (interval) -> (correction_tuning)
- * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, mag_rejection, mag_dip_th, tau_heading_bias, rest_tilt_rate_th, gravity, tau_field_reference, mag_norm_th, tau_acc, bias_update_period */
+ * reads params->use_raw_gains, gain_acc, tau_acc_stage, gain_mag, tau_mag, tau_rest, mag_rejection, mag_dip_th, tau_heading_bias, rest_tilt_rate_th, gravity, tau_field_reference, mag_norm_th, tau_acc, bias_update_period, heading_update_period */
 void sepahrs_filter_correction_tuning(const sepahrs_params *params, sepahrs_real interval, sepahrs_correction_tuning *correction_tuning);
 
 /* filter_bias_updated: the gyro bias's Kalman update on the last correction's measurement.
@@ -180,8 +180,13 @@ void sepahrs_filter_align_heading_heading_offset(const sepahrs_params *params, c
 
 /* filter_correct_heading_offset_orthogonal: the corrections of an interval, scheme orthogonal.
  * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
- * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+ * reads params->tau_acc, rest_gyr_th, rest_acc_th, bias_clip, rest_min_time, gravity, acc_rejection, mag_min_horizontal */
 void sepahrs_filter_correct_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+
+/* filter_mag_channel_heading_offset_orthogonal: the magnetometer channel, scheme orthogonal, every heading_update_period.
+ * (correction_tuning, motion, memory) -> (motion_next, memory_next, outcome)
+ * reads params->tau_acc, mag_min_horizontal, rest_min_time, estimate_field, field_horizontal, field_up, new_field_time, max_rejection_time, long_rejection_weight, mag_fast_start, heading_bias_clip */
+void sepahrs_filter_mag_channel_heading_offset_orthogonal(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 
 /* smoother_fused_bias: the gyro bias of both passes, weighted by their information.
  * (bias_forward[3], covariance_forward[6], bias_backward[3], covariance_backward[6]) -> (bias[3]) */
@@ -209,7 +214,8 @@ void sepahrs_smoother_tilt_corrected(const sepahrs_real correction[4], const sep
  * (q_forward[4], q_6d[4]) -> (q_9d[4]) */
 void sepahrs_smoother_heading_kept(const sepahrs_real q_forward[4], const sepahrs_real q_6d[4], sepahrs_real q_9d[4]);
 
-/* The filter kernels of one attitude form and scheme, by role. */
+/* The filter kernels of one attitude form and scheme, by role (correct_heading NULL in the forms whose
+ * correction runs their magnetometer channel). */
 typedef struct {
     void (*reset)(const sepahrs_params *params, sepahrs_motion *motion, sepahrs_memory *memory);
     void (*start)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
@@ -217,6 +223,7 @@ typedef struct {
     void (*align_heading)(const sepahrs_params *params, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*correct)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
     void (*calibrate)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
+    void (*correct_heading)(const sepahrs_params *params, const sepahrs_correction_tuning *correction_tuning, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_memory *memory_next, sepahrs_outcome *outcome);
 } sepahrs_filter_kernels;
 
 /* The kernels of `attitude` with `scheme`; NULL where the scheme does not exist for the form, or is not

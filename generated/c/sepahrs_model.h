@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "11bdb75b892fb4cd"
+#define SEPAHRS_MODEL_HASH "8776c130d5519f87"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -95,6 +95,9 @@ typedef struct {
     sepahrs_real bias_up[3];            /* the predicted up at that correction, body axes */
     sepahrs_real bias_weight[1];        /* 1 if every correction since the bias filter's last update measured the bias: at rest, or in motion with the low-pass settled, the stage not gated, its turn within BIAS_CORRECTION_MAX and no step saturated (period_measurement) */
     sepahrs_real bias_interval[1];      /* s, time since the bias filter's last update, counted at the corrections */
+    sepahrs_real heading_interval[1];   /* s, time since the magnetometer channel's last run, counted at the corrections (in the forms with a kernel of their own for it, OWN_HEADING_KERNEL) */
+    sepahrs_real heading_mag_sum[3];    /* mag units, the sum of the magnetometer samples with heading information since its last run, one per correction (the interval's latest, calibrated), each in the navigation frame of the 9D attitude its correction left */
+    sepahrs_real heading_mag_count[1];  /* their count */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
     sepahrs_real acc_drift[3];          /* m/s^2, the rest detector's low-passed deviation of the accelerometer from acc_lp */
@@ -115,7 +118,7 @@ typedef struct {
     sepahrs_real calibration_last[3];   /* the last raw sample it used, in units of R */
     sepahrs_real calibration_state[1];  /* 0: no estimate in use yet; 1: the first just taken, the magnetometer channel to restart on it; 2: in use */
 } sepahrs_memory;
-#define SEPAHRS_MEMORY_SIZE 138
+#define SEPAHRS_MEMORY_SIZE 143
 typedef char sepahrs_memory_is_packed[sizeof(sepahrs_memory) == SEPAHRS_MEMORY_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_sample: one sample's readings. */
@@ -148,11 +151,12 @@ typedef struct {
     sepahrs_real rest_drift_th[1];      /* m/s^2, the rest detector's largest acc_drift */
     sepahrs_real acc_lowpass[4];        /* [c_y, c_x, c_v, c_rate] of the accelerometer low-pass at the interval's rate (the tilt's target, and the bias measurement's M and L) */
     sepahrs_real bias_update_end[1];    /* s, the bias filter's update is due at the correction at which its bias_interval reaches this: half an interval short of bias_update_period */
+    sepahrs_real heading_update_end[1]; /* s, the magnetometer channel's kernel is due at the correction at which heading_interval reaches this: half an interval short of heading_update_period */
     sepahrs_real k_field_reference[1];  /* low-pass factor of the field reference and candidate */
     sepahrs_real mag_norm_th[1];        /* the field monitor's norm threshold (inf: off) */
     sepahrs_real mag_sin_dip_th[1];     /* the sine of its dip threshold (inf: off) */
 } sepahrs_correction_tuning;
-#define SEPAHRS_CORRECTION_TUNING_SIZE 14
+#define SEPAHRS_CORRECTION_TUNING_SIZE 15
 typedef char sepahrs_correction_tuning_is_packed[sizeof(sepahrs_correction_tuning) == SEPAHRS_CORRECTION_TUNING_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_outcome: a kernel's verdict on its result. */
@@ -223,6 +227,15 @@ typedef struct {
     /* rad/s, [0, inf]; largest |heading rate|: the rest detector takes rotations up to bias_clip about each
      * body axis for a bias; default 0.0698132 */
     sepahrs_real heading_bias_clip;
+    /* s, [0, inf); in the heading-offset form the magnetometer channel (the stage (15), the field monitor,
+     * the heading rate's learning) runs on the first correction at which this much time has passed since its
+     * last, with the gains of the whole time, on the mean of the samples the corrections took since then (the
+     * interval's latest each, in the navigation frame): errors of single samples average out as with a stage
+     * at every correction (0: every correction; the other forms correct the heading at every correction). The
+     * turns about up by the heading rate and at rest still apply at every correction. Up to 0.5 s the heading
+     * follows as with a run at every correction; the monitor sees the period's mean, into which a disturbance
+     * that starts within the period enters diluted; default 0.5 */
+    sepahrs_real heading_update_period;
     /* true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s
      * of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's;
      * default true */

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "11bdb75b892fb4cd"
+MODEL_HASH = "8776c130d5519f87"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -56,6 +56,15 @@ class Params:
           field (inf: off); default 80
       heading_bias_clip: rad/s, [0, inf]; largest |heading rate|: the rest detector takes rotations up to
           bias_clip about each body axis for a bias; default 0.0698132
+      heading_update_period: s, [0, inf); in the heading-offset form the magnetometer channel (the stage
+          (15), the field monitor, the heading rate's learning) runs on the first correction at which this
+          much time has passed since its last, with the gains of the whole time, on the mean of the samples
+          the corrections took since then (the interval's latest each, in the navigation frame): errors of
+          single samples average out as with a stage at every correction (0: every correction; the other forms
+          correct the heading at every correction). The turns about up by the heading rate and at rest still
+          apply at every correction. Up to 0.5 s the heading follows as with a run at every correction; the
+          monitor sees the period's mean, into which a disturbance that starts within the period enters
+          diluted; default 0.5
       mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
           max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of
           keeping the first sample's; default true
@@ -166,6 +175,7 @@ class Params:
     tau_mag: float = 20.0
     tau_heading_bias: float = 80.0
     heading_bias_clip: float = 0.06981317007977318
+    heading_update_period: float = 0.5
     mag_fast_start: bool = True
     use_raw_gains: bool = False
     gain_acc: float = 0.0
@@ -218,6 +228,7 @@ PARAMETERS = {
     'tau_mag': ('real', 's', '(0, inf]', 'magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)'),
     'tau_heading_bias': ('real', 's', '(0, inf]', "heading rate: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)"),
     'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading rate|: the rest detector takes rotations up to bias_clip about each body axis for a bias'),
+    'heading_update_period': ('real', 's', '[0, inf)', "in the heading-offset form the magnetometer channel (the stage (15), the field monitor, the heading rate's learning) runs on the first correction at which this much time has passed since its last, with the gains of the whole time, on the mean of the samples the corrections took since then (the interval's latest each, in the navigation frame): errors of single samples average out as with a stage at every correction (0: every correction; the other forms correct the heading at every correction). The turns about up by the heading rate and at rest still apply at every correction. Up to 0.5 s the heading follows as with a run at every correction; the monitor sees the period's mean, into which a disturbance that starts within the period enters diluted"),
     'mag_fast_start': ('bool', '-', '', "true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's"),
     'use_raw_gains': ('bool', '-', '', 'true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants'),
     'gain_acc': ('real', '-', '[0, 1]', 'k_a of K_a = k_a I per correction, if use_raw_gains'),
@@ -286,6 +297,8 @@ def params_problem(p):
         return f"tau_heading_bias must be in (0, inf] s, got {p.tau_heading_bias!r}"
     if not (p.heading_bias_clip >= 0.0):
         return f"heading_bias_clip must be in [0, inf] rad/s, got {p.heading_bias_clip!r}"
+    if not (p.heading_update_period >= 0.0 and p.heading_update_period < math.inf):
+        return f"heading_update_period must be in [0, inf) s, got {p.heading_update_period!r}"
     if not (not p.use_raw_gains or (p.gain_acc >= 0.0 and p.gain_acc <= 1.0)):
         return f"gain_acc must be in [0, 1] (with use_raw_gains), got {p.gain_acc!r}"
     if not (not p.use_raw_gains or (p.gain_mag >= 0.0 and p.gain_mag <= 1.0)):
@@ -385,10 +398,10 @@ REJECTIONS = {
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
     'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'interval_saturated': (20, 1), 'mag_latest': (21, 3), 'mag_latest_valid': (24, 1), 'mag_latest_rotation': (25, 3)},
-    'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'bias_turn': (41, 3), 'bias_up': (44, 3), 'bias_weight': (47, 1), 'bias_interval': (48, 1), 'gyr_lp': (49, 3), 'acc_lp': (52, 3), 'acc_drift': (55, 3), 'rest_time': (58, 1), 'field_reference': (59, 2), 'field_candidate': (61, 2), 'candidate_time': (63, 1), 'disturbed_time': (64, 1), 'heading_aligned': (65, 1), 'heading_rate': (66, 1), 'heading_time': (67, 1), 'heading_offset': (68, 2), 'hard_iron': (70, 3), 'soft_iron': (73, 6), 'field_norm': (79, 1), 'calibration_coefficients': (80, 9), 'calibration_covariance': (89, 45), 'calibration_last': (134, 3), 'calibration_state': (137, 1)},
+    'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'bias_turn': (41, 3), 'bias_up': (44, 3), 'bias_weight': (47, 1), 'bias_interval': (48, 1), 'heading_interval': (49, 1), 'heading_mag_sum': (50, 3), 'heading_mag_count': (53, 1), 'gyr_lp': (54, 3), 'acc_lp': (57, 3), 'acc_drift': (60, 3), 'rest_time': (63, 1), 'field_reference': (64, 2), 'field_candidate': (66, 2), 'candidate_time': (68, 1), 'disturbed_time': (69, 1), 'heading_aligned': (70, 1), 'heading_rate': (71, 1), 'heading_time': (72, 1), 'heading_offset': (73, 2), 'hard_iron': (75, 3), 'soft_iron': (78, 6), 'field_norm': (84, 1), 'calibration_coefficients': (85, 9), 'calibration_covariance': (94, 45), 'calibration_last': (139, 3), 'calibration_state': (142, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'interval_end': (1, 1), 'rate_limit': (2, 1)},
-    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'acc_lowpass': (6, 4), 'bias_update_end': (10, 1), 'k_field_reference': (11, 1), 'mag_norm_th': (12, 1), 'mag_sin_dip_th': (13, 1)},
+    'correction_tuning': {'interval': (0, 1), 'k_acc': (1, 1), 'k_mag': (2, 1), 'k_heading_bias': (3, 1), 'k_rest': (4, 1), 'rest_drift_th': (5, 1), 'acc_lowpass': (6, 4), 'bias_update_end': (10, 1), 'heading_update_end': (11, 1), 'k_field_reference': (12, 1), 'mag_norm_th': (13, 1), 'mag_sin_dip_th': (14, 1)},
     'outcome': {'status': (0, 1), 'valid': (1, 1)},
 }
 SIZES = {name: sum(size for _, size in parts.values()) for name, parts in LAYOUTS.items()}
@@ -400,7 +413,7 @@ FILTER_KERNELS = {
     ('dcm', 'orthogonal'): {'reset': 'sepahrs_filter_reset_dcm', 'start': 'sepahrs_filter_start_dcm', 'predict': 'sepahrs_filter_predict_dcm', 'align_heading': 'sepahrs_filter_align_heading_dcm', 'correct': 'sepahrs_filter_correct_dcm_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_dcm'},
     ('quaternion', 'unseparated'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_unseparated', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
     ('quaternion', 'orthogonal'): {'reset': 'sepahrs_filter_reset_quaternion', 'start': 'sepahrs_filter_start_quaternion', 'predict': 'sepahrs_filter_predict_quaternion', 'align_heading': 'sepahrs_filter_align_heading_quaternion', 'correct': 'sepahrs_filter_correct_quaternion_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_quaternion'},
-    ('heading_offset', 'orthogonal'): {'reset': 'sepahrs_filter_reset_heading_offset', 'start': 'sepahrs_filter_start_heading_offset', 'predict': 'sepahrs_filter_predict_heading_offset', 'align_heading': 'sepahrs_filter_align_heading_heading_offset', 'correct': 'sepahrs_filter_correct_heading_offset_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_heading_offset'},
+    ('heading_offset', 'orthogonal'): {'reset': 'sepahrs_filter_reset_heading_offset', 'start': 'sepahrs_filter_start_heading_offset', 'predict': 'sepahrs_filter_predict_heading_offset', 'align_heading': 'sepahrs_filter_align_heading_heading_offset', 'correct': 'sepahrs_filter_correct_heading_offset_orthogonal', 'calibrate': 'sepahrs_filter_calibrate_heading_offset', 'correct_heading': 'sepahrs_filter_mag_channel_heading_offset_orthogonal'},
 }
 
 
@@ -417,6 +430,7 @@ class CParams(ctypes.Structure):
         ('tau_mag', ctypes.c_double),
         ('tau_heading_bias', ctypes.c_double),
         ('heading_bias_clip', ctypes.c_double),
+        ('heading_update_period', ctypes.c_double),
         ('mag_fast_start', ctypes.c_int),
         ('use_raw_gains', ctypes.c_int),
         ('gain_acc', ctypes.c_double),

@@ -140,6 +140,24 @@ sepahrs_status sepahrs_init(sepahrs_state *state, const sepahrs_params *params)
     return SEPAHRS_OK;
 }
 
+/* The magnetometer channel, in the forms that run it in a kernel of its own, with the tuning of the time since its
+ * last run; the flags of a valid run are held until the next. */
+static sepahrs_status heading_corrected(sepahrs_state *state)
+{
+    sepahrs_outcome outcome;
+    sepahrs_status status;
+    if (state->heading_tuning.interval[0] != memory(state)->heading_interval[0]) {
+        sepahrs_filter_correction_tuning(&state->params, memory(state)->heading_interval[0], &state->heading_tuning);
+    }
+    state->kernels->correct_heading(&state->params, &state->heading_tuning, motion(state), memory(state),
+                                    spare_motion(state), spare_memory(state), &outcome);
+    status = adopted(state, &outcome, 1);
+    if (outcome.valid[0] != 0) {
+        state->heading_status = status;
+    }
+    return status;
+}
+
 /* The corrections of the interval that ends with this sample; on an invalid result the prediction is kept
  * and the next interval starts. */
 static sepahrs_status corrected(sepahrs_state *state)
@@ -170,7 +188,11 @@ static sepahrs_status corrected(sepahrs_state *state)
         status |= adopted_memory(state, &outcome);
     }
     state->correction_status = status;
-    return status;
+    if (state->kernels->correct_heading != NULL &&
+        memory(state)->heading_interval[0] >= state->correction_tuning.heading_update_end[0]) {
+        status |= heading_corrected(state);
+    }
+    return status | state->heading_status;
 }
 
 /* The heading's alignment by the sample's magnetometer, about the estimated up. */
@@ -203,7 +225,7 @@ static int started(sepahrs_state *state, const sepahrs_sample *sample, sepahrs_s
     state->initialised = 1;
     state->unobserved_time = 0;
     state->interval_time = 0;
-    state->correction_status = SEPAHRS_OK;
+    state->correction_status = state->heading_status = SEPAHRS_OK;
     if (memory(state)->heading_aligned[0] == 0 && sample->mag_valid[0] != 0) {
         *status |= heading_aligned(state, sample);
     }
@@ -233,7 +255,9 @@ static sepahrs_status filtered(sepahrs_state *state, const sepahrs_sample *sampl
         return status;
     }
     state->interval_time += sample->dt[0];
-    status |= state->interval_time < state->sample_tuning.interval_end[0] ? state->correction_status : corrected(state);
+    status |= state->interval_time < state->sample_tuning.interval_end[0]
+                  ? state->correction_status | state->heading_status
+                  : corrected(state);
     if (heading_pending && sample->mag_valid[0] != 0 && !(status & SEPAHRS_SAMPLE_REJECTED)) {
         status |= heading_aligned(state, sample);
     }

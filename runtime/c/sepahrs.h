@@ -124,9 +124,11 @@ typedef struct {
     sepahrs_memory memory[2];                    /* what the corrections learn: bias, rest detector, field monitor */
     sepahrs_sample_tuning sample_tuning;         /* the prediction's tuning for the last dt */
     sepahrs_correction_tuning correction_tuning; /* the corrections' tuning for the last interval */
+    sepahrs_correction_tuning heading_tuning;    /* the magnetometer channel's, for the time between its runs */
     sepahrs_real interval_time;                  /* s, time since the last correction */
     sepahrs_real unobserved_time;                /* s, of the run of rejected or saturated samples now */
     sepahrs_status correction_status;            /* the last correction's flags, returned until the next */
+    sepahrs_status heading_status;               /* the magnetometer channel's last run's, held with them */
     int current_motion, current_memory;          /* 0 or 1: the halves that hold the estimate */
     int initialised;                             /* 1 once the tilt is aligned */
 } sepahrs_state;
