@@ -621,8 +621,9 @@ def mag_calibrated(form, p, tuning, motion, memory):
     after a valid correction, on the motion state of before it: the interval's latest raw sample, used if it had
     heading information against the predicted up, as in the correction). The calibration in use (hard_iron,
     soft_iron) follows the estimate once it has converged to a plausible one, and keeps the last such otherwise;
-    the first time it does, calibration_state becomes 1 and the next correction restarts the magnetometer
-    channel on the calibrated field. Invalid if it is not finite (a raw sample or hard iron near the largest real
+    the first time it does, calibration_state becomes 1 and the magnetometer channel's next run restarts on the
+    calibrated field (in OWN_HEADING_KERNEL's forms the corrections' sum of samples, calibrated with the old
+    calibration, restarted too: the restart sees the new one's samples alone). Invalid if it is not finite (a raw sample or hard iron near the largest real
     overflows the estimate's sums): MAG_REJECTED, the memory kept, so the state stays valid; only the
     magnetometer's data can do it, so it is the magnetometer's flag, not SAMPLE_REJECTED (the 6D filter, on the
     same samples without them, has none)."""
@@ -635,10 +636,14 @@ def mag_calibrated(form, p, tuning, motion, memory):
         p.mag_calibration_drift, t["interval"])
     hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
     take = plausible * converged(covariance, p.mag_calibration_std_max)
+    first = take * (r["calibration_state"] == 0)
     calibration = dict(calibration_coefficients=theta, calibration_covariance=covariance, calibration_last=last,
-                       calibration_state=ca.if_else(take * (r["calibration_state"] == 0), 1, r["calibration_state"]),
+                       calibration_state=ca.if_else(first, 1, r["calibration_state"]),
                        hard_iron=ca.if_else(take, hard_iron, r["hard_iron"]),
                        soft_iron=ca.if_else(take, soft_iron, r["soft_iron"]))
+    if form in OWN_HEADING_KERNEL:
+        calibration.update(heading_mag_sum=(1 - first) * r["heading_mag_sum"],
+                           heading_mag_count=(1 - first) * r["heading_mag_count"])
     valid = finite_sum(list(calibration.values()))
     return MEMORY.updated(memory, **calibration), outcome(valid, MAG_REJECTED=1 - valid)
 

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "8776c130d5519f87"
+MODEL_HASH = "8eb56167ea1d32c5"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {

@@ -40,7 +40,11 @@
  * rotation about up undone; the field monitor on the calibrated field; the scheme's magnetometer
  * stage (15); the heading bias's integral; the online magnetometer calibration if enabled). After the
  * correction at which bias_update_period has passed since its last, the bias kernel runs the gyro
- * bias's Kalman update on that correction's measurement. Nothing
+ * bias's Kalman update on that correction's measurement. In the heading-offset form the correction
+ * turns the heading offset about up and sums its magnetometer sample in the navigation frame, and
+ * the magnetometer channel's field monitor, stage and heading bias run in a kernel of their own after
+ * the correction at which heading_update_period has passed since its last, on the mean of those
+ * samples; its flags (SEPAHRS_MAG_DISTURBED) are held until its next run. Nothing
  * the magnetometer sees reaches the bias, the rest detector or the accelerometer stage, and the
  * turns about up keep column 3, so with the COLUMNS and ORTHOGONAL schemes the tilt of a 9D run
  * equals the 6D run's (bit for bit for the DCM). The paper's plain
@@ -61,10 +65,11 @@
  *   - magnetometer NULL or with a NaN or inf component (a NaN row in a batch): SEPAHRS_MAG_MISSING;
  *     the interval's latest accepted sample (carried) serves the next correction.
  *   - magnetometer zero or within asin(mag_min_horizontal) of the up vector, or overflowing:
- *     SEPAHRS_MAG_REJECTED, no magnetometer stage; checked for the interval's latest sample at each
- *     correction, against the predicted up (the flag is then held with the correction's others
- *     until the next one), and before the heading is aligned, against the accelerometer at the
- *     first sample and against the estimated up after the sample's step for a late alignment.
+ *     SEPAHRS_MAG_REJECTED, no magnetometer stage (in the heading-offset form: not in the mean);
+ *     checked for the interval's latest sample at each correction, against the predicted up (the
+ *     flag is then held with the correction's others until the next one), and before the heading is
+ *     aligned, against the accelerometer at the first sample and against the estimated up after the
+ *     sample's step for a late alignment.
  *     Disturbances of the field (a magnet, iron) are the field monitor's: SEPAHRS_MAG_DISTURBED.
  *   - a gap: a run of gap_time s or more of samples rejected with a finite dt > 0 (a gyroscope not
  *     finite, dt > dt_max, a prediction that is not a valid state) or with the gyroscope saturated, or
