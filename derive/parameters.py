@@ -217,7 +217,7 @@ PRESETS = {
     # (14) and (15) with time constants of 3 s and 9 s, on every sample (the fused update kernels compute the same).
     "paper_mode": dict(attitude="dcm", tau_acc=0.0, tau_acc_stage=3.0, tau_mag=9.0, bias_clip=0.0,
                        rest_min_time=INF, mag_rejection=False, tau_field_reference=INF, correction_period=0.0,
-                       tau_heading_bias=INF, mag_fast_start=False),
+                       heading_update_period=0.0, tau_heading_bias=INF, mag_fast_start=False),
 }
 assert all(name in BY_NAME for preset in PRESETS.values() for name in preset)
 

@@ -23366,6 +23366,7 @@ void sepahrs_paper_mode_params(sepahrs_params *params)
     params->mag_rejection = 0;
     params->tau_field_reference = (sepahrs_real)INFINITY;
     params->correction_period = (sepahrs_real)0.0f;
+    params->heading_update_period = (sepahrs_real)0.0f;
     params->tau_heading_bias = (sepahrs_real)INFINITY;
     params->mag_fast_start = 0;
 }

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "8eb56167ea1d32c5"
+MODEL_HASH = "27821350243e9466"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -271,7 +271,7 @@ PARAMETERS = {
 
 # Parameters that differ from the defaults, by preset.
 PRESETS = {
-    'paper_mode': {'attitude': 'dcm', 'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'bias_clip': 0.0, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
+    'paper_mode': {'attitude': 'dcm', 'tau_acc': 0.0, 'tau_acc_stage': 3.0, 'tau_mag': 9.0, 'bias_clip': 0.0, 'rest_min_time': math.inf, 'mag_rejection': False, 'tau_field_reference': math.inf, 'correction_period': 0.0, 'heading_update_period': 0.0, 'tau_heading_bias': math.inf, 'mag_fast_start': False},
 }
 
 
