@@ -77,6 +77,7 @@ def test_broad_trial_without_the_data_says_how_to_get_it(tmp_path):
 def test_broad_trial_prints_the_figures_of_sepahrs_evaluate():
     from sepahrs.tools.broad import load_trial
     from sepahrs.tools.data_paths import broad_folder
+    from sepahrs.runtime import Params
     from sepahrs.tools.evaluate import sepahrs_estimate, trial_figures
 
     folder = broad_folder()
@@ -87,7 +88,7 @@ def test_broad_trial_prints_the_figures_of_sepahrs_evaluate():
     assert result.stdout.startswith(first.stem + ":"), result.stdout
     found = figures(result.stdout)
     trial = load_trial(first)
-    expected = trial_figures(sepahrs_estimate("orthogonal", "dcm", {})(trial), trial)
+    expected = trial_figures(sepahrs_estimate(Params.scheme, Params.attitude, {})(trial), trial)  # the defaults
     for name, value in expected.items():
         assert found[name][0] == pytest.approx(value, abs=6e-4), f"{name}: {found[name][0]} != {value:.4f}"
     assert found["total"][0] < 10.0, result.stdout
