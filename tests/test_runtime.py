@@ -503,6 +503,22 @@ def test_the_bias_update_follows_the_documented_kalman_filter(implementation, c_
     assert checked == 5  # each measurement moved the bias
 
 
+def parts_per_sample(est, rec, names):
+    """{name: (N + 1, size)}: the state's parts `names` before the first sample of rec and after each, est updated
+    one sample at a time."""
+    rows = {name: [est.state[name].copy()] for name in names}
+    for k in range(len(rec.gyr)):
+        est.update(rec.gyr[k], rec.acc[k], rec.mag[k], dt=DT)
+        for name in names:
+            rows[name].append(est.state[name].copy())
+    return {name: np.array(values) for name, values in rows.items()}
+
+
+def changed_at(values):
+    """The samples after which a part (parts_per_sample's values) differs from its value before."""
+    return np.flatnonzero(np.any(values[1:] != values[:-1], axis=1)).tolist()
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("period, every", [(0.0, 1), (0.25, 3), (0.5, 5), (1.0, 10)])
 def test_the_bias_filter_updates_every_bias_update_period(backend, period, every):
@@ -512,13 +528,7 @@ def test_the_bias_filter_updates_every_bias_update_period(backend, period, every
     measurement)."""
     rec = simulate(settings(12.0, seed=4))
     est = Estimator(backend=backend, bias_update_period=period)
-    changed = []
-    covariance = est.state["bias_covariance"].copy()
-    for k in range(len(rec.gyr)):
-        est.update(rec.gyr[k], rec.acc[k], rec.mag[k], dt=DT)
-        if not np.array_equal(est.state["bias_covariance"], covariance):
-            changed.append(k)
-        covariance = est.state["bias_covariance"].copy()
+    changed = changed_at(parts_per_sample(est, rec, ["bias_covariance"])["bias_covariance"])
     # from the first measurement on (in motion: once the low-pass has settled, 4.5 s), on every every-th correction
     assert changed[0] % 10 == 0 and np.all(np.diff(changed) == 10 * every), changed[:12]
     assert len(changed) >= (len(rec.gyr) - 500) // (10 * every), changed
@@ -533,14 +543,9 @@ def test_the_magnetometer_channel_runs_every_heading_update_period(backend, peri
     turns the heading offset, and it restarts the corrections' sum of magnetometer samples."""
     rec = simulate(settings(12.0, seed=4))
     est = Estimator(backend=backend, heading_update_period=period, tau_heading_bias=math.inf)
-    changed, counts = [], []
-    offset = est.state["heading_offset"].copy()
-    for k in range(len(rec.gyr)):
-        est.update(rec.gyr[k], rec.acc[k], rec.mag[k], dt=DT)
-        if not np.array_equal(est.state["heading_offset"], offset):
-            changed.append(k)
-        offset = est.state["heading_offset"].copy()
-        counts.append(est.state["heading_mag_count"][0])
+    parts = parts_per_sample(est, rec, ["heading_offset", "heading_mag_count"])
+    changed = changed_at(parts["heading_offset"])
+    counts = parts["heading_mag_count"][1:, 0]
     # the alignment at the first sample, then every every-th correction
     assert changed[0] == 0 and np.all(np.diff(changed) == 10 * every), changed[:12]
     assert len(changed) == 1 + (len(rec.gyr) - 1) // (10 * every), changed
