@@ -567,12 +567,13 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest
                          mag_latest_valid, monitor, heading):
     """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected) of
     the attitude `turned` (the corrected one, turned about its unit `up` by heading_turn): the magnetometer sample
-    mag_latest (body axes, calibrated) checked against the predicted up (of attitude_hat); the field monitor on the field seen about `up`
-    (restarted on it, with the heading, when a new calibration has just been taken); the scheme's magnetometer
-    stage (15) weighted by the monitor, with the fast start's gain (its average and the monitor restarted while
-    the tilt is `starting`: a field seen about a tilt still settling is no sample to average or to compare with);
-    and the heading rate (heading_rate_learned), all for the tuning's interval. Takes no accelerometer input but
-    the rest time and the start, and every change it makes keeps the tilt (the separated schemes' stage)."""
+    mag_latest (body axes, calibrated) checked against the predicted up (of attitude_hat); the field monitor on
+    the field seen about `up` (restarted on it, with the heading, when a new calibration has just been taken); the
+    scheme's magnetometer stage (15) weighted by the monitor, with the fast start's gain (its average and the
+    monitor restarted while the tilt is `starting`: a field seen about a tilt still settling is no sample to
+    average or to compare with); and the heading rate (heading_rate_learned), all for the tuning's interval.
+    Takes no accelerometer input but the rest time and the start, and every change it makes keeps the tilt (the
+    separated schemes' stage)."""
     heading_rate, heading_time, calibration_state = heading
     interval = tuning["interval"]
     informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
@@ -623,10 +624,10 @@ def mag_calibrated(form, p, tuning, motion, memory):
     soft_iron) follows the estimate once it has converged to a plausible one, and keeps the last such otherwise;
     the first time it does, calibration_state becomes 1 and the magnetometer channel's next run restarts on the
     calibrated field (in OWN_HEADING_KERNEL's forms the corrections' sum of samples, calibrated with the old
-    calibration, restarted too: the restart sees the new one's samples alone). Invalid if it is not finite (a raw sample or hard iron near the largest real
-    overflows the estimate's sums): MAG_REJECTED, the memory kept, so the state stays valid; only the
-    magnetometer's data can do it, so it is the magnetometer's flag, not SAMPLE_REJECTED (the 6D filter, on the
-    same samples without them, has none)."""
+    calibration, restarted too: the restart sees the new one's samples alone). Invalid if it is not finite (a raw
+    sample or hard iron near the largest real overflows the estimate's sums): MAG_REJECTED, the memory kept, so
+    the state stays valid; only the magnetometer's data can do it, so it is the magnetometer's flag, not
+    SAMPLE_REJECTED (the 6D filter, on the same samples without them, has none)."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     up = up_of(form, attitude_of(form, m["attitude"]))
     mag_valid = m["mag_latest_valid"] * mag_informative(up, latest_mag(motion, memory), p.mag_min_horizontal)

@@ -404,7 +404,8 @@ def test_late_heading_alignment_checks_the_magnetometer_against_the_up_after_the
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_strict_run_raises_with_index_and_reason_and_keeps_the_state(backend):
-    est = Estimator(backend=backend, strict=True, correction_period=0.0, heading_update_period=0.0)  # every sample checked
+    # every sample's magnetometer checked
+    est = Estimator(backend=backend, strict=True, correction_period=0.0, heading_update_period=0.0)
     n = 10
     gyr, acc, mag = np.zeros((n, 3)), np.tile(ACC0, (n, 1)), np.tile(MAG0, (n, 1))
     mag[2] = NAN  # missing: not a rejection
