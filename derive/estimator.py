@@ -719,19 +719,21 @@ def corrected(form, scheme, p, tuning, motion, memory):
 
 
 def heading_corrected(form, scheme, p, tuning, motion, memory):
-    """(motion, memory, outcome): the magnetometer channel of OWN_HEADING_KERNEL's forms (MAG_DISTURBED,
-    MAG_REJECTED), which the runtime runs after the correction at which heading_interval reaches the tuning's
+    """(motion, memory, outcome): the magnetometer channel of OWN_HEADING_KERNEL's forms (MAG_DISTURBED), which
+    the runtime runs after the correction at which heading_interval reaches the tuning's
     heading_update_end, with the tuning of that interval: on the mean of the magnetometer samples the corrections
     summed since its last run (each in the 9D frame its correction left: a mean of their headings, so the errors
     of single samples average out as with a stage at every correction), in the body axes of the corrected
     attitude, turning the heading offset alone (the 6D attitude is kept bit for bit); the sum and
-    heading_interval restarted. Invalid (SAMPLE_REJECTED, the state kept) if the result is not finite."""
+    heading_interval restarted. MAG_REJECTED is the corrections' (each sample is checked as it is summed): a mean
+    without heading information (samples whose horizontal parts cancel) moves nothing and flags nothing. Invalid
+    (SAMPLE_REJECTED, the state kept) if the result is not finite."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     q = attitude_of(STORED[form], m["attitude"])
     attitude = (q, r["heading_offset"])
     count = r["heading_mag_count"]
     mag = dcm_of(NINE_D[form], attitude) @ (r["heading_mag_sum"] / ca.fmax(count, 1))
-    (_, turn), monitor, heading, disturbed, mag_rejected = magnetometer_channel(
+    (_, turn), monitor, heading, disturbed, _ = magnetometer_channel(
         NINE_D[form], scheme, p, t, attitude, attitude, up_of(STORED[form], q), r["rest_time"],
         r["tilt_time"] < p.tau_acc, mag, count > 0, [r[name] for name in MONITOR], [r[name] for name in HEADING])
     motion = MOTION.updated(motion, **attitude_parts(form, q, turn))
@@ -739,7 +741,7 @@ def heading_corrected(form, scheme, p, tuning, motion, memory):
                             heading_offset=turn, heading_interval=0, heading_mag_sum=ca.SX.zeros(3),
                             heading_mag_count=0)
     valid = finite_sum([*monitor, *heading, turn])
-    flags = status.bits(MAG_REJECTED=mag_rejected, MAG_DISTURBED=disturbed)
+    flags = status.bits(MAG_DISTURBED=disturbed)
     return motion, memory, OUTCOME.join(status=ca.if_else(valid, flags, status.VALUES["SAMPLE_REJECTED"]),
                                         valid=valid)
 

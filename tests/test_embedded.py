@@ -327,7 +327,10 @@ def test_fuzzer_crash_inputs_now_pass(host_folder, precision):
     both axes is itself beyond the largest float; tilt_time_overflow_in_float (float) left the memory's tilt_time
     inf when correction intervals of samples up to a dt_max of 3e38 s summed beyond it (the correction's validity
     check now counts the times it adds up); step_square_overflow_in_float (float) made the attitude NaN when the
-    bias times a dt of 3e38 s gave a step whose square overflowed (the bias-corrected rate is now clipped)."""
+    bias times a dt of 3e38 s gave a step whose square overflowed (the bias-corrected rate is now clipped);
+    mag_rejected_from_the_channels_mean_in_double and _in_float returned MAG_REJECTED with MAG_MISSING from the
+    magnetometer channel's mean of samples whose horizontal parts cancelled (the corrections alone, which check each
+    sample, flag it now)."""
     sanitizers_available(host_folder)
     replay = host_build(host_folder, precision, True, [FUZZ / "fuzz_sepahrs.c", FUZZ / "replay_main.c"], "replay")
     files = sorted((FUZZ / "crashes").iterdir())

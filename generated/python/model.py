@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "27821350243e9466"
+MODEL_HASH = "f38cfa1c213162c3"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
