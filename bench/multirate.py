@@ -1,17 +1,19 @@
 """The multi-rate trade-offs: BROAD accuracy and C instructions per update for each correction_period, each
-bias_update_period and each heading_update_period, and the two update periods on simulated cases beside VQF and
-x-io Fusion.
+bias_update_period, each heading_update_period and each mag_mean_rotation, and the last three on simulated cases
+beside VQF and x-io Fusion.
 
     python bench/multirate.py [--periods 0 0.02 0.05 0.1 0.2] [--bias-periods 0 0.2 0.5 1 2]
-                              [--heading-periods 0 0.2 0.5 1 2] [PATH...]
+                              [--heading-periods 0 0.2 0.5 1 2] [--mean-rotations 0 0.05 0.1 0.2 0.5 inf]
+                              [PATH...]
 
-For each correction_period P (s), then each bias_update_period B (s) and each heading_update_period M (s), every
-other parameter at its default:
+For each correction_period P (s), then each bias_update_period B (s), each heading_update_period M (s) and each
+mag_mean_rotation R (rad), every other parameter at its default:
 - the mean RMSE over the BROAD trials (total / heading / inclination, deg, BROAD's metric) of the
   C-backend estimator, as `sepahrs evaluate PATH --param correction_period=P` gives it;
 - instructions per sepahrs_update (the defaults' form and scheme, double) under callgrind, as bench/speed.py
   counts them:
-  bench/speed_driver.c with correction_period=P (bias_update_period=B, heading_update_period=M) on speed.py's
+  bench/speed_driver.c with correction_period=P (bias_update_period=B, heading_update_period=M,
+  mag_mean_rotation=R) on speed.py's
   samples (the first 20,000 of its default BROAD trial), at dt = 0.01 s (100 Hz) and at BROAD's dt = 0.0035 s
   (285.7 Hz);
 - for B, two simulated recordings of bench/robustness.py (600 s at 100 Hz, a gyro bias of 0.5 deg/s on each
@@ -21,10 +23,13 @@ other parameter at its default:
 - for M, simulated recordings of the magnetometer channel's mechanisms: bench/robustness.py's default motion (300 s)
   with ten times the default magnetometer noise (3 uT per sample; the steady heading error), and its cases of a
   magnet parked near the moving sensor for 10 s and of a magnet of 0.3 times the Earth field attached in motion
-  (the largest heading error after the start), with VQF's and Fusion's beside.
-Prints three markdown tables; progress on stderr. Needs valgrind for the instruction columns.
+  (the largest heading error after the start), with VQF's and Fusion's beside;
+- for R, the same cases and a fast rotation (FAST_ROTATION deg/s about a tilted axis on the default motion, 120 s;
+  the steady heading error): the magnetometer's interval mean against its carry and the smear of a magnet's field.
+Prints four markdown tables; progress on stderr. Needs valgrind for the instruction columns.
 """
 import argparse
+import math
 import shutil
 import sys
 import tempfile
@@ -43,6 +48,9 @@ from speed import DEFAULT_TRIAL, RATES, driver_command, per_update, recording, s
 PERIODS = (0.0, 0.02, 0.05, 0.1, 0.2)  # s, correction_period
 BIAS_PERIODS = (0.0, 0.2, 0.5, 1.0, 2.0)  # s, bias_update_period
 HEADING_PERIODS = (0.0, 0.2, 0.5, 1.0, 2.0)  # s, heading_update_period
+MEAN_ROTATIONS = (0.0, 0.05, 0.1, 0.2, 0.5, math.inf)  # rad, mag_mean_rotation
+FAST_ROTATION = 300.0  # deg/s, about FAST_AXIS (body): 0.52 rad per 0.1 s correction interval
+FAST_AXIS = (0.6, 0.0, 0.8)
 BIAS_CASE = "bias 0.5°/s each axis"  # bench/robustness.py's case
 NOISY_MAG_DENSITY = 0.3  # µT/√Hz: ten times the simulator's default magnetometer noise (3 µT per sample at 100 Hz)
 MAGNET_CASES = ("magnet 10 s", "attached magnet 0.3x in motion")  # bench/robustness.py's cases
@@ -68,10 +76,18 @@ def simulated_bias_cases():
 
 
 def simulated_heading_cases():
-    """The default motion with NOISY_MAG_DENSITY, and bench/robustness.py's MAGNET_CASES."""
+    """[(case, figure)]: the default motion with NOISY_MAG_DENSITY (the steady heading error), and bench/robustness.py's
+    MAGNET_CASES (the peak after the start)."""
     noisy = replace(robustness.lasting(robustness.MOTION, 300.0), mag_noise_density=NOISY_MAG_DENSITY)
-    return ([robustness.Case(f"magnetometer noise {NOISY_MAG_DENSITY * 10:g} µT per sample", noisy)]
-            + [robustness.case_named(name) for name in MAGNET_CASES])
+    return ([(robustness.Case(f"magnetometer noise {NOISY_MAG_DENSITY * 10:g} µT per sample", noisy), "heading_steady")]
+            + [(robustness.case_named(name), "heading_peak") for name in MAGNET_CASES])
+
+
+def fast_rotation_case():
+    """(case, figure): FAST_ROTATION deg/s about FAST_AXIS on the default motion, 120 s (the steady heading error)."""
+    rotation = tuple(FAST_ROTATION * robustness.DEG * a for a in FAST_AXIS)
+    settings = replace(robustness.lasting(robustness.MOTION, 120.0), constant_rotation=rotation)
+    return robustness.Case(f"rotation {FAST_ROTATION:g}°/s, tilted axis", settings), "heading_steady"
 
 
 def simulated_cells(cases, params=(), peer=None):
@@ -85,17 +101,15 @@ def simulated_cells(cases, params=(), peer=None):
 
 
 def heading_cells(cases, params=(), peer=None):
-    """The heading error (deg) of each simulated_heading_cases case: steady for the first, the peak after the
-    start for the magnets."""
-    figures = [robustness.evaluated(case, params, peer).figures for case in cases]
-    return [f"{f['heading_steady' if k == 0 else 'heading_peak']:.3f}" for k, f in enumerate(figures)]
+    """The heading error (deg) of each (case, figure) of simulated_heading_cases."""
+    return [f"{robustness.evaluated(case, params, peer).figures[figure]:.3f}" for case, figure in cases]
 
 
 def parameter_rows(trials, driver, samples, name, values):
     """[(value, BROAD figures, [instructions at 100 Hz, at 285.7 Hz])] of the parameter `name`."""
     rows = []
     for value in values:
-        print(f"multirate: {name} {value} s", file=sys.stderr)
+        print(f"multirate: {name} = {value:g}", file=sys.stderr)
         counts = [instructions_per_update(driver, samples, name, value, rate) for rate in ("100 Hz", "285.7 Hz")]
         rows.append((value, broad_means(trials, name, value), counts))
     return rows
@@ -115,6 +129,8 @@ def main(argv=None):
     parser.add_argument("--bias-periods", nargs="+", type=float, default=BIAS_PERIODS, help="bias update periods, s")
     parser.add_argument("--heading-periods", nargs="+", type=float, default=HEADING_PERIODS,
                         help="magnetometer channel periods, s")
+    parser.add_argument("--mean-rotations", nargs="+", type=float, default=MEAN_ROTATIONS,
+                        help="rotations that restart the magnetometer's interval mean, rad")
     args = parser.parse_args(argv)
     trials = load_trials(broad_paths(parser, args.paths))
     counting = shutil.which("valgrind") is not None
@@ -126,6 +142,7 @@ def main(argv=None):
         periods = parameter_rows(trials, driver, samples, "correction_period", args.periods)
         bias_periods = parameter_rows(trials, driver, samples, "bias_update_period", args.bias_periods)
         heading_periods = parameter_rows(trials, driver, samples, "heading_update_period", args.heading_periods)
+        mean_rotations = parameter_rows(trials, driver, samples, "mag_mean_rotation", args.mean_rotations)
     cases = simulated_bias_cases()
     header = "total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz"
     print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update "
@@ -149,13 +166,23 @@ def main(argv=None):
     heading_cases = simulated_heading_cases()
     print(f"\nThe magnetometer channel's period (the heading-offset form); simulated (bench/robustness.py, 100 Hz): "
           f"heading error (deg), steady with the noisy magnetometer, the peak after the start with the magnets\n")
-    print(f"| heading_update_period (s) | {header} | {' | '.join(case.name for case in heading_cases)} |")
+    print(f"| heading_update_period (s) | {header} | {' | '.join(case.name for case, _ in heading_cases)} |")
     print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for value, figures, counts in heading_periods:
         print(f"{row_cells(value, figures, counts)} "
               f"{' | '.join(heading_cells(heading_cases, (('heading_update_period', value),)))} |")
     for peer in peers:
         print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(heading_cells(heading_cases, peer=peer))} |")
+    mean_cases = heading_cases + [fast_rotation_case()]
+    print(f"\nThe magnetometer's interval mean, restarted where the rotation since its first sample exceeds "
+          f"mag_mean_rotation; simulated as above, and the steady heading error under a fast rotation\n")
+    print(f"| mag_mean_rotation (rad) | {header} | {' | '.join(case.name for case, _ in mean_cases)} |")
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for value, figures, counts in mean_rotations:
+        print(f"{row_cells(value, figures, counts)} "
+              f"{' | '.join(heading_cells(mean_cases, (('mag_mean_rotation', value),)))} |")
+    for peer in peers:
+        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(heading_cells(mean_cases, peer=peer))} |")
     return 0
 
 

@@ -3,12 +3,12 @@
  * bench/speed.py runs it under callgrind with N and 2N and divides the difference by N (set-up, reading the
  * samples and the start-up cancel).
  * Usage: speed_driver N SAMPLES DT update|quaternion [preset=paper_mode] [attitude=A] [scheme=S]
- *                    [correction_period=P] [bias_update_period=B] [heading_update_period=H] [jitter=F]
- *                    [with_6d=1|own]
+ *                    [correction_period=P] [bias_update_period=B] [heading_update_period=H]
+ *                    [mag_mean_rotation=R] [jitter=F] [with_6d=1|own]
  *   N SAMPLES DT MODE as every driver (speed_run.h); MODE quaternion reads sepahrs_get_quaternion after every
  *   update. Parameters: the defaults (sepahrs_default_params; preset=paper_mode: sepahrs_paper_mode_params), but
  *   the options' attitude and scheme (their sepahrs_attitude and sepahrs_scheme values), correction_period,
- *   bias_update_period and heading_update_period (s); jitter=F: every other sample's dt is (1 + F) DT (the tunings
+ *   bias_update_period and heading_update_period (s), mag_mean_rotation (rad); jitter=F: every other sample's dt is (1 + F) DT (the tunings
  *   are recomputed every sample); with_6d=1: a second state updated without the magnetometer beside the first
  *   (the 6D output), its quaternion read too;
  *   with_6d=own: the state's own 6D quaternion read too (sepahrs_get_quaternion_6d, the heading-offset form).
@@ -21,8 +21,8 @@
 static volatile sepahrs_real quaternion_sink[4];
 
 static const char *const OPTIONS[] = {"preset", "attitude", "scheme", "correction_period", "bias_update_period",
-                                     "heading_update_period", "jitter", "with_6d"};
-#define OPTION_COUNT 8
+                                     "heading_update_period", "mag_mean_rotation", "jitter", "with_6d"};
+#define OPTION_COUNT 9
 
 /* The value of arg if it is key=value, else NULL. */
 static const char *value_of(const char *arg, const char *key)
@@ -87,6 +87,7 @@ static sepahrs_params params_of(int argc, char **argv)
     real_option(argc, argv, "correction_period", &params.correction_period);
     real_option(argc, argv, "bias_update_period", &params.bias_update_period);
     real_option(argc, argv, "heading_update_period", &params.heading_update_period);
+    real_option(argc, argv, "mag_mean_rotation", &params.mag_mean_rotation);
     return params;
 }
 
@@ -173,8 +174,8 @@ int main(int argc, char **argv)
         || (preset != NULL && strcmp(preset, "paper_mode") != 0)
         || (with_6d != NULL && !own_6d && strcmp(with_6d, "1") != 0)) {
         fprintf(stderr, "usage: %s " SPEED_RUN_USAGE " [preset=paper_mode] [attitude=A] [scheme=S] "
-                "[correction_period=P] [bias_update_period=B] [heading_update_period=H] [jitter=F] "
-                "[with_6d=1|own]\n", argv[0]);
+                "[correction_period=P] [bias_update_period=B] [heading_update_period=H] [mag_mean_rotation=R] "
+                "[jitter=F] [with_6d=1|own]\n", argv[0]);
         return 2;
     }
     params = params_of(argc, argv);

@@ -71,11 +71,14 @@ MOTION = Layout("motion", "the part of the estimator's state that every sample c
     Part("interval_acc_count", 1, "-", "their count"),
     Part("interval_saturated", 1, "-", "1 if a step since the last correction was clipped or limited "
          "(GYR_SATURATED): the interval's rotation is then no bias measurement"),
-    Part("mag_latest", 3, "mag units", "the latest magnetometer sample since the last correction (once the heading "
-         "is aligned), as read"),
-    Part("mag_latest_valid", 1, "-", "1 if there is one"),
-    Part("mag_latest_rotation", 3, "rad", "the sum of the step rotation vectors since that sample, by whose "
-         "rotation the correction carries it into its own sample's frame (latest_mag)"),
+    Part("interval_mag", 3, "mag units", "sum of the magnetometer samples of the interval's mean (once the heading is "
+         "aligned; since the last correction, or since the last sample at which the rotation since the mean's "
+         "first exceeded mag_mean_rotation), as read"),
+    Part("interval_mag_count", 1, "-", "their count"),
+    Part("interval_mag_rotation", 3, "rad", "sum over those samples of interval_rotation after each one's step: the "
+         "correction carries their mean into its own sample's frame by interval_rotation less this sum's mean "
+         "(interval_mag_mean)"),
+    Part("interval_mag_start", 3, "rad", "interval_rotation at the mean's first sample"),
 ))
 MEMORY = Layout("memory", "the part of the estimator's state that only the corrections change: what it learns", (
     Part("acc_lowpass", 3, "m/s^2", "the accelerometer low-pass output at the interval's rate, in the navigation frame "
@@ -102,7 +105,7 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("heading_interval", 1, "s", "time since the magnetometer channel's last run, counted at the corrections (in "
          "the forms with a kernel of their own for it, OWN_HEADING_KERNEL)"),
     Part("heading_mag_sum", 3, "mag units", "the sum of the magnetometer samples with heading information since its "
-         "last run, one per correction (the interval's latest, calibrated), each in the navigation frame of the 9D "
+         "last run, one per correction (the mean of the interval's, calibrated), each in the navigation frame of the 9D "
          "attitude its correction left"),
     Part("heading_mag_count", 1, "-", "their count"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
@@ -424,30 +427,39 @@ def heading_aligned(form, p, sample, motion, memory):
 def predicted(form, p, tuning, sample, motion, memory):
     """(motion, outcome) after one sample: the exact step of the bias-corrected rate, of the attitude and of the
     quaternion the getters read (GYR_SATURATED where it is clipped or limited to 1 rad), the interval's sums (a
-    valid acc in the navigation frame of the stepped attitude, ACC_REJECTED otherwise), and the latest
-    magnetometer sample: this one's once the heading is aligned, else the one before with the step's rotation
-    added to its carry. Gyroscope and accelerometer only for the tilt. Invalid (SAMPLE_REJECTED) if the sums
-    overflow."""
+    valid acc in the navigation frame of the stepped attitude, ACC_REJECTED otherwise), and the magnetometer
+    sample summed once the heading is aligned, with the interval's rotation after this step (by which the
+    correction carries the samples' mean; a sample that would overflow the sum is left out, MAG_REJECTED).
+    Gyroscope and accelerometer only for the tilt. Invalid (SAMPLE_REJECTED) if the sums overflow."""
     s, m, t, r = SAMPLE.split(sample), MOTION.split(motion), SAMPLE_TUNING.split(tuning), MEMORY.split(memory)
     phi, angle_sq, saturated = bounded_step(s["gyr"], r["bias"], s["dt"], t["rate_limit"])
     acc_valid = accel_valid(s["acc"], p.acc_max)
-    kept = s["mag_valid"] * r["heading_aligned"]
     attitude = attitude_stepped(form, attitude_of(form, m["attitude"]), phi, angle_sq)
     quaternion = (attitude_stepped("quaternion", m["quaternion"], phi, angle_sq) if form == "dcm"
                   else attitude_parts(form, attitude, r["heading_offset"])["quaternion"])
     # selected after the rotation: an invalid sample (NaN included) adds zeros
     acc = ca.if_else(acc_valid, to_navigation(STORED[form], attitude, s["acc"]), ca.SX.zeros(3))
     interval_acc = m["interval_acc"] + acc
+    interval_rotation = m["interval_rotation"] + phi
+    interval_mag = m["interval_mag"] + s["mag"]
+    summed = s["mag_valid"] * r["heading_aligned"]
+    overflowing = summed * (1 - finite_sum([interval_mag]))  # left out of the sum: MAG_REJECTED
+    kept = summed - overflowing
+    since_start = interval_rotation - m["interval_mag_start"]
+    restart = kept * (ca.dot(since_start, since_start) > p.mag_mean_rotation**2)
+    stay = 1 - restart  # the mean's sums are blended, not selected: the runtimes pass a finite mag (0 if missing)
     motion = MOTION.join(
         attitude=attitude_entries(form, attitude), quaternion=quaternion,
-        interval_rotation=m["interval_rotation"] + phi,
+        interval_rotation=interval_rotation,
         interval_acc=interval_acc, interval_acc_count=m["interval_acc_count"] + acc_valid,
         interval_saturated=ca.fmax(saturated, m["interval_saturated"]),  # 0/1: either
-        mag_latest=ca.if_else(kept, s["mag"], m["mag_latest"]),
-        mag_latest_valid=ca.fmax(kept, m["mag_latest_valid"]),  # 0/1: either
-        mag_latest_rotation=ca.if_else(kept, ca.SX.zeros(3), m["mag_latest_rotation"] + phi))
+        interval_mag=stay * m["interval_mag"] + kept * s["mag"],
+        interval_mag_count=stay * m["interval_mag_count"] + kept,
+        interval_mag_rotation=stay * m["interval_mag_rotation"] + kept * interval_rotation,
+        interval_mag_start=m["interval_mag_start"] + restart * since_start)
     valid = finite_sum([interval_acc])
-    return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, SAMPLE_REJECTED=1 - valid)
+    return motion, outcome(valid, GYR_SATURATED=saturated, ACC_REJECTED=1 - acc_valid, MAG_REJECTED=overflowing,
+                           SAMPLE_REJECTED=1 - valid)
 
 
 # ---------------------------------------------------------------- once per interval: the two correction channels
@@ -563,11 +575,11 @@ def heading_turn(heading_rate, up, interval_rotation, at_rest, interval):
     return heading_rate * interval + at_rest * ca.dot(interval_rotation, up)
 
 
-def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest_time, starting, mag_latest,
-                         mag_latest_valid, monitor, heading):
+def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest_time, starting, mag_mean,
+                         mag_mean_valid, monitor, heading):
     """(attitude, field monitor state, (heading_rate, heading_time, calibration_state), disturbed, mag_rejected) of
-    the attitude `turned` (the corrected one, turned about its unit `up` by heading_turn): the magnetometer sample
-    mag_latest (body axes, calibrated) checked against the predicted up (of attitude_hat); the field monitor on
+    the attitude `turned` (the corrected one, turned about its unit `up` by heading_turn): the magnetometer's mean
+    mag_mean (body axes, calibrated) checked against the predicted up (of attitude_hat); the field monitor on
     the field seen about `up` (restarted on it, with the heading, when a new calibration has just been taken); the
     scheme's magnetometer stage (15) weighted by the monitor, with the fast start's gain (its average and the
     monitor restarted while the tilt is `starting`: a field seen about a tilt still settling is no sample to
@@ -576,9 +588,9 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest
     separated schemes' stage)."""
     heading_rate, heading_time, calibration_state = heading
     interval = tuning["interval"]
-    informative = mag_informative(up_of(form, attitude_hat), mag_latest, p.mag_min_horizontal)
-    mag_valid = mag_latest_valid * informative
-    mag = ca.if_else(mag_valid, mag_latest, ca.SX.zeros(3))
+    informative = mag_informative(up_of(form, attitude_hat), mag_mean, p.mag_min_horizontal)
+    mag_valid = mag_mean_valid * informative
+    mag = ca.if_else(mag_valid, mag_mean, ca.SX.zeros(3))
     at_rest = rest_time >= p.rest_min_time
     field = field_components(mag, up)
     recalibrated = mag_valid * (calibration_state == 1)  # a new magnetometer, as it were: restart on its field
@@ -595,7 +607,7 @@ def magnetometer_channel(form, scheme, p, tuning, attitude_hat, turned, up, rest
     heading_rate = heading_rate_learned(p, tuning, heading_rate, weight * error, at_rest)
     calibration_state = ca.if_else(recalibrated, 2, calibration_state)
     return (attitude, (reference, candidate, candidate_time, disturbed_time),
-            (heading_rate, heading_time, calibration_state), disturbed, mag_latest_valid * (1 - informative))
+            (heading_rate, heading_time, calibration_state), disturbed, mag_mean_valid * (1 - informative))
 
 
 def heading_rate_learned(p, tuning, heading_rate, error, at_rest):
@@ -607,20 +619,25 @@ def heading_rate_learned(p, tuning, heading_rate, error, at_rest):
     return ca.if_else(at_rest, learned, (1 - tuning["k_mag"]) * heading_rate)
 
 
-def latest_mag(motion, memory):
-    """The interval's latest magnetometer sample, calibrated and carried into the frame of the interval's last
-    sample by the rotation of its summed step rotations (exact for a turn about a fixed axis, to second order
-    in the angle otherwise; the identity, exactly, when that sample has its own; angles beyond
-    SERIES_MAX_ANGLE scaled down to it)."""
+def interval_mag_mean(motion, memory):
+    """(mean, valid): the mean of the interval's magnetometer samples (those since the rotation last exceeded
+    mag_mean_rotation, the prediction's), calibrated and carried into the frame of the interval's last sample by
+    the rotation of the mean of their summed step rotations since: to first order in the rotation within the
+    mean, so its error is of the second (exact for a single sample turning about a fixed axis; angles beyond
+    SERIES_MAX_ANGLE scaled down to it); valid 0 (and the mean 0) if the interval had none. A mean, not the
+    latest sample: the magnetometer's noise averages over every sample, not one per correction."""
     m, r = MOTION.split(motion), MEMORY.split(memory)
-    carry, angle_sq, _ = within_series_range(m["mag_latest_rotation"])
-    return step_rotation(carry, angle_sq) @ calibrated(m["mag_latest"], r["hard_iron"], r["soft_iron"])
+    count = ca.fmax(m["interval_mag_count"], 1)
+    carry, angle_sq, _ = within_series_range(m["interval_rotation"] - m["interval_mag_rotation"] / count)
+    mean = calibrated(m["interval_mag"] / count, r["hard_iron"], r["soft_iron"])
+    return step_rotation(carry, angle_sq) @ mean, m["interval_mag_count"] > 0
 
 
 def mag_calibrated(form, p, tuning, motion, memory):
     """(memory, outcome): the online magnetometer calibration's step (with mag_calibration; the runtime runs it
-    after a valid correction, on the motion state of before it: the interval's latest raw sample, used if it had
-    heading information against the predicted up, as in the correction). The calibration in use (hard_iron,
+    after a valid correction, on the motion state of before it: the mean of the interval's raw samples, used if it
+    had heading information against the predicted up, as in the correction; uncarried, it lies inside the field's
+    ellipsoid by the second order of the interval's rotation). The calibration in use (hard_iron,
     soft_iron) follows the estimate once it has converged to a plausible one, and keeps the last such otherwise;
     the first time it does, calibration_state becomes 1 and the magnetometer channel's next run restarts on the
     calibrated field (in OWN_HEADING_KERNEL's forms the corrections' sum of samples, calibrated with the old
@@ -630,10 +647,11 @@ def mag_calibrated(form, p, tuning, motion, memory):
     SAMPLE_REJECTED (the 6D filter, on the same samples without them, has none)."""
     m, r, t = MOTION.split(motion), MEMORY.split(memory), CORRECTION_TUNING.split(tuning)
     up = up_of(form, attitude_of(form, m["attitude"]))
-    mag_valid = m["mag_latest_valid"] * mag_informative(up, latest_mag(motion, memory), p.mag_min_horizontal)
+    mag, mag_valid = interval_mag_mean(motion, memory)
+    mag_valid = mag_valid * mag_informative(up, mag, p.mag_min_horizontal)
     theta, covariance, last, _ = coefficients_updated(
         r["calibration_coefficients"], r["calibration_covariance"], r["calibration_last"], r["field_norm"],
-        m["mag_latest"], mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
+        m["interval_mag"] / ca.fmax(m["interval_mag_count"], 1), mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
         p.mag_calibration_drift, t["interval"])
     hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
     take = plausible * converged(covariance, p.mag_calibration_std_max)
@@ -660,8 +678,8 @@ def mag_calibration_report(p, memory):
 def corrected(form, scheme, p, tuning, motion, memory):
     """(motion, memory, outcome): the corrections of the interval that ends now, on the predicted state: the
     accelerometer channel (ACC_REJECTED where gated, AT_REST), the heading turned about the corrected up
-    (heading_turn), then the magnetometer channel (MAG_DISTURBED, MAG_REJECTED) on the interval's latest
-    magnetometer sample (in OWN_HEADING_KERNEL's forms the sample summed for heading_corrected instead, in the
+    (heading_turn), then the magnetometer channel (MAG_DISTURBED, MAG_REJECTED) on the mean of the interval's
+    magnetometer samples (in OWN_HEADING_KERNEL's forms that mean summed for heading_corrected instead, in the
     corrected 9D frame, MAG_REJECTED if it has no heading information); the bias measurement kept for bias_updated,
     the low-pass re-expressed in the corrected attitude's frame, and the next interval started. In the
     heading-offset form the 9D attitude is the pair (6D quaternion, offset), so its turns about up go to the offset.
@@ -688,18 +706,19 @@ def corrected(form, scheme, p, tuning, motion, memory):
                    start_samples=r["start_samples"] + starting * m["interval_acc_count"])
     monitor, heading = [r[name] for name in MONITOR], [r[name] for name in HEADING]
     disturbed = mag_rejected = 0
+    mag, mag_valid = interval_mag_mean(motion, memory)
     if form not in OWN_HEADING_KERNEL:  # the tilt's time counted with this interval, as heading_corrected sees it
         attitude, monitor, heading, disturbed, mag_rejected = magnetometer_channel(
             NINE_D[form], scheme, p, t, nine_d(attitude_hat), attitude, up, rest[3],
-            counted["tilt_time"] < p.tau_acc, latest_mag(motion, memory), m["mag_latest_valid"], monitor, heading)
+            counted["tilt_time"] < p.tau_acc, mag, mag_valid, monitor, heading)
     if form == "heading_offset":  # the magnetometer's turns about up went to the offset; the 6D attitude is tilted's
         turn, attitude = attitude[1], normalized_quaternion(tilted)
     lowpass = reexpressed(STORED[form], attitude_hat, attitude, lowpass)
     parts = attitude_parts(form, attitude, turn)
     if form in OWN_HEADING_KERNEL:  # the sample summed for heading_corrected, in the corrected 9D attitude's frame
-        mag_nav = rotated_by_quaternion(parts["quaternion"], latest_mag(motion, memory))
-        usable = m["mag_latest_valid"] * mag_informative(ca.DM([0, 0, 1]), mag_nav, p.mag_min_horizontal)
-        mag_rejected = m["mag_latest_valid"] * (1 - usable)
+        mag_nav = rotated_by_quaternion(parts["quaternion"], mag)
+        usable = mag_valid * mag_informative(ca.DM([0, 0, 1]), mag_nav, p.mag_min_horizontal)
+        mag_rejected = mag_valid * (1 - usable)
         counted.update(heading_interval=r["heading_interval"] + t["interval"],
                        heading_mag_sum=r["heading_mag_sum"] + ca.if_else(usable, mag_nav, ca.SX.zeros(3)),
                        heading_mag_count=r["heading_mag_count"] + usable)
@@ -749,5 +768,6 @@ def heading_corrected(form, scheme, p, tuning, motion, memory):
 def interval_restarted(motion):
     """The motion state with an empty correction interval: its sums zero, no magnetometer sample."""
     return MOTION.updated(motion, interval_rotation=ca.SX.zeros(3), interval_acc=ca.SX.zeros(3),
-                          interval_acc_count=0, interval_saturated=0, mag_latest=ca.SX.zeros(3), mag_latest_valid=0,
-                          mag_latest_rotation=ca.SX.zeros(3))
+                          interval_acc_count=0, interval_saturated=0, interval_mag=ca.SX.zeros(3),
+                          interval_mag_count=0, interval_mag_rotation=ca.SX.zeros(3),
+                          interval_mag_start=ca.SX.zeros(3))

@@ -108,11 +108,17 @@ PARAMETERS = (
     _real("heading_update_period", 0.5, "s", "[0, inf)", "in the heading-offset form the magnetometer channel (the "
           "stage (15), the field monitor, the heading rate's learning) runs on the first correction at which this "
           "much time has passed since its last, with the gains of the whole time, on the mean of the samples the "
-          "corrections took since then (the interval's latest each, in the navigation frame): errors of single "
+          "corrections took since then (the mean of each interval's, in the navigation frame): errors of single "
           "samples average out as with a stage at every correction (0: every correction; the other forms correct "
           "the heading at every correction). The turns about up by the heading rate and at rest still apply at "
           "every correction. Up to 0.5 s the heading follows as with a run at every correction; the monitor sees "
           "the period's mean, into which a disturbance that starts within the period enters diluted", MAG),
+    _real("mag_mean_rotation", 0.1, "rad", "[0, inf]", "a correction takes the mean of the interval's magnetometer "
+          "samples since the rotation since the mean's first sample last exceeded this (a sample beyond starts the "
+          "mean anew), carried into its own sample's frame by their mean rotation since: the noise of single "
+          "samples averages out, while the mean's carry stays within the rotation, and so does the smear of a "
+          "field fixed to the body (a magnet) that the carry turns with the Earth's (0: the interval's latest "
+          "sample alone; inf: every sample of the interval)", MAG),
     _bool("mag_fast_start", True, "true: after the heading is (re)aligned the magnetometer stage averages: K_m = "
           "max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of "
           "keeping the first sample's", MAG),

@@ -242,7 +242,7 @@ class Estimator:
     strict          False (default): bad samples are flagged in the status; True: a sample with
                     SAMPLE_REJECTED, ACC_REJECTED or MAG_REJECTED raises ValueError naming its index and the
                     reason, and the estimator is left as before the call (MAG_REJECTED: at a correction, for
-                    the interval's latest magnetometer sample)
+                    the mean of the interval's magnetometer samples)
     with_6d         False (default); True: each Result carries `quaternion_6d`, the attitude of the same run
                     without the magnetometer (as VQF's quat6D). The heading-offset form keeps it in its own
                     state: no second filter (only the 6D quaternion's copy per sample). The other forms run

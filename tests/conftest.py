@@ -203,9 +203,11 @@ class Trial:
 
     def _motion(self):
         """An attitude near the truth in the trial's form, an interval of 0 to 30 samples (its acc summed in the
-        estimate's navigation frame)."""
+        estimate's navigation frame, as many or fewer magnetometer samples summed)."""
         rng = self.gen.rng
         count = rng.integers(0, 31)
+        mag_count = rng.integers(0, count + 1)  # as many magnetometer samples, their rotations within the interval's
+        mag_rotations = rng.normal(0.0, 0.02, (mag_count, 3)) * np.sqrt(count)
         attitude = self["C_hat"].reshape(-1, order="F") if self.form == "dcm" else np.concatenate(
             [self["q_hat"], np.zeros(5)])
         return self._layout("motion", {
@@ -214,8 +216,9 @@ class Trial:
             "interval_acc": lambda: self["C_hat"].T @ (count * self.g * self.C_true[:, 2]
                                                        + rng.normal(0.0, 0.3, 3) * np.sqrt(count)),
             "interval_acc_count": lambda: [float(count)], "interval_saturated": lambda: rng.integers(0, 2, 1),
-            "mag_latest": lambda: self["mag"],
-            "mag_latest_valid": lambda: rng.integers(0, 2, 1), "mag_latest_rotation": lambda: rng.normal(0.0, 0.01, 3)})
+            "interval_mag": lambda: self["mag"] * mag_count, "interval_mag_count": lambda: [float(mag_count)],
+            "interval_mag_rotation": lambda: mag_rotations.sum(axis=0),
+            "interval_mag_start": lambda: mag_rotations[0] if mag_count else np.zeros(3)})
 
     def _memory(self):
         rng, field = self.gen.rng, np.array([self.H, self.Z])

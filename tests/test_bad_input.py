@@ -273,23 +273,30 @@ def test_magnetometer_beyond_the_minimum_angle_is_used(backend):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_with_multi_rate_corrections_the_interval_s_latest_magnetometer_sample_is_checked(backend):
-    """Corrections on every 3rd sample (correction_period 0.03 s, dt 0.01 s): a magnetometer sample along up
-    is flagged only as the latest at a correction, which then has no magnetometer stage; an earlier one is
-    replaced by the next."""
+def test_with_multi_rate_corrections_the_mean_of_the_interval_s_magnetometer_samples_is_checked(backend):
+    """Corrections on every 3rd sample (correction_period 0.03 s, dt 0.01 s): the correction takes the mean of the
+    interval's magnetometer samples, not its latest, and checks that: a mean along up is flagged at the
+    correction, which then has no magnetometer stage; a missing sample is left out of the mean, and an interval
+    without one has no stage."""
     def run(mags):
         est = aligned_estimator(backend, correction_period=0.03, mag_rejection=False)
         return est, [est.update(GYR, ACC0, m, dt=DT) for m in mags]
 
-    along_up, tilted = 3.0 * ACC0, C0 @ [5.0, H, Z]
-    est, status = run([along_up, tilted, along_up])
-    assert status == [Status.OK, Status.OK, Status.MAG_REJECTED]
+    along_up, tilted, other = 3.0 * ACC0, C0 @ [5.0, H, Z], C0 @ [-3.0, H, Z]
     without, status = run([None, None, None])
     assert status == [Status.MAG_MISSING] * 3
+    est, status = run([along_up, None, along_up])
+    assert status == [Status.OK, Status.MAG_MISSING, Status.MAG_REJECTED]
     assert np.max(np.abs(est.quaternion - without.quaternion)) <= 1e-15
-    carried, status = run([along_up, tilted, None])
-    assert status == [Status.OK, Status.OK, Status.MAG_MISSING]
+    carried, status = run([tilted, None, None])
+    assert status == [Status.OK, Status.MAG_MISSING, Status.MAG_MISSING]
     assert np.max(np.abs(carried.quaternion - without.quaternion)) > 1e-6  # the tilted field turned the heading
+    # the mean of two fields, each carried from its own sample, corrects as that mean on both samples
+    mixed, _ = run([tilted, None, other])
+    mean, _ = run([(tilted + other) / 2, None, (tilted + other) / 2])
+    latest, _ = run([other, None, other])
+    assert np.max(np.abs(mixed.quaternion - mean.quaternion)) <= 1e-9
+    assert np.max(np.abs(mixed.quaternion - latest.quaternion)) > 1e-6
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

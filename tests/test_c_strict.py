@@ -109,8 +109,9 @@ def example_output(executable):
     return values["estimate"], values["truth"], values["bias"], sizes
 
 
-# The example prints 6 decimals; float rounding adds about 1e-6.
-EXAMPLE_TOLERANCE = {"double": 2e-6, "float": 1e-5}
+# The example prints 6 decimals; the magnetometer's interval mean is carried to second order in its rotation
+# (0.07 rad per interval here: about 1e-5 in the quaternion), and float rounding adds about 1e-6.
+EXAMPLE_TOLERANCE = {"double": 2e-5, "float": 2e-5}
 REAL_BYTES = {"double": 8, "float": 4}
 
 

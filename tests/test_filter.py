@@ -248,6 +248,74 @@ def test_the_prediction_adds_each_sample_to_the_interval_sums(attitude, acc):
         np.testing.assert_array_equal(part_of(empty, "motion", name), part_of(out, "motion", name), err_msg=name)
 
 
+@pytest.mark.parametrize("gaps", [(), (3, 4, 5, 17)], ids=["every sample", "with gaps"])
+def test_the_correction_carries_the_mean_of_the_interval_s_magnetometer_samples_to_its_end(gaps):
+    """28 samples at 285.7 Hz turning at 300 deg/s about a tilted body axis (0.52 rad over the interval), each
+    magnetometer sample the field in the body axes of the attitude the prediction stepped to it, some missing: the
+    correction's sum for the magnetometer channel, in the navigation frame of the attitude it leaves, is the field
+    within 0.03 deg, its mean of the samples since the rotation last exceeded mag_mean_rotation (0.1 rad). The
+    mean of the whole interval (mag_mean_rotation = inf), turned by its mean rotation since, is over 0.2 deg off:
+    the spread of the rotations shrinks it across the axis."""
+    from sepahrs.runtime.params import checked_params
+    assert error_of_the_mean(gaps, checked_params()) < 0.03
+    assert error_of_the_mean(gaps, checked_params(mag_mean_rotation=math.inf)) > 0.2
+
+
+def error_of_the_mean(gaps, p):
+    """The angle (deg) between the field and the correction's sum in the case of the test above."""
+    from sepahrs.generated.python import filter as K
+    n, dt, g, field = 28, 0.0035, 9.81, np.array([0.0, 20.0, -40.0])
+    gyr = np.radians(300.0) * np.array([0.6, 0.0, 0.8])
+    motion = layout("motion", attitude=[1.0, 0, 0, 0, 0, 0, 0, 0, 0], quaternion=[1.0, 0, 0, 0])
+    memory = random_memory(np.random.default_rng(6), np.zeros(3), acc_lowpass=[0.0, 0.0, g],
+                           acc_lowpass_rate=np.zeros(3), tilt_time=[100.0], rest_time=[0.0], heading_offset=[1.0, 0.0],
+                           soft_iron=[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], field_reference=[20.0, -40.0],
+                           field_candidate=[20.0, -40.0])
+    tuning = K.sepahrs_filter_sample_tuning(p, dt)
+    for k in range(n):
+        def predicted(acc, mag, valid):
+            sample = layout("sample", gyr=gyr, acc=acc, mag=mag, mag_valid=[valid], dt=[dt])
+            return K.sepahrs_filter_predict_heading_offset(p, tuning, sample, motion, memory)[0]
+        stepped = predicted(np.zeros(3), np.zeros(3), 0.0)  # the step alone: it does not depend on the samples
+        C = np.asarray(K.sepahrs_dcm_from_quaternion(part_of(stepped, "motion", "attitude")[0:4]))
+        motion = predicted(C @ [0.0, 0.0, g], np.zeros(3) if k in gaps else C @ field, float(k not in gaps))
+    _, corrected, _ = K.sepahrs_filter_correct_heading_offset_orthogonal(
+        p, K.sepahrs_filter_correction_tuning(p, n * dt), motion, memory)
+    summed = part_of(corrected, "memory", "heading_mag_sum")
+    assert part_of(corrected, "memory", "heading_mag_count")[0] == 1.0
+    return math.degrees(math.acos(min(1.0, summed @ field / np.linalg.norm(summed) / np.linalg.norm(field))))
+
+
+@pytest.mark.parametrize("turn", [0.09, 0.11], ids=["within", "beyond"])
+def test_the_prediction_restarts_the_magnetometer_s_mean_beyond_mag_mean_rotation(turn):
+    """With the interval's rotation `turn` rad (about x) past the mean's first sample after the step, the
+    magnetometer sample joins the mean (within mag_mean_rotation, 0.1 rad), or starts it anew (beyond); a missing
+    sample changes nothing."""
+    from sepahrs.generated.python import filter as K
+    from sepahrs.runtime.params import checked_params
+    p = checked_params()
+    dt, gyr, start = 0.01, np.array([1.0, 0.0, 0.0]), np.array([0.02, 0.0, 0.0])
+    before = dict(interval_rotation=start + [turn - 0.01, 0.0, 0.0], interval_mag=[40.0, 2.0, -90.0],
+                  interval_mag_count=[2.0], interval_mag_rotation=[0.07, 0.0, 0.0], interval_mag_start=start)
+    motion = layout("motion", attitude=[1.0, 0, 0, 0, 0, 0, 0, 0, 0], quaternion=[1.0, 0, 0, 0], **before)
+    memory = layout("memory", heading_aligned=[1.0], soft_iron=[1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    mag = np.array([21.0, 0.5, -44.0])
+    rotation = start + [turn, 0.0, 0.0]
+    expected = ({"interval_mag": np.add(before["interval_mag"], mag), "interval_mag_count": [3.0],
+                 "interval_mag_rotation": np.add(before["interval_mag_rotation"], rotation),
+                 "interval_mag_start": start} if turn < p.mag_mean_rotation else
+                {"interval_mag": mag, "interval_mag_count": [1.0], "interval_mag_rotation": rotation,
+                 "interval_mag_start": rotation})
+    tuning = K.sepahrs_filter_sample_tuning(p, dt)
+    out, _ = K.sepahrs_filter_predict_heading_offset(
+        p, tuning, layout("sample", gyr=gyr, acc=[0.0, 0.0, 9.81], mag=mag, mag_valid=[1.0], dt=[dt]), motion, memory)
+    missing, _ = K.sepahrs_filter_predict_heading_offset(
+        p, tuning, layout("sample", gyr=gyr, acc=[0.0, 0.0, 9.81], dt=[dt]), motion, memory)
+    for name, value in expected.items():
+        np.testing.assert_allclose(part_of(out, "motion", name), value, rtol=0, atol=1e-15, err_msg=name)
+        np.testing.assert_array_equal(part_of(missing, "motion", name), before.get(name), err_msg=name)
+
+
 def random_memory(rng, bias, **parts):
     """A rest detector and field monitor state, a low-pass near up, and the given parts."""
     return layout("memory", **dict(dict(bias=bias, gyr_lp=rng.normal(0, 0.01, 3), acc_lp=[0.05, 0.1, 9.79],
@@ -267,8 +335,8 @@ def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count
     T, bias = 0.1, rng.normal(0, 0.01, 3)
     mean_rate, mean_acc = rng.normal(0, 0.01, 3), np.array([0.02, 0.12, 9.8])
     motion = layout("motion", attitude=np.eye(3).ravel(), interval_rotation=(mean_rate - bias) * T,
-                    interval_acc=mean_acc * count, interval_acc_count=[count], mag_latest=[19.0, 0.0, -47.0],
-                    mag_latest_valid=[1.0])
+                    interval_acc=mean_acc * count, interval_acc_count=[count], interval_mag=[38.0, 0.0, -94.0],
+                    interval_mag_count=[2.0])
     memory = random_memory(rng, bias)
     motion_next, memory_next, _ = K.sepahrs_filter_correct_dcm_orthogonal(p, K.sepahrs_filter_correction_tuning(p, T),
                                                                           motion, memory)
@@ -284,8 +352,8 @@ def test_the_rest_detector_runs_on_the_interval_means_and_the_sums_restart(count
         np.testing.assert_array_equal(part_of(memory_next, "memory", "gyr_lp"), gyr_lp)
         np.testing.assert_array_equal(part_of(memory_next, "memory", "acc_lp"), acc_lp)
         assert part_of(memory_next, "memory", "rest_time")[0] == 0.0
-    for name in ("interval_rotation", "interval_acc", "interval_acc_count", "mag_latest", "mag_latest_valid",
-                 "mag_latest_rotation"):
+    for name in ("interval_rotation", "interval_acc", "interval_acc_count", "interval_mag", "interval_mag_count",
+                 "interval_mag_rotation", "interval_mag_start"):
         np.testing.assert_array_equal(part_of(motion_next, "motion", name), 0.0, err_msg=name)
 
 

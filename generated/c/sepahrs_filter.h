@@ -90,7 +90,7 @@ void sepahrs_filter_start_dcm(const sepahrs_params *params, const sepahrs_sample
 
 /* filter_predict_dcm: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max */
+ * reads params->acc_max, mag_mean_rotation */
 void sepahrs_filter_predict_dcm(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_dcm: the online magnetometer calibration's step on an interval.
@@ -130,7 +130,7 @@ void sepahrs_filter_start_quaternion(const sepahrs_params *params, const sepahrs
 
 /* filter_predict_quaternion: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max */
+ * reads params->acc_max, mag_mean_rotation */
 void sepahrs_filter_predict_quaternion(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_quaternion: the online magnetometer calibration's step on an interval.
@@ -165,7 +165,7 @@ void sepahrs_filter_start_heading_offset(const sepahrs_params *params, const sep
 
 /* filter_predict_heading_offset: one sample's prediction.
  * (sample_tuning, sample, motion, memory) -> (motion_next, outcome)
- * reads params->acc_max */
+ * reads params->acc_max, mag_mean_rotation */
 void sepahrs_filter_predict_heading_offset(const sepahrs_params *params, const sepahrs_sample_tuning *sample_tuning, const sepahrs_sample *sample, const sepahrs_motion *motion, const sepahrs_memory *memory, sepahrs_motion *motion_next, sepahrs_outcome *outcome);
 
 /* filter_calibrate_heading_offset: the online magnetometer calibration's step on an interval.

@@ -20,7 +20,7 @@ typedef double sepahrs_real;
 #endif
 
 /* Identifies the generated sources (a hash of them): the runtime reports it, sepahrs_model_hash(). */
-#define SEPAHRS_MODEL_HASH "f38cfa1c213162c3"
+#define SEPAHRS_MODEL_HASH "4e0471e190a6fc16"
 
 /* Status: bit flags of one sample, OR-ed over the samples of a batch (derive/status.py). */
 typedef uint32_t sepahrs_status;
@@ -72,11 +72,12 @@ typedef struct {
     sepahrs_real interval_acc[3];       /* m/s^2, sum of the valid accelerometer samples since the last correction, each in the navigation frame of the attitude stepped to it (the frame the low-pass runs in) */
     sepahrs_real interval_acc_count[1]; /* their count */
     sepahrs_real interval_saturated[1]; /* 1 if a step since the last correction was clipped or limited (GYR_SATURATED): the interval's rotation is then no bias measurement */
-    sepahrs_real mag_latest[3];         /* mag units, the latest magnetometer sample since the last correction (once the heading is aligned), as read */
-    sepahrs_real mag_latest_valid[1];   /* 1 if there is one */
-    sepahrs_real mag_latest_rotation[3]; /* rad, the sum of the step rotation vectors since that sample, by whose rotation the correction carries it into its own sample's frame (latest_mag) */
+    sepahrs_real interval_mag[3];       /* mag units, sum of the magnetometer samples of the interval's mean (once the heading is aligned; since the last correction, or since the last sample at which the rotation since the mean's first exceeded mag_mean_rotation), as read */
+    sepahrs_real interval_mag_count[1]; /* their count */
+    sepahrs_real interval_mag_rotation[3]; /* rad, sum over those samples of interval_rotation after each one's step: the correction carries their mean into its own sample's frame by interval_rotation less this sum's mean (interval_mag_mean) */
+    sepahrs_real interval_mag_start[3]; /* rad, interval_rotation at the mean's first sample */
 } sepahrs_motion;
-#define SEPAHRS_MOTION_SIZE 28
+#define SEPAHRS_MOTION_SIZE 31
 typedef char sepahrs_motion_is_packed[sizeof(sepahrs_motion) == SEPAHRS_MOTION_SIZE * sizeof(sepahrs_real) ? 1 : -1];
 
 /* sepahrs_memory: the part of the estimator's state that only the corrections change: what it learns. */
@@ -96,7 +97,7 @@ typedef struct {
     sepahrs_real bias_weight[1];        /* 1 if every correction since the bias filter's last update measured the bias: at rest, or in motion with the low-pass settled, the stage not gated, its turn within BIAS_CORRECTION_MAX and no step saturated (period_measurement) */
     sepahrs_real bias_interval[1];      /* s, time since the bias filter's last update, counted at the corrections */
     sepahrs_real heading_interval[1];   /* s, time since the magnetometer channel's last run, counted at the corrections (in the forms with a kernel of their own for it, OWN_HEADING_KERNEL) */
-    sepahrs_real heading_mag_sum[3];    /* mag units, the sum of the magnetometer samples with heading information since its last run, one per correction (the interval's latest, calibrated), each in the navigation frame of the 9D attitude its correction left */
+    sepahrs_real heading_mag_sum[3];    /* mag units, the sum of the magnetometer samples with heading information since its last run, one per correction (the mean of the interval's, calibrated), each in the navigation frame of the 9D attitude its correction left */
     sepahrs_real heading_mag_count[1];  /* their count */
     sepahrs_real gyr_lp[3];             /* rad/s, the rest detector's low-passed rate */
     sepahrs_real acc_lp[3];             /* m/s^2, the rest detector's low-passed accelerometer */
@@ -230,12 +231,19 @@ typedef struct {
     /* s, [0, inf); in the heading-offset form the magnetometer channel (the stage (15), the field monitor,
      * the heading rate's learning) runs on the first correction at which this much time has passed since its
      * last, with the gains of the whole time, on the mean of the samples the corrections took since then (the
-     * interval's latest each, in the navigation frame): errors of single samples average out as with a stage
+     * mean of each interval's, in the navigation frame): errors of single samples average out as with a stage
      * at every correction (0: every correction; the other forms correct the heading at every correction). The
      * turns about up by the heading rate and at rest still apply at every correction. Up to 0.5 s the heading
      * follows as with a run at every correction; the monitor sees the period's mean, into which a disturbance
      * that starts within the period enters diluted; default 0.5 */
     sepahrs_real heading_update_period;
+    /* rad, [0, inf]; a correction takes the mean of the interval's magnetometer samples since the rotation
+     * since the mean's first sample last exceeded this (a sample beyond starts the mean anew), carried into
+     * its own sample's frame by their mean rotation since: the noise of single samples averages out, while
+     * the mean's carry stays within the rotation, and so does the smear of a field fixed to the body (a
+     * magnet) that the carry turns with the Earth's (0: the interval's latest sample alone; inf: every sample
+     * of the interval); default 0.1 */
+    sepahrs_real mag_mean_rotation;
     /* true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s
      * of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's;
      * default true */

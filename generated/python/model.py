@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "f38cfa1c213162c3"
+MODEL_HASH = "4e0471e190a6fc16"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
@@ -59,12 +59,18 @@ class Params:
       heading_update_period: s, [0, inf); in the heading-offset form the magnetometer channel (the stage
           (15), the field monitor, the heading rate's learning) runs on the first correction at which this
           much time has passed since its last, with the gains of the whole time, on the mean of the samples
-          the corrections took since then (the interval's latest each, in the navigation frame): errors of
+          the corrections took since then (the mean of each interval's, in the navigation frame): errors of
           single samples average out as with a stage at every correction (0: every correction; the other forms
           correct the heading at every correction). The turns about up by the heading rate and at rest still
           apply at every correction. Up to 0.5 s the heading follows as with a run at every correction; the
           monitor sees the period's mean, into which a disturbance that starts within the period enters
           diluted; default 0.5
+      mag_mean_rotation: rad, [0, inf]; a correction takes the mean of the interval's magnetometer samples
+          since the rotation since the mean's first sample last exceeded this (a sample beyond starts the mean
+          anew), carried into its own sample's frame by their mean rotation since: the noise of single samples
+          averages out, while the mean's carry stays within the rotation, and so does the smear of a field
+          fixed to the body (a magnet) that the carry turns with the Earth's (0: the interval's latest sample
+          alone; inf: every sample of the interval); default 0.1
       mag_fast_start: true: after the heading is (re)aligned the magnetometer stage averages: K_m =
           max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of
           keeping the first sample's; default true
@@ -176,6 +182,7 @@ class Params:
     tau_heading_bias: float = 80.0
     heading_bias_clip: float = 0.06981317007977318
     heading_update_period: float = 0.5
+    mag_mean_rotation: float = 0.1
     mag_fast_start: bool = True
     use_raw_gains: bool = False
     gain_acc: float = 0.0
@@ -228,7 +235,8 @@ PARAMETERS = {
     'tau_mag': ('real', 's', '(0, inf]', 'magnetometer stage (15): K_m = (1 - exp(-T / tau_mag)) I (inf: no correction)'),
     'tau_heading_bias': ('real', 's', '(0, inf]', "heading rate: the magnetometer stage's heading error (rad) integrates, k_mag / tau_heading_bias rad/s per rad, into a rate about up that turns the heading at each correction (the tilt kept): a rotation about the vertical the gyroscope misses (one the rest detector took for a bias, a vertical bias the motion has not shown yet) leaves no steady heading error; about 4 tau_mag damps the loop critically; learned only while the field monitor trusts the field (inf: off)"),
     'heading_bias_clip': ('real', 'rad/s', '[0, inf]', 'largest |heading rate|: the rest detector takes rotations up to bias_clip about each body axis for a bias'),
-    'heading_update_period': ('real', 's', '[0, inf)', "in the heading-offset form the magnetometer channel (the stage (15), the field monitor, the heading rate's learning) runs on the first correction at which this much time has passed since its last, with the gains of the whole time, on the mean of the samples the corrections took since then (the interval's latest each, in the navigation frame): errors of single samples average out as with a stage at every correction (0: every correction; the other forms correct the heading at every correction). The turns about up by the heading rate and at rest still apply at every correction. Up to 0.5 s the heading follows as with a run at every correction; the monitor sees the period's mean, into which a disturbance that starts within the period enters diluted"),
+    'heading_update_period': ('real', 's', '[0, inf)', "in the heading-offset form the magnetometer channel (the stage (15), the field monitor, the heading rate's learning) runs on the first correction at which this much time has passed since its last, with the gains of the whole time, on the mean of the samples the corrections took since then (the mean of each interval's, in the navigation frame): errors of single samples average out as with a stage at every correction (0: every correction; the other forms correct the heading at every correction). The turns about up by the heading rate and at rest still apply at every correction. Up to 0.5 s the heading follows as with a run at every correction; the monitor sees the period's mean, into which a disturbance that starts within the period enters diluted"),
+    'mag_mean_rotation': ('real', 'rad', '[0, inf]', "a correction takes the mean of the interval's magnetometer samples since the rotation since the mean's first sample last exceeded this (a sample beyond starts the mean anew), carried into its own sample's frame by their mean rotation since: the noise of single samples averages out, while the mean's carry stays within the rotation, and so does the smear of a field fixed to the body (a magnet) that the carry turns with the Earth's (0: the interval's latest sample alone; inf: every sample of the interval)"),
     'mag_fast_start': ('bool', '-', '', "true: after the heading is (re)aligned the magnetometer stage averages: K_m = max(k_mag, T / t) at t s of undisturbed field, so the first tau_mag s average the heading instead of keeping the first sample's"),
     'use_raw_gains': ('bool', '-', '', 'true: K_a = gain_acc I and K_m = gain_mag I per correction instead of the time constants'),
     'gain_acc': ('real', '-', '[0, 1]', 'k_a of K_a = k_a I per correction, if use_raw_gains'),
@@ -299,6 +307,8 @@ def params_problem(p):
         return f"heading_bias_clip must be in [0, inf] rad/s, got {p.heading_bias_clip!r}"
     if not (p.heading_update_period >= 0.0 and p.heading_update_period < math.inf):
         return f"heading_update_period must be in [0, inf) s, got {p.heading_update_period!r}"
+    if not (p.mag_mean_rotation >= 0.0):
+        return f"mag_mean_rotation must be in [0, inf] rad, got {p.mag_mean_rotation!r}"
     if not (not p.use_raw_gains or (p.gain_acc >= 0.0 and p.gain_acc <= 1.0)):
         return f"gain_acc must be in [0, 1] (with use_raw_gains), got {p.gain_acc!r}"
     if not (not p.use_raw_gains or (p.gain_mag >= 0.0 and p.gain_mag <= 1.0)):
@@ -397,7 +407,7 @@ REJECTIONS = {
 
 # The filter's vectors: {layout: {part: (offset, size)}} (derive/estimator.py).
 LAYOUTS = {
-    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'interval_saturated': (20, 1), 'mag_latest': (21, 3), 'mag_latest_valid': (24, 1), 'mag_latest_rotation': (25, 3)},
+    'motion': {'attitude': (0, 9), 'quaternion': (9, 4), 'interval_rotation': (13, 3), 'interval_acc': (16, 3), 'interval_acc_count': (19, 1), 'interval_saturated': (20, 1), 'interval_mag': (21, 3), 'interval_mag_count': (24, 1), 'interval_mag_rotation': (25, 3), 'interval_mag_start': (28, 3)},
     'memory': {'acc_lowpass': (0, 3), 'acc_lowpass_rate': (3, 3), 'tilt_time': (6, 1), 'start_samples': (7, 1), 'bias': (8, 3), 'bias_covariance': (11, 6), 'bias_lowpass_matrix': (17, 9), 'bias_lowpass_matrix_rate': (26, 9), 'bias_lowpass': (35, 3), 'bias_lowpass_rate': (38, 3), 'bias_turn': (41, 3), 'bias_up': (44, 3), 'bias_weight': (47, 1), 'bias_interval': (48, 1), 'heading_interval': (49, 1), 'heading_mag_sum': (50, 3), 'heading_mag_count': (53, 1), 'gyr_lp': (54, 3), 'acc_lp': (57, 3), 'acc_drift': (60, 3), 'rest_time': (63, 1), 'field_reference': (64, 2), 'field_candidate': (66, 2), 'candidate_time': (68, 1), 'disturbed_time': (69, 1), 'heading_aligned': (70, 1), 'heading_rate': (71, 1), 'heading_time': (72, 1), 'heading_offset': (73, 2), 'hard_iron': (75, 3), 'soft_iron': (78, 6), 'field_norm': (84, 1), 'calibration_coefficients': (85, 9), 'calibration_covariance': (94, 45), 'calibration_last': (139, 3), 'calibration_state': (142, 1)},
     'sample': {'gyr': (0, 3), 'acc': (3, 3), 'mag': (6, 3), 'mag_valid': (9, 1), 'dt': (10, 1)},
     'sample_tuning': {'dt': (0, 1), 'interval_end': (1, 1), 'rate_limit': (2, 1)},
@@ -431,6 +441,7 @@ class CParams(ctypes.Structure):
         ('tau_heading_bias', ctypes.c_double),
         ('heading_bias_clip', ctypes.c_double),
         ('heading_update_period', ctypes.c_double),
+        ('mag_mean_rotation', ctypes.c_double),
         ('mag_fast_start', ctypes.c_int),
         ('use_raw_gains', ctypes.c_int),
         ('gain_acc', ctypes.c_double),

@@ -29,9 +29,9 @@
  *
  * The filter (derive/estimator.py) is multi-rate. Every sample runs the form's prediction kernel:
  * the exact step of the bias-corrected rate (of the attitude and of the quaternion the getter reads),
- * the interval's sums (the accelerometer in the stepped attitude's navigation frame), and the
- * magnetometer sample kept (or the sum of the step rotations since the latest one, by which the
- * correction carries it into its own sample's frame). Once the time since the last correction
+ * the interval's sums (the accelerometer in the stepped attitude's navigation frame; the magnetometer
+ * samples with the interval's rotation at each, by which the correction carries their mean into its
+ * own sample's frame). Once the time since the last correction
  * reaches correction_period, that sample also runs the scheme's correction kernel on the interval: the
  * accelerometer channel (rest detection and gating on the interval's means, the accelerometer low-pass
  * stepped on the mean, the accelerometer stage (14) toward its output aimed at the middle of the next
@@ -63,13 +63,14 @@
  *     and holds the rest detector and the bias, and the magnetometer still corrects the heading.
  *     The correction's gate (| |a| / g - 1 | > acc_rejection for the interval's mean) sets it too.
  *   - magnetometer NULL or with a NaN or inf component (a NaN row in a batch): SEPAHRS_MAG_MISSING;
- *     the interval's latest accepted sample (carried) serves the next correction.
+ *     the sample is not in the interval's mean; an interval without one has no magnetometer stage.
  *   - magnetometer zero or within asin(mag_min_horizontal) of the up vector, or overflowing:
  *     SEPAHRS_MAG_REJECTED, no magnetometer stage (in the heading-offset form: not in the mean);
- *     checked for the interval's latest sample at each correction, against the predicted up (the
+ *     checked for the mean of the interval's samples at each correction, against the predicted up (the
  *     flag is then held with the correction's others until the next one), and before the heading is
  *     aligned, against the accelerometer at the first sample and against the estimated up after the
- *     sample's step for a late alignment.
+ *     sample's step for a late alignment. A sample that would overflow the interval's sum: flagged at
+ *     its update and left out of the mean.
  *     Disturbances of the field (a magnet, iron) are the field monitor's: SEPAHRS_MAG_DISTURBED.
  *   - a gap: a run of gap_time s or more of samples rejected with a finite dt > 0 (a gyroscope not
  *     finite, dt > dt_max, a prediction that is not a valid state) or with the gyroscope saturated, or
