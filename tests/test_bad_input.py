@@ -300,6 +300,23 @@ def test_with_multi_rate_corrections_the_mean_of_the_interval_s_magnetometer_sam
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("attitude", ["dcm", "heading_offset"])
+def test_a_magnetometer_sample_that_would_overflow_the_interval_s_sum_is_rejected_and_left_out(backend, attitude):
+    """Corrections on every 3rd sample: samples of [1e308, 0, 0], whose sum would overflow from the second on. That
+    one and the third are flagged at their updates and left out of the mean; the state stays finite, and the
+    correction's check of a mean of 1e308 (no heading information it can use) moves nothing."""
+    huge = np.array([1e308, 0.0, 0.0])
+    est = aligned_estimator(backend, attitude=attitude, correction_period=0.03, mag_rejection=False)
+    without = aligned_estimator(backend, attitude=attitude, correction_period=0.03, mag_rejection=False)
+    status = [est.update(GYR, ACC0, huge, dt=DT) for _ in range(3)]
+    for _ in range(3):
+        without.update(GYR, ACC0, None, dt=DT)
+    assert status[0] == Status.OK and status[1] == status[2] == Status.MAG_REJECTED
+    assert all(np.all(np.isfinite(part)) for part in state_of(est))
+    assert np.max(np.abs(est.quaternion - without.quaternion)) <= 1e-15
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
 def test_nan_rows_mark_missing_magnetometer_samples(backend):
     n = 20
     mag = np.tile(MAG0, (n, 1))
