@@ -256,6 +256,12 @@ def finite(v):
     return all_of([ca.fabs(v[k]) < ca.inf for k in range(v.numel())])
 
 
+def finite_entries(vector):
+    """1 where every entry of the vector is finite: the sum of their magnitudes, which cannot cancel an inf (nor
+    hide one however a compiler reassociates it)."""
+    return ca.sum1(ca.fabs(vector)) < ca.inf
+
+
 def finite_sum(parts):
     """1 where the sum of every entry of the parts is finite: no NaN or inf, and no overflow of the sum."""
     total = 0
@@ -443,7 +449,7 @@ def predicted(form, p, tuning, sample, motion, memory):
     interval_rotation = m["interval_rotation"] + phi
     interval_mag = m["interval_mag"] + s["mag"]
     summed = s["mag_valid"] * r["heading_aligned"]
-    overflowing = summed * (1 - finite_sum([interval_mag]))  # left out of the sum: MAG_REJECTED
+    overflowing = summed * (1 - finite_entries(interval_mag))  # left out of the sum: MAG_REJECTED
     kept = summed - overflowing
     since_start = interval_rotation - m["interval_mag_start"]
     restart = kept * (ca.dot(since_start, since_start) > p.mag_mean_rotation**2)

@@ -8,7 +8,7 @@ import math
 from dataclasses import dataclass
 
 
-MODEL_HASH = "4e0471e190a6fc16"
+MODEL_HASH = "aa03c9175fc45e1d"
 
 # Enumerations: their values in order (the C enums').
 CHOICES = {
