@@ -34,6 +34,7 @@ import shutil
 import sys
 import tempfile
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 from sepahrs.runtime import Params
@@ -53,6 +54,7 @@ FAST_ROTATION = 300.0  # deg/s, about FAST_AXIS (body): 0.52 rad per 0.1 s corre
 FAST_AXIS = (0.6, 0.0, 0.8)
 BIAS_CASE = "bias 0.5°/s each axis"  # bench/robustness.py's case
 NOISY_MAG_DENSITY = 0.3  # µT/√Hz: ten times the simulator's default magnetometer noise (3 µT per sample at 100 Hz)
+HEADER = "total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz"
 MAGNET_CASES = ("magnet 10 s", "attached magnet 0.3x in motion")  # bench/robustness.py's cases
 
 
@@ -115,6 +117,19 @@ def parameter_rows(trials, driver, samples, name, values):
     return rows
 
 
+def print_simulated_table(caption, column, rows, case_names, cells, peers):
+    """A markdown table under `caption`: a row per (value, BROAD figures, counts) of `rows` (parameter_rows of the
+    parameter in `column`) with cells(params) of the simulated cases, and a row per peer with cells(peer=...)."""
+    name = column.split()[0]
+    print(f"\n{caption}\n")
+    print(f"| {column} | {HEADER} | {' | '.join(case_names)} |")
+    print("|---:|---:|---:|---:|---:|---:|" + "---:|" * len(case_names))
+    for value, figures, counts in rows:
+        print(f"{row_cells(value, figures, counts)} {' | '.join(cells(((name, value),)))} |")
+    for peer in peers:
+        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(cells(peer=peer))} |")
+
+
 def row_cells(value, figures, counts):
     counted = " | ".join("n/a" if c is None else f"{c:,.0f}" for c in counts)
     return (f"| {value:g} | {figures['total']:.4f} | {figures['heading']:.4f} | {figures['inclination']:.4f} | "
@@ -143,46 +158,29 @@ def main(argv=None):
         bias_periods = parameter_rows(trials, driver, samples, "bias_update_period", args.bias_periods)
         heading_periods = parameter_rows(trials, driver, samples, "heading_update_period", args.heading_periods)
         mean_rotations = parameter_rows(trials, driver, samples, "mag_mean_rotation", args.mean_rotations)
-    cases = simulated_bias_cases()
-    header = "total | heading | inclination | instructions, 100 Hz | instructions, 285.7 Hz"
     print(f"{len(trials)} BROAD trials, mean RMSE (deg); instructions per sepahrs_update "
           f"({Params.attitude}/{Params.scheme}, callgrind, double, -O2)\n")
-    print(f"| correction_period (s) | {header} |")
+    print(f"| correction_period (s) | {HEADER} |")
     print("|---:|---:|---:|---:|---:|---:|")
     for row in periods:
         print(row_cells(*row))
-    print(f"\nThe bias update's period; simulated (bench/robustness.py, 600 s at 100 Hz): tilt / heading steady "
-          f"(deg), final bias error (deg/s)\n")
-    print(f"| bias_update_period (s) | {header} | {' | '.join(case.name for case in cases)} |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for value, figures, counts in bias_periods:
-        simulated = simulated_cells(cases, (("bias_update_period", value),))
-        print(f"{row_cells(value, figures, counts)} {' | '.join(simulated)} |")
     peers, notes = peer_filters.installed(peer_filters.PEERS)
     for note in notes:
         print(f"multirate: {note}", file=sys.stderr)
-    for peer in peers:
-        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(simulated_cells(cases, peer=peer))} |")
+    bias_cases = simulated_bias_cases()
+    print_simulated_table("The bias update's period; simulated (bench/robustness.py, 600 s at 100 Hz): tilt / heading "
+                          "steady (deg), final bias error (deg/s)", "bias_update_period (s)", bias_periods,
+                          [case.name for case in bias_cases], partial(simulated_cells, bias_cases), peers)
     heading_cases = simulated_heading_cases()
-    print(f"\nThe magnetometer channel's period (the heading-offset form); simulated (bench/robustness.py, 100 Hz): "
-          f"heading error (deg), steady with the noisy magnetometer, the peak after the start with the magnets\n")
-    print(f"| heading_update_period (s) | {header} | {' | '.join(case.name for case, _ in heading_cases)} |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for value, figures, counts in heading_periods:
-        print(f"{row_cells(value, figures, counts)} "
-              f"{' | '.join(heading_cells(heading_cases, (('heading_update_period', value),)))} |")
-    for peer in peers:
-        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(heading_cells(heading_cases, peer=peer))} |")
+    print_simulated_table("The magnetometer channel's period (the heading-offset form); simulated (bench/robustness.py, "
+                          "100 Hz): heading error (deg), steady with the noisy magnetometer, the peak after the start "
+                          "with the magnets", "heading_update_period (s)", heading_periods,
+                          [case.name for case, _ in heading_cases], partial(heading_cells, heading_cases), peers)
     mean_cases = heading_cases + [fast_rotation_case()]
-    print(f"\nThe magnetometer's interval mean, restarted where the rotation since its first sample exceeds "
-          f"mag_mean_rotation; simulated as above, and the steady heading error under a fast rotation\n")
-    print(f"| mag_mean_rotation (rad) | {header} | {' | '.join(case.name for case, _ in mean_cases)} |")
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for value, figures, counts in mean_rotations:
-        print(f"{row_cells(value, figures, counts)} "
-              f"{' | '.join(heading_cells(mean_cases, (('mag_mean_rotation', value),)))} |")
-    for peer in peers:
-        print(f"| {peer_filters.PEERS[peer].label} | | | | | | {' | '.join(heading_cells(mean_cases, peer=peer))} |")
+    print_simulated_table("The magnetometer's interval mean, restarted where the rotation since its first sample "
+                          "exceeds mag_mean_rotation; simulated as above, and the steady heading error under a fast "
+                          "rotation", "mag_mean_rotation (rad)", mean_rotations,
+                          [case.name for case, _ in mean_cases], partial(heading_cells, mean_cases), peers)
     return 0
 
 
