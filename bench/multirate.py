@@ -81,7 +81,8 @@ def simulated_heading_cases():
     """[(case, figure)]: the default motion with NOISY_MAG_DENSITY (the steady heading error), and bench/robustness.py's
     MAGNET_CASES (the peak after the start)."""
     noisy = replace(robustness.lasting(robustness.MOTION, 300.0), mag_noise_density=NOISY_MAG_DENSITY)
-    return ([(robustness.Case(f"magnetometer noise {NOISY_MAG_DENSITY * 10:g} µT per sample", noisy), "heading_steady")]
+    noisy_case = robustness.Case(f"magnetometer noise {NOISY_MAG_DENSITY * 10:g} µT per sample", noisy)
+    return ([(noisy_case, "heading_steady")]
             + [(robustness.case_named(name), "heading_peak") for name in MAGNET_CASES])
 
 
@@ -172,8 +173,8 @@ def main(argv=None):
                           "steady (deg), final bias error (deg/s)", "bias_update_period (s)", bias_periods,
                           [case.name for case in bias_cases], partial(simulated_cells, bias_cases), peers)
     heading_cases = simulated_heading_cases()
-    print_simulated_table("The magnetometer channel's period (the heading-offset form); simulated (bench/robustness.py, "
-                          "100 Hz): heading error (deg), steady with the noisy magnetometer, the peak after the start "
+    print_simulated_table("The magnetometer channel's period (the heading-offset form); simulated "
+                          "(bench/robustness.py, 100 Hz): heading error (deg), steady with the noisy magnetometer, the peak after the start "
                           "with the magnets", "heading_update_period (s)", heading_periods,
                           [case.name for case, _ in heading_cases], partial(heading_cells, heading_cases), peers)
     mean_cases = heading_cases + [fast_rotation_case()]

@@ -105,8 +105,8 @@ MEMORY = Layout("memory", "the part of the estimator's state that only the corre
     Part("heading_interval", 1, "s", "time since the magnetometer channel's last run, counted at the corrections (in "
          "the forms with a kernel of their own for it, OWN_HEADING_KERNEL)"),
     Part("heading_mag_sum", 3, "mag units", "the sum of the magnetometer samples with heading information since its "
-         "last run, one per correction (the mean of the interval's, calibrated), each in the navigation frame of the 9D "
-         "attitude its correction left"),
+         "last run, one per correction (the mean of the interval's, calibrated), each in the navigation frame of the "
+         "9D attitude its correction left"),
     Part("heading_mag_count", 1, "-", "their count"),
     Part("gyr_lp", 3, "rad/s", "the rest detector's low-passed rate"),
     Part("acc_lp", 3, "m/s^2", "the rest detector's low-passed accelerometer"),
@@ -655,9 +655,10 @@ def mag_calibrated(form, p, tuning, motion, memory):
     up = up_of(form, attitude_of(form, m["attitude"]))
     mag, mag_valid = interval_mag_mean(motion, memory)
     mag_valid = mag_valid * mag_informative(up, mag, p.mag_min_horizontal)
+    raw_mean = m["interval_mag"] / ca.fmax(m["interval_mag_count"], 1)
     theta, covariance, last, _ = coefficients_updated(
         r["calibration_coefficients"], r["calibration_covariance"], r["calibration_last"], r["field_norm"],
-        m["interval_mag"] / ca.fmax(m["interval_mag_count"], 1), mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
+        raw_mean, mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
         p.mag_calibration_drift, t["interval"])
     hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
     take = plausible * converged(covariance, p.mag_calibration_std_max)

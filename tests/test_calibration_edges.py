@@ -386,3 +386,33 @@ def test_a_fresh_state_reports_its_prior(backend):
     np.testing.assert_array_equal(c["hard_iron"], np.zeros(3))
     np.testing.assert_array_equal(c["soft_iron"], np.eye(3))
     assert c["uncertainty"] == pytest.approx(max(0.5, 0.5**2 + 2 * 0.1, 2 * 0.1)) and c["converged"] is False
+
+
+@pytest.mark.parametrize("state", [0, 2], ids=["first take", "taken before"])
+def test_the_first_calibration_taken_restarts_the_magnetometer_channel_s_sum(state):
+    """The calibration kernel on an estimate that has converged to a plausible calibration (the unit sphere, its
+    covariance 1e-12 on the diagonal) and an interval without a magnetometer sample: the first time a calibration is
+    taken (calibration_state 0 -> 1) the heading-offset form's sum of samples for the magnetometer channel, calibrated
+    with the calibration of before, restarts; a later take (state 2) keeps it."""
+    from sepahrs.derive.mag_calibration import COEFFICIENTS
+    from sepahrs.generated.python import filter as K
+    from sepahrs.generated.python.model import LAYOUTS
+    p = checked_params(mag_calibration=True)
+    diagonal = [sum(COEFFICIENTS - r for r in range(i)) for i in range(COEFFICIENTS)]
+    covariance = np.zeros(COEFFICIENTS * (COEFFICIENTS + 1) // 2)
+    covariance[diagonal] = 1e-12
+    parts = dict(calibration_coefficients=[0, 0, 0, 0, 0, 0, 0, 0, -1.0], calibration_covariance=covariance,
+                 calibration_state=[float(state)], field_norm=[50.0], soft_iron=[1.0, 1.0, 1.0, 0, 0, 0],
+                 heading_mag_sum=[10.0, 20.0, -40.0], heading_mag_count=[3.0])
+    memory = np.zeros(SIZES["memory"])
+    for name, value in parts.items():
+        offset, size = LAYOUTS["memory"][name]
+        memory[offset:offset + size] = value
+    motion = np.zeros(SIZES["motion"])
+    motion[LAYOUTS["motion"]["attitude"][0]] = 1.0
+    out, _ = K.sepahrs_filter_calibrate_heading_offset(p, K.sepahrs_filter_correction_tuning(p, 0.1), motion, memory)
+    out = np.asarray(out, dtype=float)
+    part = {name: out[offset:offset + size] for name, (offset, size) in LAYOUTS["memory"].items()}
+    assert part["calibration_state"][0] == (1.0 if state == 0 else 2.0)
+    np.testing.assert_array_equal(part["heading_mag_sum"], [0.0, 0.0, 0.0] if state == 0 else [10.0, 20.0, -40.0])
+    assert part["heading_mag_count"][0] == (0.0 if state == 0 else 3.0)
