@@ -8,8 +8,8 @@
  *   N SAMPLES DT MODE as every driver (speed_run.h); MODE quaternion reads sepahrs_get_quaternion after every
  *   update. Parameters: the defaults (sepahrs_default_params; preset=paper_mode: sepahrs_paper_mode_params), but
  *   the options' attitude and scheme (their sepahrs_attitude and sepahrs_scheme values), correction_period,
- *   bias_update_period and heading_update_period (s), mag_mean_rotation (rad); jitter=F: every other sample's dt is (1 + F) DT (the tunings
- *   are recomputed every sample); with_6d=1: a second state updated without the magnetometer beside the first
+ *   bias_update_period and heading_update_period (s), mag_mean_rotation (rad); jitter=F: every other sample's
+ *   dt is (1 + F) DT (the tunings are recomputed every sample); with_6d=1: a second state updated without the magnetometer beside the first
  *   (the 6D output), its quaternion read too;
  *   with_6d=own: the state's own 6D quaternion read too (sepahrs_get_quaternion_6d, the heading-offset form).
  * Double precision, or single with -DSEPAHRS_FLOAT (the samples converted at load). Sources: runtime/c/sepahrs.c

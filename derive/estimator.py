@@ -635,8 +635,14 @@ def interval_mag_mean(motion, memory):
     m, r = MOTION.split(motion), MEMORY.split(memory)
     count = ca.fmax(m["interval_mag_count"], 1)
     carry, angle_sq, _ = within_series_range(m["interval_rotation"] - m["interval_mag_rotation"] / count)
-    mean = calibrated(m["interval_mag"] / count, r["hard_iron"], r["soft_iron"])
+    mean = calibrated(raw_mag_mean(motion), r["hard_iron"], r["soft_iron"])
     return step_rotation(carry, angle_sq) @ mean, m["interval_mag_count"] > 0
+
+
+def raw_mag_mean(motion):
+    """The mean of the interval's magnetometer samples as read, uncarried (0 if it had none)."""
+    m = MOTION.split(motion)
+    return m["interval_mag"] / ca.fmax(m["interval_mag_count"], 1)
 
 
 def mag_calibrated(form, p, tuning, motion, memory):
@@ -655,10 +661,9 @@ def mag_calibrated(form, p, tuning, motion, memory):
     up = up_of(form, attitude_of(form, m["attitude"]))
     mag, mag_valid = interval_mag_mean(motion, memory)
     mag_valid = mag_valid * mag_informative(up, mag, p.mag_min_horizontal)
-    raw_mean = m["interval_mag"] / ca.fmax(m["interval_mag_count"], 1)
     theta, covariance, last, _ = coefficients_updated(
         r["calibration_coefficients"], r["calibration_covariance"], r["calibration_last"], r["field_norm"],
-        raw_mean, mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
+        raw_mag_mean(motion), mag_valid, p.mag_calibration_noise, p.mag_calibration_spacing, p.mag_calibration_std_max,
         p.mag_calibration_drift, t["interval"])
     hard_iron, soft_iron, plausible = calibration_of(theta, r["field_norm"])
     take = plausible * converged(covariance, p.mag_calibration_std_max)
